@@ -1,0 +1,10 @@
+//! The Euler-Lagrange DEM-fluid solver of paper section 2 (feature `dns`).
+//!
+//! Laid out as the paper's algorithm reads: [`fluid`] (grid, fields, fluid step, projection,
+//! forcing, statistics), [`dem`] (particles, contacts, cohesion, neighbour lists, sub-steps,
+//! packing, morphology) and [`coupling`] (interpolation, drag, projection to the mesh, the
+//! coupled run and its diagnostics).
+
+pub mod coupling;
+pub mod dem;
+pub mod fluid;
