@@ -32,6 +32,8 @@ enum Command {
     Collect(cli::collect::Args),
     /// Make the figures from data files.
     Plot(cli::plot::Args),
+    /// The end-to-end main job: a small DNS campaign, the calibration and the plots.
+    Pipeline(cli::pipeline::Args),
     /// Measure the speed of the solver's kernels.
     Bench(cli::bench::Args),
 }
@@ -48,6 +50,7 @@ fn main() {
         Command::Collect(a) => cli::collect::run(a),
         Command::Plot(a) => cli::plot::run(a),
         Command::Bench(a) => cli::bench::run(a),
+        Command::Pipeline(a) => cli::pipeline::run(a),
     };
     if let Err(err) = result {
         eprintln!("error: {err:#}");
