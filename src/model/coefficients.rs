@@ -1,0 +1,144 @@
+//! The G-TAB coefficients (paper section 4) in one serde type, read and written as TOML.
+
+use super::error::{ModelError, positive};
+use serde::{Deserialize, Serialize};
+
+/// Model coefficients. Defaults are the paper's: C_F = 0.8, C_k = 2e-4, C_d = 0.3, C_b = 1
+/// (figure 10), C_Theta = 0.2 (4.6), the rate constant 28 (4.15), Ad_eta,crit = 1.8 (figure 8)
+/// and the instantaneous-breakup threshold Ad_eta = 0.5 (section 4).
+///
+/// A calibrated set written by `gtab calibrate` loads directly: unknown tables (such as the
+/// uncertainties a fit adds under `[fit]`) are ignored.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Coefficients {
+    /// C_F of (4.2): turbulent forcing.
+    pub c_f: f64,
+    /// C_k of (4.3): cohesive restoring force.
+    pub c_k: f64,
+    /// C_d of (4.4): frictional damping by the solids viscosity.
+    pub c_d: f64,
+    /// C_b of (4.7): critical distortion, y = x/(C_b eta).
+    pub c_b: f64,
+    /// C_Theta of (4.6): granular temperature.
+    pub c_theta: f64,
+    /// The constant 28 of the breakup rate (4.15).
+    pub rate_constant: f64,
+    /// Ad_eta,crit (figure 8, 4.15): no breakup above it.
+    pub ad_eta_crit: f64,
+    /// Ad_eta at or below which breakup is instantaneous, t_br = 0 (section 4).
+    pub ad_eta_instant: f64,
+}
+
+impl Default for Coefficients {
+    fn default() -> Self {
+        Coefficients {
+            c_f: 0.8,
+            c_k: 2e-4,
+            c_d: 0.3,
+            c_b: 1.0,
+            c_theta: 0.2,
+            rate_constant: 28.0,
+            ad_eta_crit: 1.8,
+            ad_eta_instant: 0.5,
+        }
+    }
+}
+
+/// A coefficient file: either the coefficients at the top level, or under `[coefficients]`.
+#[derive(Deserialize)]
+struct Wrapped {
+    coefficients: Coefficients,
+}
+
+impl Coefficients {
+    /// Checks every coefficient: all finite and > 0 (C_d >= 0), and
+    /// `0 <= ad_eta_instant < ad_eta_crit`.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        positive("coefficients.c_f", self.c_f)?;
+        positive("coefficients.c_k", self.c_k)?;
+        super::error::non_negative("coefficients.c_d", self.c_d)?;
+        positive("coefficients.c_b", self.c_b)?;
+        positive("coefficients.c_theta", self.c_theta)?;
+        super::error::non_negative("coefficients.rate_constant", self.rate_constant)?;
+        positive("coefficients.ad_eta_crit", self.ad_eta_crit)?;
+        super::error::non_negative("coefficients.ad_eta_instant", self.ad_eta_instant)?;
+        if self.ad_eta_instant >= self.ad_eta_crit {
+            return Err(ModelError::Inconsistent {
+                field: "coefficients.ad_eta_instant",
+                value: self.ad_eta_instant,
+                reason: format!(
+                    "must be below coefficients.ad_eta_crit = {}",
+                    self.ad_eta_crit
+                ),
+            });
+        }
+        Ok(())
+    }
+
+    /// Parses TOML with the keys at the top level or in a `[coefficients]` table; missing keys
+    /// take the paper's defaults. The result is validated.
+    pub fn from_toml_str(text: &str) -> Result<Self, ModelError> {
+        let value: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| ModelError::Parse(e.to_string()))?;
+        let c: Coefficients = if value.contains_key("coefficients") {
+            toml::from_str::<Wrapped>(text)
+                .map_err(|e| ModelError::Parse(e.to_string()))?
+                .coefficients
+        } else {
+            toml::from_str(text).map_err(|e| ModelError::Parse(e.to_string()))?
+        };
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// Reads a coefficient file (see [`Coefficients::from_toml_str`]); errors name the file.
+    pub fn load(path: &std::path::Path) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| ModelError::Parse(format!("{}: {e}", path.display())))?;
+        Self::from_toml_str(&text)
+            .map_err(|e| ModelError::Parse(format!("{}: {e}", path.display())))
+    }
+
+    /// The TOML text of this set, under a `[coefficients]` table.
+    pub fn to_toml_string(&self) -> String {
+        #[derive(Serialize)]
+        struct W<'a> {
+            coefficients: &'a Coefficients,
+        }
+        toml::to_string(&W { coefficients: self }).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn toml_round_trip_and_partial_files() {
+        let c = Coefficients {
+            c_k: 3.5e-4,
+            ..Default::default()
+        };
+        let back = Coefficients::from_toml_str(&c.to_toml_string()).unwrap();
+        assert_eq!(back, c);
+        let partial = Coefficients::from_toml_str("c_d = 0.5\n").unwrap();
+        assert_eq!(partial.c_d, 0.5);
+        assert_eq!(partial.c_f, 0.8);
+        let fit = "[coefficients]\nc_f = 0.7\n[fit]\nloss = 0.1\n";
+        assert_eq!(Coefficients::from_toml_str(fit).unwrap().c_f, 0.7);
+    }
+
+    #[test]
+    fn bad_coefficients_are_named() {
+        let e = Coefficients::from_toml_str("c_k = -1.0").unwrap_err();
+        assert_eq!(e.field(), Some("coefficients.c_k"));
+        let e = Coefficients::from_toml_str("ad_eta_instant = 2.0").unwrap_err();
+        assert_eq!(e.field(), Some("coefficients.ad_eta_instant"));
+        assert!(matches!(
+            Coefficients::from_toml_str("c_k = \"x\""),
+            Err(ModelError::Parse(_))
+        ));
+    }
+}

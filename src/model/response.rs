@@ -1,0 +1,467 @@
+//! The G-TAB mass-spring-damper (4.8) and its exact solutions (4.9)-(4.14).
+//!
+//! (4.8) reads y'' = a - omega_0^2 y - 2 sigma y' with
+//! a = (C_F/C_b)(rho/rho_p) u_rms^2/eta^2, omega_0^2 = C_k gamma/(rho_p eta^3) and
+//! sigma = 1/t_d = (C_d/2) mu_p/(rho_p eta^2) (4.10). Its equilibrium is Ad_c = a/omega_0^2 (4.11)
+//! and omega^2 = omega_0^2 - sigma^2 (4.12).
+//!
+//! The paper gives only the under-damped solution (4.9). With its own coefficients many
+//! realistic aggregates are critically or over-damped (omega^2 <= 0), so all three are
+//! implemented here through one pair of basis functions, continuous across omega^2 = 0:
+//! with q = omega^2, C(t) = cos(sqrt(q) t) and S(t) = sin(sqrt(q) t)/sqrt(q) for q > 0,
+//! cosh/sinh for q < 0, and their common Taylor series near q t^2 = 0 (where C = 1, S = t is
+//! the critically damped case). For y(0) = y_0, y'(0) = v_0 and z = y - Ad_c:
+//!
+//! z(t) = e^(-sigma t) [z_0 C(t) + (v_0 + sigma z_0) S(t)],
+//! y'(t) = e^(-sigma t) [v_0 C(t) - (omega_0^2 z_0 + sigma v_0) S(t)].
+//!
+//! From rest (y_0 = v_0 = 0) this is (4.9): y = Ad_c (1 - e^(-sigma t)[C + sigma S]).
+//!
+//! Breakup is the first crossing y(t_br) = 1. Between two zeros of y' the motion is monotone,
+//! so the crossing is bracketed on the first monotone segment whose end reaches 1 and solved by
+//! a safeguarded Newton iteration to |y - 1| <= 1e-14. Under-damped from rest the first segment
+//! ends at pi/omega, which is (4.13)-(4.14); critically and over-damped the approach to Ad_c is
+//! monotone and breakup happens iff Ad_c > 1.
+
+use serde::Serialize;
+
+/// |q t^2| below which the basis functions are evaluated by their Taylor series.
+const SERIES_LIMIT: f64 = 0.05;
+/// Tolerance of the crossing |y(t_br) - 1|.
+const CROSSING_TOLERANCE: f64 = 1e-14;
+
+/// How the oscillator is damped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Damping {
+    /// omega^2 > 0: (4.9).
+    Under,
+    /// omega^2 = 0 (to 1e-12 of omega_0^2).
+    Critical,
+    /// omega^2 < 0.
+    Over,
+}
+
+/// The oscillator (4.8) with its coefficients frozen.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Oscillator {
+    /// Forcing a = (C_F/C_b)(rho/rho_p) u_rms^2/eta^2 (1/s^2).
+    pub forcing: f64,
+    /// omega_0^2 = C_k gamma/(rho_p eta^3) (1/s^2).
+    pub omega0_sq: f64,
+    /// sigma = 1/t_d (4.10) (1/s).
+    pub sigma: f64,
+}
+
+impl Oscillator {
+    /// An oscillator from its three rates. Requires finite `forcing >= 0`, `omega0_sq > 0`,
+    /// `sigma >= 0` (checked by the callers that build it from validated inputs).
+    pub fn new(forcing: f64, omega0_sq: f64, sigma: f64) -> Self {
+        Oscillator {
+            forcing,
+            omega0_sq,
+            sigma,
+        }
+    }
+
+    /// Ad_c = a/omega_0^2 (4.11): the equilibrium distortion.
+    #[inline]
+    pub fn ad_c(&self) -> f64 {
+        self.forcing / self.omega0_sq
+    }
+
+    /// omega^2 = omega_0^2 - 1/t_d^2 (4.12).
+    #[inline]
+    pub fn omega_sq(&self) -> f64 {
+        self.omega0_sq - self.sigma * self.sigma
+    }
+
+    /// t_d = 1/sigma (4.10) (s); infinite without damping.
+    pub fn damping_time(&self) -> f64 {
+        1.0 / self.sigma
+    }
+
+    /// The damping class.
+    pub fn damping(&self) -> Damping {
+        let q = self.omega_sq();
+        if q.abs() <= 1e-12 * self.omega0_sq {
+            Damping::Critical
+        } else if q > 0.0 {
+            Damping::Under
+        } else {
+            Damping::Over
+        }
+    }
+
+    /// (e^(-sigma t) C(t), e^(-sigma t) S(t)).
+    #[inline]
+    fn basis(&self, t: f64) -> (f64, f64) {
+        let s = self.sigma;
+        let q = self.omega_sq();
+        let x = q * t * t;
+        if x.abs() < SERIES_LIMIT {
+            // C = sum (-x)^n/(2n)!, S = t sum (-x)^n/(2n+1)!
+            let mut c = 1.0;
+            let mut sn = 1.0;
+            let mut tc = 1.0;
+            let mut ts = 1.0;
+            for n in 1..8 {
+                let nn = n as f64;
+                tc *= -x / ((2.0 * nn - 1.0) * (2.0 * nn));
+                ts *= -x / ((2.0 * nn) * (2.0 * nn + 1.0));
+                c += tc;
+                sn += ts;
+            }
+            let e = (-s * t).exp();
+            (e * c, e * sn * t)
+        } else if q > 0.0 {
+            let w = q.sqrt();
+            let e = (-s * t).exp();
+            let (sin, cos) = (w * t).sin_cos();
+            (e * cos, e * sin / w)
+        } else {
+            // e^(-sigma t) cosh(kt) = (e^(-r1 t) + e^(-r2 t))/2 with r1 = sigma - k computed
+            // stably as omega_0^2/(sigma + k), r2 = sigma + k; no overflow for large t.
+            let k = (-q).sqrt();
+            let r2 = s + k;
+            let r1 = self.omega0_sq / r2;
+            let e1 = (-r1 * t).exp();
+            let e2 = (-r2 * t).exp();
+            (0.5 * (e1 + e2), 0.5 * (e1 - e2) / k)
+        }
+    }
+
+    /// Distortion y(t) from rest, y(0) = y'(0) = 0 ((4.9) and its critically and over-damped
+    /// counterparts).
+    #[inline]
+    pub fn y(&self, t: f64) -> f64 {
+        let q = self.omega_sq();
+        if q < 0.0 && (q * t * t).abs() >= SERIES_LIMIT {
+            // 1 - e^(-sigma t)(C + sigma S) = [r2 (1 - e^(-r1 t)) - r1 (1 - e^(-r2 t))]/(r2 - r1):
+            // no cancellation for strongly over-damped aggregates.
+            let k = (-q).sqrt();
+            let r2 = self.sigma + k;
+            let r1 = self.omega0_sq / r2;
+            let g = (r2 * (-(-r1 * t).exp_m1()) - r1 * (-(-r2 * t).exp_m1())) / (2.0 * k);
+            return self.ad_c() * g;
+        }
+        let (ec, es) = self.basis(t);
+        self.ad_c() * (1.0 - ec - self.sigma * es)
+    }
+
+    /// dy/dt from rest: Ad_c omega_0^2 e^(-sigma t) S(t) = a e^(-sigma t) S(t).
+    #[inline]
+    pub fn dydt(&self, t: f64) -> f64 {
+        self.forcing * self.basis(t).1
+    }
+
+    /// Exact state after time `t` from (y0, v0).
+    #[inline]
+    pub fn evolve(&self, y0: f64, v0: f64, t: f64) -> (f64, f64) {
+        if y0 == 0.0 && v0 == 0.0 {
+            return (self.y(t), self.dydt(t));
+        }
+        let ad_c = self.ad_c();
+        let z0 = y0 - ad_c;
+        let (ec, es) = self.basis(t);
+        let y = ad_c + z0 * ec + (v0 + self.sigma * z0) * es;
+        let v = v0 * ec - (self.omega0_sq * z0 + self.sigma * v0) * es;
+        (y, v)
+    }
+
+    /// The supremum of y(t) from rest: Ad_c (1 + e^(-pi/(omega t_d))) under-damped (4.13),
+    /// Ad_c otherwise (approached, never reached).
+    pub fn max_y(&self) -> f64 {
+        let q = self.omega_sq();
+        if q > 0.0 {
+            self.ad_c() * (1.0 + (-self.sigma * std::f64::consts::PI / q.sqrt()).exp())
+        } else {
+            self.ad_c()
+        }
+    }
+
+    /// The breakup time from rest: the first t with y(t) = 1 ((4.14), and its critically and
+    /// over-damped counterparts), or `None` if y never reaches 1.
+    pub fn breakup_time(&self) -> Option<f64> {
+        if !(self.forcing > 0.0) {
+            return None;
+        }
+        let q = self.omega_sq();
+        let ad_c = self.ad_c();
+        // The first monotone segment ends at the first zero of y': pi/omega under-damped
+        // ((4.13)-(4.14)), never critically or over-damped.
+        let t_end = if q > 0.0 {
+            std::f64::consts::PI / q.sqrt()
+        } else {
+            f64::INFINITY
+        };
+        if t_end.is_finite() {
+            if self.y(t_end) < 1.0 {
+                return None;
+            }
+            return Some(self.solve_monotone(0.0, 0.0, 0.0, t_end));
+        }
+        if ad_c <= 1.0 {
+            return None;
+        }
+        // Monotone approach to Ad_c > 1: bracket by doubling from the slow-mode estimate.
+        let slow = if q < 0.0 {
+            self.omega0_sq / (self.sigma + (-q).sqrt())
+        } else {
+            self.sigma
+        };
+        let mut b = (-(1.0 - 1.0 / ad_c).ln() / slow).max(1e-300);
+        let mut a = 0.0;
+        let mut n = 0;
+        while self.y(b) < 1.0 {
+            a = b;
+            b *= 2.0;
+            n += 1;
+            if n > 2000 || !b.is_finite() {
+                return None;
+            }
+        }
+        Some(self.solve_monotone(0.0, 0.0, a, b))
+    }
+
+    /// The first time in (0, `dt`] at which y, started from (y0, v0) with y0 < 1, reaches 1.
+    pub fn first_crossing(&self, y0: f64, v0: f64, dt: f64) -> Option<f64> {
+        if y0 >= 1.0 {
+            return Some(0.0);
+        }
+        if dt <= 0.0 {
+            return None;
+        }
+        let mut ends = [dt; 3];
+        let mut m = 0;
+        if let Some(t1) = self.first_velocity_zero(y0, v0) {
+            if t1 < dt {
+                ends[m] = t1;
+                m += 1;
+                let q = self.omega_sq();
+                if q > 0.0 {
+                    let t2 = t1 + std::f64::consts::PI / q.sqrt();
+                    if t2 < dt {
+                        ends[m] = t2;
+                        m += 1;
+                    }
+                }
+            }
+        }
+        ends[m] = dt;
+        let mut a = 0.0;
+        for &b in &ends[..=m] {
+            let (yb, _) = self.evolve(y0, v0, b);
+            if yb >= 1.0 {
+                return Some(self.solve_monotone(y0, v0, a, b));
+            }
+            a = b;
+        }
+        None
+    }
+
+    /// The first t > 0 at which y'(t) = 0, from (y0, v0).
+    fn first_velocity_zero(&self, y0: f64, v0: f64) -> Option<f64> {
+        let z0 = y0 - self.ad_c();
+        let b = self.omega0_sq * z0 + self.sigma * v0;
+        if v0 == 0.0 && b == 0.0 {
+            return None;
+        }
+        let q = self.omega_sq();
+        if q > 0.0 {
+            let w = q.sqrt();
+            let pi = std::f64::consts::PI;
+            let mut th = (v0 * w).atan2(b).rem_euclid(pi);
+            if th <= 0.0 {
+                th = pi;
+            }
+            Some(th / w)
+        } else if q < 0.0 {
+            let k = (-q).sqrt();
+            let r = k * v0 / b;
+            (r > 0.0 && r < 1.0).then(|| r.atanh() / k)
+        } else {
+            let t = v0 / b;
+            (t > 0.0).then_some(t)
+        }
+    }
+
+    /// Solves y(t) = 1 on [a, b] where y is monotone, y(a) < 1 <= y(b).
+    fn solve_monotone(&self, y0: f64, v0: f64, mut a: f64, mut b: f64) -> f64 {
+        let (ya, _) = self.evolve(y0, v0, a);
+        if ya >= 1.0 {
+            return a;
+        }
+        // Initial guess: linear interpolation in y between the ends.
+        let (yb, _) = self.evolve(y0, v0, b);
+        let mut t = if yb > ya {
+            a + (b - a) * (1.0 - ya) / (yb - ya)
+        } else {
+            0.5 * (a + b)
+        };
+        for _ in 0..200 {
+            let (y, v) = self.evolve(y0, v0, t);
+            let f = y - 1.0;
+            if f.abs() <= CROSSING_TOLERANCE {
+                return t;
+            }
+            if f < 0.0 {
+                a = t;
+            } else {
+                b = t;
+            }
+            let newton = t - f / v;
+            t = if v != 0.0 && newton > a && newton < b {
+                newton
+            } else {
+                0.5 * (a + b)
+            };
+            if b - a <= 4.0 * f64::EPSILON * b.abs() {
+                // The bracket cannot shrink further: return its end with y >= 1 only if it is
+                // closer to the crossing.
+                let (ya, _) = self.evolve(y0, v0, a);
+                let (yb, _) = self.evolve(y0, v0, b);
+                return if (yb - 1.0).abs() < (1.0 - ya).abs() {
+                    b
+                } else {
+                    a
+                };
+            }
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Classical RK4 integration of (4.8) with `steps` steps, the reference solution.
+    fn rk4(o: &Oscillator, y0: f64, v0: f64, t: f64, steps: usize) -> (f64, f64) {
+        let f = |y: f64, v: f64| (v, o.forcing - o.omega0_sq * y - 2.0 * o.sigma * v);
+        let h = t / steps as f64;
+        let (mut y, mut v) = (y0, v0);
+        for _ in 0..steps {
+            let (k1y, k1v) = f(y, v);
+            let (k2y, k2v) = f(y + 0.5 * h * k1y, v + 0.5 * h * k1v);
+            let (k3y, k3v) = f(y + 0.5 * h * k2y, v + 0.5 * h * k2v);
+            let (k4y, k4v) = f(y + h * k3y, v + h * k3v);
+            y += h / 6.0 * (k1y + 2.0 * k2y + 2.0 * k3y + k4y);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+        (y, v)
+    }
+
+    fn cases() -> Vec<(&'static str, Oscillator)> {
+        vec![
+            ("under", Oscillator::new(2.5, 1.0, 0.2)),
+            ("critical", Oscillator::new(2.5, 1.0, 1.0)),
+            ("near-critical", Oscillator::new(2.5, 1.0, 1.0 - 1e-7)),
+            ("over", Oscillator::new(2.5, 1.0, 3.0)),
+            ("strongly over", Oscillator::new(2.5, 1.0, 300.0)),
+        ]
+    }
+
+    #[test]
+    fn analytic_y_matches_numerical_integration_in_all_damping_classes() {
+        for (name, o) in cases() {
+            for &(y0, v0) in &[(0.0, 0.0), (0.3, -0.7), (-0.2, 1.5)] {
+                for &t in &[0.01, 0.3, 1.0, 2.7, 6.0] {
+                    let (y, v) = o.evolve(y0, v0, t);
+                    let steps = (t * o.sigma.max(1.0) * 4000.0) as usize + 2000;
+                    let (yr, vr) = rk4(&o, y0, v0, t, steps);
+                    let scale = yr.abs().max(1e-3);
+                    assert!(
+                        ((y - yr) / scale).abs() < 1e-8,
+                        "{name} y0={y0} v0={v0} t={t}: y {y} vs {yr}"
+                    );
+                    assert!(
+                        ((v - vr) / vr.abs().max(1e-3)).abs() < 1e-8,
+                        "{name} t={t}: v {v} vs {vr}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn y_and_breakup_time_are_continuous_across_critical_damping() {
+        let crit = Oscillator::new(2.5, 1.0, 1.0);
+        let tc = crit.breakup_time().unwrap();
+        for eps in [1e-3, 1e-6, 1e-9] {
+            for s in [1.0 - eps, 1.0 + eps] {
+                let o = Oscillator::new(2.5, 1.0, s);
+                let t = o.breakup_time().unwrap();
+                assert!((t - tc).abs() < 10.0 * eps * tc, "sigma={s}: {t} vs {tc}");
+                for tt in [0.5, 1.0, 3.0, 10.0] {
+                    assert!((o.y(tt) - crit.y(tt)).abs() < 10.0 * eps);
+                }
+            }
+        }
+        // The series and closed forms agree where they meet.
+        let o = Oscillator::new(2.5, 1.0, 0.99);
+        let t_meet = (SERIES_LIMIT / o.omega_sq()).sqrt();
+        let below = o.y(t_meet * (1.0 - 1e-12));
+        let above = o.y(t_meet * (1.0 + 1e-12));
+        let slope = o.dydt(t_meet).abs() * 2e-12 * t_meet;
+        assert!(
+            (below - above).abs() < 1e-13 + 1.5 * slope,
+            "{below} vs {above}"
+        );
+    }
+
+    #[test]
+    fn breakup_time_is_the_first_crossing() {
+        for (name, o) in cases() {
+            let t = o.breakup_time().expect(name);
+            assert!(
+                (o.y(t) - 1.0).abs() <= 1e-12,
+                "{name}: y(t_br) = {}",
+                o.y(t)
+            );
+            // No earlier crossing: y is below 1 on a fine grid before t_br.
+            for i in 1..2000 {
+                let ti = t * i as f64 / 2000.0;
+                assert!(o.y(ti) < 1.0, "{name}: y({ti}) = {} >= 1", o.y(ti));
+            }
+        }
+        // Under-damped: the crossing lies before pi/omega (4.14).
+        let o = Oscillator::new(2.5, 1.0, 0.2);
+        assert!(o.breakup_time().unwrap() < std::f64::consts::PI / o.omega_sq().sqrt());
+    }
+
+    #[test]
+    fn breakup_criterion_4_13() {
+        // Under-damped with Ad_c < 1 but an overshoot above 1: breaks (4.13).
+        let o = Oscillator::new(0.8, 1.0, 0.1);
+        assert!(o.max_y() > 1.0 && o.ad_c() < 1.0);
+        assert!(o.breakup_time().is_some());
+        // Over-damped with Ad_c < 1 never breaks; with Ad_c just above 1 it does, late.
+        assert!(Oscillator::new(0.99, 1.0, 3.0).breakup_time().is_none());
+        let late = Oscillator::new(1.0001, 1.0, 3.0).breakup_time().unwrap();
+        assert!(late > 10.0);
+        // A too-weak under-damped one does not.
+        assert!(Oscillator::new(0.5, 1.0, 0.1).breakup_time().is_none());
+        // The first maximum sits where (4.13) says.
+        let o = Oscillator::new(0.8, 1.0, 0.1);
+        let t1 = std::f64::consts::PI / o.omega_sq().sqrt();
+        assert!((o.y(t1) - o.max_y()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn first_crossing_from_any_state() {
+        let o = Oscillator::new(0.7, 1.0, 0.05);
+        // From rest: equals breakup_time.
+        let t = o.breakup_time().unwrap();
+        assert!((o.first_crossing(0.0, 0.0, 100.0).unwrap() - t).abs() < 1e-12 * t);
+        // Moving down first, crossing after a minimum.
+        let tc = o.first_crossing(0.5, -1.0, 100.0).unwrap();
+        let (y, _) = o.evolve(0.5, -1.0, tc);
+        assert!((y - 1.0).abs() < 1e-12);
+        for i in 1..1000 {
+            assert!(o.evolve(0.5, -1.0, tc * i as f64 / 1000.0).0 < 1.0);
+        }
+        // Not within a short step.
+        assert!(o.first_crossing(0.0, 0.0, 0.1 * t).is_none());
+    }
+}
