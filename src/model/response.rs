@@ -131,22 +131,50 @@ impl Oscillator {
         }
     }
 
+    /// Phi(t) = 1 - e^(-sigma t)(C + sigma S): the response from rest to a unit equilibrium,
+    /// y = Ad_c Phi. Evaluated without cancellation, which matters when Ad_c is large and the
+    /// crossing y = 1 happens at Phi = 1/Ad_c << 1.
+    #[inline]
+    fn unit_response(&self, t: f64) -> f64 {
+        let s = self.sigma;
+        let q = self.omega_sq();
+        let wt2 = self.omega0_sq * t * t;
+        if wt2 < 0.25 && s * t < 0.5 {
+            // Taylor series from Phi'' + 2 sigma Phi' + omega_0^2 Phi = omega_0^2, Phi(0) =
+            // Phi'(0) = 0: b_n = a_n t^n, b_2 = omega_0^2 t^2/2,
+            // b_(n+2) = -(2 (sigma t)(n+1) b_(n+1) + (omega_0 t)^2 b_n)/((n+2)(n+1)).
+            let st = s * t;
+            let (mut b0, mut b1) = (0.0, 0.5 * wt2);
+            let mut sum = b1;
+            for n in 1..40 {
+                let nf = n as f64;
+                let b2 = -(2.0 * st * (nf + 1.0) * b1 + wt2 * b0) / ((nf + 2.0) * (nf + 1.0));
+                sum += b2;
+                if b2.abs() <= 1e-17 * sum.abs() {
+                    break;
+                }
+                b0 = b1;
+                b1 = b2;
+            }
+            return sum;
+        }
+        if q < 0.0 && (q * t * t).abs() >= SERIES_LIMIT {
+            // [r2 (1 - e^(-r1 t)) - r1 (1 - e^(-r2 t))]/(r2 - r1): no cancellation for strongly
+            // over-damped aggregates.
+            let k = (-q).sqrt();
+            let r2 = s + k;
+            let r1 = self.omega0_sq / r2;
+            return (r2 * (-(-r1 * t).exp_m1()) - r1 * (-(-r2 * t).exp_m1())) / (2.0 * k);
+        }
+        let (ec, es) = self.basis(t);
+        1.0 - ec - s * es
+    }
+
     /// Distortion y(t) from rest, y(0) = y'(0) = 0 ((4.9) and its critically and over-damped
     /// counterparts).
     #[inline]
     pub fn y(&self, t: f64) -> f64 {
-        let q = self.omega_sq();
-        if q < 0.0 && (q * t * t).abs() >= SERIES_LIMIT {
-            // 1 - e^(-sigma t)(C + sigma S) = [r2 (1 - e^(-r1 t)) - r1 (1 - e^(-r2 t))]/(r2 - r1):
-            // no cancellation for strongly over-damped aggregates.
-            let k = (-q).sqrt();
-            let r2 = self.sigma + k;
-            let r1 = self.omega0_sq / r2;
-            let g = (r2 * (-(-r1 * t).exp_m1()) - r1 * (-(-r2 * t).exp_m1())) / (2.0 * k);
-            return self.ad_c() * g;
-        }
-        let (ec, es) = self.basis(t);
-        self.ad_c() * (1.0 - ec - self.sigma * es)
+        self.ad_c() * self.unit_response(t)
     }
 
     /// dy/dt from rest: Ad_c omega_0^2 e^(-sigma t) S(t) = a e^(-sigma t) S(t).
@@ -155,17 +183,13 @@ impl Oscillator {
         self.forcing * self.basis(t).1
     }
 
-    /// Exact state after time `t` from (y0, v0).
+    /// Exact state after time `t` from (y0, v0): the free response of (y0, v0) plus the
+    /// forced response from rest, y = y0 e C + (v0 + sigma y0) e S + Ad_c Phi(t).
     #[inline]
     pub fn evolve(&self, y0: f64, v0: f64, t: f64) -> (f64, f64) {
-        if y0 == 0.0 && v0 == 0.0 {
-            return (self.y(t), self.dydt(t));
-        }
-        let ad_c = self.ad_c();
-        let z0 = y0 - ad_c;
         let (ec, es) = self.basis(t);
-        let y = ad_c + z0 * ec + (v0 + self.sigma * z0) * es;
-        let v = v0 * ec - (self.omega0_sq * z0 + self.sigma * v0) * es;
+        let y = y0 * ec + (v0 + self.sigma * y0) * es + self.ad_c() * self.unit_response(t);
+        let v = v0 * ec - (self.omega0_sq * y0 + self.sigma * v0) * es + self.forcing * es;
         (y, v)
     }
 
