@@ -25,6 +25,7 @@
 //! * [`coefficients`]: C_F, C_k, C_d, C_b, C_Theta and the thresholds, as TOML.
 
 pub mod batch;
+pub mod case_file;
 pub mod closures;
 pub mod coefficients;
 pub mod error;

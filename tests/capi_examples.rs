@@ -1,0 +1,145 @@
+//! The C and Fortran host programs in examples/ link the static library and print the same
+//! t_br as the Rust API.
+
+use gtab::model::*;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// target/<profile>/libgtab.a, built by cargo alongside this test (crate-type staticlib).
+fn static_lib() -> PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let profile_dir = exe.parent().unwrap().parent().unwrap();
+    let lib = profile_dir.join("libgtab.a");
+    assert!(
+        lib.exists(),
+        "{} not found: cargo builds it with the test",
+        lib.display()
+    );
+    lib
+}
+
+fn rust_reference() -> Prediction {
+    let t = Turbulence::from_re_lambda_eta(64.0, 20e-6 / 0.80, 1.5e-5).unwrap();
+    let case = Case::new(
+        Particle {
+            diameter: 20e-6,
+            density: 2650.0,
+            hamaker: 8e-19,
+            restitution: 0.9,
+            youngs_modulus: None,
+        },
+        Aggregate {
+            diameter: 400e-6,
+            solid_fraction: Some(0.6),
+            max_solid_fraction: None,
+            particles: Some(5484.0),
+        },
+        Fluid::default(),
+        t,
+    )
+    .unwrap();
+    predict(&case, &Coefficients::default())
+}
+
+fn value(out: &str, key: &str) -> String {
+    out.lines()
+        .find_map(|l| l.strip_prefix(&format!("{key} ")))
+        .unwrap_or_else(|| panic!("no `{key}` line in:\n{out}"))
+        .trim()
+        .to_string()
+}
+
+fn have(tool: &str) -> bool {
+    Command::new(tool).arg("--version").output().is_ok()
+}
+
+fn require(tool: &str) -> bool {
+    if have(tool) {
+        return true;
+    }
+    // CI installs the compilers (.ci/run); a developer machine without them is told so.
+    assert!(std::env::var_os("CI").is_none(), "{tool} is required in CI");
+    eprintln!("skipping: {tool} is not installed (`apt-get install {tool}`)");
+    false
+}
+
+fn run(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{cmd:?} failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn check_output(out: &str, rel_tol: f64) {
+    let p = rust_reference();
+    let t_br: f64 = value(out, "t_br").parse().unwrap();
+    let t_ref = p.t_br.unwrap();
+    assert!(
+        (t_br / t_ref - 1.0).abs() <= rel_tol,
+        "t_br {t_br} vs Rust {t_ref}"
+    );
+    assert_eq!(value(out, "regime"), "1");
+    let age: f64 = value(out, "parcel_breakup_age").parse().unwrap();
+    assert!((age / t_ref - 1.0).abs() < 1e-9, "parcel {age} vs {t_ref}");
+    let bad = value(out, "bad_input");
+    assert!(
+        bad.starts_with("2 ") && bad.contains("particle.diameter"),
+        "{bad}"
+    );
+    assert_eq!(
+        value(out, "batch_regimes")
+            .split_whitespace()
+            .collect::<Vec<_>>(),
+        ["1", "1", "0"]
+    );
+}
+
+#[test]
+fn c_example_links_and_agrees_with_rust() {
+    if !require("cc") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let exe = dir.path().join("predict_c");
+    run(Command::new("cc")
+        .arg("-O2")
+        .arg("-I")
+        .arg(root().join("include"))
+        .arg(root().join("examples/c/predict.c"))
+        .arg(static_lib())
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe));
+    let out = run(&mut Command::new(&exe));
+    assert!(value(&out, "gtab") == gtab::VERSION);
+    // %.17g round-trips a double exactly.
+    check_output(&out, 0.0);
+}
+
+#[test]
+fn fortran_example_links_and_agrees_with_rust() {
+    if !require("gfortran") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let exe = dir.path().join("predict_f");
+    run(Command::new("gfortran")
+        .arg("-O2")
+        .arg("-J")
+        .arg(dir.path())
+        .arg(root().join("include/gtab.f90"))
+        .arg(root().join("examples/fortran/predict.f90"))
+        .arg(static_lib())
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe));
+    let out = run(&mut Command::new(&exe));
+    // es25.17 prints 18 significant digits.
+    check_output(&out, 1e-15);
+}
