@@ -1,0 +1,55 @@
+//! G-TAB model benchmarks: y(t), one full prediction, and a batch of 10^6 cells on 1 and 2
+//! threads. `cargo bench --bench model`; results in BENCHMARKS.md.
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use gtab::model::*;
+use std::hint::black_box;
+
+fn case(a: f64, u: f64) -> Case {
+    paper_case(20.0, a, Turbulence::from_urms_eta(u, 25e-6, 1.5e-5).unwrap()).unwrap()
+}
+
+fn bench_model(c: &mut Criterion) {
+    let coeffs = Coefficients::default();
+    let k = case(8e-19, 2.44);
+    let osc = predict(&k, &coeffs).oscillator;
+    let t_br = osc.breakup_time().unwrap();
+    let mut t = 0.37 * t_br;
+    c.bench_function("y(t) over-damped", |b| {
+        b.iter(|| {
+            t += 1e-9;
+            black_box(osc.y(black_box(t)))
+        })
+    });
+    let under = Oscillator::new(2.5, 1.0, 0.2);
+    c.bench_function("y(t) under-damped", |b| {
+        b.iter(|| {
+            t += 1e-9;
+            black_box(under.y(black_box(t)))
+        })
+    });
+    c.bench_function("predict (groups, closures, t_br)", |b| {
+        b.iter(|| black_box(predict(black_box(&k), &coeffs)))
+    });
+    let n = 1_000_000;
+    let cases: Vec<Case> = (0..n)
+        .map(|i| case(4e-19 + 1e-24 * (i % 1000) as f64, 1.5 + 1e-6 * i as f64))
+        .collect();
+    let mut out = vec![predict(&cases[0], &coeffs); n];
+    let mut g = c.benchmark_group("batch 1e6 cells");
+    g.sample_size(10);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        g.bench_function(format!("{threads} thread(s)"), |b| {
+            b.iter_batched(
+                || (),
+                |_| pool.install(|| predict_batch(&cases, &coeffs, &mut out)),
+                BatchSize::SmallInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench_model);
+criterion_main!(benches);
