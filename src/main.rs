@@ -38,7 +38,24 @@ enum Command {
     Bench(cli::bench::Args),
 }
 
+#[cfg(unix)]
+unsafe extern "C" {
+    fn signal(signum: i32, handler: usize) -> usize;
+}
+
+/// Dies quietly on a closed pipe (`gtab predict | head`) like other Unix tools, instead of
+/// panicking in `println!`.
+fn restore_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: SIGPIPE = 13 and SIG_DFL = 0 on every Unix Rust supports; setting the default
+    // disposition has no other effect on the program.
+    unsafe {
+        signal(13, 0);
+    }
+}
+
 fn main() {
+    restore_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Predict(a) => cli::predict::run(a),
