@@ -6,7 +6,12 @@ use gtab::model::*;
 use std::hint::black_box;
 
 fn case(a: f64, u: f64) -> Case {
-    paper_case(20.0, a, Turbulence::from_urms_eta(u, 25e-6, 1.5e-5).unwrap()).unwrap()
+    paper_case(
+        20.0,
+        a,
+        Turbulence::from_urms_eta(u, 25e-6, 1.5e-5).unwrap(),
+    )
+    .unwrap()
 }
 
 fn bench_model(c: &mut Criterion) {
@@ -39,7 +44,10 @@ fn bench_model(c: &mut Criterion) {
     let mut g = c.benchmark_group("batch 1e6 cells");
     g.sample_size(10);
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         g.bench_function(format!("{threads} thread(s)"), |b| {
             b.iter_batched(
                 || (),

@@ -203,7 +203,7 @@ fn opt(v: f64) -> Option<f64> {
 }
 
 impl GtabCase {
-    fn to_case(&self) -> Result<Case, i32> {
+    fn to_case(self) -> Result<Case, i32> {
         let nu = self.kinematic_viscosity;
         let turb = match self.turbulence_kind {
             GTAB_TURBULENCE_URMS_ETA => {
@@ -268,7 +268,7 @@ impl From<Coefficients> for GtabCoefficients {
 }
 
 impl GtabCoefficients {
-    fn to_coefficients(&self) -> Result<Coefficients, i32> {
+    fn to_coefficients(self) -> Result<Coefficients, i32> {
         let c = Coefficients {
             c_f: self.c_f,
             c_k: self.c_k,
@@ -327,7 +327,7 @@ unsafe fn coefficients_or_default(c: *const GtabCoefficients) -> Result<Coeffici
         Ok(Coefficients::default())
     } else {
         // SAFETY: non-null and valid by the caller's contract.
-        unsafe { &*c }.to_coefficients()
+        unsafe { *c }.to_coefficients()
     }
 }
 
@@ -445,7 +445,7 @@ pub unsafe extern "C" fn gtab_predict(
             Err(code) => return code,
         };
         // SAFETY: valid by the caller's contract.
-        let case = match unsafe { &*case }.to_case() {
+        let case = match unsafe { *case }.to_case() {
             Ok(k) => k,
             Err(code) => return code,
         };
@@ -537,7 +537,7 @@ pub unsafe extern "C" fn gtab_parcel_init(case: *const GtabCase, parcel: *mut Gt
             return GTAB_ERR_NULL;
         }
         // SAFETY: valid by the caller's contract.
-        let case = match unsafe { &*case }.to_case() {
+        let case = match unsafe { *case }.to_case() {
             Ok(k) => k,
             Err(code) => return code,
         };
@@ -587,7 +587,7 @@ pub unsafe extern "C" fn gtab_parcel_advance(
             Err(code) => return code,
         };
         // SAFETY: valid by the caller's contract.
-        let case = match unsafe { &*case }.to_case() {
+        let case = match unsafe { *case }.to_case() {
             Ok(k) => k,
             Err(code) => return code,
         };

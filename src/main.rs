@@ -17,7 +17,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// G-TAB prediction of regime, time to breakup and breakup rate (one case or a CSV of cells).
-    Predict(cli::predict::Args),
+    Predict(Box<cli::predict::Args>),
     /// Spin up forced homogeneous isotropic turbulence and save the stationary field.
     Turbulence(cli::turbulence::Args),
     /// Make an aggregate by centripetal packing.
@@ -58,7 +58,7 @@ fn main() {
     restore_sigpipe();
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Predict(a) => cli::predict::run(a),
+        Command::Predict(a) => cli::predict::run(*a),
         Command::Turbulence(a) => cli::turbulence::run(a),
         Command::Pack(a) => cli::pack::run(a),
         Command::Simulate(a) => cli::simulate::run(a),

@@ -9,13 +9,22 @@ fn gtab() -> Command {
 
 fn ok(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
 fn fails(cmd: &mut Command) -> String {
     let out = cmd.output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stdout));
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
     String::from_utf8(out.stderr).unwrap()
 }
 
@@ -29,10 +38,14 @@ fn default_sweep_covers_all_three_regimes() {
     for r in ["instantaneous", "delayed", "none"] {
         assert!(out.contains(r), "{out}");
     }
-    let json: serde_json::Value = serde_json::from_str(&ok(gtab().args(["predict", "--json"]))).unwrap();
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(gtab().args(["predict", "--json"]))).unwrap();
     let rows = json.as_array().unwrap();
     assert!(rows.len() >= 10);
-    assert!(rows.iter().all(|r| (r["re_lambda"].as_f64().unwrap() - 64.0).abs() < 1e-9));
+    assert!(
+        rows.iter()
+            .all(|r| (r["re_lambda"].as_f64().unwrap() - 64.0).abs() < 1e-9)
+    );
 }
 
 #[test]
@@ -40,12 +53,25 @@ fn case_file_json_has_every_key_and_matches_the_library() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("case.toml");
     std::fs::write(&path, CASE).unwrap();
-    let v: serde_json::Value =
-        serde_json::from_str(&ok(gtab().arg("predict").arg("--input").arg(&path).arg("--json")))
-            .unwrap();
+    let v: serde_json::Value = serde_json::from_str(&ok(gtab()
+        .arg("predict")
+        .arg("--input")
+        .arg(&path)
+        .arg("--json")))
+    .unwrap();
     for key in [
-        "regime", "t_br", "t_br_over_tau_f", "breakup_rate", "ad", "ad_eta", "re_d", "bond",
-        "granular_temperature", "solids_viscosity", "tau_p", "tau_f",
+        "regime",
+        "t_br",
+        "t_br_over_tau_f",
+        "breakup_rate",
+        "ad",
+        "ad_eta",
+        "re_d",
+        "bond",
+        "granular_temperature",
+        "solids_viscosity",
+        "tau_p",
+        "tau_f",
     ] {
         assert!(v.get(key).is_some(), "missing {key}");
     }
@@ -58,7 +84,14 @@ fn case_file_json_has_every_key_and_matches_the_library() {
     assert_eq!(v["t_br"].as_f64().unwrap(), p.t_br.unwrap());
     // The same from flags, and a coefficient file that overrides.
     let flags = ok(gtab().args([
-        "predict", "--hamaker", "8e-19", "--u-rms", "2.4", "--eta", "25e-6", "--json",
+        "predict",
+        "--hamaker",
+        "8e-19",
+        "--u-rms",
+        "2.4",
+        "--eta",
+        "25e-6",
+        "--json",
     ]));
     let f: serde_json::Value = serde_json::from_str(&flags).unwrap();
     assert_eq!(f["t_br"], v["t_br"]);
@@ -82,10 +115,16 @@ fn bad_inputs_exit_2_and_name_file_key_and_problem() {
     let bad = dir.path().join("bad.toml");
     std::fs::write(&bad, CASE.replace("hamaker = 8e-19", "hamaker = -8e-19")).unwrap();
     let e = fails(gtab().arg("predict").arg("--input").arg(&bad));
-    assert!(e.contains("bad.toml") && e.contains("particle.hamaker"), "{e}");
+    assert!(
+        e.contains("bad.toml") && e.contains("particle.hamaker"),
+        "{e}"
+    );
     std::fs::write(&bad, CASE.replace("[fluid]", "[fluid]\nviscosity = 1")).unwrap();
     let e = fails(gtab().arg("predict").arg("--input").arg(&bad));
-    assert!(e.contains("bad.toml") && e.contains("viscosity") && e.contains("line"), "{e}");
+    assert!(
+        e.contains("bad.toml") && e.contains("viscosity") && e.contains("line"),
+        "{e}"
+    );
     let e = fails(gtab().args(["predict", "--input", "/nonexistent/case.toml"]));
     assert!(e.contains("/nonexistent/case.toml"), "{e}");
     let e = fails(gtab().args(["predict", "--solid-fraction", "0.7"]));
@@ -98,11 +137,20 @@ fn cells_csv_batch_and_bad_rows() {
     let cells = dir.path().join("cells.csv");
     let mut text = String::from("cell,k,epsilon\n");
     for i in 0..3000 {
-        text.push_str(&format!("c{i},{},{}\n", 1.0 + i as f64 * 0.01, 5000.0 + i as f64));
+        text.push_str(&format!(
+            "c{i},{},{}\n",
+            1.0 + i as f64 * 0.01,
+            5000.0 + i as f64
+        ));
     }
     std::fs::write(&cells, &text).unwrap();
     let out = dir.path().join("out.csv");
-    ok(gtab().arg("predict").arg("--cells").arg(&cells).arg("--output").arg(&out));
+    ok(gtab()
+        .arg("predict")
+        .arg("--cells")
+        .arg(&cells)
+        .arg("--output")
+        .arg(&out));
     let mut rdr = csv::Reader::from_path(&out).unwrap();
     let rows: Vec<csv::StringRecord> = rdr.records().map(|r| r.unwrap()).collect();
     assert_eq!(rows.len(), 3000);
@@ -121,9 +169,29 @@ fn cells_csv_batch_and_bad_rows() {
         std::fs::read(dir.path().join("one.csv")).unwrap()
     );
     std::fs::write(&cells, "cell,k,epsilon\na,1.0,5000\nb,2.0,-3\n").unwrap();
-    let e = fails(gtab().arg("predict").arg("--cells").arg(&cells).arg("--output").arg(&out));
-    assert!(e.contains("line 3") && e.contains("turbulence.epsilon"), "{e}");
+    let e = fails(
+        gtab()
+            .arg("predict")
+            .arg("--cells")
+            .arg(&cells)
+            .arg("--output")
+            .arg(&out),
+    );
+    assert!(
+        e.contains("line 3") && e.contains("turbulence.epsilon"),
+        "{e}"
+    );
     std::fs::write(&cells, "cell,k,epsilon\na,1.0,x5000\n").unwrap();
-    let e = fails(gtab().arg("predict").arg("--cells").arg(&cells).arg("--output").arg(&out));
-    assert!(e.contains("line 2") && e.contains("column `epsilon`"), "{e}");
+    let e = fails(
+        gtab()
+            .arg("predict")
+            .arg("--cells")
+            .arg(&cells)
+            .arg("--output")
+            .arg(&out),
+    );
+    assert!(
+        e.contains("line 2") && e.contains("column `epsilon`"),
+        "{e}"
+    );
 }

@@ -19,10 +19,10 @@ use std::path::PathBuf;
 /// Arguments of `gtab predict`.
 #[derive(clap::Args, Debug, Default)]
 pub struct Args {
-    /// Case file (TOML: [particle], [aggregate], [fluid], [turbulence], optional [coefficients]).
+    /// Case file (TOML: `[particle]`, `[aggregate]`, `[fluid]`, `[turbulence]`, optional `[coefficients]`).
     #[arg(long, value_name = "CASE.toml")]
     pub input: Option<PathBuf>,
-    /// Coefficient file (TOML, e.g. written by `gtab calibrate`); overrides [coefficients].
+    /// Coefficient file (TOML, e.g. written by `gtab calibrate`); overrides `[coefficients]`.
     #[arg(long, value_name = "FILE.toml")]
     pub coefficients: Option<PathBuf>,
     /// Print one JSON object (an array for the default sweep).

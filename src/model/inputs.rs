@@ -1,6 +1,6 @@
 //! Validated inputs of the G-TAB model (paper section 2.1 and 4), SI units.
 //!
-//! [`Case::new`] validates everything once; [`super::predict`] on a [`Case`] is then
+//! [`Case::new`] validates everything once; [`super::predict()`] on a [`Case`] is then
 //! infallible, and [`Case::with_turbulence`] swaps the local turbulence of a cell cheaply.
 
 use super::error::{ModelError, in_range, non_negative, positive};

@@ -5,7 +5,7 @@
 //! oscillator's coefficients are frozen and the state is advanced exactly (the closed-form
 //! solution of [`super::response`]), so any step size is stable and exact; the instant inside the
 //! step at which y reaches 1 is found exactly, and from then on N_c falls at the rate (4.15) of
-//! the local turbulence. With constant turbulence this reproduces [`super::predict`]'s t_br and
+//! the local turbulence. With constant turbulence this reproduces [`super::predict()`]'s t_br and
 //! fragmentation history for any dt.
 
 use super::closures::Closures;

@@ -207,7 +207,7 @@ impl Oscillator {
     /// The breakup time from rest: the first t with y(t) = 1 ((4.14), and its critically and
     /// over-damped counterparts), or `None` if y never reaches 1.
     pub fn breakup_time(&self) -> Option<f64> {
-        if !(self.forcing > 0.0) {
+        if self.forcing.is_nan() || self.forcing <= 0.0 {
             return None;
         }
         let q = self.omega_sq();
