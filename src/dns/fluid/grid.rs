@@ -1,0 +1,120 @@
+//! The periodic staggered (MAC) grid of the gas phase.
+
+use serde::{Deserialize, Serialize};
+
+/// A triply periodic cube of side `l` (m) cut into `n`^3 cubic cells.
+///
+/// Cell (i, j, k) has its centre at ((i+1/2)dx, (j+1/2)dx, (k+1/2)dx). On this staggered
+/// (Harlow-Welch MAC) grid every field is stored in an array of `cells()` values indexed by
+/// [`Grid::idx`] (x fastest):
+/// * `u[idx(i,j,k)]` at (i dx, (j+1/2)dx, (k+1/2)dx), the lower x-face of cell (i,j,k);
+/// * `v[idx(i,j,k)]` at ((i+1/2)dx, j dx, (k+1/2)dx), the lower y-face;
+/// * `w[idx(i,j,k)]` at ((i+1/2)dx, (j+1/2)dx, k dx), the lower z-face;
+/// * pressure `p` and fluid volume fraction `alpha` at the cell centre.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Grid {
+    /// Cells per direction.
+    pub n: usize,
+    /// Side of the cube (m).
+    pub l: f64,
+}
+
+impl Grid {
+    /// The smallest grid accepted (a stencil needs at least 4 cells per period).
+    pub const MIN_N: usize = 4;
+    /// The largest grid accepted (memory of a 1024^3 run is beyond one machine anyway).
+    pub const MAX_N: usize = 1024;
+
+    /// A validated grid: `n` in [4, 1024], `l` finite and positive.
+    pub fn new(n: usize, l: f64) -> Result<Self, super::FluidError> {
+        if !(Self::MIN_N..=Self::MAX_N).contains(&n) {
+            return Err(super::FluidError::invalid(
+                "grid",
+                n as f64,
+                "cells per direction in [4, 1024]",
+            ));
+        }
+        if !(l.is_finite() && l > 0.0) {
+            return Err(super::FluidError::invalid("box", l, "box side L > 0 (m)"));
+        }
+        Ok(Grid { n, l })
+    }
+
+    /// Cell size dx = L / N (m).
+    #[inline]
+    pub fn dx(&self) -> f64 {
+        self.l / self.n as f64
+    }
+
+    /// Number of cells N^3.
+    #[inline]
+    pub fn cells(&self) -> usize {
+        self.n * self.n * self.n
+    }
+
+    /// Linear index of cell (i, j, k): i + n (j + n k).
+    #[inline]
+    pub fn idx(&self, i: usize, j: usize, k: usize) -> usize {
+        i + self.n * (j + self.n * k)
+    }
+
+    /// Cell volume dx^3 (m^3).
+    #[inline]
+    pub fn cell_volume(&self) -> f64 {
+        let dx = self.dx();
+        dx * dx * dx
+    }
+
+    /// The largest resolved wavenumber k_max = pi / dx (rad/m), used for k_max eta.
+    #[inline]
+    pub fn k_max(&self) -> f64 {
+        std::f64::consts::PI / self.dx()
+    }
+}
+
+/// Periodic neighbour tables of one direction: `plus[i] = (i+1) mod n`, `minus[i] = (i-1) mod n`.
+#[derive(Debug, Clone)]
+pub(crate) struct Wrap {
+    pub plus: Vec<usize>,
+    pub minus: Vec<usize>,
+}
+
+impl Wrap {
+    pub fn new(n: usize) -> Self {
+        Wrap {
+            plus: (0..n).map(|i| (i + 1) % n).collect(),
+            minus: (0..n).map(|i| (i + n - 1) % n).collect(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn index_is_x_fastest_and_geometry_consistent() {
+        let g = Grid::new(8, 0.008).unwrap();
+        assert_eq!(g.idx(1, 0, 0), 1);
+        assert_eq!(g.idx(0, 1, 0), 8);
+        assert_eq!(g.idx(0, 0, 1), 64);
+        assert_eq!(g.cells(), 512);
+        assert!((g.dx() - 0.001).abs() < 1e-18);
+        assert!((g.k_max() - std::f64::consts::PI * 1000.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn rejects_bad_grids_with_named_field() {
+        let e = Grid::new(2, 1.0).unwrap_err().to_string();
+        assert!(e.contains("grid") && e.contains('2'), "{e}");
+        let e = Grid::new(16, -1.0).unwrap_err().to_string();
+        assert!(e.contains("box") && e.contains("-1"), "{e}");
+    }
+
+    #[test]
+    fn wrap_tables() {
+        let w = Wrap::new(4);
+        assert_eq!(w.plus, vec![1, 2, 3, 0]);
+        assert_eq!(w.minus, vec![3, 0, 1, 2]);
+    }
+}

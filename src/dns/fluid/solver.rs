@@ -1,0 +1,671 @@
+//! One time step of the gas phase: the fluid solver that holds scratch only and borrows the
+//! caller's [`FluidState`].
+//!
+//! # Time scheme
+//! Explicit second-order Adams-Bashforth (AB2, variable step) for convection, viscous stress,
+//! interphase force and forcing, followed by one exact projection per step:
+//!
+//! ```text
+//! R^n  = C(q^n, u^n) + V(u^n) + F_inter - <F_inter> + Q_t (q^n - <q^n>)      (2.2), (2.3)
+//! q*   = q^n + dt [ (1 + w/2) R^n - (w/2) R^{n-1} ],   w = dt / dt_prev   (Euler on step 1)
+//! lap p = (rho/dt) [ div q* + (alpha^{n+1} - alpha^n)/dt ]                   (2.1)
+//! q^{n+1} = q* - (dt/rho) grad p,   u^{n+1} = q^{n+1} / alpha^{n+1}_face
+//! ```
+//!
+//! with q = alpha u on the faces. Why explicit: the issue allows it and on the paper's grids
+//! the explicit viscous limit dt < dx^2/(12 nu) is about ten times the convective CFL step,
+//! so the implicit viscous treatment of the paper's Crank-Nicolson scheme buys nothing, while
+//! one projection per step keeps the cost at one forward and one inverse FFT. For periodic
+//! boxes the projection commutes with the time integration, so q^{n+1} is the AB2 solution of
+//! the projected equations: second order in time (measured by the Taylor-Green test). AB2 is
+//! weakly unstable for purely convective modes (growth (w dt)^4/4 per step); at the default
+//! CFL 0.5 the viscous damping of the resolved scales outweighs it.
+//!
+//! The mean of (alpha^{n+1} - alpha^n)/dt cannot be balanced by a divergence in a periodic
+//! box; it is removed from the Poisson right-hand side and reported as `alpha_mean_rate`
+//! (it is zero when the particle volume is conserved).
+
+use super::forcing::{self, Budget};
+use super::grid::{Grid, Wrap};
+use super::momentum::{self, MomentumInput, NSUM, S_Q, S_U2, S_VISC, S_WORK};
+use super::params::FluidParams;
+use super::pressure::{self, Poisson};
+use super::state::FluidState;
+use super::stats::{self, FlowStats};
+use super::{Fft3, FluidError};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// What the coupling passes to the fluid step (2.1)-(2.2).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct CouplingSource<'a> {
+    /// Cell-centred alpha at t + dt; None = unchanged.
+    pub alpha_new: Option<&'a [f64]>,
+    /// F_inter of (2.18) on the u/v/w faces (m/s^2); None = zero.
+    pub f_inter: Option<[&'a [f64]; 3]>,
+}
+
+impl CouplingSource<'_> {
+    /// Single-phase flow: alpha unchanged, no interphase force.
+    pub fn none() -> Self {
+        CouplingSource::default()
+    }
+}
+
+/// Wall time of each phase of one step (s).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct PhaseTimes {
+    /// Face alpha, mass flux and div u (only where alpha varies).
+    pub setup: f64,
+    /// Fused convection + viscous stress kernel.
+    pub momentum: f64,
+    /// Forcing, AB2 update.
+    pub update: f64,
+    /// Poisson right-hand side (divergence).
+    pub poisson_rhs: f64,
+    /// FFT Poisson solve (forward, divide, inverse).
+    pub fft: f64,
+    /// Pressure-gradient correction and u = q / alpha.
+    pub projection: f64,
+    /// Divergence check, NaN check and velocity maxima.
+    pub check: f64,
+}
+
+impl PhaseTimes {
+    /// Sum of all phases.
+    pub fn total(&self) -> f64 {
+        self.setup
+            + self.momentum
+            + self.update
+            + self.poisson_rhs
+            + self.fft
+            + self.projection
+            + self.check
+    }
+}
+
+/// What one step measured (budget terms at the start of the step, checks at its end).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepReport {
+    /// Step length (s).
+    pub dt: f64,
+    /// Time after the step (s).
+    pub time: f64,
+    /// Steps after this one.
+    pub step: u64,
+    /// Kinetic energy at the start of the step (m^2/s^2).
+    pub tke: f64,
+    /// Dissipation at the start of the step (m^2/s^3).
+    pub epsilon: f64,
+    /// Forcing coefficient Q_t used (1/s).
+    pub q_t: f64,
+    /// Kinetic-energy target of the controller (m^2/s^2; 0 without a Re_lambda target).
+    pub k_target: f64,
+    /// Power of the forcing Q_t <u.(q - <q>)> (m^2/s^3).
+    pub forcing_power: f64,
+    /// Rate of change of k by all other terms (m^2/s^3).
+    pub other_power: f64,
+    /// max |div(alpha u)^{n+1} + (alpha^{n+1} - alpha^n)/dt - <d alpha/dt>| (1/s).
+    pub divergence_max: f64,
+    /// <(alpha^{n+1} - alpha^n)/dt> that the projection cannot balance (1/s).
+    pub alpha_mean_rate: f64,
+    /// max |u|, |v|, |w| after the step (m/s).
+    pub max_velocity: [f64; 3],
+    /// Wall time per phase.
+    pub times: PhaseTimes,
+}
+
+/// The fluid stepper: FFT plans and buffers, no physical state.
+pub struct FluidSolver {
+    grid: Grid,
+    params: FluidParams,
+    wrap: Wrap,
+    poisson: Poisson,
+    rhs: [Vec<f64>; 3],
+    q: [Vec<f64>; 3],
+    af: [Vec<f64>; 3],
+    cell: Vec<f64>,
+    sums: Vec<[f64; NSUM]>,
+    stats_fft: Mutex<Option<Fft3>>,
+}
+
+impl std::fmt::Debug for FluidSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FluidSolver")
+            .field("grid", &self.grid)
+            .field("params", &self.params)
+            .finish()
+    }
+}
+
+fn zeros3(c: usize) -> [Vec<f64>; 3] {
+    [vec![0.0; c], vec![0.0; c], vec![0.0; c]]
+}
+
+fn split3(a: &mut [Vec<f64>; 3]) -> [&mut [f64]; 3] {
+    let [x, y, z] = a;
+    [x.as_mut_slice(), y.as_mut_slice(), z.as_mut_slice()]
+}
+
+impl FluidSolver {
+    /// Plans a solver for `grid` (validated) with `params` (validated).
+    pub fn new(grid: &Grid, params: &FluidParams) -> Result<Self, FluidError> {
+        let grid = Grid::new(grid.n, grid.l)?;
+        params.validate()?;
+        let c = grid.cells();
+        Ok(FluidSolver {
+            grid,
+            params: *params,
+            wrap: Wrap::new(grid.n),
+            poisson: Poisson::new(grid.n, grid.dx()),
+            rhs: zeros3(c),
+            q: zeros3(c),
+            af: zeros3(c),
+            cell: vec![0.0; c],
+            sums: vec![[0.0; NSUM]; grid.n],
+            stats_fft: Mutex::new(None),
+        })
+    }
+
+    /// The grid.
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FluidParams {
+        &self.params
+    }
+
+    /// Replaces the parameters (e.g. a new forcing target between runs).
+    pub fn set_params(&mut self, params: &FluidParams) -> Result<(), FluidError> {
+        params.validate()?;
+        self.params = *params;
+        Ok(())
+    }
+
+    fn check_state(&self, state: &FluidState) -> Result<(), FluidError> {
+        if state.grid != self.grid {
+            return Err(FluidError::Shape(format!(
+                "state grid {}^3 of side {} m, solver grid {}^3 of side {} m",
+                state.grid.n, state.grid.l, self.grid.n, self.grid.l
+            )));
+        }
+        let c = self.grid.cells();
+        for (name, len) in [
+            ("u", state.u.len()),
+            ("v", state.v.len()),
+            ("w", state.w.len()),
+            ("p", state.p.len()),
+            ("alpha", state.alpha.len()),
+            ("rhs_prev[0]", state.rhs_prev[0].len()),
+            ("rhs_prev[1]", state.rhs_prev[1].len()),
+            ("rhs_prev[2]", state.rhs_prev[2].len()),
+        ] {
+            if len != c {
+                return Err(FluidError::Shape(format!(
+                    "field {name} has {len} values, the grid needs {c}"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Advances `state` by `dt` (s) with the coupling source `src` (see the module docs).
+    pub fn step(
+        &mut self,
+        state: &mut FluidState,
+        src: &CouplingSource,
+        dt: f64,
+    ) -> Result<StepReport, FluidError> {
+        self.check_state(state)?;
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(FluidError::invalid("dt", dt, "a finite time step > 0 (s)"));
+        }
+        let c = self.grid.cells();
+        if let Some(a) = src.alpha_new {
+            if a.len() != c {
+                return Err(FluidError::Shape(format!(
+                    "alpha_new has {} values, the grid needs {c}",
+                    a.len()
+                )));
+            }
+            if let Some((s, &x)) = a.iter().enumerate().find(|(_, x)| !(**x > 0.0 && **x <= 1.0)) {
+                return Err(FluidError::invalid_at("alpha_new", s, x, "(0, 1]"));
+            }
+        }
+        if let Some(f) = &src.f_inter {
+            for (d, comp) in f.iter().enumerate() {
+                if comp.len() != c {
+                    return Err(FluidError::Shape(format!(
+                        "f_inter[{d}] has {} values, the grid needs {c}",
+                        comp.len()
+                    )));
+                }
+            }
+        }
+        let n = self.grid.n;
+        let dx = self.grid.dx();
+        let pl = n * n;
+        let nc = c as f64;
+        let (nu, rho) = (self.params.nu, self.params.rho);
+        let mut times = PhaseTimes::default();
+        let var = src.alpha_new.is_some() || state.alpha.iter().any(|a| *a != 1.0);
+
+        // 1. Mass flux q = alpha_face u and div u where alpha varies.
+        let t0 = Instant::now();
+        if var {
+            momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af));
+            for d in 0..3 {
+                let uu = state.velocity(d);
+                self.q[d]
+                    .par_iter_mut()
+                    .zip(self.af[d].par_iter())
+                    .zip(uu.par_iter())
+                    .for_each(|((q, a), u)| *q = a * u);
+            }
+            momentum::divergence(
+                n,
+                dx,
+                &self.wrap,
+                [&state.u, &state.v, &state.w],
+                &mut self.cell,
+            );
+        }
+        times.setup = t0.elapsed().as_secs_f64();
+
+        // 2. Convection + viscous stress.
+        let t0 = Instant::now();
+        {
+            let uvw: [&[f64]; 3] = [&state.u, &state.v, &state.w];
+            let q: [&[f64]; 3] = if var {
+                [&self.q[0], &self.q[1], &self.q[2]]
+            } else {
+                uvw
+            };
+            let inp = MomentumInput {
+                n,
+                dx,
+                nu,
+                wrap: &self.wrap,
+                q,
+                u: uvw,
+                divu: if var { Some(&self.cell) } else { None },
+                convection: true,
+            };
+            let [rx, ry, rz] = &mut self.rhs;
+            momentum::momentum_rhs(&inp, [rx, ry, rz], &mut self.sums);
+        }
+        times.momentum = t0.elapsed().as_secs_f64();
+
+        // 3. Budget, forcing coefficient, AB2 update q* (stored in state.u/v/w).
+        let t0 = Instant::now();
+        let mut tot = [0.0; NSUM];
+        for s in &self.sums {
+            for (t, x) in tot.iter_mut().zip(s) {
+                *t += x;
+            }
+        }
+        let q_mean = [tot[S_Q] / nc, tot[S_Q + 1] / nc, tot[S_Q + 2] / nc];
+        let k = 0.5 * tot[S_U2] / nc;
+        let (u_mean, uq) = if var {
+            let mut um = [0.0; 3];
+            let mut uq = 0.0;
+            for d in 0..3 {
+                let uu = state.velocity(d);
+                let (a, b) = plane_sums2(uu, &self.q[d], pl);
+                um[d] = a / nc;
+                uq += b / nc;
+            }
+            (um, uq)
+        } else {
+            (q_mean, tot[S_U2] / nc)
+        };
+        let mut f_mean = [0.0; 3];
+        let mut inter_power = 0.0;
+        if let Some(f) = &src.f_inter {
+            for d in 0..3 {
+                let uu = state.velocity(d);
+                let (a, b) = plane_sums2(f[d], uu, pl);
+                f_mean[d] = a / nc;
+                // <u (F - <F>)> = <u F> - <u> <F>
+                inter_power += b / nc - u_mean[d] * f_mean[d];
+            }
+        }
+        let forcing_work = uq - (0..3).map(|d| u_mean[d] * q_mean[d]).sum::<f64>();
+        let budget = Budget {
+            k,
+            epsilon: -tot[S_VISC] / nc,
+            power_other: tot[S_WORK] / nc + inter_power,
+            forcing_work,
+        };
+        let q_t = forcing::update(&self.params.forcing, nu, &mut state.forcing, &budget, dt);
+        let (ca, cb) = if state.dt_prev > 0.0 {
+            let w = dt / state.dt_prev;
+            (1.0 + 0.5 * w, 0.5 * w)
+        } else {
+            (1.0, 0.0)
+        };
+        for d in 0..3 {
+            let target = match d {
+                0 => &mut state.u,
+                1 => &mut state.v,
+                _ => &mut state.w,
+            };
+            let fshift = f_mean[d] * 1.0;
+            let qm = q_mean[d];
+            let fin = src.f_inter.map(|f| f[d]);
+            let qsrc: Option<&[f64]> = if var { Some(&self.q[d]) } else { None };
+            target
+                .par_chunks_mut(pl)
+                .zip(self.rhs[d].par_chunks_mut(pl))
+                .zip(state.rhs_prev[d].par_chunks_mut(pl))
+                .enumerate()
+                .for_each(|(kk, ((uq, r), rp))| {
+                    let o = kk * pl;
+                    for s in 0..uq.len() {
+                        let qv = match qsrc {
+                            Some(q) => q[o + s],
+                            None => uq[s],
+                        };
+                        let mut rr = r[s] + q_t * (qv - qm);
+                        if let Some(f) = fin {
+                            rr += f[o + s] - fshift;
+                        }
+                        uq[s] = qv + dt * (ca * rr - cb * rp[s]);
+                        rp[s] = rr;
+                    }
+                });
+        }
+        times.update = t0.elapsed().as_secs_f64();
+
+        // 4. Poisson right-hand side (rho/dt)(div q* + d alpha/dt - <d alpha/dt>); the
+        // d alpha/dt - <d alpha/dt> part is kept in rhs[1] for the divergence check.
+        let t0 = Instant::now();
+        momentum::divergence(
+            n,
+            dx,
+            &self.wrap,
+            [&state.u, &state.v, &state.w],
+            &mut self.cell,
+        );
+        let mut alpha_mean_rate = 0.0;
+        if let Some(an) = src.alpha_new {
+            let s_new = plane_sums2(an, an, pl).0;
+            let s_old = plane_sums2(&state.alpha, &state.alpha, pl).0;
+            alpha_mean_rate = (s_new - s_old) / nc / dt;
+            let inv_dt = 1.0 / dt;
+            let amr = alpha_mean_rate;
+            self.cell
+                .par_iter_mut()
+                .zip(self.rhs[1].par_iter_mut())
+                .zip(an.par_iter().zip(state.alpha.par_iter()))
+                .for_each(|((d, da), (a1, a0))| {
+                    *da = (a1 - a0) * inv_dt - amr;
+                    *d += *da;
+                });
+        }
+        let scale = rho / dt;
+        {
+            let cell = &self.cell;
+            self.rhs[0]
+                .par_iter_mut()
+                .zip(cell.par_iter())
+                .for_each(|(r, d)| *r = scale * d);
+        }
+        times.poisson_rhs = t0.elapsed().as_secs_f64();
+
+        // 5. FFT solve.
+        let t0 = Instant::now();
+        self.poisson.solve(&self.rhs[0], &mut state.p);
+        times.fft = t0.elapsed().as_secs_f64();
+
+        // 6. Projection q^{n+1} = q* - (dt/rho) grad p, u = q / alpha_face^{n+1}.
+        let t0 = Instant::now();
+        {
+            let [a, b, e] = [&mut state.u, &mut state.v, &mut state.w];
+            pressure::subtract_gradient(n, dx, dt / rho, &self.wrap, &state.p, [a, b, e]);
+        }
+        if var {
+            if let Some(an) = src.alpha_new {
+                state.alpha.copy_from_slice(an);
+            }
+            momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af));
+            for d in 0..3 {
+                let uu = state.velocity_mut(d);
+                // Keep q^{n+1} for the divergence check.
+                self.q[d].copy_from_slice(uu);
+                uu.par_iter_mut()
+                    .zip(self.af[d].par_iter())
+                    .for_each(|(u, a)| *u /= a);
+            }
+        }
+        times.projection = t0.elapsed().as_secs_f64();
+
+        // 7. Checks: constraint residual, NaN, velocity maxima.
+        let t0 = Instant::now();
+        let qn: [&[f64]; 3] = if var {
+            [&self.q[0], &self.q[1], &self.q[2]]
+        } else {
+            [&state.u, &state.v, &state.w]
+        };
+        let da: Option<&[f64]> = src.alpha_new.map(|_| self.rhs[1].as_slice());
+        let (divergence_max, max_velocity) = check_pass(&self.grid, &self.wrap, qn, da);
+        times.check = t0.elapsed().as_secs_f64();
+        state.time += dt;
+        state.step += 1;
+        state.dt_prev = dt;
+        if !divergence_max.is_finite() || !k.is_finite() || !q_t.is_finite() {
+            return Err(FluidError::Diverged(locate_non_finite(state)));
+        }
+        Ok(StepReport {
+            dt,
+            time: state.time,
+            step: state.step,
+            tke: k,
+            epsilon: budget.epsilon,
+            q_t,
+            k_target: state.forcing.k_target,
+            forcing_power: q_t * forcing_work,
+            other_power: budget.power_other,
+            divergence_max,
+            alpha_mean_rate,
+            max_velocity,
+            times,
+        })
+    }
+
+    /// The largest stable time step: min(cfl dx / (max|u| + max|v| + max|w|),
+    /// viscous_cfl dx^2 / (12 nu), `extra_bound`) (s). `extra_bound` is any caller bound,
+    /// e.g. dx / max|v_p| for the particles.
+    pub fn stable_dt(&self, state: &FluidState, extra_bound: Option<f64>) -> f64 {
+        let m = |a: &[f64]| a.par_iter().fold(|| 0.0f64, |m, x| m.max(x.abs())).reduce(|| 0.0, f64::max);
+        let vsum = m(&state.u) + m(&state.v) + m(&state.w);
+        let dx = self.grid.dx();
+        let mut dt = self.params.viscous_cfl * dx * dx / (12.0 * self.params.nu);
+        if vsum > 0.0 {
+            dt = dt.min(self.params.cfl * dx / vsum);
+        }
+        if let Some(b) = extra_bound
+            && b > 0.0
+        {
+            dt = dt.min(b);
+        }
+        dt
+    }
+
+    /// div(tau) of (2.2) on the u/v/w faces (m/s^2), tau = -p/rho I + nu (grad u + grad u^T
+    /// - 2/3 (div u) I), with the pressure of the last projection; the coupling needs it for
+    /// the undisturbed-flow force of (2.19).
+    pub fn stress_divergence(&self, state: &FluidState, out: [&mut [f64]; 3]) {
+        let n = self.grid.n;
+        let dx = self.grid.dx();
+        let c = self.grid.cells();
+        let var = state.alpha.iter().any(|a| *a != 1.0);
+        let divu = if var {
+            let mut d = vec![0.0; c];
+            momentum::divergence(n, dx, &self.wrap, [&state.u, &state.v, &state.w], &mut d);
+            Some(d)
+        } else {
+            None
+        };
+        let uvw: [&[f64]; 3] = [&state.u, &state.v, &state.w];
+        let inp = MomentumInput {
+            n,
+            dx,
+            nu: self.params.nu,
+            wrap: &self.wrap,
+            q: uvw,
+            u: uvw,
+            divu: divu.as_deref(),
+            convection: false,
+        };
+        let mut sums = vec![[0.0; NSUM]; n];
+        let [a, b, e] = out;
+        momentum::momentum_rhs(&inp, [&mut *a, &mut *b, &mut *e], &mut sums);
+        pressure::subtract_gradient(n, dx, 1.0 / self.params.rho, &self.wrap, &state.p, [a, b, e]);
+    }
+
+    /// Statistics of `state` (see [`super::stats`]), the integral length from the spectrum.
+    pub fn statistics(&self, state: &FluidState) -> FlowStats {
+        let var = state.alpha.iter().any(|a| *a != 1.0);
+        let uvw: [&[f64]; 3] = [&state.u, &state.v, &state.w];
+        let qstore;
+        let q: [&[f64]; 3] = if var {
+            let c = self.grid.cells();
+            let mut af = zeros3(c);
+            momentum::cell_to_faces(self.grid.n, &self.wrap, &state.alpha, split3(&mut af));
+            qstore = (0..3)
+                .map(|d| uvw[d].iter().zip(&af[d]).map(|(u, a)| u * a).collect::<Vec<f64>>())
+                .collect::<Vec<_>>();
+            [&qstore[0], &qstore[1], &qstore[2]]
+        } else {
+            uvw
+        };
+        let nc = self.grid.cells() as f64;
+        let (su2, sg, sd, dmax) = stats::gradient_sums(&self.grid, &self.wrap, uvw, q);
+        let nu = self.params.nu;
+        let tke = 0.5 * su2 / nc;
+        let eps = nu * (sg + sd / 3.0) / nc;
+        let mut s = FlowStats::from_k_epsilon(&self.grid, nu, tke, eps);
+        s.divergence_max = dmax;
+        let mut guard = self.stats_fft.lock().unwrap_or_else(|e| e.into_inner());
+        let fft = guard.get_or_insert_with(|| Fft3::new(self.grid.n));
+        let spec = stats::energy_spectrum(fft, &self.grid, uvw);
+        s.integral_length = stats::integral_length(&spec, s.u_rms);
+        s
+    }
+
+    /// The 3-D energy spectrum E(k) of the fluid velocity: (k in rad/m, E in m^3/s^2) for the
+    /// shells k = m 2 pi/L, m = 1, 2, ...; sum E dk = k minus the mean-flow energy.
+    pub fn spectrum(&mut self, state: &FluidState) -> Vec<(f64, f64)> {
+        stats::energy_spectrum(
+            self.poisson.fft_mut(),
+            &self.grid,
+            [&state.u, &state.v, &state.w],
+        )
+    }
+
+    /// Makes the face field (u, v, w) of `state` discretely solenoidal for alpha = 1 (used on
+    /// initial fields): subtracts the gradient part with one FFT solve.
+    pub fn project_solenoidal(&mut self, state: &mut FluidState) {
+        let n = self.grid.n;
+        let dx = self.grid.dx();
+        momentum::divergence(
+            n,
+            dx,
+            &self.wrap,
+            [&state.u, &state.v, &state.w],
+            &mut self.cell,
+        );
+        let mut phi = std::mem::take(&mut self.rhs[0]);
+        self.poisson.solve(&self.cell, &mut phi);
+        let [a, b, e] = [&mut state.u, &mut state.v, &mut state.w];
+        pressure::subtract_gradient(n, dx, 1.0, &self.wrap, &phi, [a, b, e]);
+        self.rhs[0] = phi;
+    }
+}
+
+/// Sums of a and of a*b over planes, reduced in plane order (thread-count independent).
+fn plane_sums2(a: &[f64], b: &[f64], pl: usize) -> (f64, f64) {
+    let v: Vec<(f64, f64)> = a
+        .par_chunks(pl)
+        .zip(b.par_chunks(pl))
+        .map(|(x, y)| {
+            let mut s = (0.0, 0.0);
+            for (p, q) in x.iter().zip(y) {
+                s.0 += p;
+                s.1 += p * q;
+            }
+            s
+        })
+        .collect();
+    v.iter().fold((0.0, 0.0), |t, s| (t.0 + s.0, t.1 + s.1))
+}
+
+/// max |div q + da| over cells (NaN if any is NaN) and max |q| per component.
+fn check_pass(grid: &Grid, wrap: &Wrap, q: [&[f64]; 3], da: Option<&[f64]>) -> (f64, [f64; 3]) {
+    let n = grid.n;
+    let pl = n * n;
+    let rdx = 1.0 / grid.dx();
+    let per: Vec<(f64, [f64; 3])> = (0..n)
+        .into_par_iter()
+        .map(|kk| {
+            let k0 = kk * pl;
+            let kp = wrap.plus[kk] * pl;
+            let mut dm = 0.0f64;
+            let mut nan = false;
+            let mut vm = [0.0f64; 3];
+            for j in 0..n {
+                let j0 = j * n;
+                let jp = wrap.plus[j] * n;
+                for i in 0..n {
+                    let x = i + j0 + k0;
+                    let mut r = rdx
+                        * (q[0][wrap.plus[i] + j0 + k0] - q[0][x] + q[1][i + jp + k0] - q[1][x]
+                            + q[2][i + j0 + kp]
+                            - q[2][x]);
+                    if let Some(d) = da {
+                        r += d[x];
+                    }
+                    let r = r.abs();
+                    nan |= r.is_nan();
+                    dm = dm.max(r);
+                    for (m, c) in vm.iter_mut().zip(q) {
+                        *m = m.max(c[x].abs());
+                    }
+                }
+            }
+            (if nan { f64::NAN } else { dm }, vm)
+        })
+        .collect();
+    let mut dm = 0.0f64;
+    let mut vm = [0.0f64; 3];
+    for (d, v) in per {
+        dm = if d.is_nan() || dm.is_nan() { f64::NAN } else { dm.max(d) };
+        for c in 0..3 {
+            vm[c] = vm[c].max(v[c]);
+        }
+    }
+    (dm, vm)
+}
+
+/// A message naming the first non-finite value of the state.
+fn locate_non_finite(state: &FluidState) -> String {
+    let g = &state.grid;
+    for (name, a) in [("u", &state.u), ("v", &state.v), ("w", &state.w), ("p", &state.p)] {
+        if let Some(s) = a.iter().position(|x| !x.is_finite()) {
+            let (i, j, k) = (s % g.n, (s / g.n) % g.n, s / (g.n * g.n));
+            return format!(
+                "non-finite {name} = {} at cell ({i}, {j}, {k}) after step {} (t = {:e} s, dt = {:e} s): lower the CFL number or the time step",
+                a[s], state.step, state.time, state.dt_prev
+            );
+        }
+    }
+    format!(
+        "non-finite statistics after step {} (t = {:e} s)",
+        state.step, state.time
+    )
+}
