@@ -1,10 +1,96 @@
-//! `gtab bench_fluid` (being built: see the issue tracker).
+//! `gtab bench fluid`: wall time of one full fluid step (convection, viscous stress, forcing,
+//! FFT projection) on a forced turbulent field.
 
-/// Arguments of `gtab bench_fluid`.
+use crate::dns::fluid::spinup;
+use crate::dns::fluid::{CouplingSource, FluidParams, FluidSolver, Grid, PhaseTimes};
+
+/// Arguments of `gtab bench fluid`.
 #[derive(clap::Args, Debug)]
-pub struct Args {}
+pub struct Args {
+    /// Cells per direction.
+    #[arg(long, default_value_t = 64)]
+    pub grid: usize,
+    /// Timed steps (after 3 warm-up steps).
+    #[arg(long, default_value_t = 10)]
+    pub steps: usize,
+    /// Worker threads (0 = all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
 
-/// Runs `gtab bench_fluid`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("gtab bench_fluid is not built yet")
+/// Runs `gtab bench fluid`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.steps == 0 {
+        anyhow::bail!("--steps must be >= 1");
+    }
+    crate::util::threads::with_threads(args.threads, || {
+        let grid = Grid::new(args.grid, 8e-3)?;
+        let params = FluidParams::default();
+        let mut solver = FluidSolver::new(&grid, &params)?;
+        let mut state = spinup::initial_state(&mut solver, 1, 2.0);
+        let src = CouplingSource::none();
+        for _ in 0..3 {
+            let dt = solver.stable_dt(&state, None);
+            solver.step(&mut state, &src, dt)?;
+        }
+        let mut phases = PhaseTimes::default();
+        let t0 = std::time::Instant::now();
+        for _ in 0..args.steps {
+            let dt = solver.stable_dt(&state, None);
+            let r = solver.step(&mut state, &src, dt)?;
+            let p = r.times;
+            phases.setup += p.setup;
+            phases.momentum += p.momentum;
+            phases.update += p.update;
+            phases.poisson_rhs += p.poisson_rhs;
+            phases.fft += p.fft;
+            phases.projection += p.projection;
+            phases.check += p.check;
+        }
+        let wall = t0.elapsed().as_secs_f64();
+        let s = args.steps as f64;
+        let per = wall / s;
+        let threads = rayon::current_num_threads();
+        let cells = grid.cells() as f64;
+        let scale = |x: f64| x / s;
+        let mean = PhaseTimes {
+            setup: scale(phases.setup),
+            momentum: scale(phases.momentum),
+            update: scale(phases.update),
+            poisson_rhs: scale(phases.poisson_rhs),
+            fft: scale(phases.fft),
+            projection: scale(phases.projection),
+            check: scale(phases.check),
+        };
+        let cps = cells / per;
+        if args.json {
+            let j = serde_json::json!({
+                "grid": args.grid,
+                "cells": grid.cells(),
+                "steps": args.steps,
+                "threads": threads,
+                "seconds_per_step": per,
+                "cell_steps_per_second": cps,
+                "cell_steps_per_second_per_thread": cps / threads as f64,
+                "phase_seconds_per_step": mean,
+                "fft_fraction": mean.fft / mean.total(),
+            });
+            println!("{}", serde_json::to_string_pretty(&j)?);
+        } else {
+            println!(
+                "{}^3, {} threads: {:.4e} s/step, {:.3e} cell-steps/s ({:.3e} per thread); FFT {:.0} %, momentum {:.0} %",
+                args.grid,
+                threads,
+                per,
+                cps,
+                cps / threads as f64,
+                100.0 * mean.fft / mean.total(),
+                100.0 * mean.momentum / mean.total()
+            );
+        }
+        Ok(())
+    })
 }

@@ -30,7 +30,7 @@ pub struct ForcingParams {
     pub epsilon_filter_eddy_times: f64,
     /// Integral length of the linearly forced box as a fraction of L, only used to estimate
     /// the initial energy and dissipation before any is measured (Rosales & Meneveau 2005 found
-    /// about 0.2 L; the paper's table 1 implies u_rms^3/epsilon = 0.21 L to 0.28 L).
+    /// about 0.2 L; the paper's table 1 implies u_rms^3/epsilon = 0.21 L to 0.28 L, our 32^3 runs 0.17 L).
     pub initial_length_fraction: f64,
 }
 
@@ -41,7 +41,7 @@ impl Default for ForcingParams {
             gain: 1.0,
             relaxation_eddy_times: 0.5,
             epsilon_filter_eddy_times: 1.0,
-            initial_length_fraction: 0.25,
+            initial_length_fraction: 0.2,
         }
     }
 }

@@ -1,0 +1,67 @@
+//! The `gtab turbulence` and `gtab bench fluid` commands: JSON keys, checkpoint, resume, errors.
+
+use std::process::Command;
+
+fn gtab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gtab"))
+}
+
+#[test]
+fn turbulence_json_keys_checkpoint_and_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("turb.chk");
+    let o = gtab()
+        .args([
+            "turbulence", "--grid", "12", "--box", "0.008", "--nu", "1.5e-5", "--re-lambda", "15",
+            "--duration", "0.004", "--seed", "3", "--json", "--threads", "1", "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for key in [
+        "re_lambda", "u_rms", "epsilon", "eta", "lambda", "tau_f", "k_max_eta", "divergence_max",
+        "steps", "wall_seconds",
+    ] {
+        assert!(j[key].is_number(), "key {key} missing in {j}");
+    }
+    assert!(j["divergence_max"].as_f64().unwrap() < 1e-9);
+    let s = gtab::dns::fluid::FluidState::load(&out).unwrap();
+    assert_eq!(s.grid.n, 12);
+    assert!((s.time - 0.004).abs() < 1e-12);
+    assert_eq!(s.step, j["steps"].as_u64().unwrap());
+}
+
+#[test]
+fn turbulence_bad_input_exits_2_with_field_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = gtab()
+        .args(["turbulence", "--grid", "2", "--box", "0.008", "--re-lambda", "30", "--out"])
+        .arg(dir.path().join("x.chk"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("grid") && e.contains('2'), "{e}");
+    let o = gtab()
+        .args(["turbulence", "--preset", "re99", "--out"])
+        .arg(dir.path().join("x.chk"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("re30, re43 or re64"));
+}
+
+#[test]
+fn bench_fluid_json() {
+    let o = gtab()
+        .args(["bench", "fluid", "--grid", "16", "--steps", "2", "--threads", "1", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(j["cell_steps_per_second"].as_f64().unwrap() > 0.0);
+    assert!(j["seconds_per_step"].as_f64().unwrap() > 0.0);
+    assert_eq!(j["threads"].as_u64(), Some(1));
+}

@@ -1,0 +1,169 @@
+//! Divergence at round-off (single phase and with a moving alpha field), momentum with a
+//! uniform interphase force, and kinetic-energy conservation of the convective term.
+
+use gtab::dns::fluid::{
+    CouplingSource, FluidParams, FluidSolver, FluidState, ForcingParams, ForcingTarget, Grid,
+    InitialSpectrum, random_solenoidal,
+};
+
+fn params(nu: f64, target: ForcingTarget) -> FluidParams {
+    FluidParams {
+        nu,
+        rho: 1.2,
+        forcing: ForcingParams {
+            target,
+            ..ForcingParams::default()
+        },
+        ..FluidParams::default()
+    }
+}
+
+fn field(n: usize, l: f64, p: &FluidParams, seed: u64) -> (FluidSolver, FluidState) {
+    let grid = Grid::new(n, l).unwrap();
+    let mut solver = FluidSolver::new(&grid, p).unwrap();
+    let s = random_solenoidal(
+        &grid,
+        &InitialSpectrum {
+            tke: 0.5,
+            peak_mode: 2.0,
+        },
+        seed,
+        &mut solver,
+    );
+    (solver, s)
+}
+
+#[test]
+fn divergence_is_round_off_after_every_step_single_phase() {
+    let p = params(1e-4, ForcingTarget::ReLambda(20.0));
+    let (mut solver, mut s) = field(16, 0.01, &p, 3);
+    let scale = 1.0 / s.grid.dx(); // |u| ~ 1 m/s
+    for _ in 0..30 {
+        let dt = solver.stable_dt(&s, None);
+        let r = solver.step(&mut s, &CouplingSource::none(), dt).unwrap();
+        assert!(r.divergence_max < 1e-12 * scale, "step {}: {}", r.step, r.divergence_max);
+    }
+}
+
+#[test]
+fn moving_alpha_field_constraint_is_round_off() {
+    let p = params(1e-4, ForcingTarget::ReLambda(20.0));
+    let (mut solver, mut s) = field(16, 0.01, &p, 4);
+    let g = s.grid;
+    let kappa = std::f64::consts::TAU / g.l;
+    let speed = 0.5; // m/s, the alpha pattern translates in x
+    let alpha_at = |t: f64| -> Vec<f64> {
+        let mut a = vec![0.0; g.cells()];
+        for k in 0..g.n {
+            for j in 0..g.n {
+                for i in 0..g.n {
+                    let x = (i as f64 + 0.5) * g.dx();
+                    let y = (j as f64 + 0.5) * g.dx();
+                    a[g.idx(i, j, k)] =
+                        0.85 + 0.1 * (kappa * (x - speed * t)).sin() * (kappa * y).cos();
+                }
+            }
+        }
+        a
+    };
+    s.alpha = alpha_at(0.0);
+    let scale = 1.0 / g.dx();
+    let mut worst: f64 = 0.0;
+    for _ in 0..20 {
+        let dt = solver.stable_dt(&s, None);
+        let a1 = alpha_at(s.time + dt);
+        let a0 = s.alpha.clone();
+        let src = CouplingSource {
+            alpha_new: Some(&a1),
+            f_inter: None,
+        };
+        let r = solver.step(&mut s, &src, dt).unwrap();
+        assert!(r.alpha_mean_rate.abs() * dt < 1e-14, "{}", r.alpha_mean_rate);
+        assert!(r.divergence_max < 1e-11 * scale, "step {}: {}", r.step, r.divergence_max);
+        // Independent check: div(alpha_face u) + (alpha1 - alpha0)/dt from the state itself.
+        let n = g.n;
+        let af = |a: &[f64], i: usize, j: usize, k: usize, d: usize| {
+            let (im, jm, km) = match d {
+                0 => ((i + n - 1) % n, j, k),
+                1 => (i, (j + n - 1) % n, k),
+                _ => (i, j, (k + n - 1) % n),
+            };
+            0.5 * (a[g.idx(i, j, k)] + a[g.idx(im, jm, km)])
+        };
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let (ip, jp, kp) = ((i + 1) % n, (j + 1) % n, (k + 1) % n);
+                    let q = |d: usize, i: usize, j: usize, k: usize| {
+                        af(&s.alpha, i, j, k, d) * s.velocity(d)[g.idx(i, j, k)]
+                    };
+                    let div = (q(0, ip, j, k) - q(0, i, j, k) + q(1, i, jp, k) - q(1, i, j, k)
+                        + q(2, i, j, kp)
+                        - q(2, i, j, k))
+                        / g.dx();
+                    let c = g.idx(i, j, k);
+                    worst = worst.max((div + (a1[c] - a0[c]) / dt).abs());
+                }
+            }
+        }
+    }
+    assert!(worst < 1e-10 * scale, "constraint residual {worst}");
+}
+
+#[test]
+fn uniform_interphase_force_does_not_accelerate_the_mean() {
+    let p = params(1e-4, ForcingTarget::ReLambda(20.0));
+    let (mut solver, mut s) = field(12, 0.01, &p, 5);
+    let c = s.grid.cells();
+    let fx = vec![50.0; c];
+    let fy = vec![-20.0; c];
+    let fz = vec![0.0; c];
+    for _ in 0..10 {
+        let dt = solver.stable_dt(&s, None);
+        let src = CouplingSource {
+            alpha_new: None,
+            f_inter: Some([&fx, &fy, &fz]),
+        };
+        solver.step(&mut s, &src, dt).unwrap();
+    }
+    for d in 0..3 {
+        let mean = s.velocity(d).iter().sum::<f64>() / c as f64;
+        assert!(mean.abs() < 1e-13, "component {d}: mean {mean}");
+    }
+}
+
+fn energy(s: &FluidState) -> f64 {
+    (0..3)
+        .map(|d| s.velocity(d).iter().map(|x| x * x).sum::<f64>())
+        .sum::<f64>()
+        * 0.5
+        / s.grid.cells() as f64
+}
+
+#[test]
+fn convective_term_conserves_kinetic_energy() {
+    // Inviscid (nu at the smallest positive scale) and unforced.
+    let p = params(1e-300, ForcingTarget::None);
+    let (mut solver, s0) = field(16, 0.01, &p, 6);
+    // Semi-discrete: <u . C(u)> = 0 to round-off (reported as other_power at the step start).
+    let mut s = s0.clone();
+    let r = solver.step(&mut s, &CouplingSource::none(), 1e-6).unwrap();
+    let scale = r.tke * r.max_velocity[0] / s.grid.dx();
+    assert!(r.other_power.abs() < 1e-13 * scale, "<u.C> = {}", r.other_power);
+    // Fully discrete: the energy drift over a fixed time is a time-stepping error, shrinking
+    // at least as dt^2 (AB2).
+    let e0 = energy(&s0);
+    let t_end = 2e-3; // about a third of an eddy turnover of this field
+    let mut drift = |steps: usize| {
+        let mut s = s0.clone();
+        let dt = t_end / steps as f64;
+        for _ in 0..steps {
+            solver.step(&mut s, &CouplingSource::none(), dt).unwrap();
+        }
+        ((energy(&s) - e0) / e0).abs()
+    };
+    let (d1, d2) = (drift(40), drift(80));
+    eprintln!("relative energy drift {d1:e} (40 steps), {d2:e} (80 steps)");
+    assert!(d1 < 1e-3, "drift {d1}");
+    assert!(d2 < d1 / 3.0, "drift {d1} -> {d2}");
+}
