@@ -31,6 +31,28 @@ fn turbulence_json_keys_checkpoint_and_resume() {
     assert_eq!(s.grid.n, 12);
     assert!((s.time - 0.004).abs() < 1e-12);
     assert_eq!(s.step, j["steps"].as_u64().unwrap());
+    // Resume: an interrupted run leaves OUT.partial; --resume continues it to the end time.
+    let out2 = dir.path().join("turb2.chk");
+    std::fs::copy(&out, dir.path().join("turb2.chk.partial")).unwrap();
+    let o = gtab()
+        .args([
+            "turbulence", "--grid", "12", "--box", "0.008", "--re-lambda", "15", "--duration",
+            "0.006", "--resume", "--json", "--threads", "1", "--out",
+        ])
+        .arg(&out2)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j2: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let s2 = gtab::dns::fluid::FluidState::load(&out2).unwrap();
+    assert!((s2.time - 0.006).abs() < 1e-12);
+    assert_eq!(s2.step, j2["steps"].as_u64().unwrap());
+    assert_eq!(
+        s2.step,
+        s.step + j2["steps_this_run"].as_u64().unwrap(),
+        "the resumed run continues the step count"
+    );
+    assert!(!dir.path().join("turb2.chk.partial").exists());
 }
 
 #[test]
