@@ -37,6 +37,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             solver.step(&mut state, &src, dt)?;
         }
         let mut phases = PhaseTimes::default();
+        let cpu0 = process_cpu_seconds();
         let t0 = std::time::Instant::now();
         for _ in 0..args.steps {
             let dt = solver.stable_dt(&state, None);
@@ -51,6 +52,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             phases.check += p.check;
         }
         let wall = t0.elapsed().as_secs_f64();
+        let cpu = match (cpu0, process_cpu_seconds()) {
+            (Some(a), Some(b)) => Some((b - a) / args.steps as f64),
+            _ => None,
+        };
         let s = args.steps as f64;
         let per = wall / s;
         let threads = rayon::current_num_threads();
@@ -77,6 +82,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "cell_steps_per_second_per_thread": cps / threads as f64,
                 "phase_seconds_per_step": mean,
                 "fft_fraction": mean.fft / mean.total(),
+                "cpu_seconds_per_step": cpu,
+                "cell_steps_per_cpu_second": cpu.map(|c| cells / c),
             });
             println!("{}", serde_json::to_string_pretty(&j)?);
         } else {
@@ -93,4 +100,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         Ok(())
     })
+}
+
+/// CPU time (user + system) of the whole process from /proc/self/stat (Linux; None elsewhere).
+/// On a shared machine it measures the work done better than the wall clock.
+fn process_cpu_seconds() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &s[s.rfind(')')? + 2..];
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // Fields after the command: state is field 3; utime and stime are fields 14 and 15.
+    let ut: f64 = f.get(11)?.parse().ok()?;
+    let st: f64 = f.get(12)?.parse().ok()?;
+    Some((ut + st) / 100.0)
 }

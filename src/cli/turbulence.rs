@@ -9,9 +9,17 @@ use crate::dns::fluid::{
 use anyhow::Context;
 use std::path::PathBuf;
 
-/// Arguments of `gtab turbulence`.
+/// Arguments of `gtab turbulence` (boxed, so the CLI's command enum stays small).
 #[derive(clap::Args, Debug)]
 pub struct Args {
+    #[command(flatten)]
+    /// The options.
+    pub opts: Box<Options>,
+}
+
+/// The options of `gtab turbulence`.
+#[derive(clap::Args, Debug)]
+pub struct Options {
     /// A paper case: re30 (32^3), re43 (64^3) or re64 (128^3), L = 8 mm, nu = 1.5e-5 m^2/s;
     /// explicit options override its values.
     #[arg(long)]
@@ -76,10 +84,11 @@ fn fluid_err(e: FluidError) -> anyhow::Error {
 
 /// Runs `gtab turbulence`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let args = *args.opts;
     crate::util::threads::with_threads(args.threads, || run_inner(args))
 }
 
-fn run_inner(args: Args) -> anyhow::Result<()> {
+fn run_inner(args: Options) -> anyhow::Result<()> {
     let preset = args
         .preset
         .as_deref()
@@ -95,7 +104,10 @@ fn run_inner(args: Args) -> anyhow::Result<()> {
         .or(preset.map(|_| Preset::BOX))
         .context("--box L (or --preset) is required")?;
     let nu = args.nu.or(preset.map(|_| Preset::NU)).unwrap_or(Preset::NU);
-    let target = match (args.epsilon, args.re_lambda.or(preset.map(|p| p.re_lambda()))) {
+    let target = match (
+        args.epsilon,
+        args.re_lambda.or(preset.map(|p| p.re_lambda())),
+    ) {
         (Some(e), _) => ForcingTarget::Dissipation(e),
         (None, Some(r)) => ForcingTarget::ReLambda(r),
         (None, None) => anyhow::bail!("--re-lambda TARGET (or --epsilon, or --preset) is required"),
@@ -110,7 +122,7 @@ fn run_inner(args: Args) -> anyhow::Result<()> {
         params.cfl = c;
     }
     params.validate()?;
-    if !(args.checkpoint_interval > 0.0) {
+    if args.checkpoint_interval.is_nan() || args.checkpoint_interval <= 0.0 {
         anyhow::bail!(
             "--checkpoint-interval {} must be > 0 (s)",
             args.checkpoint_interval
@@ -156,11 +168,9 @@ fn run_inner(args: Args) -> anyhow::Result<()> {
 
     let fin = solver.statistics(&state);
     let window_from = 0.5 * duration;
-    let (re_w, k_w, eps_w) = rep.window_mean(window_from).unwrap_or((
-        fin.re_lambda,
-        fin.tke,
-        fin.epsilon,
-    ));
+    let (re_w, k_w, eps_w) =
+        rep.window_mean(window_from)
+            .unwrap_or((fin.re_lambda, fin.tke, fin.epsilon));
     let w = crate::dns::fluid::FlowStats::from_k_epsilon(&grid, nu, k_w, eps_w);
     let div_max = rep
         .history

@@ -71,7 +71,93 @@ pub(crate) fn momentum_rhs(inp: &MomentumInput, out: [&mut [f64]; 3], sums: &mut
         });
 }
 
+/// The rows of every field a row (j, k) of the kernel reads, each of length n.
+struct Rows<'a> {
+    u: [&'a [f64]; 5],
+    v: [&'a [f64]; 5],
+    w: [&'a [f64]; 5],
+    qx: [&'a [f64]; 3],
+    qy: [&'a [f64]; 5],
+    qz: [&'a [f64]; 5],
+    d: [&'a [f64]; 3],
+}
+
+// Row slots: 0 = (j, k), 1 = (j+1, k), 2 = (j-1, k), 3 = (j, k+1), 4 = (j, k-1).
+// qx: 0 = (j, k), 1 = (j-1, k), 2 = (j, k-1).
+// qy: 0 = (j, k), 1 = (j+1, k), 2 = (j, k-1), 3 = (j+1, k-1), 4 = (j-1, k).
+// qz: 0 = (j, k), 1 = (j, k+1), 2 = (j-1, k), 3 = (j-1, k+1), 4 = (j, k-1).
+// d:  0 = (j, k), 1 = (j-1, k), 2 = (j, k-1).
+
+struct Coef {
+    conv: f64,
+    lap: f64,
+    gd: f64,
+}
+
+/// C + V and V of the three components at position i of the row (im = i-1, ip = i+1 mod n).
 #[inline(always)]
+fn cell<const CONV: bool, const GRADDIV: bool>(
+    r: &Rows,
+    c: &Coef,
+    i: usize,
+    im: usize,
+    ip: usize,
+) -> ([f64; 3], [f64; 3]) {
+    let [u0, uyp, uym, uzp, uzm] = r.u;
+    let [v0, vyp, vym, vzp, vzm] = r.v;
+    let [w0, wyp, wym, wzp, wzm] = r.w;
+    let (uc, vc, wc) = (u0[i], v0[i], w0[i]);
+    let mut vx = c.lap * (u0[ip] + u0[im] + uyp[i] + uym[i] + uzp[i] + uzm[i] - 6.0 * uc);
+    let mut vy = c.lap * (v0[ip] + v0[im] + vyp[i] + vym[i] + vzp[i] + vzm[i] - 6.0 * vc);
+    let mut vz = c.lap * (w0[ip] + w0[im] + wyp[i] + wym[i] + wzp[i] + wzm[i] - 6.0 * wc);
+    if GRADDIV {
+        let [d0, dym, dzm] = r.d;
+        let dc = d0[i];
+        vx += c.gd * (dc - d0[im]);
+        vy += c.gd * (dc - dym[i]);
+        vz += c.gd * (dc - dzm[i]);
+    }
+    let (mut cx, mut cy, mut cz) = (0.0, 0.0, 0.0);
+    if CONV {
+        let [qx0, qxym, qxzm] = r.qx;
+        let [qy0, qyyp, qyzm, qyypzm, qyym] = r.qy;
+        let [qz0, qzzp, qzym, qzymzp, qzzm] = r.qz;
+        let (qxc, qyc, qzc) = (qx0[i], qy0[i], qz0[i]);
+        // x-momentum on the u-face.
+        let fxx_p = (qxc + qx0[ip]) * (uc + u0[ip]);
+        let fxx_m = (qx0[im] + qxc) * (u0[im] + uc);
+        let fyx_p = (qyyp[im] + qyyp[i]) * (uc + uyp[i]);
+        let fyx_m = (qy0[im] + qyc) * (uym[i] + uc);
+        let fzx_p = (qzzp[im] + qzzp[i]) * (uc + uzp[i]);
+        let fzx_m = (qz0[im] + qzc) * (uzm[i] + uc);
+        cx = -c.conv * (fxx_p - fxx_m + fyx_p - fyx_m + fzx_p - fzx_m);
+        // y-momentum on the v-face.
+        let fyy_p = (qyc + qyyp[i]) * (vc + vyp[i]);
+        let fyy_m = (qyym[i] + qyc) * (vym[i] + vc);
+        let fxy_p = (qxym[ip] + qx0[ip]) * (vc + v0[ip]);
+        let fxy_m = (qxym[i] + qxc) * (v0[im] + vc);
+        let fzy_p = (qzymzp[i] + qzzp[i]) * (vc + vzp[i]);
+        let fzy_m = (qzym[i] + qzc) * (vzm[i] + vc);
+        cy = -c.conv * (fyy_p - fyy_m + fxy_p - fxy_m + fzy_p - fzy_m);
+        // z-momentum on the w-face.
+        let fzz_p = (qzc + qzzp[i]) * (wc + wzp[i]);
+        let fzz_m = (qzzm[i] + qzc) * (wzm[i] + wc);
+        let fxz_p = (qxzm[ip] + qx0[ip]) * (wc + w0[ip]);
+        let fxz_m = (qxzm[i] + qxc) * (w0[im] + wc);
+        let fyz_p = (qyypzm[i] + qyyp[i]) * (wc + wyp[i]);
+        let fyz_m = (qyzm[i] + qyc) * (wym[i] + wc);
+        cz = -c.conv * (fzz_p - fzz_m + fxz_p - fxz_m + fyz_p - fyz_m);
+    }
+    ([cx + vx, cy + vy, cz + vz], [vx, vy, vz])
+}
+
+/// Row (j, k) of a field on the n^3 grid.
+#[inline(always)]
+fn row(a: &[f64], n: usize, j: usize, k: usize) -> &[f64] {
+    let o = n * (j + n * k);
+    &a[o..o + n]
+}
+
 fn plane<const CONV: bool, const GRADDIV: bool>(
     inp: &MomentumInput,
     k: usize,
@@ -80,121 +166,178 @@ fn plane<const CONV: bool, const GRADDIV: bool>(
     pz: &mut [f64],
 ) -> [f64; NSUM] {
     let n = inp.n;
-    let pl = n * n;
     let [qx, qy, qz] = inp.q;
     let [u, v, w] = inp.u;
     let divu = inp.divu.unwrap_or(&[]);
     let idx = 1.0 / inp.dx;
-    let c_conv = 0.25 * idx;
-    let c_lap = inp.nu * idx * idx;
-    let c_gd = inp.nu * idx / 3.0;
-    let (ip, im) = (&inp.wrap.plus, &inp.wrap.minus);
-    let kp = ip[k] * pl;
-    let km = im[k] * pl;
-    let k0 = k * pl;
+    let coef = Coef {
+        conv: 0.25 * idx,
+        lap: inp.nu * idx * idx,
+        gd: inp.nu * idx / 3.0,
+    };
+    let wr = inp.wrap;
+    let (kp, km) = (wr.plus[k], wr.minus[k]);
     let mut s = [0.0; NSUM];
     for j in 0..n {
-        let j0 = j * n;
-        let jp = ip[j] * n;
-        let jm = im[j] * n;
+        let (jp, jm) = (wr.plus[j], wr.minus[j]);
+        let five = |a| {
+            [
+                row(a, n, j, k),
+                row(a, n, jp, k),
+                row(a, n, jm, k),
+                row(a, n, j, kp),
+                row(a, n, j, km),
+            ]
+        };
+        let row = |a, jj, kk| row(a, n, jj, kk);
+        let rows = Rows {
+            u: five(u),
+            v: five(v),
+            w: five(w),
+            qx: [row(qx, j, k), row(qx, jm, k), row(qx, j, km)],
+            qy: [
+                row(qy, j, k),
+                row(qy, jp, k),
+                row(qy, j, km),
+                row(qy, jp, km),
+                row(qy, jm, k),
+            ],
+            qz: [
+                row(qz, j, k),
+                row(qz, j, kp),
+                row(qz, jm, k),
+                row(qz, jm, kp),
+                row(qz, j, km),
+            ],
+            d: if GRADDIV {
+                [row(divu, j, k), row(divu, jm, k), row(divu, j, km)]
+            } else {
+                [&[][..]; 3]
+            },
+        };
+        let ox = &mut px[j * n..(j + 1) * n];
+        let oy = &mut py[j * n..(j + 1) * n];
+        let oz = &mut pz[j * n..(j + 1) * n];
         let (mut sw, mut sv, mut su2) = (0.0, 0.0, 0.0);
-        let (mut sqx, mut sqy, mut sqz) = (0.0, 0.0, 0.0);
-        for i in 0..n {
-            let (i1, i0) = (ip[i], im[i]);
-            let c = i + j0 + k0;
-            let xp = i1 + j0 + k0;
-            let xm = i0 + j0 + k0;
-            let yp = i + jp + k0;
-            let ym = i + jm + k0;
-            let zp = i + j0 + kp;
-            let zm = i + j0 + km;
-            let (uc, vc, wc) = (u[c], v[c], w[c]);
-            // Viscous: nu lap u (+ nu/3 grad div u).
-            let mut vx = c_lap * (u[xp] + u[xm] + u[yp] + u[ym] + u[zp] + u[zm] - 6.0 * uc);
-            let mut vy = c_lap * (v[xp] + v[xm] + v[yp] + v[ym] + v[zp] + v[zm] - 6.0 * vc);
-            let mut vz = c_lap * (w[xp] + w[xm] + w[yp] + w[ym] + w[zp] + w[zm] - 6.0 * wc);
-            if GRADDIV {
-                let d = divu[c];
-                vx += c_gd * (d - divu[xm]);
-                vy += c_gd * (d - divu[ym]);
-                vz += c_gd * (d - divu[zm]);
-            }
-            let (mut cx, mut cy, mut cz) = (0.0, 0.0, 0.0);
-            if CONV {
-                let xmyp = i0 + jp + k0;
-                let xmzp = i0 + j0 + kp;
-                let xpym = i1 + jm + k0;
-                let ymzp = i + jm + kp;
-                let xpzm = i1 + j0 + km;
-                let ypzm = i + jp + km;
-                let (qxc, qyc, qzc) = (qx[c], qy[c], qz[c]);
-                // x-momentum on the u-face.
-                let fxx_p = (qxc + qx[xp]) * (uc + u[xp]);
-                let fxx_m = (qx[xm] + qxc) * (u[xm] + uc);
-                let fyx_p = (qy[xm + jp - j0] + qy[yp]) * (uc + u[yp]);
-                let fyx_m = (qy[xm] + qyc) * (u[ym] + uc);
-                let fzx_p = (qz[xm + kp - k0] + qz[zp]) * (uc + u[zp]);
-                let fzx_m = (qz[xm] + qzc) * (u[zm] + uc);
-                cx = -c_conv * (fxx_p - fxx_m + fyx_p - fyx_m + fzx_p - fzx_m);
-                // y-momentum on the v-face.
-                let fyy_p = (qyc + qy[yp]) * (vc + v[yp]);
-                let fyy_m = (qy[ym] + qyc) * (v[ym] + vc);
-                let fxy_p = (qx[xpym] + qx[xp]) * (vc + v[xp]);
-                let fxy_m = (qx[ym] + qxc) * (v[xm] + vc);
-                let fzy_p = (qz[ymzp] + qz[zp]) * (vc + v[zp]);
-                let fzy_m = (qz[ym] + qzc) * (v[zm] + vc);
-                cy = -c_conv * (fyy_p - fyy_m + fxy_p - fxy_m + fzy_p - fzy_m);
-                // z-momentum on the w-face.
-                let fzz_p = (qzc + qz[zp]) * (wc + w[zp]);
-                let fzz_m = (qz[zm] + qzc) * (w[zm] + wc);
-                let fxz_p = (qx[xpzm] + qx[xp]) * (wc + w[xp]);
-                let fxz_m = (qx[zm] + qxc) * (w[xm] + wc);
-                let fyz_p = (qy[ypzm] + qy[yp]) * (wc + w[yp]);
-                let fyz_m = (qy[zm] + qyc) * (w[ym] + wc);
-                cz = -c_conv * (fzz_p - fzz_m + fxz_p - fxz_m + fyz_p - fyz_m);
-                let _ = (xmyp, xmzp);
-                sqx += qxc;
-                sqy += qyc;
-                sqz += qzc;
-            }
-            let o = i + j0;
-            px[o] = cx + vx;
-            py[o] = cy + vy;
-            pz[o] = cz + vz;
-            sw += uc * (cx + vx) + vc * (cy + vy) + wc * (cz + vz);
-            sv += uc * vx + vc * vy + wc * vz;
+        let mut put = |i: usize, (t, vv): ([f64; 3], [f64; 3])| {
+            ox[i] = t[0];
+            oy[i] = t[1];
+            oz[i] = t[2];
+            let (uc, vc, wc) = (rows.u[0][i], rows.v[0][i], rows.w[0][i]);
+            sw += uc * t[0] + vc * t[1] + wc * t[2];
+            sv += uc * vv[0] + vc * vv[1] + wc * vv[2];
             su2 += uc * uc + vc * vc + wc * wc;
+        };
+        put(0, cell::<CONV, GRADDIV>(&rows, &coef, 0, n - 1, 1));
+        for i in 1..n - 1 {
+            put(i, cell::<CONV, GRADDIV>(&rows, &coef, i, i - 1, i + 1));
         }
+        put(n - 1, cell::<CONV, GRADDIV>(&rows, &coef, n - 1, n - 2, 0));
         s[S_WORK] += sw;
         s[S_VISC] += sv;
         s[S_U2] += su2;
-        s[S_Q] += sqx;
-        s[S_Q + 1] += sqy;
-        s[S_Q + 2] += sqz;
+        if CONV {
+            let q0 = [rows.qx[0], rows.qy[0], rows.qz[0]];
+            for d in 0..3 {
+                s[S_Q + d] += q0[d].iter().sum::<f64>();
+            }
+        }
     }
     s
 }
 
-/// Cell-centred divergence of a face field: (fx[i+1]-fx[i] + fy[j+1]-fy[j] + fz[k+1]-fz[k]) / dx.
-pub(crate) fn divergence(n: usize, dx: f64, wrap: &Wrap, f: [&[f64]; 3], out: &mut [f64]) {
+/// Cell-centred divergence of a face field times `scale`:
+/// scale (fx[i+1]-fx[i] + fy[j+1]-fy[j] + fz[k+1]-fz[k]) / dx.
+pub(crate) fn divergence_scaled(
+    n: usize,
+    dx: f64,
+    scale: f64,
+    wrap: &Wrap,
+    f: [&[f64]; 3],
+    out: &mut [f64],
+) {
     let pl = n * n;
     let [fx, fy, fz] = f;
-    let idx = 1.0 / dx;
+    let c = scale / dx;
     out.par_chunks_mut(pl).enumerate().for_each(|(k, o)| {
-        let k0 = k * pl;
-        let kp = wrap.plus[k] * pl;
+        let kp = wrap.plus[k];
         for j in 0..n {
-            let j0 = j * n;
-            let jp = wrap.plus[j] * n;
-            for i in 0..n {
-                let c = i + j0 + k0;
-                o[i + j0] = idx
-                    * (fx[wrap.plus[i] + j0 + k0] - fx[c] + fy[i + jp + k0] - fy[c]
-                        + fz[i + j0 + kp]
-                        - fz[c]);
+            let jp = wrap.plus[j];
+            let x0 = row(fx, n, j, k);
+            let y0 = row(fy, n, j, k);
+            let y1 = row(fy, n, jp, k);
+            let z0 = row(fz, n, j, k);
+            let z1 = row(fz, n, j, kp);
+            let o = &mut o[j * n..(j + 1) * n];
+            for i in 0..n - 1 {
+                o[i] = c * (x0[i + 1] - x0[i] + y1[i] - y0[i] + z1[i] - z0[i]);
             }
+            let i = n - 1;
+            o[i] = c * (x0[0] - x0[i] + y1[i] - y0[i] + z1[i] - z0[i]);
         }
     });
+}
+
+/// Cell-centred divergence of a face field (1/s for velocities).
+pub(crate) fn divergence(n: usize, dx: f64, wrap: &Wrap, f: [&[f64]; 3], out: &mut [f64]) {
+    divergence_scaled(n, dx, 1.0, wrap, f, out);
+}
+
+/// max over cells of |div f + da| (NaN if any is NaN) and max |f| per component.
+pub(crate) fn divergence_check(
+    n: usize,
+    dx: f64,
+    wrap: &Wrap,
+    f: [&[f64]; 3],
+    da: Option<&[f64]>,
+) -> (f64, [f64; 3]) {
+    let [fx, fy, fz] = f;
+    let c = 1.0 / dx;
+    let per: Vec<(f64, [f64; 3])> = (0..n)
+        .into_par_iter()
+        .map(|k| {
+            let kp = wrap.plus[k];
+            let mut dm = 0.0f64;
+            let mut nan = false;
+            let mut vm = [0.0f64; 3];
+            for j in 0..n {
+                let jp = wrap.plus[j];
+                let x0 = row(fx, n, j, k);
+                let y0 = row(fy, n, j, k);
+                let y1 = row(fy, n, jp, k);
+                let z0 = row(fz, n, j, k);
+                let z1 = row(fz, n, j, kp);
+                let d = da.map(|d| row(d, n, j, k));
+                for i in 0..n {
+                    let ip = if i + 1 == n { 0 } else { i + 1 };
+                    let mut r = c * (x0[ip] - x0[i] + y1[i] - y0[i] + z1[i] - z0[i]);
+                    if let Some(d) = d {
+                        r += d[i];
+                    }
+                    let r = r.abs();
+                    nan |= r.is_nan();
+                    dm = dm.max(r);
+                    vm[0] = vm[0].max(x0[i].abs());
+                    vm[1] = vm[1].max(y0[i].abs());
+                    vm[2] = vm[2].max(z0[i].abs());
+                }
+            }
+            (if nan { f64::NAN } else { dm }, vm)
+        })
+        .collect();
+    let mut dm = 0.0f64;
+    let mut vm = [0.0f64; 3];
+    for (d, v) in per {
+        dm = if d.is_nan() || dm.is_nan() {
+            f64::NAN
+        } else {
+            dm.max(d)
+        };
+        for c in 0..3 {
+            vm[c] = vm[c].max(v[c]);
+        }
+    }
+    (dm, vm)
 }
 
 /// Face values of a cell-centred field, averaged from the two cells beside each face:
@@ -228,7 +371,9 @@ pub(crate) mod tests {
     use super::*;
 
     pub fn noise(len: usize, seed: u64) -> Vec<f64> {
-        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut x = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (0..len)
             .map(|_| {
                 x = x
@@ -240,16 +385,14 @@ pub(crate) mod tests {
     }
 
     /// Naive reference: explicit flux and stress-tensor arrays, then their differences.
-    fn naive(
-        n: usize,
-        dx: f64,
-        nu: f64,
-        q: [&[f64]; 3],
-        u: [&[f64]; 3],
-    ) -> [Vec<f64>; 3] {
+    fn naive(n: usize, dx: f64, nu: f64, q: [&[f64]; 3], u: [&[f64]; 3]) -> [Vec<f64>; 3] {
         let m = |i: i64| ((i % n as i64 + n as i64) % n as i64) as usize;
         let at = |f: &[f64], i: i64, j: i64, k: i64| f[m(i) + n * (m(j) + n * m(k))];
-        let mut out = [vec![0.0; n * n * n], vec![0.0; n * n * n], vec![0.0; n * n * n]];
+        let mut out = [
+            vec![0.0; n * n * n],
+            vec![0.0; n * n * n],
+            vec![0.0; n * n * n],
+        ];
         // Velocity gradient components on their natural points.
         // dui/dxj for i == j at cell centres, i != j at edges.
         let grad = |a: usize, b: usize, i: i64, j: i64, k: i64| -> f64 {
@@ -270,7 +413,9 @@ pub(crate) mod tests {
                 (at(u[a], i, j, k) - at(u[a], i - bi, j - bj, k - bk)) / dx
             }
         };
-        let div = |i: i64, j: i64, k: i64| grad(0, 0, i, j, k) + grad(1, 1, i, j, k) + grad(2, 2, i, j, k);
+        let div = |i: i64, j: i64, k: i64| {
+            grad(0, 0, i, j, k) + grad(1, 1, i, j, k) + grad(2, 2, i, j, k)
+        };
         let tau = |a: usize, b: usize, i: i64, j: i64, k: i64| -> f64 {
             if a == b {
                 nu * (2.0 * grad(a, a, i, j, k) - 2.0 / 3.0 * div(i, j, k))
@@ -308,10 +453,14 @@ pub(crate) mod tests {
                             };
                             if a == b {
                                 conv -= (flux(ii, jj, kk) - flux(ii - bi, jj - bj, kk - bk)) / dx;
-                                visc += (tau(a, a, ii, jj, kk) - tau(a, a, ii - bi, jj - bj, kk - bk)) / dx;
+                                visc += (tau(a, a, ii, jj, kk)
+                                    - tau(a, a, ii - bi, jj - bj, kk - bk))
+                                    / dx;
                             } else {
                                 conv -= (flux(ii + bi, jj + bj, kk + bk) - flux(ii, jj, kk)) / dx;
-                                visc += (tau(a, b, ii + bi, jj + bj, kk + bk) - tau(a, b, ii, jj, kk)) / dx;
+                                visc += (tau(a, b, ii + bi, jj + bj, kk + bk)
+                                    - tau(a, b, ii, jj, kk))
+                                    / dx;
                             }
                         }
                         out[a][m(ii) + n * (m(jj) + n * m(kk))] = conv + visc;

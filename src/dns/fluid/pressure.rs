@@ -79,16 +79,27 @@ pub(crate) fn subtract_gradient(
         .zip(qz.par_chunks_mut(pl))
         .enumerate()
         .for_each(|(k, ((px, py), pz))| {
-            let k0 = k * pl;
-            let km = wrap.minus[k] * pl;
+            let km = wrap.minus[k];
             for j in 0..n {
-                let j0 = j * n;
-                let jm = wrap.minus[j] * n;
+                let jm = wrap.minus[j];
+                let o = n * (j + n * k);
+                let p0 = &p[o..o + n];
+                let oy = n * (jm + n * k);
+                let py0 = &p[oy..oy + n];
+                let oz = n * (j + n * km);
+                let pz0 = &p[oz..oz + n];
+                let (rx, ry, rz) = (
+                    &mut px[j * n..(j + 1) * n],
+                    &mut py[j * n..(j + 1) * n],
+                    &mut pz[j * n..(j + 1) * n],
+                );
+                rx[0] -= c * (p0[0] - p0[n - 1]);
+                for i in 1..n {
+                    rx[i] -= c * (p0[i] - p0[i - 1]);
+                }
                 for i in 0..n {
-                    let pc = p[i + j0 + k0];
-                    px[i + j0] -= c * (pc - p[wrap.minus[i] + j0 + k0]);
-                    py[i + j0] -= c * (pc - p[i + jm + k0]);
-                    pz[i + j0] -= c * (pc - p[i + j0 + km]);
+                    ry[i] -= c * (p0[i] - py0[i]);
+                    rz[i] -= c * (p0[i] - pz0[i]);
                 }
             }
         });
@@ -127,7 +138,11 @@ mod tests {
                             - 6.0 * at(i, j, k))
                             / (dx * dx);
                         let s = i + n * (j + n * k);
-                        assert!((lap - f[s]).abs() < 1e-11, "n {n} cell {s}: {lap} vs {}", f[s]);
+                        assert!(
+                            (lap - f[s]).abs() < 1e-11,
+                            "n {n} cell {s}: {lap} vs {}",
+                            f[s]
+                        );
                     }
                 }
             }

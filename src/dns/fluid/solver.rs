@@ -232,7 +232,11 @@ impl FluidSolver {
                     a.len()
                 )));
             }
-            if let Some((s, &x)) = a.iter().enumerate().find(|(_, x)| !(**x > 0.0 && **x <= 1.0)) {
+            if let Some((s, &x)) = a
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !(**x > 0.0 && **x <= 1.0))
+            {
                 return Err(FluidError::invalid_at("alpha_new", s, x, "(0, 1]"));
             }
         }
@@ -313,10 +317,9 @@ impl FluidSolver {
         let (u_mean, uq) = if var {
             let mut um = [0.0; 3];
             let mut uq = 0.0;
-            for d in 0..3 {
-                let uu = state.velocity(d);
-                let (a, b) = plane_sums2(uu, &self.q[d], pl);
-                um[d] = a / nc;
+            for (d, m) in um.iter_mut().enumerate() {
+                let (a, b) = plane_sums2(state.velocity(d), &self.q[d], pl);
+                *m = a / nc;
                 uq += b / nc;
             }
             (um, uq)
@@ -384,12 +387,14 @@ impl FluidSolver {
         // 4. Poisson right-hand side (rho/dt)(div q* + d alpha/dt - <d alpha/dt>); the
         // d alpha/dt - <d alpha/dt> part is kept in rhs[1] for the divergence check.
         let t0 = Instant::now();
-        momentum::divergence(
+        let scale = rho / dt;
+        momentum::divergence_scaled(
             n,
             dx,
+            scale,
             &self.wrap,
             [&state.u, &state.v, &state.w],
-            &mut self.cell,
+            &mut self.rhs[0],
         );
         let mut alpha_mean_rate = 0.0;
         if let Some(an) = src.alpha_new {
@@ -398,22 +403,14 @@ impl FluidSolver {
             alpha_mean_rate = (s_new - s_old) / nc / dt;
             let inv_dt = 1.0 / dt;
             let amr = alpha_mean_rate;
-            self.cell
-                .par_iter_mut()
-                .zip(self.rhs[1].par_iter_mut())
+            let [r0, r1, _] = &mut self.rhs;
+            r0.par_iter_mut()
+                .zip(r1.par_iter_mut())
                 .zip(an.par_iter().zip(state.alpha.par_iter()))
                 .for_each(|((d, da), (a1, a0))| {
                     *da = (a1 - a0) * inv_dt - amr;
-                    *d += *da;
+                    *d += scale * *da;
                 });
-        }
-        let scale = rho / dt;
-        {
-            let cell = &self.cell;
-            self.rhs[0]
-                .par_iter_mut()
-                .zip(cell.par_iter())
-                .for_each(|(r, d)| *r = scale * d);
         }
         times.poisson_rhs = t0.elapsed().as_secs_f64();
 
@@ -452,7 +449,7 @@ impl FluidSolver {
             [&state.u, &state.v, &state.w]
         };
         let da: Option<&[f64]> = src.alpha_new.map(|_| self.rhs[1].as_slice());
-        let (divergence_max, max_velocity) = check_pass(&self.grid, &self.wrap, qn, da);
+        let (divergence_max, max_velocity) = momentum::divergence_check(n, dx, &self.wrap, qn, da);
         times.check = t0.elapsed().as_secs_f64();
         state.time += dt;
         state.step += 1;
@@ -481,7 +478,11 @@ impl FluidSolver {
     /// viscous_cfl dx^2 / (12 nu), `extra_bound`) (s). `extra_bound` is any caller bound,
     /// e.g. dx / max|v_p| for the particles.
     pub fn stable_dt(&self, state: &FluidState, extra_bound: Option<f64>) -> f64 {
-        let m = |a: &[f64]| a.par_iter().fold(|| 0.0f64, |m, x| m.max(x.abs())).reduce(|| 0.0, f64::max);
+        let m = |a: &[f64]| {
+            a.par_iter()
+                .fold(|| 0.0f64, |m, x| m.max(x.abs()))
+                .reduce(|| 0.0, f64::max)
+        };
         let vsum = m(&state.u) + m(&state.v) + m(&state.w);
         let dx = self.grid.dx();
         let mut dt = self.params.viscous_cfl * dx * dx / (12.0 * self.params.nu);
@@ -496,8 +497,8 @@ impl FluidSolver {
         dt
     }
 
-    /// div(tau) of (2.2) on the u/v/w faces (m/s^2), tau = -p/rho I + nu (grad u + grad u^T
-    /// - 2/3 (div u) I), with the pressure of the last projection; the coupling needs it for
+    /// div(tau) of (2.2) on the u/v/w faces (m/s^2), with
+    /// tau = -p/rho I + nu (grad u + grad u^T - 2/3 (div u) I) and the pressure of the last projection; the coupling needs it for
     /// the undisturbed-flow force of (2.19).
     pub fn stress_divergence(&self, state: &FluidState, out: [&mut [f64]; 3]) {
         let n = self.grid.n;
@@ -525,7 +526,14 @@ impl FluidSolver {
         let mut sums = vec![[0.0; NSUM]; n];
         let [a, b, e] = out;
         momentum::momentum_rhs(&inp, [&mut *a, &mut *b, &mut *e], &mut sums);
-        pressure::subtract_gradient(n, dx, 1.0 / self.params.rho, &self.wrap, &state.p, [a, b, e]);
+        pressure::subtract_gradient(
+            n,
+            dx,
+            1.0 / self.params.rho,
+            &self.wrap,
+            &state.p,
+            [a, b, e],
+        );
     }
 
     /// Statistics of `state` (see [`super::stats`]), the integral length from the spectrum.
@@ -538,7 +546,13 @@ impl FluidSolver {
             let mut af = zeros3(c);
             momentum::cell_to_faces(self.grid.n, &self.wrap, &state.alpha, split3(&mut af));
             qstore = (0..3)
-                .map(|d| uvw[d].iter().zip(&af[d]).map(|(u, a)| u * a).collect::<Vec<f64>>())
+                .map(|d| {
+                    uvw[d]
+                        .iter()
+                        .zip(&af[d])
+                        .map(|(u, a)| u * a)
+                        .collect::<Vec<f64>>()
+                })
                 .collect::<Vec<_>>();
             [&qstore[0], &qstore[1], &qstore[2]]
         } else {
@@ -605,57 +619,15 @@ fn plane_sums2(a: &[f64], b: &[f64], pl: usize) -> (f64, f64) {
     v.iter().fold((0.0, 0.0), |t, s| (t.0 + s.0, t.1 + s.1))
 }
 
-/// max |div q + da| over cells (NaN if any is NaN) and max |q| per component.
-fn check_pass(grid: &Grid, wrap: &Wrap, q: [&[f64]; 3], da: Option<&[f64]>) -> (f64, [f64; 3]) {
-    let n = grid.n;
-    let pl = n * n;
-    let rdx = 1.0 / grid.dx();
-    let per: Vec<(f64, [f64; 3])> = (0..n)
-        .into_par_iter()
-        .map(|kk| {
-            let k0 = kk * pl;
-            let kp = wrap.plus[kk] * pl;
-            let mut dm = 0.0f64;
-            let mut nan = false;
-            let mut vm = [0.0f64; 3];
-            for j in 0..n {
-                let j0 = j * n;
-                let jp = wrap.plus[j] * n;
-                for i in 0..n {
-                    let x = i + j0 + k0;
-                    let mut r = rdx
-                        * (q[0][wrap.plus[i] + j0 + k0] - q[0][x] + q[1][i + jp + k0] - q[1][x]
-                            + q[2][i + j0 + kp]
-                            - q[2][x]);
-                    if let Some(d) = da {
-                        r += d[x];
-                    }
-                    let r = r.abs();
-                    nan |= r.is_nan();
-                    dm = dm.max(r);
-                    for (m, c) in vm.iter_mut().zip(q) {
-                        *m = m.max(c[x].abs());
-                    }
-                }
-            }
-            (if nan { f64::NAN } else { dm }, vm)
-        })
-        .collect();
-    let mut dm = 0.0f64;
-    let mut vm = [0.0f64; 3];
-    for (d, v) in per {
-        dm = if d.is_nan() || dm.is_nan() { f64::NAN } else { dm.max(d) };
-        for c in 0..3 {
-            vm[c] = vm[c].max(v[c]);
-        }
-    }
-    (dm, vm)
-}
-
 /// A message naming the first non-finite value of the state.
 fn locate_non_finite(state: &FluidState) -> String {
     let g = &state.grid;
-    for (name, a) in [("u", &state.u), ("v", &state.v), ("w", &state.w), ("p", &state.p)] {
+    for (name, a) in [
+        ("u", &state.u),
+        ("v", &state.v),
+        ("w", &state.w),
+        ("p", &state.p),
+    ] {
         if let Some(s) = a.iter().position(|x| !x.is_finite()) {
             let (i, j, k) = (s % g.n, (s / g.n) % g.n, s / (g.n * g.n));
             return format!(
