@@ -1,0 +1,180 @@
+//! The pair force: soft-sphere normal contact (2.8)-(2.10), Coulomb friction (2.11), the torque
+//! of (2.6), and the van der Waals attraction of the selected cohesion law (2.13)-(2.16).
+//!
+//! Choices, where the paper leaves room:
+//! * The linear spring-dashpot force is used as written in (2.8), with no clipping of the
+//!   (slightly attractive) dashpot force at the end of a collision: the contact then lasts exactly
+//!   tau_col of (2.10) and restitutes exactly e for a binary collision.
+//! * (2.11) is kinetic Coulomb friction: magnitude mu_f |f_n^col| opposite the tangential slip
+//!   velocity of the contact point, rotation included, v_t = (v_i - v_j)_t + (a_i w_i + a_j w_j) x n.
+//!   Below the slip speed `slip_regularization` it is scaled linearly to zero so that a
+//!   sticking contact does not chatter. The friction magnitude uses the collision force only
+//!   (spring plus dashpot), not the cohesion: DMT additivity as in the paper.
+//! * The damping is computed from the contact part only (never from the cohesive force: LAMMPS
+//!   issue 4180).
+//! * Torque arms are the distances from the centres to the contact point,
+//!   a_i = r_ij r_i / (r_i + r_j), which equal d_p/2 of (2.6) up to half the overlap and make the
+//!   pair conserve angular momentum exactly.
+//! * The damping coefficient of (2.9) is written for a general pair with the reduced mass
+//!   m_i m_j / (m_i + m_j) (= m_p/2 for the paper's equal particles).
+
+use super::cohesion::{GuModel, HamakerModel};
+use super::jkr::JkrModel;
+use super::particles::{cross, dot};
+
+/// The resolved cohesion law of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CohesionLaw {
+    /// No cohesion.
+    None,
+    /// Unmodified Hamaker (2.13).
+    Hamaker(HamakerModel),
+    /// Gu, Ozel & Sundaresan (2016), constants solved.
+    Gu(GuModel),
+    /// JKR contact cohesion (Chen, Li & Marshall 2019).
+    Jkr(JkrModel),
+}
+
+/// Everything the pair kernel needs, resolved once from [`super::DemParams`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairLaw {
+    /// Spring stiffness k, N/m.
+    pub stiffness: f64,
+    /// zeta / sqrt(k m_pair) from (2.9): -2 ln e / sqrt(pi^2 + ln^2 e).
+    pub damping_factor: f64,
+    /// Friction coefficient mu_f.
+    pub friction: f64,
+    /// Slip regularisation speed, m/s.
+    pub slip_regularization: f64,
+    /// s_max / d_p.
+    pub s_max_over_dp: f64,
+    /// The cohesion law.
+    pub cohesion: CohesionLaw,
+}
+
+/// The force and torque of one pair: `[f_i (3), g (3)]`, where f_i is the force on the first
+/// particle (the second feels -f_i) and the torques are r_i g and r_j g.
+pub type PairOutput = [f64; 6];
+
+/// The state of one particle that the pair kernel reads.
+#[derive(Clone, Copy, Debug)]
+pub struct Side {
+    /// Velocity.
+    pub vel: [f64; 3],
+    /// Angular velocity.
+    pub omega: [f64; 3],
+    /// Radius.
+    pub radius: f64,
+    /// Mass.
+    pub mass: f64,
+}
+
+impl PairLaw {
+    /// The largest surface gap at which a pair of equal-size diameter `d_eq` interacts.
+    #[inline(always)]
+    pub fn range_gap(&self, d_eq: f64) -> f64 {
+        match self.cohesion {
+            CohesionLaw::None => 0.0,
+            CohesionLaw::Hamaker(_) | CohesionLaw::Gu(_) => self.s_max_over_dp * d_eq,
+            CohesionLaw::Jkr(j) => j.necking_gap(),
+        }
+    }
+
+    /// The gap as a fraction of d_eq (for the neighbour list).
+    pub fn range_gap_fraction(&self, d_ref: f64) -> f64 {
+        self.range_gap(d_ref) / d_ref
+    }
+
+    /// The pair force for separation `dx = x_j - x_i`. `bonded` is the pair's contact history
+    /// (JKR only: a JKR contact persists until the necking gap, and forms at touch).
+    #[inline(always)]
+    pub fn pair_force(&self, dx: [f64; 3], a: &Side, b: &Side, bonded: &mut bool) -> PairOutput {
+        let r2 = dot(dx, dx);
+        let sum_r = a.radius + b.radius;
+        let d_eq = 4.0 * a.radius * b.radius / sum_r;
+        let cut = sum_r + self.range_gap(d_eq);
+        if r2 >= cut * cut || r2 == 0.0 {
+            *bonded = false;
+            return [0.0; 6];
+        }
+        let r = r2.sqrt();
+        let inv_r = 1.0 / r;
+        let n = [dx[0] * inv_r, dx[1] * inv_r, dx[2] * inv_r];
+        let s = r - sum_r;
+        let vrel = [a.vel[0] - b.vel[0], a.vel[1] - b.vel[1], a.vel[2] - b.vel[2]];
+        let vn = dot(vrel, n);
+        // Normal force along +n on i (attraction positive), the load that sets the friction
+        // limit, and whether the contact carries friction.
+        let (fnorm, load, in_contact) = match self.cohesion {
+            CohesionLaw::None => {
+                let f = self.collision(s, vn, a.mass, b.mass);
+                (-f, f, s < 0.0)
+            }
+            CohesionLaw::Hamaker(h) => {
+                let f = self.collision(s, vn, a.mass, b.mass);
+                (h.force(d_eq, s, self.s_max_over_dp * d_eq) - f, f, s < 0.0)
+            }
+            CohesionLaw::Gu(g) => {
+                let f = self.collision(s, vn, a.mass, b.mass);
+                (g.force(s) - f, f, s < 0.0)
+            }
+            CohesionLaw::Jkr(j) => {
+                let overlap = -s;
+                if !*bonded {
+                    if overlap < 0.0 {
+                        return [0.0; 6];
+                    }
+                    *bonded = true;
+                }
+                if overlap <= -j.necking_gap() {
+                    *bonded = false;
+                    return [0.0; 6];
+                }
+                let m_pair = a.mass * b.mass / (a.mass + b.mass);
+                let (f_el, k_n) = j.elastic(overlap);
+                let f = f_el + self.damping_factor * (k_n * m_pair).sqrt() * vn;
+                (-f, f_el + 2.0 * j.pull_off_force, true)
+            }
+        };
+        let mut out = [0.0; 6];
+        if in_contact {
+            let fr = r / sum_r;
+            let (ai, aj) = (fr * a.radius, fr * b.radius);
+            let w = [
+                ai * a.omega[0] + aj * b.omega[0],
+                ai * a.omega[1] + aj * b.omega[1],
+                ai * a.omega[2] + aj * b.omega[2],
+            ];
+            let wxn = cross(w, n);
+            let vt = [
+                vrel[0] - vn * n[0] + wxn[0],
+                vrel[1] - vn * n[1] + wxn[1],
+                vrel[2] - vn * n[2] + wxn[2],
+            ];
+            let vt_mag = dot(vt, vt).sqrt();
+            let denom = vt_mag.max(self.slip_regularization);
+            if denom > 0.0 {
+                let c = -self.friction * load.abs() / denom;
+                let ft = [c * vt[0], c * vt[1], c * vt[2]];
+                let g = cross(n, ft);
+                out = [ft[0], ft[1], ft[2], g[0] * fr, g[1] * fr, g[2] * fr];
+            }
+        }
+        out[0] += fnorm * n[0];
+        out[1] += fnorm * n[1];
+        out[2] += fnorm * n[2];
+        out
+    }
+
+    /// The collision force magnitude k delta + zeta v_n of (2.8) (positive = repulsive), 0
+    /// outside contact.
+    #[inline(always)]
+    fn collision(&self, s: f64, vn: f64, mi: f64, mj: f64) -> f64 {
+        if s >= 0.0 {
+            return 0.0;
+        }
+        let m_pair = mi * mj / (mi + mj);
+        let zeta = self.damping_factor * (self.stiffness * m_pair).sqrt();
+        -self.stiffness * s + zeta * vn
+    }
+}
