@@ -190,6 +190,9 @@ impl GuModel {
 /// (or the reverse), to the last representable bit.
 fn bisect(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
     let f_lo = f(lo);
+    if f_lo == 0.0 {
+        return lo;
+    }
     for _ in 0..2000 {
         let mid = 0.5 * (lo + hi);
         if mid <= lo || mid >= hi {
