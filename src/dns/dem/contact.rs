@@ -42,6 +42,8 @@ pub struct PairLaw {
     pub stiffness: f64,
     /// zeta / sqrt(k m_pair) from (2.9): -2 ln e / sqrt(pi^2 + ln^2 e).
     pub damping_factor: f64,
+    /// zeta of (2.9) when every particle has the same mass (m_pair = m_p/2), else negative.
+    pub mono_damping: f64,
     /// Friction coefficient mu_f.
     pub friction: f64,
     /// Slip regularisation speed, m/s.
@@ -50,6 +52,37 @@ pub struct PairLaw {
     pub s_max_over_dp: f64,
     /// The cohesion law.
     pub cohesion: CohesionLaw,
+    /// Precomputed pair constants for equal spheres (None for polydisperse sets).
+    pub mono: Option<MonoPair>,
+}
+
+impl PairLaw {
+    /// Fills [`PairLaw::mono`] for equal spheres of diameter `d`.
+    pub fn with_mono(mut self, d: Option<f64>) -> Self {
+        self.mono = d.map(|d| {
+            let cut = d + self.range_gap(d);
+            MonoPair {
+                sum_r: d,
+                inv_sum_r: 1.0 / d,
+                d_eq: d,
+                cut2: cut * cut,
+            }
+        });
+        self
+    }
+}
+
+/// Pair constants precomputed when every particle has the same diameter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MonoPair {
+    /// r_i + r_j = d_p, m.
+    pub sum_r: f64,
+    /// 1 / (r_i + r_j).
+    pub inv_sum_r: f64,
+    /// The equal-size diameter d_p, m.
+    pub d_eq: f64,
+    /// Square of the interaction range d_p + gap, m^2.
+    pub cut2: f64,
 }
 
 /// The force and torque of one pair: `[f_i (3), g (3)]`, where f_i is the force on the first
@@ -90,10 +123,16 @@ impl PairLaw {
     #[inline(always)]
     pub fn pair_force(&self, dx: [f64; 3], a: &Side, b: &Side, bonded: &mut bool) -> PairOutput {
         let r2 = dot(dx, dx);
-        let sum_r = a.radius + b.radius;
-        let d_eq = 4.0 * a.radius * b.radius / sum_r;
-        let cut = sum_r + self.range_gap(d_eq);
-        if r2 >= cut * cut || r2 == 0.0 {
+        let (sum_r, inv_sum_r, d_eq, cut2) = match self.mono {
+            Some(m) => (m.sum_r, m.inv_sum_r, m.d_eq, m.cut2),
+            None => {
+                let sum_r = a.radius + b.radius;
+                let d_eq = 4.0 * a.radius * b.radius / sum_r;
+                let cut = sum_r + self.range_gap(d_eq);
+                (sum_r, 1.0 / sum_r, d_eq, cut * cut)
+            }
+        };
+        if r2 >= cut2 || r2 == 0.0 {
             *bonded = false;
             return [0.0; 6];
         }
@@ -138,7 +177,7 @@ impl PairLaw {
         };
         let mut out = [0.0; 6];
         if in_contact {
-            let fr = r / sum_r;
+            let fr = r * inv_sum_r;
             let (ai, aj) = (fr * a.radius, fr * b.radius);
             let w = [
                 ai * a.omega[0] + aj * b.omega[0],
@@ -173,8 +212,11 @@ impl PairLaw {
         if s >= 0.0 {
             return 0.0;
         }
-        let m_pair = mi * mj / (mi + mj);
-        let zeta = self.damping_factor * (self.stiffness * m_pair).sqrt();
+        let zeta = if self.mono_damping >= 0.0 {
+            self.mono_damping
+        } else {
+            self.damping_factor * (self.stiffness * mi * mj / (mi + mj)).sqrt()
+        };
         -self.stiffness * s + zeta * vn
     }
 }

@@ -98,6 +98,8 @@ pub struct DemSolver {
     t0: Vec<[f64; 3]>,
     ext0: Vec<[f64; 3]>,
     ext_impulse: Vec<[f64; 3]>,
+    inv_mass: Vec<f64>,
+    inv_inertia: Vec<f64>,
     total_substeps: u64,
 }
 
@@ -165,11 +167,18 @@ impl DemSolver {
         let law = PairLaw {
             stiffness: k,
             damping_factor,
+            mono_damping: if monodisperse && particles.mass.iter().all(|&m| m == m_min) {
+                damping_factor * (k * 0.5 * m_min).sqrt()
+            } else {
+                -1.0
+            },
             friction: params.friction,
             slip_regularization: params.slip_regularization,
             s_max_over_dp: params.s_max_over_dp,
             cohesion,
-        };
+            mono: None,
+        }
+        .with_mono(monodisperse.then_some(d_min));
         // Collision time of the lightest pair; JKR uses its real contact stiffness.
         let k_col = match cohesion {
             CohesionLaw::Jkr(j) => j.equilibrium_stiffness().max(k),
@@ -200,6 +209,8 @@ impl DemSolver {
             t0: Vec::new(),
             ext0: Vec::new(),
             ext_impulse: Vec::new(),
+            inv_mass: Vec::new(),
+            inv_inertia: Vec::new(),
             total_substeps: 0,
         })
     }
@@ -287,6 +298,10 @@ impl DemSolver {
             particles.validate()?;
         }
         self.resize(n);
+        self.inv_mass.clear();
+        self.inv_mass.extend(particles.mass.iter().map(|m| 1.0 / m));
+        self.inv_inertia.clear();
+        self.inv_inertia.extend(particles.inertia.iter().map(|m| 1.0 / m));
         for e in &mut self.ext_impulse {
             *e = [0.0; 3];
         }
@@ -379,7 +394,7 @@ impl DemSolver {
             if particles.held[i] {
                 continue;
             }
-            let (im, ii) = (1.0 / particles.mass[i], 1.0 / particles.inertia[i]);
+            let (im, ii) = (self.inv_mass[i], self.inv_inertia[i]);
             for k in 0..3 {
                 particles.pos[i][k] = self.x0[i][k] + dt * self.v0[i][k];
                 particles.vel[i][k] = self.v0[i][k] + dt * self.f0[i][k] * im;
@@ -396,7 +411,7 @@ impl DemSolver {
             if particles.held[i] {
                 continue;
             }
-            let (im, ii) = (1.0 / particles.mass[i], 1.0 / particles.inertia[i]);
+            let (im, ii) = (self.inv_mass[i], self.inv_inertia[i]);
             for k in 0..3 {
                 let v1 = particles.vel[i][k];
                 particles.pos[i][k] = self.x0[i][k] + h * (self.v0[i][k] + v1);
@@ -451,8 +466,15 @@ impl DemSolver {
         };
         let serial = rayon::current_num_threads() == 1;
         if serial {
-            for ((p, o), b) in pairs.iter().zip(self.pair_out.iter_mut()).zip(self.bonded.iter_mut()) {
-                kernel(p, o, b);
+            if matches!(law.cohesion, CohesionLaw::Jkr(_)) {
+                for ((p, o), b) in pairs.iter().zip(self.pair_out.iter_mut()).zip(self.bonded.iter_mut()) {
+                    kernel(p, o, b);
+                }
+            } else {
+                let mut unused = false;
+                for (p, o) in pairs.iter().zip(self.pair_out.iter_mut()) {
+                    kernel(p, o, &mut unused);
+                }
             }
         } else {
             pairs
@@ -496,15 +518,11 @@ impl DemSolver {
             let mut g = [0.0; 3];
             for &e in &entries[start[p] as usize..start[p + 1] as usize] {
                 let o = &pair_out[(e >> 1) as usize];
-                if e & 1 == 0 {
-                    fs[0] += o[0];
-                    fs[1] += o[1];
-                    fs[2] += o[2];
-                } else {
-                    fs[0] -= o[0];
-                    fs[1] -= o[1];
-                    fs[2] -= o[2];
-                }
+                // +1 for the pair's first particle, -1 for its second (branch-free).
+                let sign = 1.0 - 2.0 * (e & 1) as f64;
+                fs[0] += sign * o[0];
+                fs[1] += sign * o[1];
+                fs[2] += sign * o[2];
                 g[0] += o[3];
                 g[1] += o[4];
                 g[2] += o[5];
