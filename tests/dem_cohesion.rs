@@ -1,0 +1,162 @@
+//! Van der Waals cohesion (paper eqs 2.13-2.16): the Hamaker force with its saturation and
+//! cut-off, the Gu et al. work of separation independent of k, and the sticking threshold of a
+//! cohesive pair against its energy balance.
+
+use gtab::dns::dem::cohesion::{HamakerModel, hamaker_force};
+use gtab::dns::dem::contact::{PairLaw, Side};
+use gtab::dns::dem::{Cohesion, DemParams, DemSolver, NoExternalForce, ParticleSet};
+
+const D: f64 = 20e-6;
+const RHO: f64 = 2650.0;
+const A: f64 = 1e-20;
+
+fn params(cohesion: Cohesion, k: f64) -> DemParams {
+    DemParams {
+        cohesion,
+        stiffness: Some(k),
+        ..DemParams::default()
+    }
+}
+
+fn pair_at_gap(s: f64) -> ParticleSet {
+    ParticleSet::equal_spheres(vec![[0.0, 0.0, 0.0], [D + s, 0.0, 0.0]], D, RHO).unwrap()
+}
+
+#[test]
+fn hamaker_force_follows_2_13_saturates_and_cuts_off() {
+    let s_min = 1e-9;
+    let s_max = D / 4.0;
+    for &s in &[-2e-9, 2e-10, 1e-9, 3e-9, 1e-8, 1e-7, 1e-6, 4.9e-6, 5.1e-6, 1e-5] {
+        let mut set = pair_at_gap(s);
+        set.held = vec![true; 2];
+        let mut solver = DemSolver::new(params(Cohesion::hamaker(A).unwrap(), 10.0), &set, None).unwrap();
+        solver.advance(&mut set, 1e-9, &NoExternalForce).unwrap();
+        let f = solver.last_forces()[0][0];
+        let expected = if s >= s_max {
+            0.0
+        } else {
+            let sat = hamaker_force(A, D, s.max(s_min));
+            if s < 0.0 { sat + 10.0 * s } else { sat }
+        };
+        assert!(
+            (f - expected).abs() <= 1e-12 * expected.abs().max(1e-30),
+            "s = {s:e}: force {f:e}, expected {expected:e}"
+        );
+        // Equal and opposite.
+        assert_eq!(solver.last_forces()[1][0], -f);
+    }
+    // Saturation: the force at s_min is A d / (24 s_min^2) to 0.1 %.
+    let f = hamaker_force(A, D, s_min);
+    assert!((f / (A * D / (24.0 * s_min * s_min)) - 1.0).abs() < 1e-3);
+}
+
+/// The net attraction (N) on particle 0 of a static pair at gap s.
+fn net_attraction(law: &PairLaw, s: f64) -> f64 {
+    let side = Side {
+        vel: [0.0; 3],
+        omega: [0.0; 3],
+        radius: D / 2.0,
+        mass: 1.0,
+    };
+    law.pair_force([D + s, 0.0, 0.0], &side, &side, &mut false)[0]
+}
+
+/// The work to pull a bonded pair quasi-statically from its equilibrium overlap to s_max (J).
+fn separation_work(cohesion: Cohesion, k: f64) -> f64 {
+    let set = pair_at_gap(0.0);
+    let solver = DemSolver::new(params(cohesion, k), &set, None).unwrap();
+    let law = *solver.law();
+    // Equilibrium overlap: net attraction zero, by bisection on [-1 um, 0].
+    let (mut lo, mut hi) = (-1e-6, 0.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if net_attraction(&law, mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let s_eq = 0.5 * (lo + hi);
+    let simpson = |a: f64, b: f64| (b - a) / 6.0 * (net_attraction(&law, a) + 4.0 * net_attraction(&law, 0.5 * (a + b)) + net_attraction(&law, b));
+    let mut w = 0.0;
+    let n = 4000;
+    for i in 0..n {
+        let a = s_eq + (0.0 - s_eq) * i as f64 / n as f64;
+        let b = s_eq + (0.0 - s_eq) * (i + 1) as f64 / n as f64;
+        w += simpson(a, b);
+    }
+    let s0 = 1e-14;
+    w += net_attraction(&law, 0.0) * s0;
+    let m = 200_000;
+    let r = (D / 4.0 / s0).powf(1.0 / m as f64);
+    let mut a = s0;
+    for _ in 0..m {
+        let b = a * r;
+        w += simpson(a, b);
+        a = b;
+    }
+    w
+}
+
+#[test]
+fn gu_work_of_separation_does_not_depend_on_k_and_hamaker_does() {
+    let ks = [10.0, 100.0, 7000.0];
+    let gu: Vec<f64> = ks.iter().map(|&k| separation_work(Cohesion::gu(A).unwrap(), k)).collect();
+    let ham: Vec<f64> = ks.iter().map(|&k| separation_work(Cohesion::hamaker(A).unwrap(), k)).collect();
+    // The real contact's value: F_c^2/(2 k_r) + the work from contact to the cut-off.
+    let f_c = hamaker_force(A, D, 1e-9);
+    let w_real = f_c * f_c / (2.0 * 7000.0) + HamakerModel { hamaker: A, s_min: 1e-9 }.work_contact_to_cutoff(D, D / 4.0);
+    eprintln!("real contact W = {w_real:e} J; Gu W(k = 10, 100, 7000) = {gu:e?}; Hamaker W = {ham:e?}");
+    for (k, w) in ks.iter().zip(&gu) {
+        assert!((w / w_real - 1.0).abs() < 0.02, "Gu, k = {k}: W = {w:e}, real contact {w_real:e}");
+    }
+    let spread = |v: &[f64]| {
+        let max = v.iter().cloned().fold(f64::MIN, f64::max);
+        let min = v.iter().cloned().fold(f64::MAX, f64::min);
+        max / min - 1.0
+    };
+    assert!(spread(&gu) < 0.02, "Gu: {gu:?}");
+    // Hamaker: the soft spring stores F_c^2/(2k): 21 % more work at k = 10 than at 7000 N/m.
+    assert!(spread(&ham) > 0.1, "Hamaker: {ham:?}");
+    assert!((ham[2] / w_real - 1.0).abs() < 0.02);
+}
+
+/// Two particles at their equilibrium overlap pulled apart with relative speed `v`, without
+/// damping (e = 1); returns whether they end beyond s_max and the largest gap reached.
+fn separates(k: f64, v: f64) -> (bool, f64) {
+    let p = DemParams {
+        restitution: 1.0,
+        ..params(Cohesion::gu(A).unwrap(), k)
+    };
+    let set = pair_at_gap(0.0);
+    let solver = DemSolver::new(p.clone(), &set, None).unwrap();
+    let s_eq = -net_attraction(solver.law(), 0.0) / k;
+    let mut set = pair_at_gap(s_eq);
+    set.vel[0] = [-0.5 * v, 0.0, 0.0];
+    set.vel[1] = [0.5 * v, 0.0, 0.0];
+    let mut solver = DemSolver::new(p, &set, None).unwrap();
+    let mut max_gap = f64::MIN;
+    for _ in 0..200 {
+        solver.advance(&mut set, 1e-4, &NoExternalForce).unwrap();
+        let g = set.pos[1][0] - set.pos[0][0] - D;
+        max_gap = max_gap.max(g);
+        if g > D / 4.0 {
+            return (true, max_gap);
+        }
+    }
+    (false, max_gap)
+}
+
+#[test]
+fn cohesive_pair_sticks_below_and_separates_above_its_energy_balance() {
+    let m_pair = ParticleSet::equal_spheres(vec![[0.0; 3]], D, RHO).unwrap().mass[0] / 2.0;
+    for k in [10.0, 100.0] {
+        let w = separation_work(Cohesion::gu(A).unwrap(), k);
+        let v_c = (2.0 * w / m_pair).sqrt();
+        eprintln!("k = {k}: W = {w:e} J, v_c = {v_c:e} m/s");
+        let (sep, max_gap) = separates(k, 0.97 * v_c);
+        assert!(!sep && max_gap < D / 4.0 && max_gap > 0.0, "k = {k}: 0.97 v_c separated (max gap {max_gap:e})");
+        let (sep, _) = separates(k, 1.03 * v_c);
+        assert!(sep, "k = {k}: 1.03 v_c stayed bonded");
+    }
+}
