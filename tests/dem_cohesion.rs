@@ -106,7 +106,7 @@ fn gu_work_of_separation_does_not_depend_on_k_and_hamaker_does() {
     // The real contact's value: F_c^2/(2 k_r) + the work from contact to the cut-off.
     let f_c = hamaker_force(A, D, 1e-9);
     let w_real = f_c * f_c / (2.0 * 7000.0) + HamakerModel { hamaker: A, s_min: 1e-9 }.work_contact_to_cutoff(D, D / 4.0);
-    eprintln!("real contact W = {w_real:e} J; Gu W(k = 10, 100, 7000) = {gu:e?}; Hamaker W = {ham:e?}");
+    eprintln!("real contact W = {w_real:e} J; Gu W(k = 10, 100, 7000) = {gu:?}; Hamaker W = {ham:?}");
     for (k, w) in ks.iter().zip(&gu) {
         assert!((w / w_real - 1.0).abs() < 0.02, "Gu, k = {k}: W = {w:e}, real contact {w_real:e}");
     }
