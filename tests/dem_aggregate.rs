@@ -1,0 +1,112 @@
+//! Many-particle checks on a packed aggregate: cell lists against brute force, momentum
+//! conservation of an isolated aggregate, independence of the thread count, and packing.
+
+use gtab::dns::dem::neighbour::{Domain, GapFraction, PairList, brute_force_pairs};
+use gtab::dns::dem::packing::{Aggregate, PackParams, pack};
+use gtab::dns::dem::{DemParams, DemSolver, NoExternalForce, ParticleSet};
+use gtab::util::progress::NoProgress;
+use gtab::util::threads::with_threads;
+use rand::{RngExt, SeedableRng};
+
+fn packed_682() -> ParticleSet {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calibration/aggregates/d10_n682.json");
+    Aggregate::load(&path, 20e-6, 2650.0).unwrap().to_particles().unwrap()
+}
+
+fn agitate(set: &mut ParticleSet, speed: f64, seed: u64) {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    for i in 0..set.len() {
+        for k in 0..3 {
+            set.vel[i][k] = speed * (2.0 * rng.random::<f64>() - 1.0);
+            set.omega[i][k] = speed / 1e-5 * (2.0 * rng.random::<f64>() - 1.0);
+        }
+    }
+}
+
+#[test]
+fn cell_lists_equal_brute_force_on_the_packed_aggregate() {
+    let mut set = packed_682();
+    let d = set.diameter[0];
+    for range in [GapFraction(0.25), GapFraction(0.0)] {
+        let want = brute_force_pairs(&set, Domain::Open, &range);
+        let mut list = PairList::default();
+        list.build(&set, Domain::Open, &range, 0.1 * d);
+        assert_eq!(list.interacting_pairs(&set, Domain::Open, &range), want);
+        assert!(want.len() > 2 * set.len(), "{} pairs", want.len());
+    }
+    // The same aggregate straddling the faces of a periodic box of side 14 d_p (positions
+    // wrapped into the box): the same pairs by minimum image.
+    let l = 14.0 * d;
+    let range = GapFraction(0.25);
+    let want = brute_force_pairs(&set, Domain::Open, &range);
+    for x in &mut set.pos {
+        for c in x.iter_mut() {
+            *c = c.rem_euclid(l);
+        }
+    }
+    let mut list = PairList::default();
+    list.build(&set, Domain::Periodic(l), &range, 0.1 * d);
+    assert_eq!(list.interacting_pairs(&set, Domain::Periodic(l), &range), want);
+    assert_eq!(brute_force_pairs(&set, Domain::Periodic(l), &range), want);
+}
+
+#[test]
+fn isolated_aggregate_conserves_momentum_and_threads_do_not_matter() {
+    let mut start = packed_682();
+    agitate(&mut start, 2e-3, 11);
+    let run = |threads: usize| {
+        with_threads(threads, || {
+            let mut set = start.clone();
+            let mut solver = DemSolver::new(DemParams::default(), &set, None).unwrap();
+            let dt = solver.step_bound(&set, &NoExternalForce);
+            let rep = solver.advance(&mut set, 300.0 * dt, &NoExternalForce).unwrap();
+            assert!(rep.substeps >= 300 && rep.interacting_pairs > set.len());
+            set
+        })
+    };
+    let one = run(1);
+    let two = run(2);
+    assert_eq!(one.pos, two.pos, "positions differ between 1 and 2 threads");
+    assert_eq!(one.vel, two.vel);
+    assert_eq!(one.omega, two.omega);
+    let scale: f64 = start
+        .vel
+        .iter()
+        .zip(&start.mass)
+        .map(|(v, m)| m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+        .sum();
+    let (p0, p1) = (start.momentum(), one.momentum());
+    for k in 0..3 {
+        assert!((p1[k] - p0[k]).abs() < 1e-13 * scale, "momentum {p0:?} -> {p1:?}");
+    }
+    let c = start.centre_of_mass();
+    let (l0, l1) = (start.angular_momentum(c), one.angular_momentum(c));
+    let l_scale = scale * 20e-6 * 10.0;
+    for k in 0..3 {
+        assert!((l1[k] - l0[k]).abs() < 1e-8 * l_scale, "angular momentum {l0:?} -> {l1:?}");
+    }
+}
+
+#[test]
+fn packing_gives_one_aggregate_independent_of_threads() {
+    let params = PackParams {
+        n_p: 80,
+        seed: 5,
+        fall_times: 2.0,
+        ramp_collision_times: 200.0,
+        relax_collision_times: 100.0,
+        ..PackParams::default()
+    };
+    let a1 = with_threads(1, || pack(&params, &mut NoProgress).unwrap());
+    let a2 = with_threads(2, || pack(&params, &mut NoProgress).unwrap());
+    assert_eq!(a1.positions, a2.positions, "packing differs between 1 and 2 threads");
+    let s = a1.summary.clone().unwrap();
+    assert_eq!(s.n_p, 80);
+    assert_eq!(s.clusters, 1, "{s:?}");
+    assert_eq!(s.largest_cluster, 80);
+    assert!(s.max_overlap_over_dp < 0.01, "{s:?}");
+    // A compact aggregate: solid fraction well above a loose fractal's (the short schedule of
+    // this test leaves the surface particles rattling, so contacts are not counted here).
+    assert!(s.solid_fraction > 0.45 && s.solid_fraction < 0.75, "{s:?}");
+    assert!(s.d_f > 2.5 && s.d_f < 3.1, "{s:?}");
+}
