@@ -107,7 +107,11 @@ impl DemSolver {
     /// A solver for `particles` (only their sizes and masses are read) in a periodic cube of side
     /// `domain` (m) or open space (None). Validates the parameters and solves the cohesion
     /// model's constants (Gu: s_0 and s_min^s) once.
-    pub fn new(params: DemParams, particles: &ParticleSet, domain: Option<f64>) -> Result<Self, DemError> {
+    pub fn new(
+        params: DemParams,
+        particles: &ParticleSet,
+        domain: Option<f64>,
+    ) -> Result<Self, DemError> {
         params.validate()?;
         particles.validate()?;
         if let Some(l) = domain
@@ -122,7 +126,11 @@ impl DemSolver {
         if particles.is_empty() {
             return Err(DemError::InvalidParticles("no particles".into()));
         }
-        let d_min = particles.diameter.iter().cloned().fold(f64::INFINITY, f64::min);
+        let d_min = particles
+            .diameter
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         let d_max = particles.diameter.iter().cloned().fold(0.0, f64::max);
         let m_min = particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
         let monodisperse = d_max <= d_min * (1.0 + 1e-12);
@@ -161,7 +169,12 @@ impl DemSolver {
                 poisson_ratio,
             } => {
                 need_mono("JKR")?;
-                CohesionLaw::Jkr(JkrModel::new(surface_energy, young_modulus, poisson_ratio, d_min))
+                CohesionLaw::Jkr(JkrModel::new(
+                    surface_energy,
+                    young_modulus,
+                    poisson_ratio,
+                    d_min,
+                ))
             }
         };
         let law = PairLaw {
@@ -301,7 +314,8 @@ impl DemSolver {
         self.inv_mass.clear();
         self.inv_mass.extend(particles.mass.iter().map(|m| 1.0 / m));
         self.inv_inertia.clear();
-        self.inv_inertia.extend(particles.inertia.iter().map(|m| 1.0 / m));
+        self.inv_inertia
+            .extend(particles.inertia.iter().map(|m| 1.0 / m));
         for e in &mut self.ext_impulse {
             *e = [0.0; 3];
         }
@@ -311,11 +325,15 @@ impl DemSolver {
             ..SubstepReport::default()
         };
         let mut t = 0.0;
-        while dt_outer > 0.0 {
+        while dt_outer > 0.0 && t < dt_outer {
             let remaining = dt_outer - t;
             let bound = self.step_bound(particles, ext);
             let n_left = (remaining / bound).ceil().max(1.0);
-            let dt = if n_left <= 1.0 { remaining } else { remaining / n_left };
+            let dt = if n_left <= 1.0 {
+                remaining
+            } else {
+                remaining / n_left
+            };
             self.substep(particles, dt, ext, report.substeps, t)?;
             report.substeps += 1;
             report.dt_min = report.dt_min.min(dt);
@@ -364,7 +382,8 @@ impl DemSolver {
             let dx = self.domain.separation(particles.pos[i], particles.pos[j]);
             let r = (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt();
             let sum_r = 0.5 * (particles.diameter[i] + particles.diameter[j]);
-            let d_eq = 2.0 * particles.diameter[i] * particles.diameter[j] / (particles.diameter[i] + particles.diameter[j]);
+            let d_eq = 2.0 * particles.diameter[i] * particles.diameter[j]
+                / (particles.diameter[i] + particles.diameter[j]);
             if r < sum_r + self.law.range_gap(d_eq) {
                 count += 1;
             }
@@ -381,52 +400,86 @@ impl DemSolver {
         substep: u64,
         time: f64,
     ) -> Result<(), DemError> {
-        let n = particles.len();
         self.x0.copy_from_slice(&particles.pos);
         self.v0.copy_from_slice(&particles.vel);
         self.w0.copy_from_slice(&particles.omega);
-        // Stage 1.
+        // Stage 1 at S0; keep its forces (buffer swap, no copy).
         self.evaluate(particles, ext, substep, time)?;
-        self.f0.copy_from_slice(&self.force);
-        self.t0.copy_from_slice(&self.torque);
-        self.ext0.copy_from_slice(&self.ext_f);
-        for i in 0..n {
-            if particles.held[i] {
-                continue;
-            }
-            let (im, ii) = (self.inv_mass[i], self.inv_inertia[i]);
-            for k in 0..3 {
-                particles.pos[i][k] = self.x0[i][k] + dt * self.v0[i][k];
-                particles.vel[i][k] = self.v0[i][k] + dt * self.f0[i][k] * im;
-                particles.omega[i][k] = self.w0[i][k] + dt * self.t0[i][k] * ii;
+        std::mem::swap(&mut self.force, &mut self.f0);
+        std::mem::swap(&mut self.torque, &mut self.t0);
+        std::mem::swap(&mut self.ext_f, &mut self.ext0);
+        {
+            let it = particles
+                .pos
+                .iter_mut()
+                .zip(particles.vel.iter_mut())
+                .zip(particles.omega.iter_mut())
+                .zip(&particles.held)
+                .zip(self.x0.iter().zip(&self.v0).zip(&self.w0))
+                .zip(self.f0.iter().zip(&self.t0))
+                .zip(self.inv_mass.iter().zip(&self.inv_inertia));
+            for ((((((x, v), w), &held), ((x0, v0), w0)), (f0, t0)), (&im, &ii)) in it {
+                if held {
+                    continue;
+                }
+                for k in 0..3 {
+                    x[k] = x0[k] + dt * v0[k];
+                    v[k] = v0[k] + dt * f0[k] * im;
+                    w[k] = w0[k] + dt * t0[k] * ii;
+                }
             }
         }
         // Stage 2 at S1.
         self.evaluate(particles, ext, substep, time + dt)?;
         let h = 0.5 * dt;
-        for i in 0..n {
+        for ((imp, e0), e1) in self.ext_impulse.iter_mut().zip(&self.ext0).zip(&self.ext_f) {
             for k in 0..3 {
-                self.ext_impulse[i][k] += h * (self.ext0[i][k] + self.ext_f[i][k]);
+                imp[k] += h * (e0[k] + e1[k]);
             }
-            if particles.held[i] {
-                continue;
+        }
+        let mut bad = usize::MAX;
+        {
+            let it = particles
+                .pos
+                .iter_mut()
+                .zip(particles.vel.iter_mut())
+                .zip(particles.omega.iter_mut())
+                .zip(&particles.held)
+                .zip(self.x0.iter().zip(&self.v0).zip(&self.w0))
+                .zip(
+                    self.f0
+                        .iter()
+                        .zip(&self.t0)
+                        .zip(self.force.iter().zip(&self.torque)),
+                )
+                .zip(self.inv_mass.iter().zip(&self.inv_inertia))
+                .enumerate();
+            for (i, ((((((x, v), w), &held), ((x0, v0), w0)), ((f0, t0), (f1, t1))), (&im, &ii))) in
+                it
+            {
+                if held {
+                    continue;
+                }
+                let mut sum = 0.0;
+                for k in 0..3 {
+                    x[k] = x0[k] + h * (v0[k] + v[k]);
+                    v[k] = v0[k] + h * (f0[k] + f1[k]) * im;
+                    w[k] = w0[k] + h * (t0[k] + t1[k]) * ii;
+                    sum += x[k] + v[k] + w[k];
+                }
+                // A NaN or infinity anywhere makes the sum non-finite.
+                if !sum.is_finite() && bad == usize::MAX {
+                    bad = i;
+                }
             }
-            let (im, ii) = (self.inv_mass[i], self.inv_inertia[i]);
-            for k in 0..3 {
-                let v1 = particles.vel[i][k];
-                particles.pos[i][k] = self.x0[i][k] + h * (self.v0[i][k] + v1);
-                particles.vel[i][k] = self.v0[i][k] + h * (self.f0[i][k] + self.force[i][k]) * im;
-                particles.omega[i][k] = self.w0[i][k] + h * (self.t0[i][k] + self.torque[i][k]) * ii;
-            }
-            let ok = particles.pos[i].iter().chain(&particles.vel[i]).chain(&particles.omega[i]).all(|c| c.is_finite());
-            if !ok {
-                return Err(DemError::NonFinite {
-                    quantity: "position, velocity or angular velocity",
-                    particle: i,
-                    substep,
-                    time: time + dt,
-                });
-            }
+        }
+        if bad != usize::MAX {
+            return Err(DemError::NonFinite {
+                quantity: "position, velocity or angular velocity",
+                particle: bad,
+                substep,
+                time: time + dt,
+            });
         }
         Ok(())
     }
@@ -467,7 +520,11 @@ impl DemSolver {
         let serial = rayon::current_num_threads() == 1;
         if serial {
             if matches!(law.cohesion, CohesionLaw::Jkr(_)) {
-                for ((p, o), b) in pairs.iter().zip(self.pair_out.iter_mut()).zip(self.bonded.iter_mut()) {
+                for ((p, o), b) in pairs
+                    .iter()
+                    .zip(self.pair_out.iter_mut())
+                    .zip(self.bonded.iter_mut())
+                {
                     kernel(p, o, b);
                 }
             } else {
@@ -535,7 +592,12 @@ impl DemSolver {
             *t = ts;
         };
         if serial {
-            for (p, (f, t)) in self.force.iter_mut().zip(self.torque.iter_mut()).enumerate() {
+            for (p, (f, t)) in self
+                .force
+                .iter_mut()
+                .zip(self.torque.iter_mut())
+                .enumerate()
+            {
                 gather(p, f, t);
             }
         } else {
@@ -567,12 +629,15 @@ impl DemSolver {
                 .collect();
             history.sort_unstable();
         }
-        self.list.build(particles, self.domain, &self.range, self.skin);
+        self.list
+            .build(particles, self.domain, &self.range, self.skin);
         self.bonded.clear();
         self.bonded.resize(self.list.pairs.len(), false);
         if jkr {
             for (p, b) in self.list.pairs.iter().zip(self.bonded.iter_mut()) {
-                *b = history.binary_search(&[p[0].min(p[1]), p[0].max(p[1])]).is_ok();
+                *b = history
+                    .binary_search(&[p[0].min(p[1]), p[0].max(p[1])])
+                    .is_ok();
             }
         }
     }
