@@ -190,3 +190,43 @@ fn cohesive_pair_sticks_below_and_separates_above_its_energy_balance() {
         assert!(sep, "k = {k}: 1.03 v_c stayed bonded");
     }
 }
+
+#[test]
+fn jkr_pair_settles_at_its_equilibrium_overlap_and_breaks_when_pulled_hard() {
+    let gamma = Cohesion::surface_energy_from_hamaker(A);
+    let cohesion = Cohesion::jkr(gamma, 7e10, 0.25).unwrap();
+    let p = DemParams {
+        cohesion,
+        ..DemParams::default()
+    };
+    let mut set = pair_at_gap(0.0);
+    let mut solver = DemSolver::new(p.clone(), &set, None).unwrap();
+    let gtab::dns::dem::contact::CohesionLaw::Jkr(j) = solver.law().cohesion else {
+        panic!("not JKR")
+    };
+    // Touching at rest: the adhesion pulls the pair to a = a_0, delta_0 = (2/3) 6^(1/3) delta_C.
+    let delta_0 = 2.0 / 3.0 * 6f64.cbrt() * j.critical_overlap;
+    let tau = solver.collision_time();
+    solver
+        .advance(&mut set, 400.0 * tau, &NoExternalForce)
+        .unwrap();
+    let overlap = D - (set.pos[1][0] - set.pos[0][0]);
+    assert!(
+        (overlap / delta_0 - 1.0).abs() < 0.01,
+        "overlap {overlap:e}, delta_0 {delta_0:e}"
+    );
+    // Pulled apart much faster than the bond can hold: the contact breaks at -delta_C and the
+    // pair flies apart.
+    set.vel[0] = [-0.05, 0.0, 0.0];
+    set.vel[1] = [0.05, 0.0, 0.0];
+    solver
+        .advance(&mut set, 200.0 * tau, &NoExternalForce)
+        .unwrap();
+    let gap = set.pos[1][0] - set.pos[0][0] - D;
+    assert!(gap > 10.0 * j.critical_overlap, "gap {gap:e}");
+    assert!(
+        set.vel[1][0] > 0.04 && set.vel[1][0] < 0.05,
+        "{:?}",
+        set.vel[1]
+    );
+}

@@ -67,10 +67,12 @@ fn head_on(steps: f64) -> (f64, f64) {
 fn head_on_collision_recovers_restitution_and_collision_time() {
     // The paper's resolution: tau_col = 20 dt_p.
     let (e, t) = head_on(20.0);
+    eprintln!("20 steps per collision: e = {e}, contact time = {t} tau_col");
     assert!((e / 0.9 - 1.0).abs() < 0.01, "restitution {e}");
     assert!((t - 1.0).abs() < 0.02, "collision time {t} tau_col");
     // Finer steps converge to the analytic values.
     let (e, t) = head_on(200.0);
+    eprintln!("200 steps per collision: e = {e}, contact time = {t} tau_col");
     assert!((e / 0.9 - 1.0).abs() < 1e-3, "restitution {e}");
     assert!((t - 1.0).abs() < 2e-3, "collision time {t} tau_col");
 }
