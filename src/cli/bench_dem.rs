@@ -59,16 +59,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..DemParams::default()
     };
     let threads = args.threads;
-    let (seconds, report, n, dt) =
+    let (seconds, report, n, dt, cpu_seconds) =
         crate::util::threads::with_threads(threads, || -> anyhow::Result<_> {
             let mut set = set;
             let mut solver = DemSolver::new(params, &set, None)?;
             let dt = solver.step_bound(&set, &NoExternalForce);
             // Warm-up: first neighbour build and page faults.
             solver.advance(&mut set, 20.0 * dt, &NoExternalForce)?;
+            let cpu0 = process_cpu_seconds();
             let start = std::time::Instant::now();
             let report = solver.advance(&mut set, args.steps as f64 * dt, &NoExternalForce)?;
-            Ok((start.elapsed().as_secs_f64(), report, set.len(), dt))
+            let cpu = process_cpu_seconds().zip(cpu0).map(|(b, a)| b - a);
+            Ok((start.elapsed().as_secs_f64(), report, set.len(), dt, cpu))
         })?;
     let used_threads = if threads == 0 {
         rayon::current_num_threads()
@@ -87,6 +89,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "pairs_per_particle": report.interacting_pairs as f64 / n as f64,
         "listed_pairs_per_particle": report.listed_pairs as f64 / n as f64,
         "neighbour_builds": report.neighbour_builds,
+        "cpu_seconds": cpu_seconds,
+        "particle_sub_steps_per_cpu_second": cpu_seconds.map(|c| report.substeps as f64 * n as f64 / c),
         "max_overlap_over_dp": report.max_overlap_over_dp,
     });
     if args.json {
@@ -138,4 +142,17 @@ pub fn replicate(agg: &Aggregate, copies: usize, agitation: f64) -> anyhow::Resu
         }
     }
     Ok(set)
+}
+
+/// CPU time (user + system) of this process so far, s, from /proc/self/stat (Linux; None
+/// elsewhere). On a shared machine this measures the work better than the wall clock.
+fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let utime: f64 = f.get(11)?.parse().ok()?;
+    let stime: f64 = f.get(12)?.parse().ok()?;
+    // USER_HZ is 100 on Linux.
+    Some((utime + stime) / 100.0)
 }
