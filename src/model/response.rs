@@ -170,11 +170,40 @@ impl Oscillator {
         1.0 - ec - s * es
     }
 
+    /// (y, dy/dt) from rest, y(0) = y'(0) = 0, in one evaluation of the basis: the hot path
+    /// of the breakup-time solver.
+    #[inline]
+    pub fn state_from_rest(&self, t: f64) -> (f64, f64) {
+        let s = self.sigma;
+        let q = self.omega_sq();
+        let ad_c = self.ad_c();
+        if q < 0.0 && (q * t * t).abs() >= SERIES_LIMIT {
+            // Over-damped: Phi = [r2 (1 - e1) - r1 (1 - e2)]/(r2 - r1) and
+            // e^(-sigma t) S = (e1 - e2)/(r2 - r1), with e_i = e^(-r_i t) through expm1.
+            let k = (-q).sqrt();
+            let r2 = s + k;
+            let r1 = self.omega0_sq / r2;
+            let m1 = (-r1 * t).exp_m1();
+            let m2 = (-r2 * t).exp_m1();
+            let inv = 0.5 / k;
+            let phi = (r1 * m2 - r2 * m1) * inv;
+            let es = (m1 - m2) * inv;
+            return (ad_c * phi, self.forcing * es);
+        }
+        let (ec, es) = self.basis(t);
+        let phi = if self.omega0_sq * t * t < 0.25 && s * t < 0.5 {
+            self.unit_response(t)
+        } else {
+            1.0 - ec - s * es
+        };
+        (ad_c * phi, self.forcing * es)
+    }
+
     /// Distortion y(t) from rest, y(0) = y'(0) = 0 ((4.9) and its critically and over-damped
     /// counterparts).
     #[inline]
     pub fn y(&self, t: f64) -> f64 {
-        self.ad_c() * self.unit_response(t)
+        self.state_from_rest(t).0
     }
 
     /// dy/dt from rest: Ad_c omega_0^2 e^(-sigma t) S(t) = a e^(-sigma t) S(t).
@@ -187,10 +216,19 @@ impl Oscillator {
     /// forced response from rest, y = y0 e C + (v0 + sigma y0) e S + Ad_c Phi(t).
     #[inline]
     pub fn evolve(&self, y0: f64, v0: f64, t: f64) -> (f64, f64) {
+        if y0 == 0.0 && v0 == 0.0 {
+            return self.state_from_rest(t);
+        }
         let (ec, es) = self.basis(t);
         let y = y0 * ec + (v0 + self.sigma * y0) * es + self.ad_c() * self.unit_response(t);
         let v = v0 * ec - (self.omega0_sq * y0 + self.sigma * v0) * es + self.forcing * es;
         (y, v)
+    }
+
+    /// d^2y/dt^2 from (4.8).
+    #[inline]
+    fn acceleration(&self, y: f64, v: f64) -> f64 {
+        self.forcing - self.omega0_sq * y - 2.0 * self.sigma * v
     }
 
     /// The supremum of y(t) from rest: Ad_c (1 + e^(-pi/(omega t_d))) under-damped (4.13),
@@ -211,41 +249,34 @@ impl Oscillator {
             return None;
         }
         let q = self.omega_sq();
-        let ad_c = self.ad_c();
-        // The first monotone segment ends at the first zero of y': pi/omega under-damped
-        // ((4.13)-(4.14)), never critically or over-damped.
-        let t_end = if q > 0.0 {
-            std::f64::consts::PI / q.sqrt()
-        } else {
-            f64::INFINITY
-        };
-        if t_end.is_finite() {
-            if self.y(t_end) < 1.0 {
+        if q > 0.0 {
+            // The first monotone segment ends at pi/omega ((4.13)-(4.14)).
+            let t_end = std::f64::consts::PI / q.sqrt();
+            let y_end = self.y(t_end);
+            if y_end < 1.0 {
                 return None;
             }
-            return Some(self.solve_monotone(0.0, 0.0, 0.0, t_end));
+            // Guess from the early-time parabola y = a t^2/2, inside the bracket.
+            let guess = (2.0 / self.forcing).sqrt().min(t_end / y_end.max(1.0));
+            return Some(self.solve(0.0, 0.0, 0.0, t_end, guess));
         }
+        // Critically or over-damped: monotone approach to Ad_c, breakup iff Ad_c > 1.
+        let ad_c = self.ad_c();
         if ad_c <= 1.0 {
             return None;
         }
-        // Monotone approach to Ad_c > 1: bracket by doubling from the slow-mode estimate.
-        let slow = if q < 0.0 {
-            self.omega0_sq / (self.sigma + (-q).sqrt())
+        // The slow mode alone, r2 (1 - e^(-r1 t)) - r1 = (r2 - r1)/Ad_c, is the asymptotic
+        // solution when the fast mode has died out: an excellent guess when over-damped.
+        let k = (-q).sqrt();
+        let r2 = self.sigma + k;
+        let r1 = self.omega0_sq / r2;
+        let x = ((r2 - r1) / ad_c + r1) / r2;
+        let guess = if x < 1.0 && r1 > 0.0 {
+            -(-x).ln_1p() / r1
         } else {
-            self.sigma
+            (2.0 / self.forcing).sqrt()
         };
-        let mut b = (-(1.0 - 1.0 / ad_c).ln() / slow).max(1e-300);
-        let mut a = 0.0;
-        let mut n = 0;
-        while self.y(b) < 1.0 {
-            a = b;
-            b *= 2.0;
-            n += 1;
-            if n > 2000 || !b.is_finite() {
-                return None;
-            }
-        }
-        Some(self.solve_monotone(0.0, 0.0, a, b))
+        Some(self.solve(0.0, 0.0, 0.0, f64::INFINITY, guess))
     }
 
     /// The first time in (0, `dt`] at which y, started from (y0, v0) with y0 < 1, reaches 1.
@@ -277,7 +308,7 @@ impl Oscillator {
         for &b in &ends[..=m] {
             let (yb, _) = self.evolve(y0, v0, b);
             if yb >= 1.0 {
-                return Some(self.solve_monotone(y0, v0, a, b));
+                return Some(self.solve(y0, v0, a, b, 0.5 * (a + b)));
             }
             a = b;
         }
@@ -310,20 +341,19 @@ impl Oscillator {
         }
     }
 
-    /// Solves y(t) = 1 on [a, b] where y is monotone, y(a) < 1 <= y(b).
-    fn solve_monotone(&self, y0: f64, v0: f64, mut a: f64, mut b: f64) -> f64 {
-        let (ya, _) = self.evolve(y0, v0, a);
-        if ya >= 1.0 {
-            return a;
-        }
-        // Initial guess: linear interpolation in y between the ends.
-        let (yb, _) = self.evolve(y0, v0, b);
-        let mut t = if yb > ya {
-            a + (b - a) * (1.0 - ya) / (yb - ya)
-        } else {
+    /// Solves y(t) = 1 on [a, b] (b may be infinite) where y, started from (y0, v0), is
+    /// monotone increasing with y(a) < 1 <= y(b), from the guess `t`: Halley's iteration (y''
+    /// comes free from (4.8)), falling back to Newton and to bisection (or doubling while b is
+    /// infinite) whenever a step would leave the bracket.
+    fn solve(&self, y0: f64, v0: f64, mut a: f64, mut b: f64, guess: f64) -> f64 {
+        let mut t = if guess > a && guess < b {
+            guess
+        } else if b.is_finite() {
             0.5 * (a + b)
+        } else {
+            2.0 * a.max(1e-300)
         };
-        for _ in 0..200 {
+        for _ in 0..300 {
             let (y, v) = self.evolve(y0, v0, t);
             let f = y - 1.0;
             if f.abs() <= CROSSING_TOLERANCE {
@@ -334,23 +364,29 @@ impl Oscillator {
             } else {
                 b = t;
             }
-            let newton = t - f / v;
-            t = if v != 0.0 && newton > a && newton < b {
-                newton
-            } else {
-                0.5 * (a + b)
-            };
-            if b - a <= 4.0 * f64::EPSILON * b.abs() {
-                // The bracket cannot shrink further: return its end with y >= 1 only if it is
-                // closer to the crossing.
-                let (ya, _) = self.evolve(y0, v0, a);
-                let (yb, _) = self.evolve(y0, v0, b);
+            if b.is_finite() && b - a <= 4.0 * f64::EPSILON * b {
+                // The bracket cannot shrink further: return the end closer to the crossing.
+                let ya = self.evolve(y0, v0, a).0;
+                let yb = self.evolve(y0, v0, b).0;
                 return if (yb - 1.0).abs() < (1.0 - ya).abs() {
                     b
                 } else {
                     a
                 };
             }
+            let acc = self.acceleration(y, v);
+            let den = 2.0 * v * v - f * acc;
+            let halley = t - 2.0 * f * v / den;
+            let newton = t - f / v;
+            t = if den != 0.0 && halley > a && halley < b {
+                halley
+            } else if v != 0.0 && newton > a && newton < b {
+                newton
+            } else if b.is_finite() {
+                0.5 * (a + b)
+            } else {
+                2.0 * t
+            };
         }
         t
     }
