@@ -128,3 +128,49 @@ fn packing_gives_one_aggregate_independent_of_threads() {
     assert!(s.solid_fraction > 0.45 && s.solid_fraction < 0.75, "{s:?}");
     assert!(s.d_f > 2.5 && s.d_f < 3.1, "{s:?}");
 }
+
+#[test]
+fn packing_resumes_from_its_checkpoint() {
+    let params = PackParams {
+        n_p: 30,
+        seed: 2,
+        fall_times: 1.5,
+        ramp_collision_times: 100.0,
+        relax_collision_times: 50.0,
+        ..PackParams::default()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("a.json.checkpoint");
+    let whole = with_threads(1, || {
+        gtab::dns::dem::packing::pack_resumable(&params, &mut NoProgress, None, None)
+    })
+    .unwrap()
+    .unwrap();
+    let stopped = with_threads(1, || {
+        gtab::dns::dem::packing::pack_resumable(&params, &mut NoProgress, Some(&ck), Some(1e-3))
+    })
+    .unwrap();
+    assert!(stopped.is_none() && ck.exists());
+    // Other parameters refuse the checkpoint.
+    let other = PackParams {
+        seed: 3,
+        ..params.clone()
+    };
+    let err = gtab::dns::dem::packing::pack_resumable(&other, &mut NoProgress, Some(&ck), None)
+        .unwrap_err();
+    assert!(err.to_string().contains("other parameters"), "{err}");
+    let resumed = with_threads(1, || {
+        gtab::dns::dem::packing::pack_resumable(&params, &mut NoProgress, Some(&ck), None)
+    })
+    .unwrap()
+    .unwrap();
+    assert!(!ck.exists(), "the checkpoint is removed at the end");
+    let (a, b) = (whole.summary.unwrap(), resumed.summary.unwrap());
+    assert_eq!(b.n_p, 30);
+    assert_eq!(b.clusters, 1);
+    // Round-off differences grow chaotically in a packing, so compare the morphology.
+    assert!(
+        (a.r_g_over_dp - b.r_g_over_dp).abs() < 0.1 * a.r_g_over_dp,
+        "{a:?} vs {b:?}"
+    );
+}

@@ -1,11 +1,12 @@
 //! `gtab pack`: make an aggregate by centripetal packing (paper section 2.1) and save it.
 
 use crate::cli::progress::Bar;
-use crate::dns::dem::packing::{PackParams, pack};
+use crate::dns::dem::packing::{PackParams, pack_resumable};
 use anyhow::Context;
 use std::path::PathBuf;
 
-/// Arguments of `gtab pack`.
+/// Arguments of `gtab pack`. The run checkpoints to `OUT.checkpoint` and resumes from it when
+/// started again with the same arguments.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// Number of particles N_p (the paper: 682 for D = 10 d_p, 5484 for D = 20 d_p).
@@ -53,14 +54,21 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     params.validate().context("gtab pack: invalid arguments")?;
     let mut bar = Bar::new(args.json, "s simulated");
     let start = std::time::Instant::now();
-    let agg = crate::util::threads::with_threads(args.threads, || pack(&params, &mut bar))
-        .map_err(|e| {
-            if e.is_run_failure() {
-                anyhow::Error::new(crate::util::RunFailure(format!("gtab pack: {e}")))
-            } else {
-                anyhow::Error::new(e).context("gtab pack")
-            }
-        })?;
+    // Checkpoint beside the output; an existing one with the same arguments is resumed.
+    let mut ck = args.out.clone().into_os_string();
+    ck.push(".checkpoint");
+    let ck = PathBuf::from(ck);
+    let agg = crate::util::threads::with_threads(args.threads, || {
+        pack_resumable(&params, &mut bar, Some(&ck), None)
+    })
+    .map_err(|e| {
+        if e.is_run_failure() {
+            anyhow::Error::new(crate::util::RunFailure(format!("gtab pack: {e}")))
+        } else {
+            anyhow::Error::new(e).context("gtab pack")
+        }
+    })?
+    .context("gtab pack: the packing stopped before its end")?;
     agg.save(&args.out)
         .with_context(|| format!("gtab pack: writing {}", args.out.display()))?;
     let summary = agg.summary.clone().context("no summary")?;

@@ -477,12 +477,66 @@ pub fn random_cloud(n: usize, d: f64, r0: f64, seed: u64) -> Result<Vec<[f64; 3]
 /// Makes an aggregate by centripetal packing; deterministic for a seed, and independent of the
 /// number of threads. Progress is reported in seconds of simulated time.
 pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregate, DemError> {
+    match pack_resumable(params, progress, None, None)? {
+        Some(a) => Ok(a),
+        None => unreachable!("pack_resumable without a stop time always finishes"),
+    }
+}
+
+/// The state of an unfinished packing, written atomically to the checkpoint file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct PackCheckpoint {
+    format: String,
+    params: PackParams,
+    time: f64,
+    particles: ParticleSet,
+}
+
+const CHECKPOINT_FORMAT: &str = "gtab-pack-checkpoint-1";
+
+/// Centripetal packing with a checkpoint: when `checkpoint` is given, the full particle state
+/// and the simulated time are written to it atomically every 2 % of the schedule, and a run
+/// whose checkpoint exists with the same parameters resumes from it (the neighbour list is
+/// rebuilt, so a resumed run agrees with an uninterrupted one to round-off, not bit for bit).
+/// With `stop_at` (s of simulated time) the run stops there after writing the checkpoint and
+/// returns None. The checkpoint is removed when the aggregate is finished.
+pub fn pack_resumable(
+    params: &PackParams,
+    progress: &mut dyn Progress,
+    checkpoint: Option<&Path>,
+    stop_at: Option<f64>,
+) -> Result<Option<Aggregate>, DemError> {
     params.validate()?;
     let dem = params.dem_params();
     let d = params.d_p;
     let r0 = 0.5 * d * (params.n_p as f64 / params.initial_solid_fraction).cbrt();
-    let pos = random_cloud(params.n_p, d, r0, params.seed)?;
-    let mut set = ParticleSet::equal_spheres(pos, d, params.rho_p)?;
+    let file_err = |path: &Path, message: String| DemError::File {
+        path: path.display().to_string(),
+        message,
+    };
+    let mut resumed: Option<PackCheckpoint> = None;
+    if let Some(path) = checkpoint
+        && path.exists()
+    {
+        let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e.to_string()))?;
+        let ck: PackCheckpoint =
+            serde_json::from_str(&text).map_err(|e| file_err(path, e.to_string()))?;
+        if ck.format != CHECKPOINT_FORMAT || ck.params != *params {
+            return Err(file_err(
+                path,
+                "a checkpoint of a packing with other parameters: remove it or use the same arguments".into(),
+            ));
+        }
+        resumed = Some(ck);
+    }
+    let (mut set, mut t) = match resumed {
+        Some(ck) => (ck.particles, ck.time),
+        None => {
+            let pos = random_cloud(params.n_p, d, r0, params.seed)?;
+            (ParticleSet::equal_spheres(pos, d, params.rho_p)?, 0.0)
+        }
+    };
+    set.validate()?;
     let mut solver = DemSolver::new(dem.clone(), &set, None)?;
     let k = solver.law().stiffness;
     let gu = GuModel::solve(
@@ -508,8 +562,22 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
         scale: 1.0,
         centre: [0.0; 3],
     };
-    let mut t = 0.0;
-    let mut last_report = 0.0;
+    let mut last_report = t;
+    let mut last_checkpoint = t;
+    let write_checkpoint = |set: &ParticleSet, t: f64| -> Result<(), DemError> {
+        if let Some(path) = checkpoint {
+            let ck = PackCheckpoint {
+                format: CHECKPOINT_FORMAT.into(),
+                params: params.clone(),
+                time: t,
+                particles: set.clone(),
+            };
+            let text = serde_json::to_string(&ck).map_err(|e| file_err(path, e.to_string()))?;
+            crate::util::atomic::write_atomic(path, text.as_bytes())
+                .map_err(|e| file_err(path, e.to_string()))?;
+        }
+        Ok(())
+    };
     while t < total {
         let dt = interval.min(total - t);
         let phase = if t < t_full {
@@ -531,6 +599,17 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
             progress.update(t, phase);
             last_report = t;
         }
+        if let Some(stop) = stop_at
+            && t >= stop
+            && t < total
+        {
+            write_checkpoint(&set, t)?;
+            return Ok(None);
+        }
+        if t - last_checkpoint >= 0.02 * total && t < total {
+            write_checkpoint(&set, t)?;
+            last_checkpoint = t;
+        }
     }
     progress.finish();
     // Centre on the centroid.
@@ -545,7 +624,12 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
         summary: None,
     };
     agg.summary = Some(agg.summarize(dem.s_max_over_dp));
-    Ok(agg)
+    if let Some(path) = checkpoint
+        && path.exists()
+    {
+        std::fs::remove_file(path).map_err(|e| file_err(path, e.to_string()))?;
+    }
+    Ok(Some(agg))
 }
 
 #[cfg(test)]
