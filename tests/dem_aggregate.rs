@@ -174,3 +174,19 @@ fn packing_resumes_from_its_checkpoint() {
         "{a:?} vs {b:?}"
     );
 }
+
+#[test]
+fn stored_5484_aggregate_meets_the_paper_morphology() {
+    // The recorded `gtab pack --particles 5484` run (docs/validation/dem.md), re-measured from
+    // its positions: one aggregate, D_f within 0.05 of the paper's 2.94, random close packing.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("calibration/aggregates/d20_n5484.json");
+    let agg = Aggregate::load(&path, 20e-6, 2650.0).unwrap();
+    let s = agg.summarize(0.25);
+    assert_eq!(s.n_p, 5484);
+    assert_eq!(s.clusters, 1);
+    assert!((s.d_f - 2.94).abs() < 0.05, "{s:?}");
+    assert!(s.solid_fraction > 0.58 && s.solid_fraction < 0.66, "{s:?}");
+    assert!(s.max_overlap_over_dp < 0.01, "{s:?}");
+    assert!(s.coordination_number > 5.0, "{s:?}");
+}

@@ -53,6 +53,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     anyhow::ensure!(args.copies >= 1, "gtab bench dem: --copies must be >= 1");
     anyhow::ensure!(args.steps >= 1, "gtab bench dem: --steps must be >= 1");
+    // Neighbours close in memory, as `gtab pack` writes them (a permutation of an xyz file).
+    let mut agg = agg;
+    agg.sort_spatially();
     let set = replicate(&agg, args.copies, args.agitation)?;
     let params = DemParams {
         cohesion: Cohesion::gu(args.hamaker).context("gtab bench dem: --hamaker")?,

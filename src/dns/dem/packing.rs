@@ -191,6 +191,13 @@ impl Aggregate {
         }
     }
 
+    /// Reorders the particles along a Morton (Z-order) curve of d_p-sized cells, so that
+    /// neighbours are close in memory (a permutation: the morphology does not change). Ties keep
+    /// their order.
+    pub fn sort_spatially(&mut self) {
+        self.positions = morton_sorted(&self.positions, self.d_p);
+    }
+
     /// The particles at rest.
     pub fn to_particles(&self) -> Result<ParticleSet, DemError> {
         ParticleSet::equal_spheres(self.positions.clone(), self.d_p, self.rho_p)
@@ -288,6 +295,37 @@ impl Aggregate {
         };
         summarize(&set, s_max_over_dp, Domain::Open)
     }
+}
+
+/// `pos` sorted along the Morton curve of cells of side `h` (stable).
+pub fn morton_sorted(pos: &[[f64; 3]], h: f64) -> Vec<[f64; 3]> {
+    let mut lo = [f64::INFINITY; 3];
+    for x in pos {
+        for k in 0..3 {
+            lo[k] = lo[k].min(x[k]);
+        }
+    }
+    let spread = |v: u64| {
+        // Spread the low 21 bits of v to every third bit.
+        let mut x = v & 0x1f_ffff;
+        x = (x | (x << 32)) & 0x1f00000000ffff;
+        x = (x | (x << 16)) & 0x1f0000ff0000ff;
+        x = (x | (x << 8)) & 0x100f00f00f00f00f;
+        x = (x | (x << 4)) & 0x10c30c30c30c30c3;
+        (x | (x << 2)) & 0x1249249249249249
+    };
+    let mut keyed: Vec<(u64, usize)> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, x)| {
+            let c: Vec<u64> = (0..3)
+                .map(|k| ((x[k] - lo[k]) / h).floor().max(0.0) as u64)
+                .collect();
+            (spread(c[0]) | (spread(c[1]) << 1) | (spread(c[2]) << 2), i)
+        })
+        .collect();
+    keyed.sort_by_key(|&(k, i)| (k, i));
+    keyed.iter().map(|&(_, i)| pos[i]).collect()
 }
 
 /// The morphology of a particle set of equal spheres.
@@ -623,6 +661,7 @@ pub fn pack_resumable(
         pack: Some(params.clone()),
         summary: None,
     };
+    agg.sort_spatially();
     agg.summary = Some(agg.summarize(dem.s_max_over_dp));
     if let Some(path) = checkpoint
         && path.exists()
@@ -635,6 +674,24 @@ pub fn pack_resumable(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn morton_order_is_a_permutation_that_groups_neighbours() {
+        let pos: Vec<[f64; 3]> = (0..64)
+            .map(|i| [(i % 4) as f64, ((i / 4) % 4) as f64, (i / 16) as f64])
+            .rev()
+            .collect();
+        let sorted = morton_sorted(&pos, 1.0);
+        let mut a: Vec<_> = pos.iter().map(|x| x.map(|c| c as i64)).collect();
+        let mut b: Vec<_> = sorted.iter().map(|x| x.map(|c| c as i64)).collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b);
+        // Z-order: the first 8 are the 2 x 2 x 2 corner block.
+        assert!(sorted[..8].iter().all(|x| x.iter().all(|&c| c < 2.0)));
+        assert_eq!(sorted[1], [1.0, 0.0, 0.0]);
+        assert_eq!(sorted[2], [0.0, 1.0, 0.0]);
+    }
 
     #[test]
     fn rigid_motion_removal_zeroes_momentum_and_spin() {
