@@ -191,6 +191,13 @@ impl Aggregate {
         }
     }
 
+    /// Reorders the particles along a Morton (Z-order) curve of d_p-sized cells, so that
+    /// neighbours are close in memory (a permutation: the morphology does not change). Ties keep
+    /// their order.
+    pub fn sort_spatially(&mut self) {
+        self.positions = morton_sorted(&self.positions, self.d_p);
+    }
+
     /// The particles at rest.
     pub fn to_particles(&self) -> Result<ParticleSet, DemError> {
         ParticleSet::equal_spheres(self.positions.clone(), self.d_p, self.rho_p)
@@ -288,6 +295,37 @@ impl Aggregate {
         };
         summarize(&set, s_max_over_dp, Domain::Open)
     }
+}
+
+/// `pos` sorted along the Morton curve of cells of side `h` (stable).
+pub fn morton_sorted(pos: &[[f64; 3]], h: f64) -> Vec<[f64; 3]> {
+    let mut lo = [f64::INFINITY; 3];
+    for x in pos {
+        for k in 0..3 {
+            lo[k] = lo[k].min(x[k]);
+        }
+    }
+    let spread = |v: u64| {
+        // Spread the low 21 bits of v to every third bit.
+        let mut x = v & 0x1f_ffff;
+        x = (x | (x << 32)) & 0x1f00000000ffff;
+        x = (x | (x << 16)) & 0x1f0000ff0000ff;
+        x = (x | (x << 8)) & 0x100f00f00f00f00f;
+        x = (x | (x << 4)) & 0x10c30c30c30c30c3;
+        (x | (x << 2)) & 0x1249249249249249
+    };
+    let mut keyed: Vec<(u64, usize)> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, x)| {
+            let c: Vec<u64> = (0..3)
+                .map(|k| ((x[k] - lo[k]) / h).floor().max(0.0) as u64)
+                .collect();
+            (spread(c[0]) | (spread(c[1]) << 1) | (spread(c[2]) << 2), i)
+        })
+        .collect();
+    keyed.sort_by_key(|&(k, i)| (k, i));
+    keyed.iter().map(|&(_, i)| pos[i]).collect()
 }
 
 /// The morphology of a particle set of equal spheres.
@@ -477,12 +515,66 @@ pub fn random_cloud(n: usize, d: f64, r0: f64, seed: u64) -> Result<Vec<[f64; 3]
 /// Makes an aggregate by centripetal packing; deterministic for a seed, and independent of the
 /// number of threads. Progress is reported in seconds of simulated time.
 pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregate, DemError> {
+    match pack_resumable(params, progress, None, None)? {
+        Some(a) => Ok(a),
+        None => unreachable!("pack_resumable without a stop time always finishes"),
+    }
+}
+
+/// The state of an unfinished packing, written atomically to the checkpoint file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct PackCheckpoint {
+    format: String,
+    params: PackParams,
+    time: f64,
+    particles: ParticleSet,
+}
+
+const CHECKPOINT_FORMAT: &str = "gtab-pack-checkpoint-1";
+
+/// Centripetal packing with a checkpoint: when `checkpoint` is given, the full particle state
+/// and the simulated time are written to it atomically every 2 % of the schedule, and a run
+/// whose checkpoint exists with the same parameters resumes from it (the neighbour list is
+/// rebuilt, so a resumed run agrees with an uninterrupted one to round-off, not bit for bit).
+/// With `stop_at` (s of simulated time) the run stops there after writing the checkpoint and
+/// returns None. The checkpoint is removed when the aggregate is finished.
+pub fn pack_resumable(
+    params: &PackParams,
+    progress: &mut dyn Progress,
+    checkpoint: Option<&Path>,
+    stop_at: Option<f64>,
+) -> Result<Option<Aggregate>, DemError> {
     params.validate()?;
     let dem = params.dem_params();
     let d = params.d_p;
     let r0 = 0.5 * d * (params.n_p as f64 / params.initial_solid_fraction).cbrt();
-    let pos = random_cloud(params.n_p, d, r0, params.seed)?;
-    let mut set = ParticleSet::equal_spheres(pos, d, params.rho_p)?;
+    let file_err = |path: &Path, message: String| DemError::File {
+        path: path.display().to_string(),
+        message,
+    };
+    let mut resumed: Option<PackCheckpoint> = None;
+    if let Some(path) = checkpoint
+        && path.exists()
+    {
+        let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e.to_string()))?;
+        let ck: PackCheckpoint =
+            serde_json::from_str(&text).map_err(|e| file_err(path, e.to_string()))?;
+        if ck.format != CHECKPOINT_FORMAT || ck.params != *params {
+            return Err(file_err(
+                path,
+                "a checkpoint of a packing with other parameters: remove it or use the same arguments".into(),
+            ));
+        }
+        resumed = Some(ck);
+    }
+    let (mut set, mut t) = match resumed {
+        Some(ck) => (ck.particles, ck.time),
+        None => {
+            let pos = random_cloud(params.n_p, d, r0, params.seed)?;
+            (ParticleSet::equal_spheres(pos, d, params.rho_p)?, 0.0)
+        }
+    };
+    set.validate()?;
     let mut solver = DemSolver::new(dem.clone(), &set, None)?;
     let k = solver.law().stiffness;
     let gu = GuModel::solve(
@@ -508,8 +600,22 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
         scale: 1.0,
         centre: [0.0; 3],
     };
-    let mut t = 0.0;
-    let mut last_report = 0.0;
+    let mut last_report = t;
+    let mut last_checkpoint = t;
+    let write_checkpoint = |set: &ParticleSet, t: f64| -> Result<(), DemError> {
+        if let Some(path) = checkpoint {
+            let ck = PackCheckpoint {
+                format: CHECKPOINT_FORMAT.into(),
+                params: params.clone(),
+                time: t,
+                particles: set.clone(),
+            };
+            let text = serde_json::to_string(&ck).map_err(|e| file_err(path, e.to_string()))?;
+            crate::util::atomic::write_atomic(path, text.as_bytes())
+                .map_err(|e| file_err(path, e.to_string()))?;
+        }
+        Ok(())
+    };
     while t < total {
         let dt = interval.min(total - t);
         let phase = if t < t_full {
@@ -531,6 +637,17 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
             progress.update(t, phase);
             last_report = t;
         }
+        if let Some(stop) = stop_at
+            && t >= stop
+            && t < total
+        {
+            write_checkpoint(&set, t)?;
+            return Ok(None);
+        }
+        if t - last_checkpoint >= 0.02 * total && t < total {
+            write_checkpoint(&set, t)?;
+            last_checkpoint = t;
+        }
     }
     progress.finish();
     // Centre on the centroid.
@@ -544,13 +661,37 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
         pack: Some(params.clone()),
         summary: None,
     };
+    agg.sort_spatially();
     agg.summary = Some(agg.summarize(dem.s_max_over_dp));
-    Ok(agg)
+    if let Some(path) = checkpoint
+        && path.exists()
+    {
+        std::fs::remove_file(path).map_err(|e| file_err(path, e.to_string()))?;
+    }
+    Ok(Some(agg))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn morton_order_is_a_permutation_that_groups_neighbours() {
+        let pos: Vec<[f64; 3]> = (0..64)
+            .map(|i| [(i % 4) as f64, ((i / 4) % 4) as f64, (i / 16) as f64])
+            .rev()
+            .collect();
+        let sorted = morton_sorted(&pos, 1.0);
+        let mut a: Vec<_> = pos.iter().map(|x| x.map(|c| c as i64)).collect();
+        let mut b: Vec<_> = sorted.iter().map(|x| x.map(|c| c as i64)).collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b);
+        // Z-order: the first 8 are the 2 x 2 x 2 corner block.
+        assert!(sorted[..8].iter().all(|x| x.iter().all(|&c| c < 2.0)));
+        assert_eq!(sorted[1], [1.0, 0.0, 0.0]);
+        assert_eq!(sorted[2], [0.0, 1.0, 0.0]);
+    }
 
     #[test]
     fn rigid_motion_removal_zeroes_momentum_and_spin() {
