@@ -11,15 +11,8 @@
 use super::params::DemError;
 
 /// The Hamaker force (2.13) between equal spheres of diameter `d` at surface gap `s > 0`:
-/// F = A/6 d^2 (d+s) / (s^2 (2d+s)^2) [s(2d+s)/(d+s)^2 - 1]^2, which simplifies exactly
-/// (the bracket is -d^2/(d+s)^2) to F = A d^6 / (6 s^2 (2d+s)^2 (d+s)^3).
-#[inline(always)]
-pub fn hamaker_force(a: f64, d: f64, s: f64) -> f64 {
-    let s2d = 2.0 * d + s;
-    let sd = d + s;
-    let d3 = d * d * d;
-    a * d3 * d3 / (6.0 * s * s * s2d * s2d * sd * sd * sd)
-}
+/// the model's [`crate::model::closures::hamaker_force`], the one formula the whole crate uses.
+pub use crate::model::closures::hamaker_force;
 
 /// The Hamaker interaction energy of equal spheres, U(s) = -A/6 [d^2/(2 s (2d+s)) +
 /// d^2/(2 (d+s)^2) + ln(s(2d+s)/(d+s)^2)] (J, negative), whose derivative dU/ds is (2.13).
