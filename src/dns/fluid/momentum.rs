@@ -21,7 +21,7 @@
 //! grad(div u) part is evaluated only when alpha varies: with alpha = 1 the projected field is
 //! discretely solenoidal and that term is round-off.
 
-use super::grid::Wrap;
+use super::grid::{Grid, Wrap};
 use rayon::prelude::*;
 
 /// Per-plane sums of the momentum pass, reduced in plane order.
@@ -218,21 +218,34 @@ fn plane<const CONV: bool, const GRADDIV: bool>(
         let ox = &mut px[j * n..(j + 1) * n];
         let oy = &mut py[j * n..(j + 1) * n];
         let oz = &mut pz[j * n..(j + 1) * n];
-        let (mut sw, mut sv, mut su2) = (0.0, 0.0, 0.0);
-        let mut put = |i: usize, (t, vv): ([f64; 3], [f64; 3])| {
-            ox[i] = t[0];
-            oy[i] = t[1];
-            oz[i] = t[2];
-            let (uc, vc, wc) = (rows.u[0][i], rows.v[0][i], rows.w[0][i]);
-            sw += uc * t[0] + vc * t[1] + wc * t[2];
-            sv += uc * vv[0] + vc * vv[1] + wc * vv[2];
-            su2 += uc * uc + vc * vc + wc * wc;
-        };
-        put(0, cell::<CONV, GRADDIV>(&rows, &coef, 0, n - 1, 1));
-        for i in 1..n - 1 {
-            put(i, cell::<CONV, GRADDIV>(&rows, &coef, i, i - 1, i + 1));
+        // Viscous part kept per row for the work sums, which run after the (vectorisable)
+        // stencil loop so that no floating-point reduction sits inside it.
+        let mut vis = [[0.0f64; Grid::MAX_N]; 3];
+        {
+            let [vx, vy, vz] = &mut vis;
+            let (vx, vy, vz) = (&mut vx[..n], &mut vy[..n], &mut vz[..n]);
+            let mut put = |i: usize, (t, vv): ([f64; 3], [f64; 3])| {
+                ox[i] = t[0];
+                oy[i] = t[1];
+                oz[i] = t[2];
+                vx[i] = vv[0];
+                vy[i] = vv[1];
+                vz[i] = vv[2];
+            };
+            put(0, cell::<CONV, GRADDIV>(&rows, &coef, 0, n - 1, 1));
+            for i in 1..n - 1 {
+                put(i, cell::<CONV, GRADDIV>(&rows, &coef, i, i - 1, i + 1));
+            }
+            put(n - 1, cell::<CONV, GRADDIV>(&rows, &coef, n - 1, n - 2, 0));
         }
-        put(n - 1, cell::<CONV, GRADDIV>(&rows, &coef, n - 1, n - 2, 0));
+        let (mut sw, mut sv, mut su2) = (0.0, 0.0, 0.0);
+        let (u0, v0, w0) = (rows.u[0], rows.v[0], rows.w[0]);
+        for i in 0..n {
+            let (uc, vc, wc) = (u0[i], v0[i], w0[i]);
+            sw += uc * ox[i] + vc * oy[i] + wc * oz[i];
+            sv += uc * vis[0][i] + vc * vis[1][i] + wc * vis[2][i];
+            su2 += uc * uc + vc * vc + wc * wc;
+        }
         s[S_WORK] += sw;
         s[S_VISC] += sv;
         s[S_U2] += su2;

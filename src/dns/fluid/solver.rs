@@ -357,7 +357,7 @@ impl FluidSolver {
                 1 => &mut state.v,
                 _ => &mut state.w,
             };
-            let fshift = f_mean[d] * 1.0;
+            let fshift = f_mean[d];
             let qm = q_mean[d];
             let fin = src.f_inter.map(|f| f[d]);
             let qsrc: Option<&[f64]> = if var { Some(&self.q[d]) } else { None };
@@ -368,17 +368,42 @@ impl FluidSolver {
                 .enumerate()
                 .for_each(|(kk, ((uq, r), rp))| {
                     let o = kk * pl;
-                    for s in 0..uq.len() {
-                        let qv = match qsrc {
-                            Some(q) => q[o + s],
-                            None => uq[s],
-                        };
-                        let mut rr = r[s] + q_t * (qv - qm);
-                        if let Some(f) = fin {
-                            rr += f[o + s] - fshift;
+                    let len = uq.len();
+                    // The source of the mass flux (q = u where alpha = 1) and of F_inter.
+                    let qrow: &[f64] = match qsrc {
+                        Some(q) => &q[o..o + len],
+                        None => &[],
+                    };
+                    let frow: Option<&[f64]> = fin.map(|f| &f[o..o + len]);
+                    // Specialised loops, so that each vectorises.
+                    match (qsrc.is_some(), frow) {
+                        (false, None) => {
+                            for ((u, r), rp) in uq.iter_mut().zip(r.iter()).zip(rp.iter_mut()) {
+                                let rr = r + q_t * (*u - qm);
+                                *u += dt * (ca * rr - cb * *rp);
+                                *rp = rr;
+                            }
                         }
-                        uq[s] = qv + dt * (ca * rr - cb * rp[s]);
-                        rp[s] = rr;
+                        (false, Some(f)) => {
+                            for (((u, r), rp), f) in
+                                uq.iter_mut().zip(r.iter()).zip(rp.iter_mut()).zip(f)
+                            {
+                                let rr = r + q_t * (*u - qm) + (f - fshift);
+                                *u += dt * (ca * rr - cb * *rp);
+                                *rp = rr;
+                            }
+                        }
+                        (true, f) => {
+                            for s in 0..len {
+                                let qv = qrow[s];
+                                let mut rr = r[s] + q_t * (qv - qm);
+                                if let Some(f) = f {
+                                    rr += f[s] - fshift;
+                                }
+                                uq[s] = qv + dt * (ca * rr - cb * rp[s]);
+                                rp[s] = rr;
+                            }
+                        }
                     }
                 });
         }
