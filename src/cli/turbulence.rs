@@ -66,6 +66,9 @@ pub struct Options {
     /// Write the final energy spectrum (k, E) as CSV.
     #[arg(long)]
     pub spectrum: Option<PathBuf>,
+    /// Draw the final energy spectrum with the k^(-5/3) reference as a PNG.
+    #[arg(long)]
+    pub spectrum_png: Option<PathBuf>,
     /// Worker threads (0 = all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -189,6 +192,11 @@ fn run_inner(args: Options) -> anyhow::Result<()> {
         }
         wtr.flush()?;
     }
+    if let Some(p) = &args.spectrum_png {
+        let title = format!("{n}^3, Re_lambda {re_w:.1}: energy spectrum");
+        spectrum_png(p, &spec, w.epsilon, grid.k_max(), &title)
+            .with_context(|| format!("drawing {}", p.display()))?;
+    }
     let summary = serde_json::json!({
         "re_lambda": re_w,
         "u_rms": w.u_rms,
@@ -243,5 +251,68 @@ fn write_history(p: &std::path::Path, h: &[HistoryRow]) -> anyhow::Result<()> {
         wtr.serialize(r)?;
     }
     wtr.flush()?;
+    Ok(())
+}
+
+/// Draws E(k) on log axes with the Kolmogorov reference 1.5 eps^(2/3) k^(-5/3).
+fn spectrum_png(
+    path: &std::path::Path,
+    spec: &[(f64, f64)],
+    eps: f64,
+    k_max: f64,
+    title: &str,
+) -> anyhow::Result<()> {
+    use plotters::prelude::*;
+    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+        .map_err(|_| anyhow::anyhow!("the embedded DejaVu font did not load"))?;
+    // Shells up to k_max = pi/dx (the corner shells beyond are incomplete).
+    let pts: Vec<(f64, f64)> = spec
+        .iter()
+        .copied()
+        .filter(|(k, e)| *e > 0.0 && *k <= k_max * (1.0 + 1e-12))
+        .collect();
+    anyhow::ensure!(
+        pts.len() >= 2,
+        "the spectrum has fewer than 2 non-empty shells"
+    );
+    let (k0, k1) = (pts[0].0, pts[pts.len() - 1].0);
+    let emax = pts.iter().map(|p| p.1).fold(0.0, f64::max);
+    let emin = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let (ylo, yhi) = (emin * 0.5, emax * 3.0);
+    let root = BitMapBackend::new(path, (800, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(80)
+        .build_cartesian_2d((k0 * 0.9..k1 * 1.1).log_scale(), (ylo..yhi).log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc("k (rad/m)")
+        .y_desc("E(k) (m^3/s^2)")
+        .x_label_formatter(&|x| format!("{x:.0e}"))
+        .y_label_formatter(&|y| format!("{y:.0e}"))
+        .draw()?;
+    chart
+        .draw_series(LineSeries::new(pts.clone(), BLUE.stroke_width(2)))?
+        .label("E(k)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+    let c = 1.5 * eps.powf(2.0 / 3.0);
+    let reference: Vec<(f64, f64)> = pts
+        .iter()
+        .map(|(k, _)| (*k, c * k.powf(-5.0 / 3.0)))
+        .filter(|(_, e)| *e >= ylo && *e <= yhi)
+        .collect();
+    chart
+        .draw_series(LineSeries::new(reference, RED))?
+        .label("1.5 eps^(2/3) k^(-5/3)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()?;
+    root.present()?;
     Ok(())
 }
