@@ -31,6 +31,8 @@ fn turbulence_json_keys_checkpoint_and_resume() {
             "--out",
         ])
         .arg(&out)
+        .arg("--spectrum-png")
+        .arg(dir.path().join("spec.png"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
