@@ -111,7 +111,7 @@ pub struct StepReport {
     pub divergence_max: f64,
     /// <(alpha^{n+1} - alpha^n)/dt> that the projection cannot balance (1/s).
     pub alpha_mean_rate: f64,
-    /// max |u|, |v|, |w| after the step (m/s).
+    /// max |alpha u|, |alpha v|, |alpha w| after the step (m/s; the velocity when alpha = 1).
     pub max_velocity: [f64; 3],
     /// Wall time per phase.
     pub times: PhaseTimes,
