@@ -1,1 +1,10 @@
-//! (being built)
+//! Calibration of the G-TAB coefficients against DNS data (paper section 4, issue 6).
+//!
+//! * [`dataset`]: the CSV dataset, one row per DNS case;
+//! * [`campaign`], [`sweep`], [`slurm`]: campaigns of DNS cases, run here or as a Slurm job array,
+//!   and gathering their `result.json` into a dataset.
+
+pub mod campaign;
+pub mod dataset;
+pub mod slurm;
+pub mod sweep;
