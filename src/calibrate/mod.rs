@@ -6,5 +6,8 @@
 
 pub mod campaign;
 pub mod dataset;
+pub mod fit;
+pub mod loss;
 pub mod slurm;
 pub mod sweep;
+pub mod synthetic;

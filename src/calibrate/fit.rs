@@ -1,0 +1,726 @@
+//! Fitting C_F, C_k, C_d, C_b to measured t_br (paper section 4, (4.8)-(4.14)), and the rate
+//! constant, Ad_eta,crit (4.15) and C_Theta (4.6) to the breakup-rate and granular-temperature
+//! columns when they are present.
+//!
+//! ## Solver and why
+//! The loss ([`super::loss`]) is piecewise smooth: the predicted t_br jumps to "no breakup" where
+//! the oscillator's max y crosses 1 ((4.13)) and is flat outside the delayed window, so gradients
+//! are unreliable and the loss can have several local minima. We therefore use argmin's
+//! derivative-free Nelder-Mead simplex in log-coefficients (positivity for free, all coefficients
+//! on one scale although C_k ~ 1e-4 and C_F ~ 1), started from a grid of points one decade either
+//! side of the start in every free coefficient (3^k starts), keep the best, and polish it with
+//! two restarts of a fresh simplex around it. With at most 3 free coefficients and ~30 cases one
+//! loss evaluation costs ~10 us, so the whole multi-start costs well under a second.
+//!
+//! ## Identifiability
+//! In (4.8) C_F and C_b enter only as C_F/C_b, so t_br cannot tell them apart. Rather than
+//! assume it, the fit detects it: the Jacobian J of the residuals with respect to the four
+//! log-coefficients (central differences) is decomposed (SVD); a right singular vector whose
+//! singular value is below `rank_tolerance` times the largest is a direction the data cannot see.
+//! For each such direction one coefficient in it is fixed at its start value: one the user fixed
+//! (`--fix`), else C_b (the paper's C_b = 1), else the largest component; the report says which,
+//! and the combination (C_F/C_b) is reported with its uncertainty.
+//!
+//! ## Uncertainty
+//! Linearised least squares at the optimum: cov(ln c) = s^2 (J^T J)^-1 with
+//! s^2 = SSR/(n - p), J the residual Jacobian in the free log-coefficients; the 1-sigma
+//! uncertainty of c is c sqrt(cov_ii). It is undefined (None) when n <= p or J^T J is singular.
+
+use super::dataset::{DataRow, Outcome};
+use super::loss::{Param, TbrLoss, row_case};
+use crate::model::{Coefficients, Groups};
+use argmin::core::{CostFunction, Error as ArgminError, Executor, State};
+use argmin::solver::neldermead::NelderMead;
+use nalgebra::{DMatrix, DVector};
+
+/// Options of [`fit`].
+#[derive(Debug, Clone)]
+pub struct FitOptions {
+    /// Start values, and the values of everything not fitted (default: the paper's).
+    pub start: Coefficients,
+    /// Coefficients held fixed, with their values (e.g. `--fix c_b=1`).
+    pub fixed: Vec<(Param, f64)>,
+    /// Half-width of the multi-start grid, in decades (default 1).
+    pub start_decades: f64,
+    /// Nelder-Mead iterations per start (default 600).
+    pub max_iters: u64,
+    /// Relative singular value below which a Jacobian direction counts as unidentifiable (1e-6).
+    pub rank_tolerance: f64,
+    /// Fit the rate constant and Ad_eta,crit from the breakup_rate column when present (true).
+    pub fit_rate: bool,
+    /// Fit C_Theta from the granular_temperature column when present (true).
+    pub fit_theta: bool,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            start: Coefficients::default(),
+            fixed: Vec::new(),
+            start_decades: 1.0,
+            max_iters: 600,
+            rank_tolerance: 1e-6,
+            fit_rate: true,
+            fit_theta: true,
+        }
+    }
+}
+
+/// A direction of the coefficients that the data cannot see, and what was done about it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NullDirection {
+    /// Components of the unit direction in (ln c_f, ln c_k, ln c_d, ln c_b), small ones dropped.
+    pub components: Vec<(Param, f64)>,
+    /// Relative singular value (singular value / largest).
+    pub relative_singular_value: f64,
+    /// The coefficient fixed because of it.
+    pub fixed: Param,
+    /// The full unit direction in (ln c_f, ln c_k, ln c_d, ln c_b).
+    pub direction: [f64; 4],
+}
+
+/// The identifiability analysis of the t_br data.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Identifiability {
+    /// Singular values of the residual Jacobian w.r.t. (ln c_f, ln c_k, ln c_d, ln c_b), descending.
+    pub singular_values: Vec<f64>,
+    /// Directions the data cannot see.
+    pub null_directions: Vec<NullDirection>,
+    /// A sentence for the user.
+    pub message: String,
+}
+
+/// Per-case outcome of the fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseResidual {
+    /// The row's label (or its 1-based row number).
+    pub label: String,
+    /// Ad_eta of the case.
+    pub ad_eta: f64,
+    /// Re_lambda of the case (the model's, from u_rms, eta and nu).
+    pub re_lambda: f64,
+    /// D/d_p.
+    pub d_over_dp: f64,
+    /// Measured t_br/tau_f (0, finite or inf).
+    pub data_t_br_over_tau_f: f64,
+    /// Fitted model t_br/tau_f.
+    pub model_t_br_over_tau_f: f64,
+    /// t^_model - t^_data of (A3).
+    pub residual: f64,
+}
+
+/// The fit of (4.15) to the breakup_rate column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RateFit {
+    /// The rate constant (28 in the paper).
+    pub rate_constant: f64,
+    /// Its 1-sigma uncertainty.
+    pub rate_constant_uncertainty: Option<f64>,
+    /// Ad_eta,crit (1.8), None when the data do not determine it (then the start value is kept).
+    pub ad_eta_crit: Option<f64>,
+    /// Its 1-sigma uncertainty.
+    pub ad_eta_crit_uncertainty: Option<f64>,
+    /// Cases used.
+    pub n_cases: usize,
+}
+
+/// The fit of (4.6) to the granular_temperature column.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ThetaFit {
+    /// C_Theta (0.2 in the paper).
+    pub c_theta: f64,
+    /// Its 1-sigma uncertainty (of the geometric mean).
+    pub c_theta_uncertainty: Option<f64>,
+    /// Cases used.
+    pub n_cases: usize,
+}
+
+/// Everything a calibration found.
+#[derive(Debug, Clone)]
+pub struct FitReport {
+    /// The fitted set (fixed and unfitted values from the start set).
+    pub coefficients: Coefficients,
+    /// 1-sigma uncertainties of the fitted t_br coefficients, by key ("c_f", ...).
+    pub uncertainty: Vec<(Param, Option<f64>)>,
+    /// C_F/C_b and its uncertainty.
+    pub c_f_over_c_b: (f64, Option<f64>),
+    /// Coefficients fixed (by the user or by the identifiability analysis) with their values.
+    pub fixed: Vec<(Param, f64)>,
+    /// The identifiability analysis.
+    pub identifiability: Identifiability,
+    /// Final loss (sum of squared (A3) residuals).
+    pub loss: f64,
+    /// Loss at the start coefficients.
+    pub start_loss: f64,
+    /// s_ref of (A3) (mean finite non-zero measured t_br/tau_f).
+    pub s_ref: f64,
+    /// Per-case residuals, in row order.
+    pub residuals: Vec<CaseResidual>,
+    /// Cases by outcome: instantaneous, delayed, none.
+    pub counts: (usize, usize, usize),
+    /// The rate fit, when the breakup_rate column has enough data.
+    pub rate: Option<RateFit>,
+    /// The C_Theta fit, when the granular_temperature column has data.
+    pub theta: Option<ThetaFit>,
+    /// Loss evaluations spent.
+    pub evaluations: usize,
+}
+
+impl FitReport {
+    /// The uncertainty of one coefficient (None when fixed or undefined).
+    pub fn uncertainty_of(&self, p: Param) -> Option<f64> {
+        self.uncertainty
+            .iter()
+            .find(|(q, _)| *q == p)
+            .and_then(|(_, u)| *u)
+    }
+}
+
+/// Errors of a fit.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum FitError {
+    /// A row is not a valid G-TAB case.
+    #[error("{0}")]
+    BadRow(String),
+    /// The data carry no information on t_br.
+    #[error("{0}")]
+    Uninformative(String),
+    /// The start coefficients are invalid.
+    #[error("start coefficients: {0}")]
+    BadStart(String),
+    /// The optimiser failed.
+    #[error("optimiser: {0}")]
+    Solver(String),
+}
+
+/// The t_br loss as a function of the free log-coefficients (argmin's problem adapter).
+struct Problem<'a> {
+    loss: &'a TbrLoss,
+    base: Coefficients,
+    free: &'a [Param],
+    evals: std::cell::Cell<usize>,
+}
+
+impl Problem<'_> {
+    fn coefficients(&self, x: &[f64]) -> Coefficients {
+        let mut c = self.base;
+        for (p, &v) in self.free.iter().zip(x) {
+            p.set(&mut c, v.exp());
+        }
+        c
+    }
+}
+
+impl CostFunction for Problem<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
+        self.evals.set(self.evals.get() + 1);
+        let c = self.coefficients(x);
+        if x.iter().any(|v| !v.is_finite() || v.abs() > 700.0) {
+            return Ok(f64::MAX);
+        }
+        Ok(self.loss.cost(&c))
+    }
+}
+
+fn nelder_mead(
+    problem: &Problem<'_>,
+    x0: &[f64],
+    step: f64,
+    iters: u64,
+) -> Result<(Vec<f64>, f64), FitError> {
+    let mut simplex = vec![x0.to_vec()];
+    for i in 0..x0.len() {
+        let mut v = x0.to_vec();
+        v[i] += step;
+        simplex.push(v);
+    }
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(1e-16)
+        .map_err(|e| FitError::Solver(e.to_string()))?;
+    let res = Executor::new(ProblemRef(problem), solver)
+        .configure(|s| s.max_iters(iters))
+        .run()
+        .map_err(|e| FitError::Solver(e.to_string()))?;
+    let state = res.state();
+    let best = state
+        .get_best_param()
+        .cloned()
+        .unwrap_or_else(|| x0.to_vec());
+    Ok((best, state.get_best_cost()))
+}
+
+/// argmin takes the problem by value; this borrows it.
+struct ProblemRef<'a, 'b>(&'a Problem<'b>);
+
+impl CostFunction for ProblemRef<'_, '_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
+        self.0.cost(x)
+    }
+}
+
+/// Residual Jacobian w.r.t. the log of `params` at `c`, by central differences (step h in ln c).
+fn jacobian(loss: &TbrLoss, c: &Coefficients, params: &[Param], h: f64) -> DMatrix<f64> {
+    let n = loss.len();
+    let mut j = DMatrix::zeros(n, params.len());
+    let mut rp = vec![0.0; n];
+    let mut rm = vec![0.0; n];
+    for (k, p) in params.iter().enumerate() {
+        let v = p.get(c);
+        let mut cp = *c;
+        p.set(&mut cp, v * h.exp());
+        let mut cm = *c;
+        p.set(&mut cm, v * (-h).exp());
+        loss.residuals_into(&cp, &mut rp);
+        loss.residuals_into(&cm, &mut rm);
+        for i in 0..n {
+            j[(i, k)] = (rp[i] - rm[i]) / (2.0 * h);
+        }
+    }
+    j
+}
+
+/// Identifiability of (ln c_f, ln c_k, ln c_d, ln c_b) from the t_br data at `c`.
+fn analyse(
+    loss: &TbrLoss,
+    c: &Coefficients,
+    fix_values: &Coefficients,
+    tol: f64,
+    user_fixed: &[(Param, f64)],
+) -> Result<Identifiability, FitError> {
+    let j = jacobian(loss, c, &Param::ALL, 1e-4);
+    // Eigen-decomposition of J^T J (4 x 4): eigenvalues are the squared singular values of J and
+    // its eigenvectors the right singular vectors, also when there are fewer than 4 cases.
+    let eig = (j.transpose() * &j).symmetric_eigen();
+    let mut order: Vec<usize> = (0..4).collect();
+    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let sv: Vec<f64> = order
+        .iter()
+        .map(|&i| eig.eigenvalues[i].max(0.0).sqrt())
+        .collect();
+    let smax = sv.first().copied().unwrap_or(0.0);
+    if !(smax > 0.0) {
+        return Err(FitError::Uninformative(
+            "no case constrains the coefficients: at the best coefficients found every predicted t_br is insensitive to C_F, C_k, C_d and C_b (all cases outside the delayed window between Ad_eta,instant and Ad_eta,crit, or the oscillator never breaks); add delayed cases or start elsewhere (--start)".into(),
+        ));
+    }
+    let mut nulls: Vec<(Vec<f64>, f64)> = Vec::new();
+    for (&i, &s) in order.iter().zip(&sv) {
+        if s < tol * smax {
+            let mut v: Vec<f64> = (0..4).map(|r| eig.eigenvectors[(r, i)]).collect();
+            // Sign convention: the largest component positive.
+            let big = v
+                .iter()
+                .copied()
+                .fold(0.0f64, |a, x| if x.abs() > a.abs() { x } else { a });
+            if big < 0.0 {
+                v.iter_mut().for_each(|x| *x = -*x);
+            }
+            nulls.push((v, s / smax));
+        }
+    }
+    let mut fixed_now: Vec<Param> = user_fixed.iter().map(|(p, _)| *p).collect();
+    let mut out = Vec::new();
+    for (v, rel) in nulls {
+        let comps: Vec<(Param, f64)> = Param::ALL
+            .iter()
+            .zip(&v)
+            .filter(|(_, x)| x.abs() > 0.05)
+            .map(|(p, &x)| (*p, x))
+            .collect();
+        let involved = |p: Param| comps.iter().any(|(q, x)| *q == p && x.abs() > 0.2);
+        let choice = if let Some(p) = fixed_now.iter().copied().find(|&p| involved(p)) {
+            p
+        } else if involved(Param::CB) && !fixed_now.contains(&Param::CB) {
+            Param::CB
+        } else {
+            comps
+                .iter()
+                .filter(|(p, _)| !fixed_now.contains(p))
+                .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+                .map(|(p, _)| *p)
+                .unwrap_or(Param::CB)
+        };
+        if !fixed_now.contains(&choice) {
+            fixed_now.push(choice);
+        }
+        out.push(NullDirection {
+            components: comps,
+            relative_singular_value: rel,
+            fixed: choice,
+            direction: [v[0], v[1], v[2], v[3]],
+        });
+    }
+    let message = if out.is_empty() {
+        format!(
+            "all four coefficients are identifiable from these data (singular values {})",
+            fmt_list(&sv)
+        )
+    } else {
+        let parts: Vec<String> = out
+            .iter()
+            .map(|d| {
+                let comps: Vec<String> = d
+                    .components
+                    .iter()
+                    .map(|(p, x)| format!("{:+.3} ln {}", x, p.name()))
+                    .collect();
+                let what = if is_cf_cb(d) {
+                    "C_F and C_b enter t_br only as C_F/C_b (4.8)".to_string()
+                } else {
+                    "the data do not determine this combination".to_string()
+                };
+                format!(
+                    "{what}: the Jacobian is blind to [{}] (relative singular value {:.1e}), so {} is fixed at {}",
+                    comps.join(", "),
+                    d.relative_singular_value,
+                    d.fixed.name(),
+                    fmt_g(
+                        user_fixed
+                            .iter()
+                            .find(|(p, _)| *p == d.fixed)
+                            .map(|(_, v)| *v)
+                            .unwrap_or(d.fixed.get(fix_values))
+                    )
+                )
+            })
+            .collect();
+        parts.join("; ")
+    };
+    Ok(Identifiability {
+        singular_values: sv,
+        null_directions: out,
+        message,
+    })
+}
+
+fn is_cf_cb(d: &NullDirection) -> bool {
+    let get = |p: Param| {
+        d.components
+            .iter()
+            .find(|(q, _)| *q == p)
+            .map_or(0.0, |(_, x)| *x)
+    };
+    (get(Param::CF) - get(Param::CB)).abs() < 0.05 && get(Param::CF).abs() > 0.6
+}
+
+fn fmt_g(v: f64) -> String {
+    format!("{v}")
+}
+
+fn fmt_list(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:.3e}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Fits (4.15) to the rows with a positive breakup_rate: N_dot tau_p = K Re_D - (K/A) Re_D Ad_eta,
+/// linear in (K, K/A), by least squares on relative errors.
+pub fn fit_rate(rows: &[DataRow], start: &Coefficients) -> Option<RateFit> {
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for r in rows {
+        let (Some(rate), Ok(case)) = (r.breakup_rate, row_case(r)) else {
+            continue;
+        };
+        if !(rate > 0.0) || r.outcome() == Outcome::None {
+            continue;
+        }
+        let g = Groups::new(&case);
+        let target = rate * g.tau_p;
+        // Relative least squares: divide each equation by its target.
+        x.push([g.re_d / target, -g.re_d * g.ad_eta / target]);
+        y.push(1.0);
+    }
+    let n = y.len();
+    if n == 0 {
+        return None;
+    }
+    let a = DMatrix::from_fn(n, 2, |i, k| x[i][k]);
+    let b = DVector::from_vec(y);
+    let spread = {
+        let ad: Vec<f64> = x.iter().map(|r| -r[1] / r[0]).collect();
+        let lo = ad.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = ad.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        hi - lo
+    };
+    let two = n >= 2 && spread > 1e-3;
+    if two {
+        let ata = a.transpose() * &a;
+        if let Some(inv) = ata.clone().try_inverse() {
+            let sol = &inv * a.transpose() * &b;
+            let (k, kb) = (sol[0], sol[1]);
+            if k > 0.0 && kb > 0.0 {
+                let res = &a * &sol - &b;
+                let (uk, ua) = if n > 2 {
+                    let s2 = res.norm_squared() / (n - 2) as f64;
+                    let cov = inv * s2;
+                    let crit = k / kb;
+                    let var_ln = cov[(0, 0)] / (k * k) + cov[(1, 1)] / (kb * kb)
+                        - 2.0 * cov[(0, 1)] / (k * kb);
+                    (
+                        Some(cov[(0, 0)].max(0.0).sqrt()),
+                        Some(crit * var_ln.max(0.0).sqrt()),
+                    )
+                } else {
+                    (None, None)
+                };
+                return Some(RateFit {
+                    rate_constant: k,
+                    rate_constant_uncertainty: uk,
+                    ad_eta_crit: Some(k / kb),
+                    ad_eta_crit_uncertainty: ua,
+                    n_cases: n,
+                });
+            }
+        }
+    }
+    // Ad_eta,crit not determined: fit K alone with the start Ad_eta,crit.
+    let crit = start.ad_eta_crit;
+    let col: Vec<f64> = x.iter().map(|r| r[0] + r[1] / crit).collect();
+    let num: f64 = col.iter().sum();
+    let den: f64 = col.iter().map(|c| c * c).sum();
+    if !(den > 0.0) {
+        return None;
+    }
+    let k = num / den;
+    let unc = (n > 1).then(|| {
+        let ssr: f64 = col.iter().map(|c| (k * c - 1.0).powi(2)).sum();
+        (ssr / (n - 1) as f64 / den).sqrt()
+    });
+    (k > 0.0).then_some(RateFit {
+        rate_constant: k,
+        rate_constant_uncertainty: unc,
+        ad_eta_crit: None,
+        ad_eta_crit_uncertainty: None,
+        n_cases: n,
+    })
+}
+
+/// Fits C_Theta of (4.6), Theta = C_Theta Re_D^-1 (Gamma d_p)^2 with Gamma = u_rms/D, as the
+/// geometric mean of Theta Re_D/(Gamma d_p)^2 over the rows that give Theta.
+pub fn fit_theta(rows: &[DataRow]) -> Option<ThetaFit> {
+    let mut logs = Vec::new();
+    for r in rows {
+        let Some(theta) = r.granular_temperature else {
+            continue;
+        };
+        if !(theta > 0.0) {
+            continue;
+        }
+        let re_d = r.u_rms * r.aggregate_diameter / r.kinematic_viscosity;
+        let shear = r.u_rms / r.aggregate_diameter * r.particle_diameter;
+        logs.push((theta * re_d / (shear * shear)).ln());
+    }
+    let n = logs.len();
+    if n == 0 {
+        return None;
+    }
+    let mean = logs.iter().sum::<f64>() / n as f64;
+    let c = mean.exp();
+    let unc = (n > 1).then(|| {
+        let var = logs.iter().map(|l| (l - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
+        c * (var / n as f64).sqrt()
+    });
+    Some(ThetaFit {
+        c_theta: c,
+        c_theta_uncertainty: unc,
+        n_cases: n,
+    })
+}
+
+/// Calibrates the coefficients against a dataset (see the module docs for the method).
+pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
+    let mut base = opts.start;
+    for (p, v) in &opts.fixed {
+        p.set(&mut base, *v);
+    }
+    base.validate()
+        .map_err(|e| FitError::BadStart(e.to_string()))?;
+    // Closure and rate coefficients first: C_Theta changes the damping of the t_br fit and
+    // Ad_eta,crit its regime window.
+    let theta = if opts.fit_theta {
+        fit_theta(rows)
+    } else {
+        None
+    };
+    if let Some(t) = &theta {
+        base.c_theta = t.c_theta;
+    }
+    let rate = if opts.fit_rate {
+        fit_rate(rows, &base)
+    } else {
+        None
+    };
+    if let Some(r) = &rate {
+        base.rate_constant = r.rate_constant;
+        if let Some(a) = r.ad_eta_crit
+            && a > base.ad_eta_instant
+        {
+            base.ad_eta_crit = a;
+        }
+    }
+    let loss = TbrLoss::new(rows).map_err(FitError::BadRow)?;
+    let start_loss = loss.cost(&base);
+    let evals = std::cell::Cell::new(0);
+    // Global stage: multi-start Nelder-Mead over every coefficient the user did not fix (a
+    // simplex does not mind the degenerate C_F/C_b direction; it only drifts along it).
+    let global_free: Vec<Param> = Param::ALL
+        .into_iter()
+        .filter(|p| !opts.fixed.iter().any(|(q, _)| q == p))
+        .collect();
+    let mut at = base;
+    if !global_free.is_empty() {
+        let problem = Problem {
+            loss: &loss,
+            base,
+            free: &global_free,
+            evals: std::cell::Cell::new(0),
+        };
+        let x0: Vec<f64> = global_free.iter().map(|p| p.get(&base).ln()).collect();
+        let mut best = (x0.clone(), start_loss);
+        let offsets = [-opts.start_decades, 0.0, opts.start_decades];
+        for m in 0..3usize.pow(global_free.len() as u32) {
+            let mut x = x0.clone();
+            let mut q = m;
+            for xi in x.iter_mut() {
+                *xi += offsets[q % 3] * std::f64::consts::LN_10;
+                q /= 3;
+            }
+            let c = nelder_mead(&problem, &x, 0.7, opts.max_iters)?;
+            if c.1 < best.1 {
+                best = c;
+            }
+        }
+        at = problem.coefficients(&best.0);
+        evals.set(problem.evals.get());
+    }
+    // Identifiability at the global optimum; move along each blind direction until its chosen
+    // coefficient takes its fixed value (the loss does not change along an exact null direction).
+    let ident = analyse(&loss, &at, &base, opts.rank_tolerance, &opts.fixed)?;
+    let mut fixed: Vec<(Param, f64)> = opts.fixed.clone();
+    let mut x_at: [f64; 4] = [0.0; 4];
+    for (k, p) in Param::ALL.iter().enumerate() {
+        x_at[k] = p.get(&at).ln();
+    }
+    for d in &ident.null_directions {
+        if fixed.iter().any(|(p, _)| *p == d.fixed) {
+            continue;
+        }
+        let value = d.fixed.get(&base);
+        let k = Param::ALL.iter().position(|&p| p == d.fixed).unwrap_or(3);
+        if d.direction[k].abs() > 1e-12 {
+            let t = (value.ln() - x_at[k]) / d.direction[k];
+            for (x, v) in x_at.iter_mut().zip(&d.direction) {
+                *x += t * v;
+            }
+        }
+        fixed.push((d.fixed, value));
+    }
+    for (k, p) in Param::ALL.iter().enumerate() {
+        p.set(&mut at, x_at[k].exp());
+    }
+    for (p, v) in &fixed {
+        p.set(&mut at, *v);
+    }
+    let free: Vec<Param> = Param::ALL
+        .into_iter()
+        .filter(|p| !fixed.iter().any(|(q, _)| q == p))
+        .collect();
+    let problem = Problem {
+        loss: &loss,
+        base: at,
+        free: &free,
+        evals: std::cell::Cell::new(evals.get()),
+    };
+    let x1: Vec<f64> = free.iter().map(|p| p.get(&at).ln()).collect();
+    let mut best = (x1.clone(), loss.cost(&at));
+    if !free.is_empty() {
+        // Polish: restart the simplex around the best point, smaller each time.
+        for step in [0.3, 0.05, 0.01, 0.002] {
+            let c = nelder_mead(&problem, &best.0, step, opts.max_iters)?;
+            if c.1 <= best.1 {
+                best = c;
+            }
+        }
+    }
+    let coefficients = problem.coefficients(&best.0);
+    let n = loss.len();
+    let p = free.len();
+    // Uncertainty from the Jacobian at the optimum.
+    let mut uncertainty: Vec<(Param, Option<f64>)> = Vec::new();
+    let mut cov_ln: Option<DMatrix<f64>> = None;
+    if p > 0 {
+        let j = jacobian(&loss, &coefficients, &free, 1e-4);
+        let jtj = j.transpose() * &j;
+        if n > p
+            && let Some(inv) = jtj.try_inverse()
+        {
+            let s2 = best.1 / (n - p) as f64;
+            cov_ln = Some(inv * s2);
+        }
+        for (k, q) in free.iter().enumerate() {
+            let u = cov_ln
+                .as_ref()
+                .map(|c| q.get(&coefficients) * c[(k, k)].max(0.0).sqrt());
+            uncertainty.push((*q, u));
+        }
+    }
+    let ratio = coefficients.c_f / coefficients.c_b;
+    let idx = |q: Param| free.iter().position(|&f| f == q);
+    let ratio_unc = match (&cov_ln, idx(Param::CF), idx(Param::CB)) {
+        (Some(c), f, b) => {
+            let vf = f.map_or(0.0, |i| c[(i, i)]);
+            let vb = b.map_or(0.0, |i| c[(i, i)]);
+            let cfb = match (f, b) {
+                (Some(i), Some(k)) => c[(i, k)],
+                _ => 0.0,
+            };
+            Some(ratio * (vf + vb - 2.0 * cfb).max(0.0).sqrt())
+        }
+        _ => None,
+    };
+    let mut counts = (0, 0, 0);
+    let residual_values = loss.residuals(&coefficients);
+    let residuals = rows
+        .iter()
+        .enumerate()
+        .map(|(i, r)| {
+            match r.outcome() {
+                Outcome::Instantaneous => counts.0 += 1,
+                Outcome::Delayed => counts.1 += 1,
+                Outcome::None => counts.2 += 1,
+            }
+            let g = Groups::new(&loss.cases[i]);
+            CaseResidual {
+                label: r.label.clone().unwrap_or_else(|| format!("row {}", i + 1)),
+                ad_eta: g.ad_eta,
+                re_lambda: g.re_lambda,
+                d_over_dp: r.aggregate_diameter / r.particle_diameter,
+                data_t_br_over_tau_f: loss.data[i],
+                model_t_br_over_tau_f: loss.model_s(i, &coefficients),
+                residual: residual_values[i],
+            }
+        })
+        .collect();
+    Ok(FitReport {
+        coefficients,
+        uncertainty,
+        c_f_over_c_b: (ratio, ratio_unc),
+        fixed,
+        identifiability: ident,
+        loss: best.1,
+        start_loss,
+        s_ref: loss.s_ref,
+        residuals,
+        counts,
+        rate,
+        theta,
+        evaluations: problem.evals.get(),
+    })
+}
