@@ -7,9 +7,9 @@
 //! the oscillator's max y crosses 1 ((4.13)) and is flat outside the delayed window, so gradients
 //! are unreliable and the loss can have several local minima. We therefore use argmin's
 //! derivative-free Nelder-Mead simplex in log-coefficients (positivity for free, all coefficients
-//! on one scale although C_k ~ 1e-4 and C_F ~ 1), started from a grid of points one decade either
-//! side of the start in every free coefficient (3^k starts), keep the best, and polish it with
-//! two restarts of a fresh simplex around it. With at most 3 free coefficients and ~30 cases one
+//! on one scale although C_k ~ 1e-4 and C_F ~ 1), started from the start point and the 2^k
+//! corners one decade either side of it, inside a box three decades either side (flat directions
+//! cannot wander off), keep the best, and polish it with restarts of a shrinking simplex. With at most 3 free coefficients and ~30 cases one
 //! loss evaluation costs ~10 us, so the whole multi-start costs well under a second.
 //!
 //! ## Identifiability
@@ -40,8 +40,11 @@ pub struct FitOptions {
     pub start: Coefficients,
     /// Coefficients held fixed, with their values (e.g. `--fix c_b=1`).
     pub fixed: Vec<(Param, f64)>,
-    /// Half-width of the multi-start grid, in decades (default 1).
+    /// Half-width of the multi-start design, in decades (default 1): the start and the 2^k
+    /// corners of the box start +- start_decades in the k free log-coefficients.
     pub start_decades: f64,
+    /// How far beyond the multi-start corners the search may go, in decades (default 2).
+    pub box_decades: f64,
     /// Nelder-Mead iterations per start (default 600).
     pub max_iters: u64,
     /// Relative singular value below which a Jacobian direction counts as unidentifiable (1e-6).
@@ -58,6 +61,7 @@ impl Default for FitOptions {
             start: Coefficients::default(),
             fixed: Vec::new(),
             start_decades: 1.0,
+            box_decades: 2.0,
             max_iters: 600,
             rank_tolerance: 1e-6,
             fit_rate: true,
@@ -86,6 +90,9 @@ pub struct Identifiability {
     pub singular_values: Vec<f64>,
     /// Directions the data cannot see.
     pub null_directions: Vec<NullDirection>,
+    /// Directions that are seen but poorly (relative singular value below 1e-2), as components
+    /// in (ln c_f, ln c_k, ln c_d, ln c_b) and the relative singular value.
+    pub weak_directions: Vec<(Vec<(Param, f64)>, f64)>,
     /// A sentence for the user.
     pub message: String,
 }
@@ -144,6 +151,10 @@ pub struct FitReport {
     pub uncertainty: Vec<(Param, Option<f64>)>,
     /// C_F/C_b and its uncertainty.
     pub c_f_over_c_b: (f64, Option<f64>),
+    /// The combinations that strongly over-damped data determine best, with uncertainties:
+    /// `c_f_over_c_k_c_b` = C_F/(C_k C_b) (sets Ad_c of (4.11)) and `c_d_over_c_k` = C_d/C_k
+    /// (sets the slow time scale 2/(t_d omega_0^2) of the over-damped approach).
+    pub combinations: Vec<(&'static str, (f64, Option<f64>))>,
     /// Coefficients fixed (by the user or by the identifiability analysis) with their values.
     pub fixed: Vec<(Param, f64)>,
     /// The identifiability analysis.
@@ -194,12 +205,19 @@ pub enum FitError {
     Solver(String),
 }
 
+/// Relative singular value below which a direction is reported as weakly determined.
+const WEAK: f64 = 1e-2;
+
 /// The t_br loss as a function of the free log-coefficients (argmin's problem adapter).
 struct Problem<'a> {
     loss: &'a TbrLoss,
     base: Coefficients,
     free: &'a [Param],
     evals: std::cell::Cell<usize>,
+    /// ln of the start values of the free coefficients (centre of the box).
+    centre: Vec<f64>,
+    /// Half-width of the box in ln units.
+    box_ln: f64,
 }
 
 impl Problem<'_> {
@@ -218,8 +236,14 @@ impl CostFunction for Problem<'_> {
     fn cost(&self, x: &Self::Param) -> Result<f64, ArgminError> {
         self.evals.set(self.evals.get() + 1);
         let c = self.coefficients(x);
-        if x.iter().any(|v| !v.is_finite() || v.abs() > 700.0) {
-            return Ok(f64::MAX);
+        // Box: within `box_ln` of the start in every log-coefficient (outside, a huge cost that
+        // the simplex rejects), so that flat directions cannot wander to absurd values.
+        let outside = x
+            .iter()
+            .zip(&self.centre)
+            .any(|(v, c)| !v.is_finite() || (v - c).abs() > self.box_ln);
+        if outside {
+            return Ok(1e300);
         }
         Ok(self.loss.cost(&c))
     }
@@ -309,7 +333,16 @@ fn analyse(
         ));
     }
     let mut nulls: Vec<(Vec<f64>, f64)> = Vec::new();
+    let mut weak = Vec::new();
     for (&i, &s) in order.iter().zip(&sv) {
+        if s >= tol * smax && s < WEAK * smax {
+            let comps: Vec<(Param, f64)> = Param::ALL
+                .iter()
+                .map(|&p| (p, eig.eigenvectors[(p as usize, i)]))
+                .filter(|(_, x)| x.abs() > 0.05)
+                .collect();
+            weak.push((comps, s / smax));
+        }
         if s < tol * smax {
             let mut v: Vec<f64> = (0..4).map(|r| eig.eigenvectors[(r, i)]).collect();
             // Sign convention: the largest component positive.
@@ -323,7 +356,11 @@ fn analyse(
             nulls.push((v, s / smax));
         }
     }
-    let mut fixed_now: Vec<Param> = user_fixed.iter().map(|(p, _)| *p).collect();
+    let nulls = canonical_null_basis(nulls);
+    let user: Vec<Param> = user_fixed.iter().map(|(p, _)| *p).collect();
+    // Each null direction gets its own coefficient to fix: a user-fixed one in it if any is
+    // still unused, else C_b, else its largest free component.
+    let mut used: Vec<Param> = Vec::new();
     let mut out = Vec::new();
     for (v, rel) in nulls {
         let comps: Vec<(Param, f64)> = Param::ALL
@@ -333,21 +370,24 @@ fn analyse(
             .map(|(p, &x)| (*p, x))
             .collect();
         let involved = |p: Param| comps.iter().any(|(q, x)| *q == p && x.abs() > 0.2);
-        let choice = if let Some(p) = fixed_now.iter().copied().find(|&p| involved(p)) {
+        let choice = if let Some(p) = user
+            .iter()
+            .copied()
+            .find(|&p| involved(p) && !used.contains(&p))
+        {
             p
-        } else if involved(Param::CB) && !fixed_now.contains(&Param::CB) {
+        } else if involved(Param::CB) && !used.contains(&Param::CB) && !user.contains(&Param::CB) {
             Param::CB
         } else {
-            comps
+            Param::ALL
                 .iter()
-                .filter(|(p, _)| !fixed_now.contains(p))
+                .zip(&v)
+                .filter(|(p, _)| !used.contains(p) && !user.contains(p))
                 .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
                 .map(|(p, _)| *p)
                 .unwrap_or(Param::CB)
         };
-        if !fixed_now.contains(&choice) {
-            fixed_now.push(choice);
-        }
+        used.push(choice);
         out.push(NullDirection {
             components: comps,
             relative_singular_value: rel,
@@ -372,7 +412,7 @@ fn analyse(
                 let what = if is_cf_cb(d) {
                     "C_F and C_b enter t_br only as C_F/C_b (4.8)".to_string()
                 } else {
-                    "the data do not determine this combination".to_string()
+                    "the data do not determine a further combination (at its start value)".to_string()
                 };
                 format!(
                     "{what}: the Jacobian is blind to [{}] (relative singular value {:.1e}), so {} is fixed at {}",
@@ -391,11 +431,65 @@ fn analyse(
             .collect();
         parts.join("; ")
     };
+    let mut message = message;
+    for (comps, rel) in &weak {
+        let c: Vec<String> = comps
+            .iter()
+            .map(|(p, x)| format!("{:+.3} ln {}", x, p.name()))
+            .collect();
+        message.push_str(&format!(
+            "; weakly determined: [{}] (relative singular value {:.1e}): the individual coefficients along it are uncertain, see the combinations",
+            c.join(", "),
+            rel
+        ));
+    }
     Ok(Identifiability {
         singular_values: sv,
         null_directions: out,
+        weak_directions: weak,
         message,
     })
+}
+
+/// If ln c_f + ln c_b (the structural C_F/C_b degeneracy of (4.8)) lies in the null space,
+/// makes it the first basis vector and orthogonalises the others against it, so that the report
+/// names it and the remaining directions separately.
+fn canonical_null_basis(nulls: Vec<(Vec<f64>, f64)>) -> Vec<(Vec<f64>, f64)> {
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    let e = [h, 0.0, 0.0, h];
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let proj: f64 = nulls.iter().map(|(v, _)| dot(v, &e).powi(2)).sum();
+    if nulls.is_empty() || proj < 0.99 {
+        return nulls;
+    }
+    // Relative singular value of e: sum of the basis values weighted by e's projections.
+    let rel_e = nulls
+        .iter()
+        .map(|(v, r)| dot(v, &e).powi(2) * r)
+        .sum::<f64>();
+    let mut out: Vec<(Vec<f64>, f64)> = vec![(e.to_vec(), rel_e)];
+    for (v, r) in nulls {
+        let mut w = v.clone();
+        for (u, _) in &out {
+            let d = dot(&w, u);
+            for (wi, ui) in w.iter_mut().zip(u) {
+                *wi -= d * ui;
+            }
+        }
+        let norm = dot(&w, &w).sqrt();
+        if norm > 0.3 {
+            w.iter_mut().for_each(|x| *x /= norm);
+            let big = w
+                .iter()
+                .copied()
+                .fold(0.0f64, |a, x| if x.abs() > a.abs() { x } else { a });
+            if big < 0.0 {
+                w.iter_mut().for_each(|x| *x = -*x);
+            }
+            out.push((w, r));
+        }
+    }
+    out
 }
 
 fn is_cf_cb(d: &NullDirection) -> bool {
@@ -568,6 +662,7 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
     let loss = TbrLoss::new(rows).map_err(FitError::BadRow)?;
     let start_loss = loss.cost(&base);
     let evals = std::cell::Cell::new(0);
+    let box_ln = (opts.start_decades + opts.box_decades) * std::f64::consts::LN_10;
     // Global stage: multi-start Nelder-Mead over every coefficient the user did not fix (a
     // simplex does not mind the degenerate C_F/C_b direction; it only drifts along it).
     let global_free: Vec<Param> = Param::ALL
@@ -581,18 +676,26 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
             base,
             free: &global_free,
             evals: std::cell::Cell::new(0),
+            centre: global_free.iter().map(|p| p.get(&base).ln()).collect(),
+            box_ln,
         };
         let x0: Vec<f64> = global_free.iter().map(|p| p.get(&base).ln()).collect();
         let mut best = (x0.clone(), start_loss);
-        let offsets = [-opts.start_decades, 0.0, opts.start_decades];
-        for m in 0..3usize.pow(global_free.len() as u32) {
-            let mut x = x0.clone();
-            let mut q = m;
-            for xi in x.iter_mut() {
-                *xi += offsets[q % 3] * std::f64::consts::LN_10;
-                q /= 3;
-            }
-            let c = nelder_mead(&problem, &x, 0.7, opts.max_iters)?;
+        let k = global_free.len();
+        let mut starts = vec![x0.clone()];
+        for m in 0..(1usize << k) {
+            starts.push(
+                x0.iter()
+                    .enumerate()
+                    .map(|(i, &v)| {
+                        let sign = if m >> i & 1 == 1 { 1.0 } else { -1.0 };
+                        v + sign * opts.start_decades * std::f64::consts::LN_10
+                    })
+                    .collect(),
+            );
+        }
+        for x in &starts {
+            let c = nelder_mead(&problem, x, 0.7, opts.max_iters)?;
             if c.1 < best.1 {
                 best = c;
             }
@@ -608,19 +711,35 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
     for (k, p) in Param::ALL.iter().enumerate() {
         x_at[k] = p.get(&at).ln();
     }
-    for d in &ident.null_directions {
-        if fixed.iter().any(|(p, _)| *p == d.fixed) {
-            continue;
-        }
-        let value = d.fixed.get(&base);
-        let k = Param::ALL.iter().position(|&p| p == d.fixed).unwrap_or(3);
-        if d.direction[k].abs() > 1e-12 {
-            let t = (value.ln() - x_at[k]) / d.direction[k];
-            for (x, v) in x_at.iter_mut().zip(&d.direction) {
-                *x += t * v;
+    // Move along all blind directions at once so that every chosen coefficient takes its fixed
+    // value: solve sum_j t_j v_j[p_i] = ln(value_i) - x[p_i].
+    let m = ident.null_directions.len();
+    if m > 0 {
+        let pos = |p: Param| Param::ALL.iter().position(|&q| q == p).unwrap_or(3);
+        let a = DMatrix::from_fn(m, m, |i, j| {
+            ident.null_directions[j].direction[pos(ident.null_directions[i].fixed)]
+        });
+        let b = DVector::from_fn(m, |i, _| {
+            let p = ident.null_directions[i].fixed;
+            let value = opts
+                .fixed
+                .iter()
+                .find(|(q, _)| *q == p)
+                .map_or(p.get(&base), |(_, v)| *v);
+            value.ln() - x_at[pos(p)]
+        });
+        if let Some(t) = a.lu().solve(&b) {
+            for (j, d) in ident.null_directions.iter().enumerate() {
+                for (x, v) in x_at.iter_mut().zip(&d.direction) {
+                    *x += t[j] * v;
+                }
             }
         }
-        fixed.push((d.fixed, value));
+    }
+    for d in &ident.null_directions {
+        if !fixed.iter().any(|(p, _)| *p == d.fixed) {
+            fixed.push((d.fixed, d.fixed.get(&base)));
+        }
     }
     for (k, p) in Param::ALL.iter().enumerate() {
         p.set(&mut at, x_at[k].exp());
@@ -637,6 +756,8 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
         base: at,
         free: &free,
         evals: std::cell::Cell::new(evals.get()),
+        centre: free.iter().map(|p| p.get(&base).ln()).collect(),
+        box_ln,
     };
     let x1: Vec<f64> = free.iter().map(|p| p.get(&at).ln()).collect();
     let mut best = (x1.clone(), loss.cost(&at));
@@ -671,20 +792,37 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
             uncertainty.push((*q, u));
         }
     }
-    let ratio = coefficients.c_f / coefficients.c_b;
-    let idx = |q: Param| free.iter().position(|&f| f == q);
-    let ratio_unc = match (&cov_ln, idx(Param::CF), idx(Param::CB)) {
-        (Some(c), f, b) => {
-            let vf = f.map_or(0.0, |i| c[(i, i)]);
-            let vb = b.map_or(0.0, |i| c[(i, i)]);
-            let cfb = match (f, b) {
-                (Some(i), Some(k)) => c[(i, k)],
-                _ => 0.0,
-            };
-            Some(ratio * (vf + vb - 2.0 * cfb).max(0.0).sqrt())
-        }
-        _ => None,
+    let combo = |terms: &[(Param, f64)]| -> (f64, Option<f64>) {
+        let value = terms
+            .iter()
+            .map(|(p, e)| p.get(&coefficients).powf(*e))
+            .product::<f64>();
+        let unc = cov_ln.as_ref().map(|c| {
+            let a: Vec<f64> = free
+                .iter()
+                .map(|f| terms.iter().filter(|(p, _)| p == f).map(|(_, e)| e).sum())
+                .collect();
+            let mut var = 0.0;
+            for (i, ai) in a.iter().enumerate() {
+                for (k, ak) in a.iter().enumerate() {
+                    var += ai * c[(i, k)] * ak;
+                }
+            }
+            value * var.max(0.0).sqrt()
+        });
+        (value, unc)
     };
+    let c_f_over_c_b = combo(&[(Param::CF, 1.0), (Param::CB, -1.0)]);
+    let combinations = vec![
+        (
+            "c_f_over_c_k_c_b",
+            combo(&[(Param::CF, 1.0), (Param::CK, -1.0), (Param::CB, -1.0)]),
+        ),
+        (
+            "c_d_over_c_k",
+            combo(&[(Param::CD, 1.0), (Param::CK, -1.0)]),
+        ),
+    ];
     let mut counts = (0, 0, 0);
     let residual_values = loss.residuals(&coefficients);
     let residuals = rows
@@ -711,7 +849,8 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
     Ok(FitReport {
         coefficients,
         uncertainty,
-        c_f_over_c_b: (ratio, ratio_unc),
+        c_f_over_c_b,
+        combinations,
         fixed,
         identifiability: ident,
         loss: best.1,

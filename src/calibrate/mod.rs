@@ -8,6 +8,7 @@ pub mod campaign;
 pub mod dataset;
 pub mod fit;
 pub mod loss;
+pub mod report;
 pub mod slurm;
 pub mod sweep;
 pub mod synthetic;
