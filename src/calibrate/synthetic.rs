@@ -108,6 +108,10 @@ pub struct SyntheticCase {
     /// Noise.
     #[serde(default)]
     pub noise: SynNoise,
+    /// FNV-1a hash of the case file's text, mixed into the noise seed so that the cases of one
+    /// campaign (same `noise.seed`) get independent scatter.
+    #[serde(skip)]
+    pub content_hash: u64,
 }
 
 fn d_dp() -> f64 {
@@ -127,7 +131,12 @@ impl SyntheticCase {
     /// Parses a model case file; errors name the file and the key.
     pub fn load(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+        let mut c: SyntheticCase =
+            toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        c.content_hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+            (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
+        });
+        Ok(c)
     }
 
     /// The validated G-TAB case.
@@ -182,7 +191,7 @@ impl SyntheticCase {
     /// The result.json of this case (the model's prediction with the noise applied).
     pub fn result_json(&self) -> Result<serde_json::Value, String> {
         let case = self.case()?;
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.noise.seed);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(self.noise.seed ^ self.content_hash);
         let mut factor = || {
             let s = self.noise.relative;
             if s > 0.0 {
@@ -339,6 +348,7 @@ pub fn paper_grid(
                     },
                     coefficients: *truth,
                     noise: SynNoise::default(),
+                    content_hash: 0,
                 }
                 .case()
                 .expect("the paper's conditions are valid");

@@ -1,10 +1,146 @@
-//! `gtab calibrate` (being built: see the issue tracker).
+//! `gtab calibrate DATA.csv [--fix c_b=1] [--start FILE.toml] --out FIT.toml [--json] [--plot DIR]`:
+//! fits the G-TAB coefficients to a dataset (see [`crate::calibrate::fit`]).
+
+use crate::calibrate::dataset::read_csv;
+use crate::calibrate::fit::{FitOptions, FitReport, fit};
+use crate::calibrate::loss::Param;
+use crate::model::Coefficients;
+use anyhow::{Context, bail};
+use std::path::{Path, PathBuf};
 
 /// Arguments of `gtab calibrate`.
-#[derive(clap::Args, Debug)]
-pub struct Args {}
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// The dataset (CSV, one row per DNS case; see `gtab collect`).
+    pub data: PathBuf,
+    /// Hold a coefficient fixed, e.g. `--fix c_b=1` (repeatable; c_f, c_k, c_d or c_b).
+    #[arg(long = "fix", value_name = "NAME=VALUE")]
+    pub fix: Vec<String>,
+    /// Start values (a coefficient TOML; default: the paper's).
+    #[arg(long, value_name = "FILE.toml")]
+    pub start: Option<PathBuf>,
+    /// Where to write the fitted coefficients (loads as `gtab predict --coefficients`).
+    #[arg(long, value_name = "FIT.toml")]
+    pub out: PathBuf,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also draw figures 8-10 and the parity plot into this folder.
+    #[arg(long, value_name = "DIR")]
+    pub plot: Option<PathBuf>,
+    /// Half-width of the multi-start design in decades.
+    #[arg(long, default_value_t = 1.0)]
+    pub start_decades: f64,
+    /// Do not fit the rate constant and Ad_eta,crit from the breakup_rate column.
+    #[arg(long)]
+    pub no_rate: bool,
+    /// Do not fit C_Theta from the granular_temperature column.
+    #[arg(long)]
+    pub no_theta: bool,
+}
+
+/// Parses `--fix NAME=VALUE`.
+pub fn parse_fix(s: &str) -> anyhow::Result<(Param, f64)> {
+    let Some((name, value)) = s.split_once('=') else {
+        bail!("--fix {s}: expected NAME=VALUE, e.g. --fix c_b=1");
+    };
+    let name = name.trim();
+    let p = Param::from_name(name).with_context(|| {
+        format!("--fix {s}: unknown coefficient `{name}` (allowed: c_f, c_k, c_d, c_b)")
+    })?;
+    let v: f64 = value
+        .trim()
+        .parse()
+        .with_context(|| format!("--fix {s}: value `{}` is not a number", value.trim()))?;
+    if !(v.is_finite() && v > 0.0) {
+        bail!("--fix {s}: value {v} is out of range: must be finite and > 0");
+    }
+    Ok((p, v))
+}
+
+/// What a calibration produced.
+pub struct Outcome {
+    /// The fit.
+    pub report: FitReport,
+    /// The figures written (PNG and SVG).
+    pub plots: Vec<PathBuf>,
+    /// Figures skipped, with the reason.
+    pub skipped: Vec<String>,
+}
+
+/// Runs a calibration: reads the data, fits, writes FIT.toml and the figures.
+pub fn calibrate(args: &Args) -> anyhow::Result<Outcome> {
+    let rows = read_csv(&args.data)?;
+    let start = match &args.start {
+        Some(p) => Coefficients::load(p).with_context(|| format!("--start {}", p.display()))?,
+        None => Coefficients::default(),
+    };
+    let mut fixed = Vec::new();
+    for f in &args.fix {
+        fixed.push(parse_fix(f)?);
+    }
+    if !(args.start_decades.is_finite() && args.start_decades >= 0.0) {
+        bail!(
+            "--start-decades {}: must be finite and >= 0",
+            args.start_decades
+        );
+    }
+    let opts = FitOptions {
+        start,
+        fixed,
+        start_decades: args.start_decades,
+        fit_rate: !args.no_rate,
+        fit_theta: !args.no_theta,
+        ..Default::default()
+    };
+    let report =
+        fit(&rows, &opts).with_context(|| format!("calibrating {}", args.data.display()))?;
+    write_fit(&args.out, &report, &args.data)?;
+    let (plots, skipped) = match &args.plot {
+        Some(dir) => crate::plot::figures::dataset_figures(&rows, &report.coefficients, dir)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    Ok(Outcome {
+        report,
+        plots,
+        skipped,
+    })
+}
+
+/// Writes FIT.toml atomically.
+pub fn write_fit(out: &Path, report: &FitReport, data: &Path) -> anyhow::Result<()> {
+    if let Some(dir) = out.parent()
+        && !dir.as_os_str().is_empty()
+    {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
+    }
+    let text = report.to_toml(&data.display().to_string());
+    crate::util::atomic::write_atomic(out, text.as_bytes())
+        .with_context(|| format!("writing {}", out.display()))
+}
 
 /// Runs `gtab calibrate`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("gtab calibrate is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let o = calibrate(&args)?;
+    if args.json {
+        let mut j = o.report.to_json();
+        j["fit_file"] = serde_json::json!(args.out.display().to_string());
+        j["plots"] = serde_json::json!(
+            o.plots
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+        );
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        print!("{}", o.report.summary());
+        println!("fitted coefficients written to {}", args.out.display());
+        for p in &o.plots {
+            println!("figure: {}", p.display());
+        }
+        for s in &o.skipped {
+            println!("figure skipped: {s}");
+        }
+    }
+    Ok(())
 }

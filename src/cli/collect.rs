@@ -1,10 +1,50 @@
-//! `gtab collect` (being built: see the issue tracker).
+//! `gtab collect DIR`: gathers the result.json of every case of a sweep folder (run here or by a
+//! Slurm array) into DIR/dataset.csv.
+
+use crate::calibrate::sweep::{collect, open};
+use crate::util::RunFailure;
+use std::path::PathBuf;
 
 /// Arguments of `gtab collect`.
-#[derive(clap::Args, Debug)]
-pub struct Args {}
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// The sweep folder (as given to `gtab sweep --out`).
+    pub dir: PathBuf,
+    /// Print a JSON summary.
+    #[arg(long)]
+    pub json: bool,
+}
 
 /// Runs `gtab collect`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("gtab collect is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let (_, cases) = open(&args.dir)?;
+    let c = collect(&args.dir, &cases)?;
+    let dataset = args.dir.join("dataset.csv");
+    if args.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "rows": c.rows.len(),
+                "pending": c.pending,
+                "broken": c.broken.iter().map(|(n, w)| serde_json::json!({"case": n, "reason": w})).collect::<Vec<_>>(),
+                "dataset": dataset.display().to_string(),
+            })
+        );
+    } else {
+        println!(
+            "{} of {} cases finished; {} pending, {} unreadable; dataset: {}",
+            c.rows.len(),
+            cases.len(),
+            c.pending.len(),
+            c.broken.len(),
+            dataset.display()
+        );
+        for (n, why) in &c.broken {
+            eprintln!("case {n}: {why}");
+        }
+    }
+    if c.rows.is_empty() {
+        return Err(RunFailure(format!("{}: no case has a result yet", args.dir.display())).into());
+    }
+    Ok(())
 }

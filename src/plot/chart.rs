@@ -196,7 +196,7 @@ fn tick_label(v: f64, log: bool) -> String {
         if (v - v.round()).abs() < 1e-9 {
             format!("1e{}", v.round() as i64)
         } else {
-            tick_label(10f64.powf(v), false)
+            format!("{:.2e}", 10f64.powf(v))
         }
     } else if v != 0.0 && (v.abs() >= 1e4 || v.abs() < 1e-2) {
         format!("{v:.1e}")
@@ -456,6 +456,7 @@ mod tests {
     #[test]
     fn tick_labels() {
         assert_eq!(tick_label(2.0, true), "1e2");
+        assert_eq!(tick_label(3.5, true), "3.16e3");
         assert_eq!(tick_label(0.25, false), "0.25");
         assert_eq!(tick_label(3.0, false), "3");
         assert_eq!(tick_label(2e-4, false), "2.0e-4");

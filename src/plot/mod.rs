@@ -5,3 +5,5 @@
 //! * [`figures`]: the figure builders.
 
 pub mod chart;
+#[cfg(feature = "calibrate")]
+pub mod figures;
