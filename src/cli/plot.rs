@@ -1,10 +1,132 @@
-//! `gtab plot` (being built: see the issue tracker).
+//! `gtab plot <kind> ...`: the figures, PNG and SVG (see [`crate::plot::figures`]).
+//!
+//! * `gtab plot breakup-time DATA.csv [--coefficients FIT.toml] --out STEM` (figure 10)
+//! * `gtab plot parity DATA.csv [--coefficients FIT.toml] --out STEM`
+//! * `gtab plot regime-map DATA.csv [--coefficients FIT.toml] --out STEM` (figure 8)
+//! * `gtab plot breakup-rate DATA.csv [--coefficients FIT.toml] --out STEM` (figure 9)
+//! * `gtab plot dataset DATA.csv [--coefficients FIT.toml] --out DIR` (the four above)
+//! * `gtab plot history RUN/timeseries.csv... --out STEM` (figure 6: STEM_n_c, STEM_r_g)
+//!
+//! STEM is a path without extension: STEM.png and STEM.svg are written.
+
+use crate::calibrate::dataset::read_csv;
+use crate::model::Coefficients;
+use crate::plot::chart::render;
+use crate::plot::figures;
+use anyhow::Context;
+use std::path::{Path, PathBuf};
+
+/// A dataset figure's inputs.
+#[derive(clap::Args, Debug, Clone)]
+pub struct DataArgs {
+    /// The dataset CSV.
+    pub data: PathBuf,
+    /// Coefficients for the model curves (default: the paper's).
+    #[arg(long, value_name = "FIT.toml")]
+    pub coefficients: Option<PathBuf>,
+    /// Output path without extension (a folder for `dataset`).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// Which figure.
+#[derive(clap::Subcommand, Debug, Clone)]
+pub enum Kind {
+    /// t_br/tau_f against Ad_eta with the fitted curves and regime lines (figure 10).
+    BreakupTime(DataArgs),
+    /// Predicted against measured t_br/tau_f.
+    Parity(DataArgs),
+    /// gamma/eta against rho_p u_rms^2 with the Ad_eta,crit line (figure 8).
+    RegimeMap(DataArgs),
+    /// dN_c/dt tau_p against Re_D (1 - Ad_eta/Ad_eta,crit) with (4.15) (figure 9).
+    BreakupRate(DataArgs),
+    /// All four dataset figures into the folder --out.
+    Dataset(DataArgs),
+    /// N_c(t) and R_g(t) from `gtab simulate` timeseries.csv files (figure 6).
+    History {
+        /// timeseries.csv files (one curve each, labelled by the run folder).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Output path prefix: PREFIX_n_c.{png,svg} and PREFIX_r_g.{png,svg}.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
 
 /// Arguments of `gtab plot`.
-#[derive(clap::Args, Debug)]
-pub struct Args {}
+#[derive(clap::Args, Debug, Clone)]
+pub struct Args {
+    /// The figure to make.
+    #[command(subcommand)]
+    pub kind: Kind,
+}
+
+fn load(a: &DataArgs) -> anyhow::Result<(Vec<crate::calibrate::dataset::DataRow>, Coefficients)> {
+    let rows = read_csv(&a.data)?;
+    let c = match &a.coefficients {
+        Some(p) => {
+            Coefficients::load(p).with_context(|| format!("--coefficients {}", p.display()))?
+        }
+        None => Coefficients::default(),
+    };
+    Ok((rows, c))
+}
+
+fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
+    let name = stem
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    stem.with_file_name(format!("{name}{suffix}"))
+}
+
+/// Makes the figure; returns the files written.
+pub fn make(kind: &Kind) -> anyhow::Result<Vec<PathBuf>> {
+    let one = |chart: crate::plot::chart::Chart, out: &Path| -> anyhow::Result<Vec<PathBuf>> {
+        let (png, svg) = render(&chart, out)?;
+        Ok(vec![png, svg])
+    };
+    match kind {
+        Kind::BreakupTime(a) => {
+            let (rows, c) = load(a)?;
+            one(figures::breakup_time(&rows, &c), &a.out)
+        }
+        Kind::Parity(a) => {
+            let (rows, c) = load(a)?;
+            one(figures::parity(&rows, &c), &a.out)
+        }
+        Kind::RegimeMap(a) => {
+            let (rows, c) = load(a)?;
+            one(figures::regime_map(&rows, &c), &a.out)
+        }
+        Kind::BreakupRate(a) => {
+            let (rows, c) = load(a)?;
+            one(figures::breakup_rate(&rows, &c), &a.out)
+        }
+        Kind::Dataset(a) => {
+            let (rows, c) = load(a)?;
+            let (files, skipped) = figures::dataset_figures(&rows, &c, &a.out)?;
+            for s in skipped {
+                eprintln!("skipped {s}");
+            }
+            Ok(files)
+        }
+        Kind::History { files, out } => {
+            let runs = files
+                .iter()
+                .map(|f| figures::read_history(f))
+                .collect::<Result<Vec<_>, _>>()?;
+            let (a, b) = figures::history(&runs);
+            let mut v = one(a, &with_suffix(out, "_n_c"))?;
+            v.extend(one(b, &with_suffix(out, "_r_g"))?);
+            Ok(v)
+        }
+    }
+}
 
 /// Runs `gtab plot`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("gtab plot is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    for f in make(&args.kind)? {
+        println!("{}", f.display());
+    }
+    Ok(())
 }

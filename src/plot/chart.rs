@@ -264,18 +264,19 @@ where
     for (c, p) in chart.curves.iter().zip(&curves) {
         let col = color(c.color);
         let style = col.stroke_width(2);
-        // Clip curve segments to the plot area (plotters does not clip).
-        let p: Vec<(f64, f64)> = p.iter().copied().filter(inside).collect();
-        let anno = if c.dashed {
-            ctx.draw_series(DashedLineSeries::new(p, 8, 6, style))
-                .map_err(err)?
-        } else {
-            ctx.draw_series(LineSeries::new(p, style)).map_err(err)?
-        };
-        if !c.label.is_empty() {
-            anno.label(c.label.clone()).legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
-            });
+        // Clip the curve to the plot area (plotters does not clip), segment by segment.
+        for (k, run) in clip_polyline(p, xr, yr).into_iter().enumerate() {
+            let anno = if c.dashed {
+                ctx.draw_series(DashedLineSeries::new(run, 8, 6, style))
+                    .map_err(err)?
+            } else {
+                ctx.draw_series(LineSeries::new(run, style)).map_err(err)?
+            };
+            if k == 0 && !c.label.is_empty() {
+                anno.label(c.label.clone()).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
+                });
+            }
         }
     }
     for (s, p) in chart.series.iter().zip(&series) {
@@ -301,6 +302,69 @@ where
     }
     root.present().map_err(err)?;
     Ok(())
+}
+
+/// Clips a polyline to the box `xr` x `yr` (Liang-Barsky per segment) and returns the visible
+/// runs, each a polyline of at least two points.
+fn clip_polyline(p: &[(f64, f64)], xr: (f64, f64), yr: (f64, f64)) -> Vec<Vec<(f64, f64)>> {
+    let mut runs: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for w in p.windows(2) {
+        let ((x0, y0), (x1, y1)) = (w[0], w[1]);
+        let (dx, dy) = (x1 - x0, y1 - y0);
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        let mut visible = true;
+        for (pk, qk) in [
+            (-dx, x0 - xr.0),
+            (dx, xr.1 - x0),
+            (-dy, y0 - yr.0),
+            (dy, yr.1 - y0),
+        ] {
+            if pk == 0.0 {
+                if qk < 0.0 {
+                    visible = false;
+                }
+            } else {
+                let t = qk / pk;
+                if pk < 0.0 {
+                    t0 = t0.max(t);
+                } else {
+                    t1 = t1.min(t);
+                }
+            }
+        }
+        if !visible || t0 > t1 {
+            if cur.len() >= 2 {
+                runs.push(std::mem::take(&mut cur));
+            }
+            cur.clear();
+            continue;
+        }
+        let a = if t0 == 0.0 {
+            w[0]
+        } else {
+            (x0 + t0 * dx, y0 + t0 * dy)
+        };
+        let b = if t1 == 1.0 {
+            w[1]
+        } else {
+            (x0 + t1 * dx, y0 + t1 * dy)
+        };
+        if cur.last() != Some(&a) {
+            if cur.len() >= 2 {
+                runs.push(std::mem::take(&mut cur));
+            }
+            cur = vec![a];
+        }
+        cur.push(b);
+        if t1 < 1.0 {
+            runs.push(std::mem::take(&mut cur));
+        }
+    }
+    if cur.len() >= 2 {
+        runs.push(cur);
+    }
+    runs
 }
 
 /// The element type of every marker: a filled polygon and two strokes around a point, so that
@@ -451,6 +515,24 @@ mod tests {
         let c = Chart::new("Nothing", "x", "y");
         let e = render(&c, &dir.path().join("f")).unwrap_err().to_string();
         assert_eq!(e, "Nothing: nothing to plot (no finite data point)");
+    }
+
+    #[test]
+    fn polylines_are_clipped_to_the_box() {
+        let runs = clip_polyline(&[(0.0, 0.0), (2.0, 2.0)], (0.0, 1.0), (0.0, 1.0));
+        assert_eq!(runs, vec![vec![(0.0, 0.0), (1.0, 1.0)]]);
+        let runs = clip_polyline(
+            &[(-1.0, 0.5), (0.5, 0.5), (0.5, 3.0), (0.7, 3.0), (0.7, 0.2)],
+            (0.0, 1.0),
+            (0.0, 1.0),
+        );
+        assert_eq!(
+            runs,
+            vec![
+                vec![(0.0, 0.5), (0.5, 0.5), (0.5, 1.0)],
+                vec![(0.7, 1.0), (0.7, 0.2)]
+            ]
+        );
     }
 
     #[test]
