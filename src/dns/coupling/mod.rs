@@ -9,3 +9,5 @@
 pub mod drag;
 pub mod filter;
 pub mod transfer;
+pub mod diagnostics;
+pub mod projection;

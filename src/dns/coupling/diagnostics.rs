@@ -1,0 +1,401 @@
+//! Aggregate diagnostics of section 3.2, evaluated every fluid step.
+//!
+//! * The clump volume V_c = {x : alpha(x, t) < alpha_c} (alpha_c = 0.75 in the paper). Defined
+//!   here as the *connected* region of cells with alpha < alpha_c (6-connected, periodic) that holds
+//!   the most particles; the particles whose cell lies in it are the clump, N_c their number.
+//!   Satellite fragments that still reach alpha < alpha_c elsewhere are therefore not counted.
+//! * R_g (3.1) about the clump's centre of mass (minimum-image unwrapped on the periodic box) and
+//!   D_f from (3.2)-(3.3) solved as a nonlinear equation.
+//! * The surface stress rho <|u'|^2>_c: the mean of rho |u'[x_p]|^2 over the clump's particles,
+//!   with u' the fluid velocity less its domain mean (section 3.2 defines it over all N_p
+//!   particles while they are held, when both definitions coincide).
+//! * The particle-based largest cluster: connected components of the graph of pairs closer than
+//!   a link distance (contact or cohesion range), a second measure of N_c that needs no mesh.
+
+/// Labels of the 6-connected periodic components of `{alpha < threshold}` on an `n`^3 grid:
+/// `u32::MAX` for cells outside the set, otherwise 0, 1, ... in order of first cell index.
+pub fn label_regions(alpha: &[f64], n: usize, threshold: f64) -> (Vec<u32>, u32) {
+    let mut label = vec![u32::MAX; alpha.len()];
+    let mut count = 0u32;
+    let mut stack = Vec::new();
+    for start in 0..alpha.len() {
+        if alpha[start] >= threshold || label[start] != u32::MAX {
+            continue;
+        }
+        label[start] = count;
+        stack.push(start);
+        while let Some(c) = stack.pop() {
+            let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
+            let nb = [
+                ((i + 1) % n, j, k),
+                ((i + n - 1) % n, j, k),
+                (i, (j + 1) % n, k),
+                (i, (j + n - 1) % n, k),
+                (i, j, (k + 1) % n),
+                (i, j, (k + n - 1) % n),
+            ];
+            for (a, b, e) in nb {
+                let m = a + n * (b + n * e);
+                if alpha[m] < threshold && label[m] == u32::MAX {
+                    label[m] = count;
+                    stack.push(m);
+                }
+            }
+        }
+        count += 1;
+    }
+    (label, count)
+}
+
+/// The cell index containing position `x` on a periodic `n`^3 grid of spacing `dx`.
+pub fn cell_of(x: [f64; 3], n: usize, dx: f64) -> usize {
+    let c = |v: f64| ((v / dx).floor() as i64).rem_euclid(n as i64) as usize;
+    c(x[0]) + n * (c(x[1]) + n * c(x[2]))
+}
+
+/// Indices of the particles in the clump V_c (see the module docs); empty when no cell has
+/// alpha below the threshold.
+pub fn clump_members(
+    alpha: &[f64],
+    n: usize,
+    dx: f64,
+    threshold: f64,
+    pos: &[[f64; 3]],
+) -> Vec<usize> {
+    let (label, count) = label_regions(alpha, n, threshold);
+    if count == 0 {
+        return Vec::new();
+    }
+    let mut tally = vec![0usize; count as usize];
+    let cells: Vec<u32> = pos.iter().map(|x| label[cell_of(*x, n, dx)]).collect();
+    for &l in &cells {
+        if l != u32::MAX {
+            tally[l as usize] += 1;
+        }
+    }
+    // the region holding most particles; ties go to the lowest label (deterministic)
+    let best = (0..count as usize)
+        .max_by(|&a, &b| tally[a].cmp(&tally[b]).then(b.cmp(&a)))
+        .unwrap_or(0) as u32;
+    if tally[best as usize] == 0 {
+        return Vec::new();
+    }
+    (0..pos.len()).filter(|&p| cells[p] == best).collect()
+}
+
+/// Positions of `members` unwrapped to one periodic image around the first member (the clump
+/// must be smaller than half the box), box side `l`.
+pub fn unwrap(pos: &[[f64; 3]], members: &[usize], l: f64) -> Vec<[f64; 3]> {
+    let Some(&first) = members.first() else {
+        return Vec::new();
+    };
+    let r = pos[first];
+    // unwrap about the first member, then once more about the provisional centre
+    let mut out: Vec<[f64; 3]> = members
+        .iter()
+        .map(|&m| {
+            let mut x = pos[m];
+            for d in 0..3 {
+                x[d] = r[d] + min_image(x[d] - r[d], l);
+            }
+            x
+        })
+        .collect();
+    let c = centre(&out);
+    for x in out.iter_mut() {
+        for d in 0..3 {
+            x[d] = c[d] + min_image(x[d] - c[d], l);
+        }
+    }
+    out
+}
+
+#[inline]
+fn min_image(d: f64, l: f64) -> f64 {
+    d - l * (d / l).round()
+}
+
+fn centre(x: &[[f64; 3]]) -> [f64; 3] {
+    let mut c = [0.0; 3];
+    for p in x {
+        for d in 0..3 {
+            c[d] += p[d];
+        }
+    }
+    let n = x.len().max(1) as f64;
+    [c[0] / n, c[1] / n, c[2] / n]
+}
+
+/// Gyration radius (3.1) of already unwrapped positions, m.
+pub fn gyration_radius(x: &[[f64; 3]]) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    let c = centre(x);
+    let s: f64 = x
+        .iter()
+        .map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2))
+        .sum();
+    (s / x.len() as f64).sqrt()
+}
+
+/// The fractal prefactor k_f(D_f) of (3.3): 0.7321 + 0.8612^(((D_f - 1)/2)^1.95).
+pub fn fractal_prefactor(d_f: f64) -> f64 {
+    0.7321 + 0.8612f64.powf(((d_f - 1.0) / 2.0).max(0.0).powf(1.95))
+}
+
+/// Fractal dimension D_f solving N_c = k_f (2 R_g/d_p)^D_f (3.2)-(3.3) by bisection on [1, 3.5];
+/// `None` where no root lies in that range (fewer than two particles, or R_g <= d_p/2).
+pub fn fractal_dimension(n_c: usize, r_g: f64, d_p: f64) -> Option<f64> {
+    let ratio = 2.0 * r_g / d_p;
+    if n_c < 2 || ratio <= 1.0 {
+        return None;
+    }
+    let g = |d: f64| fractal_prefactor(d).ln() + d * ratio.ln() - (n_c as f64).ln();
+    let (mut a, mut b) = (1.0, 3.5);
+    let (ga, gb) = (g(a), g(b));
+    if ga > 0.0 || gb < 0.0 {
+        return None;
+    }
+    for _ in 0..200 {
+        let m = 0.5 * (a + b);
+        if g(m) > 0.0 {
+            b = m;
+        } else {
+            a = m;
+        }
+        if b - a < 1e-12 {
+            break;
+        }
+    }
+    Some(0.5 * (a + b))
+}
+
+/// Connected clusters of particles closer (centre to centre) than `link` on a periodic box of
+/// side `l` (or open space with `l = None`): the component label of each particle, labels in
+/// order of their lowest member, and the size of the largest cluster.
+pub fn clusters(pos: &[[f64; 3]], link: f64, l: Option<f64>) -> (Vec<usize>, usize) {
+    let np = pos.len();
+    let mut parent: Vec<usize> = (0..np).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
+        }
+        i
+    }
+    if np == 0 {
+        return (Vec::new(), 0);
+    }
+    // bin into cells of side >= link
+    let (lo, span) = match l {
+        Some(l) => ([0.0; 3], [l; 3]),
+        None => {
+            let mut lo = [f64::INFINITY; 3];
+            let mut hi = [f64::NEG_INFINITY; 3];
+            for p in pos {
+                for d in 0..3 {
+                    lo[d] = lo[d].min(p[d]);
+                    hi[d] = hi[d].max(p[d]);
+                }
+            }
+            (lo, [hi[0] - lo[0] + link, hi[1] - lo[1] + link, hi[2] - lo[2] + link])
+        }
+    };
+    let nc: Vec<usize> = (0..3)
+        .map(|d| ((span[d] / link).floor() as usize).clamp(1, 256))
+        .collect();
+    let cell = |p: &[f64; 3]| -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for d in 0..3 {
+            let s = ((p[d] - lo[d]) / span[d]).rem_euclid(1.0);
+            c[d] = ((s * nc[d] as f64) as usize).min(nc[d] - 1);
+        }
+        c
+    };
+    let flat = |c: [usize; 3]| c[0] + nc[0] * (c[1] + nc[1] * c[2]);
+    let mut head = vec![usize::MAX; nc[0] * nc[1] * nc[2]];
+    let mut next = vec![usize::MAX; np];
+    for (i, p) in pos.iter().enumerate() {
+        let f = flat(cell(p));
+        next[i] = head[f];
+        head[f] = i;
+    }
+    let link2 = link * link;
+    for (i, p) in pos.iter().enumerate() {
+        let c = cell(p);
+        for dz in -1i64..=1 {
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let mut q = [0usize; 3];
+                    let mut skip = false;
+                    for (d, o) in [dx, dy, dz].into_iter().enumerate() {
+                        let v = c[d] as i64 + o;
+                        if l.is_some() {
+                            q[d] = v.rem_euclid(nc[d] as i64) as usize;
+                        } else if v < 0 || v >= nc[d] as i64 {
+                            skip = true;
+                        } else {
+                            q[d] = v as usize;
+                        }
+                    }
+                    // with fewer than 3 cells along an axis the same cell is visited twice: harmless
+                    if skip {
+                        continue;
+                    }
+                    let mut j = head[flat(q)];
+                    while j != usize::MAX {
+                        if j > i {
+                            let mut r2 = 0.0;
+                            for d in 0..3 {
+                                let mut s = pos[j][d] - p[d];
+                                if let Some(l) = l {
+                                    s = min_image(s, l);
+                                }
+                                r2 += s * s;
+                            }
+                            if r2 < link2 {
+                                let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+                                if a != b {
+                                    parent[a.max(b)] = a.min(b);
+                                }
+                            }
+                        }
+                        j = next[j];
+                    }
+                }
+            }
+        }
+    }
+    let mut label = vec![usize::MAX; np];
+    let mut root_label = vec![usize::MAX; np];
+    let mut sizes = Vec::new();
+    for i in 0..np {
+        let r = find(&mut parent, i);
+        if root_label[r] == usize::MAX {
+            root_label[r] = sizes.len();
+            sizes.push(0usize);
+        }
+        label[i] = root_label[r];
+        sizes[label[i]] += 1;
+    }
+    let largest = sizes.iter().copied().max().unwrap_or(0);
+    (label, largest)
+}
+
+/// Surface stress rho <|u'|^2> over the given interpolated fluid velocities (u' = u - `mean`), Pa.
+pub fn surface_stress(rho: f64, u_at_particles: &[[f64; 3]], mean: [f64; 3]) -> f64 {
+    if u_at_particles.is_empty() {
+        return 0.0;
+    }
+    let s: f64 = u_at_particles
+        .iter()
+        .map(|u| (u[0] - mean[0]).powi(2) + (u[1] - mean[1]).powi(2) + (u[2] - mean[2]).powi(2))
+        .sum();
+    rho * s / u_at_particles.len() as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn fractal_dimension_matches_the_papers_packing_numbers() {
+        // With (3.3), N = 5484 and D_f = 2.94 go with R_g/d_p = 7.97 (field notes); invert it.
+        let d_p = 20e-6;
+        let d_f = 2.94;
+        let ratio = (5484.0 / fractal_prefactor(d_f)).powf(1.0 / d_f);
+        let r_g = ratio * d_p / 2.0;
+        assert_relative_eq!(r_g / d_p, 7.97, max_relative = 2e-3);
+        let solved = fractal_dimension(5484, r_g, d_p).unwrap();
+        assert_relative_eq!(solved, 2.94, max_relative = 1e-9);
+        assert_relative_eq!(fractal_dimension(5484, 7.625 * d_p, d_p).unwrap(), 2.99, max_relative = 2e-3);
+        assert!(fractal_dimension(1, 1e-5, d_p).is_none());
+    }
+
+    #[test]
+    fn regions_connect_across_the_periodic_boundary() {
+        let n = 6;
+        let mut a = vec![1.0; n * n * n];
+        a[0] = 0.5; // (0,0,0)
+        a[n - 1] = 0.5; // (5,0,0): neighbour of (0,0,0) through the boundary
+        a[3 + n * (3 + n * 3)] = 0.1; // isolated
+        let (lab, count) = label_regions(&a, n, 0.75);
+        assert_eq!(count, 2);
+        assert_eq!(lab[0], lab[n - 1]);
+        assert_ne!(lab[0], lab[3 + n * (3 + n * 3)]);
+        // clump = the region with most particles
+        let dx = 1.0;
+        let pos = vec![[0.5, 0.5, 0.5], [5.5, 0.2, 0.9], [3.5, 3.5, 3.5], [2.0, 2.0, 2.0]];
+        assert_eq!(clump_members(&a, n, dx, 0.75, &pos), vec![0, 1]);
+    }
+
+    #[test]
+    fn gyration_radius_of_unwrapped_pair_across_boundary() {
+        let l = 1.0;
+        let pos = vec![[0.01, 0.5, 0.5], [0.99, 0.5, 0.5]];
+        let x = unwrap(&pos, &[0, 1], l);
+        assert_relative_eq!(gyration_radius(&x), 0.01, max_relative = 1e-9);
+    }
+
+    #[test]
+    fn clusters_equal_brute_force() {
+        let mut seed = 3u64;
+        let mut r = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let l = 1.0;
+        let pos: Vec<[f64; 3]> = (0..400).map(|_| [r(), r(), r()]).collect();
+        let link = 0.08;
+        for periodic in [true, false] {
+            let lp = if periodic { Some(l) } else { None };
+            let (lab, largest) = clusters(&pos, link, lp);
+            // brute force union-find
+            let np = pos.len();
+            let mut comp: Vec<usize> = (0..np).collect();
+            loop {
+                let mut changed = false;
+                for i in 0..np {
+                    for j in 0..np {
+                        let mut r2 = 0.0;
+                        for d in 0..3 {
+                            let mut s = pos[j][d] - pos[i][d];
+                            if periodic {
+                                s = min_image(s, l);
+                            }
+                            r2 += s * s;
+                        }
+                        if r2 < link * link && comp[j] > comp[i] {
+                            comp[j] = comp[i];
+                            changed = true;
+                        }
+                    }
+                }
+                if !changed {
+                    break;
+                }
+            }
+            for i in 0..np {
+                for j in 0..np {
+                    assert_eq!(lab[i] == lab[j], comp[i] == comp[j]);
+                }
+            }
+            let mut sizes = std::collections::HashMap::new();
+            for c in comp {
+                *sizes.entry(c).or_insert(0usize) += 1;
+            }
+            assert_eq!(largest, *sizes.values().max().unwrap());
+            assert!(largest > 1 && largest < np);
+        }
+    }
+
+    #[test]
+    fn surface_stress_of_uniform_fluctuation() {
+        let u = vec![[1.0, 2.0, 2.0]; 5];
+        assert_relative_eq!(surface_stress(1.2, &u, [1.0, 0.0, 0.0]), 1.2 * 8.0, max_relative = 1e-14);
+    }
+}
