@@ -11,3 +11,5 @@ pub mod filter;
 pub mod transfer;
 pub mod diagnostics;
 pub mod projection;
+pub mod outcome;
+pub mod case;

@@ -1,0 +1,558 @@
+//! The case file of a coupled run (TOML): every physical and numerical parameter, the paper's
+//! section 2 values as defaults, one parser and one validation pass before any work.
+//!
+//! ```toml
+//! preset = "re30"              # re30 | re43 | re64: grid 32/64/128 and target Re_lambda 30/43/64
+//! [particles]
+//! adhesion_number = 3.0        # Ad = 2 gamma / (rho_p u_rms^2 d_p), or give `hamaker` (J)
+//! [aggregate]
+//! diameter_over_dp = 10        # D / d_p; N_p = 682 (10), 5484 (20) or 0.684 (D/d_p)^3
+//! ```
+//!
+//! Every key of every table is listed in the field docs below; unknown keys are errors.
+//! When `adhesion_number` is given, A follows from it with the domain u_rms measured at release
+//! (A = 12 pi delta^2 Ad rho_p u_rms^2 d_p, delta = 0.165 nm), since u_rms of the forced flow is an
+//! outcome of the forcing, not an input.
+
+use super::drag::DragLaw;
+use super::outcome::OutcomeRules;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Error in a case file: names the key, its value and the allowed range.
+#[derive(Debug, thiserror::Error)]
+pub enum CaseError {
+    /// The file could not be read.
+    #[error("case file {path}: {msg}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        msg: String,
+    },
+    /// TOML syntax error or unknown key (the message carries line and column).
+    #[error("case file {path}: {msg}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// The parser's message.
+        msg: String,
+    },
+    /// A value outside its allowed range.
+    #[error("case file: `{key}` = {value} is invalid: allowed {allowed}")]
+    Invalid {
+        /// Dotted key.
+        key: &'static str,
+        /// The value given.
+        value: String,
+        /// The allowed range.
+        allowed: &'static str,
+    },
+}
+
+/// The paper's three flow presets (table 1).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Preset {
+    /// 32^3, Re_lambda = 30.
+    Re30,
+    /// 64^3, Re_lambda = 43.
+    Re43,
+    /// 128^3, Re_lambda = 64.
+    Re64,
+}
+
+impl Preset {
+    /// (grid N, target Re_lambda).
+    pub fn values(self) -> (usize, f64) {
+        match self {
+            Preset::Re30 => (32, 30.0),
+            Preset::Re43 => (64, 43.0),
+            Preset::Re64 => (128, 64.0),
+        }
+    }
+}
+
+/// `[flow]`: the gas phase.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FlowSection {
+    /// Cells per side N (default: from the preset, else 32).
+    pub grid: Option<usize>,
+    /// Box side L / d_p (paper: 400).
+    pub box_over_dp: f64,
+    /// Target Taylor-microscale Reynolds number (default: from the preset, else 30).
+    pub re_lambda: Option<f64>,
+    /// Kinematic viscosity nu, m^2/s (1.5e-5).
+    pub nu: f64,
+    /// Fluid density rho, kg/m^3 (1.2).
+    pub rho: f64,
+    /// Convective CFL number (0.5).
+    pub cfl: f64,
+    /// Seed of the initial random field (1).
+    pub seed: u64,
+    /// A saved turbulence field (`gtab turbulence --out`) to start from instead of spinning up.
+    pub turbulence: Option<PathBuf>,
+}
+
+impl Default for FlowSection {
+    fn default() -> Self {
+        FlowSection {
+            grid: None,
+            box_over_dp: 400.0,
+            re_lambda: None,
+            nu: 1.5e-5,
+            rho: 1.2,
+            cfl: 0.5,
+            seed: 1,
+            turbulence: None,
+        }
+    }
+}
+
+/// Cohesion law selector of the case file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CohesionChoice {
+    /// Gu, Ozel & Sundaresan (2016), the paper's model.
+    #[default]
+    Gu,
+    /// Unmodified Hamaker (2.13).
+    Hamaker,
+    /// No cohesion.
+    None,
+}
+
+/// `[particles]`: the solid phase.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ParticleSection {
+    /// Particle diameter d_p, m (20e-6).
+    pub diameter: f64,
+    /// Particle density rho_p, kg/m^3 (2650).
+    pub density: f64,
+    /// Restitution coefficient e (0.9).
+    pub restitution: f64,
+    /// Friction coefficient mu_f (0.1).
+    pub friction: f64,
+    /// Real stiffness k_r, N/m (7000).
+    pub real_stiffness: f64,
+    /// k_r / k (700).
+    pub stiffness_ratio: f64,
+    /// Particle steps per collision time tau_col (20).
+    pub collision_steps: f64,
+    /// Cohesion law (gu).
+    pub cohesion: CohesionChoice,
+    /// Hamaker constant A, J (give this or `adhesion_number`).
+    pub hamaker: Option<f64>,
+    /// Adhesion number Ad = 2 gamma / (rho_p u_rms^2 d_p) (give this or `hamaker`).
+    pub adhesion_number: Option<f64>,
+}
+
+impl Default for ParticleSection {
+    fn default() -> Self {
+        ParticleSection {
+            diameter: 20e-6,
+            density: 2650.0,
+            restitution: 0.9,
+            friction: 0.1,
+            real_stiffness: 7000.0,
+            stiffness_ratio: 700.0,
+            collision_steps: 20.0,
+            cohesion: CohesionChoice::Gu,
+            hamaker: None,
+            adhesion_number: None,
+        }
+    }
+}
+
+/// `[aggregate]`: the initial clump.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct AggregateSection {
+    /// D / d_p (10).
+    pub diameter_over_dp: f64,
+    /// Number of particles (default 682 for D = 10 d_p, 5484 for 20 d_p, else 0.684 (D/d_p)^3).
+    pub n_p: Option<usize>,
+    /// An aggregate file (JSON from `gtab pack`, or text `x y z` per line in metres) to load
+    /// instead of packing; it is re-centred in the box.
+    pub file: Option<PathBuf>,
+    /// Packing seed (1).
+    pub seed: u64,
+}
+
+impl Default for AggregateSection {
+    fn default() -> Self {
+        AggregateSection {
+            diameter_over_dp: 10.0,
+            n_p: None,
+            file: None,
+            seed: 1,
+        }
+    }
+}
+
+impl AggregateSection {
+    /// The number of particles N_p.
+    pub fn particles(&self) -> usize {
+        self.n_p.unwrap_or({
+            let r = self.diameter_over_dp;
+            if (r - 10.0).abs() < 1e-9 {
+                682
+            } else if (r - 20.0).abs() < 1e-9 {
+                5484
+            } else {
+                (0.684 * r * r * r).round().max(1.0) as usize
+            }
+        })
+    }
+}
+
+/// `[coupling]`: the two-way coupling of section 2.4.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CouplingSection {
+    /// Two-way coupling (true) or one-way coupling (false: alpha = 1, F_inter = 0 in the fluid).
+    pub two_way: bool,
+    /// Filter width delta_f / d_p, as a FWHM (8).
+    pub filter_width_over_dp: f64,
+    /// Drag law F(alpha, Re_p) (tenneti).
+    pub drag: DragLaw,
+    /// Include the resolved-stress force rho V_p div(tau) of (2.19) (true).
+    pub resolved_stress: bool,
+    /// Fluid step bound dt <= `particle_cfl` dx / max|v_p| (section 2.5: 1).
+    pub particle_cfl: f64,
+}
+
+impl Default for CouplingSection {
+    fn default() -> Self {
+        CouplingSection {
+            two_way: true,
+            filter_width_over_dp: 8.0,
+            drag: DragLaw::Tenneti,
+            resolved_stress: true,
+            particle_cfl: 1.0,
+        }
+    }
+}
+
+/// When to release the held aggregate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ReleaseRule {
+    /// At the end of the hold.
+    #[default]
+    AfterHold,
+    /// After the hold, at the first step where the surface stress is within
+    /// `release_tolerance` of the domain mean rho <|u'|^2> (section 3.2).
+    SurfaceStress,
+}
+
+/// `[protocol]`: hold, release and end of the run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProtocolSection {
+    /// Hold time in large-eddy times k/epsilon (measured as it goes) from a fresh field (3.0).
+    pub hold_eddy_times: f64,
+    /// Hold time in large-eddy times when starting from a saved turbulence field (0.5).
+    pub hold_eddy_times_from_field: f64,
+    /// Release rule (after_hold).
+    pub release: ReleaseRule,
+    /// Relative tolerance of the surface-stress release rule (0.1).
+    pub release_tolerance: f64,
+    /// Longest extra wait for the surface-stress rule, in eddy times; then release anyway (2).
+    pub release_max_eddy_times: f64,
+    /// End time after release in tau_f (paper: 1000).
+    pub end_tau_f: f64,
+    /// Stop early once N_c falls to this fraction of N_c0 (0.1; 0 = never).
+    pub stop_fraction: f64,
+}
+
+impl Default for ProtocolSection {
+    fn default() -> Self {
+        ProtocolSection {
+            hold_eddy_times: 3.0,
+            hold_eddy_times_from_field: 0.5,
+            release: ReleaseRule::AfterHold,
+            release_tolerance: 0.1,
+            release_max_eddy_times: 2.0,
+            end_tau_f: 1000.0,
+            stop_fraction: 0.1,
+        }
+    }
+}
+
+/// How N_c is measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ClumpMeasure {
+    /// The paper's alpha < threshold region when the mesh resolves the aggregate (it holds at
+    /// least half the particles at release), otherwise the largest particle cluster.
+    #[default]
+    Auto,
+    /// Always the alpha region (section 3.2).
+    Alpha,
+    /// Always the largest particle cluster.
+    Cluster,
+}
+
+/// `[diagnostics]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DiagnosticsSection {
+    /// alpha threshold of V_c (0.75).
+    pub alpha_threshold: f64,
+    /// N_c measure (auto).
+    pub clump_measure: ClumpMeasure,
+    /// Cluster link distance, centre to centre, over d_p: contact or cohesion range (1.25).
+    pub link_over_dp: f64,
+    /// Outcome thresholds.
+    pub outcome: OutcomeRules,
+}
+
+impl Default for DiagnosticsSection {
+    fn default() -> Self {
+        DiagnosticsSection {
+            alpha_threshold: 0.75,
+            clump_measure: ClumpMeasure::Auto,
+            link_over_dp: 1.25,
+            outcome: OutcomeRules::default(),
+        }
+    }
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSection {
+    /// Write VTK files every this many fluid steps after release (0 = never).
+    pub vtk_every: u64,
+    /// Write a checkpoint every this many fluid steps (100).
+    pub checkpoint_every: u64,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection {
+            vtk_every: 0,
+            checkpoint_every: 100,
+        }
+    }
+}
+
+/// A whole case file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Case {
+    /// Flow preset (sets `flow.grid` and `flow.re_lambda` where they are not given).
+    pub preset: Option<Preset>,
+    /// `[flow]`.
+    pub flow: FlowSection,
+    /// `[particles]`.
+    pub particles: ParticleSection,
+    /// `[aggregate]`.
+    pub aggregate: AggregateSection,
+    /// `[coupling]`.
+    pub coupling: CouplingSection,
+    /// `[protocol]`.
+    pub protocol: ProtocolSection,
+    /// `[diagnostics]`.
+    pub diagnostics: DiagnosticsSection,
+    /// `[output]`.
+    pub output: OutputSection,
+}
+
+/// The embedded default small case of `gtab simulate` without a case file.
+pub const DEFAULT_CASE: &str = include_str!("default_case.toml");
+
+impl Case {
+    /// Parses TOML text (`origin` names the file in errors) and validates it.
+    pub fn from_toml(text: &str, origin: &str) -> Result<Case, CaseError> {
+        let case: Case = toml::from_str(text).map_err(|e| CaseError::Parse {
+            path: origin.to_string(),
+            msg: e.to_string(),
+        })?;
+        case.validate()?;
+        Ok(case)
+    }
+
+    /// Reads and validates a case file; relative paths inside it are taken from its folder.
+    pub fn load(path: &Path) -> Result<Case, CaseError> {
+        let text = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
+            path: path.display().to_string(),
+            msg: e.to_string(),
+        })?;
+        let mut case = Case::from_toml(&text, &path.display().to_string())?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        for p in [&mut case.flow.turbulence, &mut case.aggregate.file]
+            .into_iter()
+            .flatten()
+        {
+            if p.is_relative() {
+                *p = base.join(&*p);
+            }
+        }
+        Ok(case)
+    }
+
+    /// The embedded default case.
+    pub fn default_small() -> Case {
+        Case::from_toml(DEFAULT_CASE, "<embedded default case>").expect("embedded case is valid")
+    }
+
+    /// Grid cells per side.
+    pub fn grid(&self) -> usize {
+        self.flow
+            .grid
+            .or(self.preset.map(|p| p.values().0))
+            .unwrap_or(32)
+    }
+
+    /// Target Re_lambda.
+    pub fn re_lambda(&self) -> f64 {
+        self.flow
+            .re_lambda
+            .or(self.preset.map(|p| p.values().1))
+            .unwrap_or(30.0)
+    }
+
+    /// Box side L, m.
+    pub fn box_length(&self) -> f64 {
+        self.flow.box_over_dp * self.particles.diameter
+    }
+
+    /// Checks every value; the error names the key, its value and the allowed range.
+    pub fn validate(&self) -> Result<(), CaseError> {
+        fn check(key: &'static str, v: f64, ok: bool, allowed: &'static str) -> Result<(), CaseError> {
+            if v.is_finite() && ok {
+                Ok(())
+            } else {
+                Err(CaseError::Invalid {
+                    key,
+                    value: v.to_string(),
+                    allowed,
+                })
+            }
+        }
+        let n = self.grid();
+        check("flow.grid", n as f64, (8..=512).contains(&n), "8 <= N <= 512")?;
+        let f = &self.flow;
+        check("flow.box_over_dp", f.box_over_dp, f.box_over_dp >= 20.0, ">= 20")?;
+        let re = self.re_lambda();
+        check("flow.re_lambda", re, re > 0.0 && re <= 1000.0, "0 < Re_lambda <= 1000")?;
+        check("flow.nu", f.nu, f.nu > 0.0, "> 0 m^2/s")?;
+        check("flow.rho", f.rho, f.rho > 0.0, "> 0 kg/m^3")?;
+        check("flow.cfl", f.cfl, f.cfl > 0.0 && f.cfl <= 1.0, "(0, 1]")?;
+        let p = &self.particles;
+        check("particles.diameter", p.diameter, p.diameter > 0.0 && p.diameter < 1e-2, "0 < d_p < 1 cm")?;
+        check("particles.density", p.density, p.density > 0.0, "> 0 kg/m^3")?;
+        check("particles.restitution", p.restitution, p.restitution > 0.0 && p.restitution <= 1.0, "(0, 1]")?;
+        check("particles.friction", p.friction, p.friction >= 0.0, ">= 0")?;
+        check("particles.real_stiffness", p.real_stiffness, p.real_stiffness > 0.0, "> 0 N/m")?;
+        check("particles.stiffness_ratio", p.stiffness_ratio, p.stiffness_ratio >= 1.0, ">= 1")?;
+        check("particles.collision_steps", p.collision_steps, p.collision_steps >= 5.0, ">= 5")?;
+        match (p.hamaker, p.adhesion_number, p.cohesion) {
+            (Some(_), Some(_), _) => {
+                return Err(CaseError::Invalid {
+                    key: "particles.hamaker",
+                    value: "given together with particles.adhesion_number".into(),
+                    allowed: "one of `hamaker` or `adhesion_number`",
+                });
+            }
+            (Some(a), None, _) => check("particles.hamaker", a, a >= 0.0 && a <= 1e-15, "0 <= A <= 1e-15 J")?,
+            (None, Some(ad), _) => check("particles.adhesion_number", ad, (0.0..=1e4).contains(&ad), "0 <= Ad <= 1e4")?,
+            (None, None, CohesionChoice::None) => {}
+            (None, None, _) => {
+                return Err(CaseError::Invalid {
+                    key: "particles.adhesion_number",
+                    value: "missing".into(),
+                    allowed: "`hamaker` (J) or `adhesion_number`, unless cohesion = \"none\"",
+                });
+            }
+        }
+        let a = &self.aggregate;
+        check("aggregate.diameter_over_dp", a.diameter_over_dp, a.diameter_over_dp >= 1.0 && a.diameter_over_dp <= 0.4 * f.box_over_dp, "1 <= D/d_p <= 0.4 L/d_p")?;
+        if let Some(np) = a.n_p {
+            check("aggregate.n_p", np as f64, (1..=1_000_000).contains(&np), "1 <= N_p <= 1e6")?;
+        }
+        let c = &self.coupling;
+        check("coupling.filter_width_over_dp", c.filter_width_over_dp, c.filter_width_over_dp >= 0.0 && c.filter_width_over_dp <= 100.0, "0 <= delta_f/d_p <= 100")?;
+        check("coupling.particle_cfl", c.particle_cfl, c.particle_cfl > 0.0 && c.particle_cfl <= 1.0, "(0, 1]")?;
+        let r = &self.protocol;
+        check("protocol.hold_eddy_times", r.hold_eddy_times, r.hold_eddy_times >= 0.0, ">= 0")?;
+        check("protocol.hold_eddy_times_from_field", r.hold_eddy_times_from_field, r.hold_eddy_times_from_field >= 0.0, ">= 0")?;
+        check("protocol.release_tolerance", r.release_tolerance, r.release_tolerance > 0.0, "> 0")?;
+        check("protocol.release_max_eddy_times", r.release_max_eddy_times, r.release_max_eddy_times >= 0.0, ">= 0")?;
+        check("protocol.end_tau_f", r.end_tau_f, r.end_tau_f > 0.0, "> 0")?;
+        check("protocol.stop_fraction", r.stop_fraction, (0.0..1.0).contains(&r.stop_fraction), "[0, 1)")?;
+        let d = &self.diagnostics;
+        check("diagnostics.alpha_threshold", d.alpha_threshold, d.alpha_threshold > 0.0 && d.alpha_threshold < 1.0, "(0, 1)")?;
+        check("diagnostics.link_over_dp", d.link_over_dp, d.link_over_dp >= 1.0 && d.link_over_dp <= 3.0, "[1, 3]")?;
+        let o = &d.outcome;
+        check("diagnostics.outcome.breakup_fraction", o.breakup_fraction, (0.0..1.0).contains(&o.breakup_fraction), "[0, 1)")?;
+        check("diagnostics.outcome.instantaneous_tau_f", o.instantaneous_tau_f, o.instantaneous_tau_f >= 0.0, ">= 0")?;
+        check("diagnostics.outcome.fit_end_fraction", o.fit_end_fraction, (0.0..1.0).contains(&o.fit_end_fraction), "[0, 1)")?;
+        check("diagnostics.outcome.no_breakup_tau_f", o.no_breakup_tau_f, o.no_breakup_tau_f > 0.0, "> 0")?;
+        check("output.checkpoint_every", self.output.checkpoint_every as f64, self.output.checkpoint_every >= 1, ">= 1")?;
+        Ok(())
+    }
+}
+
+/// gamma = A / (24 pi delta^2) with delta = 0.165 nm (section 2.1).
+pub fn surface_energy(hamaker: f64) -> f64 {
+    hamaker / (24.0 * std::f64::consts::PI * (0.165e-9f64).powi(2))
+}
+
+/// Ad = 2 gamma / (rho_p u_rms^2 d_p) (section 2.1).
+pub fn adhesion_number(hamaker: f64, rho_p: f64, u_rms: f64, d_p: f64) -> f64 {
+    2.0 * surface_energy(hamaker) / (rho_p * u_rms * u_rms * d_p)
+}
+
+/// The Hamaker constant giving adhesion number `ad` (inverse of [`adhesion_number`]).
+pub fn hamaker_from_adhesion(ad: f64, rho_p: f64, u_rms: f64, d_p: f64) -> f64 {
+    ad * rho_p * u_rms * u_rms * d_p * 12.0 * std::f64::consts::PI * (0.165e-9f64).powi(2)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn embedded_default_case_is_valid_small_and_cohesive() {
+        let c = Case::default_small();
+        assert_eq!(c.grid(), 32);
+        assert_eq!(c.aggregate.particles(), 682);
+        assert!(c.particles.adhesion_number.is_some() || c.particles.hamaker.is_some());
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_named() {
+        let e = Case::from_toml("[flow]\ngird = 32\n", "x.toml").unwrap_err().to_string();
+        assert!(e.contains("gird") && e.contains("x.toml"), "{e}");
+        let e = Case::from_toml("preset = \"re30\"\n[particles]\nadhesion_number = 1.0\nrestitution = 1.5\n", "x.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("particles.restitution") && e.contains("1.5") && e.contains("(0, 1]"), "{e}");
+        let e = Case::from_toml("[particles]\n", "x.toml").unwrap_err().to_string();
+        assert!(e.contains("adhesion_number"), "{e}");
+        let e = Case::from_toml("preset = \"re99\"\n", "x.toml").unwrap_err().to_string();
+        assert!(e.contains("re99"), "{e}");
+    }
+
+    #[test]
+    fn presets_and_aggregate_sizes() {
+        let c = Case::from_toml("preset = \"re64\"\n[particles]\nhamaker = 1e-20\n[aggregate]\ndiameter_over_dp = 20\n", "x")
+            .unwrap();
+        assert_eq!(c.grid(), 128);
+        assert_eq!(c.re_lambda(), 64.0);
+        assert_eq!(c.aggregate.particles(), 5484);
+        assert!((c.box_length() - 8e-3).abs() < 1e-15);
+    }
+
+    #[test]
+    fn adhesion_number_round_trip() {
+        let a = hamaker_from_adhesion(0.3, 2650.0, 2.4, 20e-6);
+        let ad = adhesion_number(a, 2650.0, 2.4, 20e-6);
+        assert!((ad - 0.3).abs() < 1e-12);
+    }
+}
