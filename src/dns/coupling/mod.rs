@@ -13,3 +13,4 @@ pub mod diagnostics;
 pub mod projection;
 pub mod outcome;
 pub mod case;
+pub mod output;
