@@ -18,57 +18,73 @@
 //! Width convention: delta_f is the full width at half maximum (FWHM), as in NGA2, so
 //! `sigma = delta_f / (2 sqrt(2 ln 2)) = delta_f / 2.3548`.
 //!
-//! The kernel is separable, so it is applied as three passes of 1-D complex FFTs along x, y and
-//! z lanes (rustfft), each lane independent: parallel with rayon and independent of the thread count.
+//! The kernel is separable. Its 1-D factor h_j (the inverse DFT of the per-axis gain on the
+//! periodic lattice) decays like a Gaussian, so it is truncated where |h_j| < 1e-15 h_0 and
+//! renormalised to sum to one (changing its variance by far less than 1e-12 relative), and applied
+//! as three direct periodic convolutions along x, y and z. Lanes, rows and planes that are exactly
+//! zero stay zero, so the cost follows the region the particles occupy, not the mesh. Each output
+//! value is a fixed-order sum: parallel with rayon and independent of the thread count.
 
 use rayon::prelude::*;
-use rustfft::num_complex::Complex64;
-use rustfft::{Fft, FftPlanner};
-use std::sync::Arc;
 
 /// The Gaussian standard deviation of a kernel whose full width at half maximum is `fwhm`.
 pub fn sigma_from_fwhm(fwhm: f64) -> f64 {
     fwhm / (2.0 * (2.0 * std::f64::consts::LN_2).sqrt())
 }
 
-/// Spectral lattice-Gaussian filter on a periodic `n`^3 grid (see the module docs).
+/// Lattice-Gaussian filter on a periodic `n`^3 grid (see the module docs).
+#[derive(Debug, Clone)]
 pub struct GaussianFilter {
     n: usize,
     sigma: f64,
-    gain: Vec<f64>,
-    fwd: Arc<dyn Fft<f64>>,
-    inv: Arc<dyn Fft<f64>>,
-    transposed: Vec<f64>,
-}
-
-impl std::fmt::Debug for GaussianFilter {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("GaussianFilter")
-            .field("n", &self.n)
-            .field("sigma", &self.sigma)
-            .finish()
-    }
+    /// Kernel taps h_{-r..=r} (index r is the centre).
+    taps: Vec<f64>,
+    scratch: Vec<f64>,
 }
 
 impl GaussianFilter {
     /// A filter of full width at half maximum `fwhm` (m) on an `n`^3 grid of spacing `dx` (m).
     pub fn new(n: usize, dx: f64, fwhm: f64) -> Self {
         let sigma = sigma_from_fwhm(fwhm);
-        let gain = (0..n)
+        let gain: Vec<f64> = (0..n)
             .map(|m| {
                 let kdx = 2.0 * std::f64::consts::PI * m as f64 / n as f64;
                 let kt2 = 2.0 * (1.0 - kdx.cos()) / (dx * dx);
                 (-(sigma * sigma / 2.0) * kt2).exp()
             })
             .collect();
-        let mut planner = FftPlanner::new();
+        // h_j = (1/n) sum_m g_m cos(2 pi m j / n) (g is real and even)
+        let h: Vec<f64> = (0..n)
+            .map(|j| {
+                gain.iter()
+                    .enumerate()
+                    .map(|(m, g)| g * (2.0 * std::f64::consts::PI * (m * j % n) as f64 / n as f64).cos())
+                    .sum::<f64>()
+                    / n as f64
+            })
+            .collect();
+        let h0 = h[0];
+        let mut r = 0;
+        while r < n / 2 && h[r + 1].abs() >= 1e-15 * h0 {
+            r += 1;
+        }
+        // taps for offsets -r..=r; when the kernel wraps around the whole lane, keep one period
+        let mut taps: Vec<f64> = (0..=2 * r)
+            .map(|t| {
+                let off = t as i64 - r as i64;
+                h[off.rem_euclid(n as i64) as usize]
+            })
+            .collect();
+        if 2 * r + 1 > n {
+            taps.truncate(n);
+        }
+        let sum: f64 = taps.iter().sum();
+        taps.iter_mut().for_each(|t| *t /= sum);
         GaussianFilter {
             n,
             sigma,
-            gain,
-            fwd: planner.plan_fft_forward(n),
-            inv: planner.plan_fft_inverse(n),
-            transposed: vec![0.0; n * n * n],
+            taps,
+            scratch: Vec::new(),
         }
     }
 
@@ -77,84 +93,80 @@ impl GaussianFilter {
         self.sigma
     }
 
-    fn filter_lanes(&self, data: &mut [f64]) {
-        let n = self.n;
-        let gain = &self.gain;
-        let scale = 1.0 / n as f64;
-        data.par_chunks_mut(n * n).for_each(|plane| {
-            let mut buf = vec![Complex64::new(0.0, 0.0); n];
-            let mut scratch =
-                vec![Complex64::new(0.0, 0.0); self.fwd.get_inplace_scratch_len().max(self.inv.get_inplace_scratch_len())];
-            for lane in plane.chunks_mut(n) {
-                for (b, &x) in buf.iter_mut().zip(lane.iter()) {
-                    *b = Complex64::new(x, 0.0);
-                }
-                self.fwd.process_with_scratch(&mut buf, &mut scratch);
-                for (b, g) in buf.iter_mut().zip(gain) {
-                    *b *= *g;
-                }
-                self.inv.process_with_scratch(&mut buf, &mut scratch);
-                for (x, b) in lane.iter_mut().zip(&buf) {
-                    *x = b.re * scale;
-                }
-            }
-        });
+    /// Kernel half-width in cells.
+    pub fn radius(&self) -> usize {
+        self.taps.len() / 2
     }
 
     /// Filters `field` (an `n`^3 array in `i + n (j + n k)` order) in place.
     pub fn apply(&mut self, field: &mut [f64]) {
         let n = self.n;
         assert_eq!(field.len(), n * n * n, "filter: field of the wrong size");
-        // x lanes are contiguous.
-        self.filter_lanes(field);
-        // y lanes: transpose (i, j, k) -> (j, i, k) within planes.
-        let mut t = std::mem::take(&mut self.transposed);
-        transpose(field, &mut t, n, Axis::Y);
-        self.filter_lanes(&mut t);
-        transpose(&t, field, n, Axis::Y);
-        // z lanes: (i, j, k) -> (k, i, j).
-        transpose(field, &mut t, n, Axis::Z);
-        self.filter_lanes(&mut t);
-        transpose_back_z(&t, field, n);
-        self.transposed = t;
-    }
-}
-
-#[derive(Clone, Copy)]
-enum Axis {
-    Y,
-    Z,
-}
-
-/// Copies `src` into `dst` with the chosen axis made the fastest one.
-fn transpose(src: &[f64], dst: &mut [f64], n: usize, axis: Axis) {
-    match axis {
-        Axis::Y => dst.par_chunks_mut(n * n).enumerate().for_each(|(k, plane)| {
-            for i in 0..n {
-                for j in 0..n {
-                    plane[j + n * i] = src[i + n * (j + n * k)];
+        let taps = &self.taps;
+        let r = (taps.len() / 2) as i64;
+        let ni = n as i64;
+        // x: along contiguous lanes
+        field.par_chunks_mut(n * n).for_each(|plane| {
+            let mut buf = vec![0.0; n];
+            for lane in plane.chunks_mut(n) {
+                if lane.iter().all(|&x| x == 0.0) {
+                    continue;
+                }
+                buf.copy_from_slice(lane);
+                lane.iter_mut().for_each(|x| *x = 0.0);
+                for (m, &x) in buf.iter().enumerate() {
+                    if x == 0.0 {
+                        continue;
+                    }
+                    for (t, h) in taps.iter().enumerate() {
+                        let i = (m as i64 + t as i64 - r).rem_euclid(ni) as usize;
+                        lane[i] += h * x;
+                    }
                 }
             }
-        }),
-        // dst[k + n (i + n j)] = src[i + n (j + n k)]
-        Axis::Z => dst.par_chunks_mut(n * n).enumerate().for_each(|(j, plane)| {
-            for i in 0..n {
-                for k in 0..n {
-                    plane[k + n * i] = src[i + n * (j + n * k)];
+        });
+        // y: rows within each z-plane
+        field.par_chunks_mut(n * n).for_each(|plane| {
+            let src = plane.to_vec();
+            plane.iter_mut().for_each(|x| *x = 0.0);
+            for j in 0..n {
+                let row = &src[n * j..n * (j + 1)];
+                if row.iter().all(|&x| x == 0.0) {
+                    continue;
+                }
+                for (t, h) in taps.iter().enumerate() {
+                    let jo = (j as i64 + t as i64 - r).rem_euclid(ni) as usize;
+                    let out = &mut plane[n * jo..n * (jo + 1)];
+                    for (o, x) in out.iter_mut().zip(row) {
+                        *o += h * x;
+                    }
                 }
             }
-        }),
-    }
-}
-
-fn transpose_back_z(src: &[f64], dst: &mut [f64], n: usize) {
-    dst.par_chunks_mut(n * n).enumerate().for_each(|(k, plane)| {
-        for j in 0..n {
-            for i in 0..n {
-                plane[i + n * j] = src[k + n * (i + n * j)];
+        });
+        // z: planes
+        let mut src = std::mem::take(&mut self.scratch);
+        src.clear();
+        src.extend_from_slice(field);
+        let zero: Vec<bool> = src
+            .par_chunks(n * n)
+            .map(|p| p.iter().all(|&x| x == 0.0))
+            .collect();
+        field.par_chunks_mut(n * n).enumerate().for_each(|(k, out)| {
+            out.iter_mut().for_each(|x| *x = 0.0);
+            // output plane k gathers input planes k - (t - r), in tap order
+            for (t, h) in taps.iter().enumerate() {
+                let ks = (k as i64 - (t as i64 - r)).rem_euclid(ni) as usize;
+                if zero[ks] {
+                    continue;
+                }
+                let inp = &src[n * n * ks..n * n * (ks + 1)];
+                for (o, x) in out.iter_mut().zip(inp) {
+                    *o += h * x;
+                }
             }
-        }
-    });
+        });
+        self.scratch = src;
+    }
 }
 
 #[cfg(test)]
