@@ -139,36 +139,12 @@ pub fn gyration_radius(x: &[[f64; 3]]) -> f64 {
     (s / x.len() as f64).sqrt()
 }
 
-/// The fractal prefactor k_f(D_f) of (3.3): 0.7321 + 0.8612^(((D_f - 1)/2)^1.95).
-pub fn fractal_prefactor(d_f: f64) -> f64 {
-    0.7321 + 0.8612f64.powf(((d_f - 1.0) / 2.0).max(0.0).powf(1.95))
-}
+pub use crate::dns::dem::morphology::fractal_prefactor;
 
-/// Fractal dimension D_f solving N_c = k_f (2 R_g/d_p)^D_f (3.2)-(3.3) by bisection on [1, 3.5];
-/// `None` where no root lies in that range (fewer than two particles, or R_g <= d_p/2).
+/// Fractal dimension D_f solving (3.2)-(3.3) (by `dem::morphology::fractal_dimension`);
+/// `None` where it is undefined (fewer than two particles, 2 R_g <= d_p, or no root in [1, 3.5]).
 pub fn fractal_dimension(n_c: usize, r_g: f64, d_p: f64) -> Option<f64> {
-    let ratio = 2.0 * r_g / d_p;
-    if n_c < 2 || ratio <= 1.0 {
-        return None;
-    }
-    let g = |d: f64| fractal_prefactor(d).ln() + d * ratio.ln() - (n_c as f64).ln();
-    let (mut a, mut b) = (1.0, 3.5);
-    let (ga, gb) = (g(a), g(b));
-    if ga > 0.0 || gb < 0.0 {
-        return None;
-    }
-    for _ in 0..200 {
-        let m = 0.5 * (a + b);
-        if g(m) > 0.0 {
-            b = m;
-        } else {
-            a = m;
-        }
-        if b - a < 1e-12 {
-            break;
-        }
-    }
-    Some(0.5 * (a + b))
+    crate::dns::dem::morphology::fractal_dimension(n_c, r_g, d_p).ok()
 }
 
 /// Connected clusters of particles closer (centre to centre) than `link` on a periodic box of

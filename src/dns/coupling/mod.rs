@@ -14,3 +14,10 @@ pub mod projection;
 pub mod outcome;
 pub mod case;
 pub mod output;
+pub mod force;
+pub mod run;
+pub mod step;
+
+pub use case::Case;
+pub use run::{CoupledState, RunOptions, run};
+pub use step::{CoupledStepper, CouplingError};

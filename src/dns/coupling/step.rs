@@ -1,0 +1,380 @@
+//! One coupled time step: the multiscale algorithm of section 2.5 and figure 2.
+//!
+//! For each fluid step dt (from the CFL number and dt <= `particle_cfl` dx / max|v_p|):
+//! 1. the fluid fields at t^n are frozen: u on the faces, div(tau) of (2.2) (for the resolved-stress
+//!    force of (2.19)), alpha, and (two-way) the mixture velocity and mass ratio of [`super::force`];
+//! 2. the particles are sub-stepped by `DemSolver::advance` (RK2, dt_p from the collision time,
+//!    0.1 tau_p and 0.1 d_p/|v_p|) until in sync, with the fluid force evaluated at every RK stage;
+//!    the DEM returns each particle's impulse J_i, accumulated with the RK weights that changed its
+//!    velocity; held particles get the exact impulse of [`super::force::FluidForce::held_impulse`];
+//! 3. F_inter = -(1/rho) sum_i G J_i / dt (2.18) and alpha^{n+1} (2.17) from the new positions are
+//!    projected to the mesh, so the fluid loses exactly what the particles gained;
+//! 4. the fluid advances with (alpha^{n+1}, F_inter); its forcing (2.3) removes <F_inter>.
+//!
+//! The neighbour list is the DEM's own (skin-based, rebuilt when a particle has moved half the
+//! skin); [`CoupledStepper::reset_particles`] drops it so a restart continues identically.
+
+use super::case::Case;
+use super::force::FluidForce;
+use super::projection::Projector;
+use super::transfer::{Staggering, Stencil};
+use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
+use crate::dns::fluid::{CouplingSource, FluidSolver, FluidState, StepReport};
+use std::time::Instant;
+
+/// Errors of a coupled run.
+#[derive(Debug, thiserror::Error)]
+pub enum CouplingError {
+    /// The case file.
+    #[error(transparent)]
+    Case(#[from] super::case::CaseError),
+    /// The fluid solver.
+    #[error("fluid: {0}")]
+    Fluid(#[from] crate::dns::fluid::FluidError),
+    /// The particle solver.
+    #[error("particles: {0}")]
+    Dem(#[from] crate::dns::dem::DemError),
+    /// A file.
+    #[error("{path}: {msg}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What went wrong.
+        msg: String,
+    },
+    /// A failure of the run (non-finite values...).
+    #[error("run failed: {0}")]
+    Failure(String),
+}
+
+impl CouplingError {
+    /// True for a failure of an accepted run (exit code 1), false for bad input (exit code 2).
+    pub fn is_run_failure(&self) -> bool {
+        match self {
+            CouplingError::Fluid(e) => e.is_run_failure(),
+            CouplingError::Dem(e) => e.is_run_failure(),
+            CouplingError::Failure(_) => true,
+            _ => false,
+        }
+    }
+}
+
+/// Wall time of one step, by part (s).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepTimes {
+    /// Fluid step and div(tau).
+    pub fluid: f64,
+    /// Frozen fields, projection to the mesh.
+    pub coupling: f64,
+    /// DEM sub-steps (including the fluid force at each RK stage).
+    pub particles: f64,
+}
+
+/// What one coupled step did.
+#[derive(Debug, Clone, Copy)]
+pub struct CoupledStepReport {
+    /// The fluid step's report (tke and epsilon at the start of the step).
+    pub fluid: StepReport,
+    /// Particle sub-steps taken.
+    pub substeps: u64,
+    /// Total impulse the particles received from the fluid (N s).
+    pub particle_impulse: [f64; 3],
+    /// Wall time split.
+    pub times: StepTimes,
+}
+
+/// Scratch for coupled steps: the fluid and particle solvers, the projector and buffers.
+pub struct CoupledStepper {
+    /// The case (immutable configuration).
+    pub case: Case,
+    /// The fluid solver.
+    pub fluid: FluidSolver,
+    dem: Option<DemSolver>,
+    dem_params: Option<DemParams>,
+    projector: Projector,
+    n: usize,
+    dx: f64,
+    div_tau: [Vec<f64>; 3],
+    umix: [Vec<f64>; 3],
+    lambda: [Vec<f64>; 3],
+    f_inter: [Vec<f64>; 3],
+    alpha_new: Vec<f64>,
+    impulse: Vec<[f64; 3]>,
+    volume: Vec<f64>,
+}
+
+impl std::fmt::Debug for CoupledStepper {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("CoupledStepper").field("n", &self.n).finish()
+    }
+}
+
+fn zeros3(c: usize) -> [Vec<f64>; 3] {
+    [vec![0.0; c], vec![0.0; c], vec![0.0; c]]
+}
+
+impl CoupledStepper {
+    /// A stepper for `case` on the grid of `fluid_state`.
+    pub fn new(case: &Case, fluid: FluidSolver) -> Self {
+        let grid = *fluid.grid();
+        let n = grid.n;
+        let dx = grid.dx();
+        let c = grid.cells();
+        CoupledStepper {
+            case: case.clone(),
+            projector: Projector::new(
+                n,
+                dx,
+                case.coupling.filter_width_over_dp * case.particles.diameter,
+            ),
+            fluid,
+            dem: None,
+            dem_params: None,
+            n,
+            dx,
+            div_tau: zeros3(c),
+            umix: zeros3(c),
+            lambda: zeros3(c),
+            f_inter: zeros3(c),
+            alpha_new: vec![1.0; c],
+            impulse: Vec::new(),
+            volume: Vec::new(),
+        }
+    }
+
+    /// Sets the DEM parameters used once particles are free (at release).
+    pub fn set_particle_params(&mut self, params: DemParams) {
+        self.dem_params = Some(params);
+        self.dem = None;
+    }
+
+    /// Drops the DEM solver's scratch (neighbour list); it is rebuilt on the next step. Done at
+    /// every checkpoint so a restarted run continues exactly as the uninterrupted one.
+    pub fn reset_particles(&mut self) {
+        self.dem = None;
+    }
+
+    /// The projector (alpha and F_inter to the mesh).
+    pub fn projector(&mut self) -> &mut Projector {
+        &mut self.projector
+    }
+
+    /// alpha (2.17) of `particles` into `out`.
+    pub fn volume_fraction(&mut self, particles: &ParticleSet, out: &mut [f64]) {
+        self.volume = particles
+            .diameter
+            .iter()
+            .map(|d| std::f64::consts::PI * d * d * d / 6.0)
+            .collect();
+        self.projector
+            .volume_fraction(&particles.pos, &self.volume, out);
+    }
+
+    /// The frozen two-way fields: mixture velocity and Lambda on the faces.
+    fn mixture_fields(&mut self, fluid: &FluidState, particles: &ParticleSet) {
+        let n = self.n;
+        let c = n * n * n;
+        let rho = self.fluid.params().rho;
+        let total_mass: f64 = particles.mass.iter().sum();
+        let total_vol: f64 = particles
+            .diameter
+            .iter()
+            .map(|d| std::f64::consts::PI * d * d * d / 6.0)
+            .sum();
+        let rho_p = if total_vol > 0.0 { total_mass / total_vol } else { 0.0 };
+        // local particle momentum and mass, trilinear on the faces
+        let mut mom = zeros3(c);
+        let mut mass = zeros3(c);
+        for i in 0..particles.len() {
+            for (d, stag) in Staggering::FACES.into_iter().enumerate() {
+                let s = Stencil::new(n, self.dx, stag, particles.pos[i]);
+                s.extrapolate(&mut mom[d], particles.mass[i] * particles.vel[i][d]);
+                s.extrapolate(&mut mass[d], particles.mass[i]);
+            }
+        }
+        let uvw = [&fluid.u, &fluid.v, &fluid.w];
+        let stride = [1usize, n, n * n];
+        for d in 0..3 {
+            let (um, lam) = (&mut self.umix[d], &mut self.lambda[d]);
+            for idx in 0..c {
+                // alpha on the face: mean of the two neighbouring cells (lower cell along d)
+                let coord = (idx / stride[d]) % n;
+                let lower = if coord == 0 {
+                    idx + (n - 1) * stride[d]
+                } else {
+                    idx - stride[d]
+                };
+                let a = 0.5 * (fluid.alpha[idx] + fluid.alpha[lower]);
+                let l = rho_p * (1.0 - a).max(0.0) / (rho * a);
+                let vbar = if mass[d][idx] > 0.0 {
+                    mom[d][idx] / mass[d][idx]
+                } else {
+                    uvw[d][idx]
+                };
+                lam[idx] = l;
+                um[idx] = (uvw[d][idx] + l * vbar) / (1.0 + l);
+            }
+        }
+    }
+
+    /// Advances `fluid` and `particles` by one fluid step; `released` selects whether the
+    /// particles move (DEM sub-steps) or are held (exact held impulse, no sub-steps).
+    pub fn step(
+        &mut self,
+        fluid: &mut FluidState,
+        particles: &mut ParticleSet,
+        released: bool,
+    ) -> Result<CoupledStepReport, CouplingError> {
+        let two_way = self.case.coupling.two_way;
+        let mut times = StepTimes::default();
+        let t0 = Instant::now();
+        let [a, b, c] = &mut self.div_tau;
+        self.fluid.stress_divergence(fluid, [a, b, c]);
+        times.fluid += t0.elapsed().as_secs_f64();
+
+        let t1 = Instant::now();
+        let vmax = particles
+            .vel
+            .iter()
+            .zip(&particles.held)
+            .filter(|(_, h)| !**h)
+            .map(|(v, _)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
+            .fold(0.0f64, f64::max);
+        let bound = (vmax > 0.0).then(|| self.case.coupling.particle_cfl * self.dx / vmax);
+        let dt = self.fluid.stable_dt(fluid, bound);
+        if two_way {
+            self.mixture_fields(fluid, particles);
+        }
+        let np = particles.len();
+        // response-time hint: resolve the coupled drag rate gamma (1 + Lambda) / m at r dt_p <= 0.5
+        // (the DEM takes dt_p <= response_time_fraction x this; 0.1 by default)
+        let mut force = FluidForce {
+            n: self.n,
+            dx: self.dx,
+            u: [&fluid.u, &fluid.v, &fluid.w],
+            mixture: two_way.then(|| {
+                (
+                    [&self.umix[0][..], &self.umix[1][..], &self.umix[2][..]],
+                    [&self.lambda[0][..], &self.lambda[1][..], &self.lambda[2][..]],
+                )
+            }),
+            alpha: two_way.then_some(&fluid.alpha[..]),
+            div_tau: self.case.coupling.resolved_stress.then(|| {
+                [
+                    &self.div_tau[0][..],
+                    &self.div_tau[1][..],
+                    &self.div_tau[2][..],
+                ]
+            }),
+            law: self.case.coupling.drag,
+            rho: self.fluid.params().rho,
+            nu: self.fluid.params().nu,
+            response: None,
+        };
+        let mut rate_max = 0.0f64;
+        let mut tau_min = f64::INFINITY;
+        for i in 0..np {
+            let p = force.particle(particles.pos[i], particles.vel[i], particles.mass[i], particles.diameter[i]);
+            let lmax = p.lambda.iter().copied().fold(0.0, f64::max);
+            rate_max = rate_max.max(p.gamma * (1.0 + lmax) / particles.mass[i]);
+            let d = particles.diameter[i];
+            let rho_p = particles.mass[i] / (std::f64::consts::PI * d * d * d / 6.0);
+            tau_min = tau_min.min(rho_p * d * d / (18.0 * force.rho * force.nu));
+        }
+        let response = if rate_max > 0.0 {
+            tau_min.min(5.0 / rate_max)
+        } else {
+            tau_min
+        };
+        force.response = response.is_finite().then_some(response);
+        times.coupling += t1.elapsed().as_secs_f64();
+
+        let t2 = Instant::now();
+        self.impulse.resize(np, [0.0; 3]);
+        let mut substeps = 0;
+        if released {
+            if self.dem.is_none() {
+                let params = self
+                    .dem_params
+                    .clone()
+                    .ok_or_else(|| CouplingError::Failure("particle parameters not set before release".into()))?;
+                self.dem = Some(DemSolver::new(params, particles, Some(fluid.grid.l))?);
+            }
+            let dem = self.dem.as_mut().expect("made above");
+            let rep = dem.advance(particles, dt, &force)?;
+            substeps = rep.substeps;
+            self.impulse.copy_from_slice(dem.ext_impulse());
+        } else {
+            for i in 0..np {
+                self.impulse[i] = force.held_impulse(particles.pos[i], particles.mass[i], particles.diameter[i], dt);
+            }
+        }
+        times.particles += t2.elapsed().as_secs_f64();
+
+        let t3 = Instant::now();
+        let mut total = [0.0; 3];
+        for j in &self.impulse {
+            for d in 0..3 {
+                total[d] += j[d];
+            }
+        }
+        if !total.iter().all(|x| x.is_finite()) {
+            return Err(CouplingError::Failure(format!(
+                "non-finite fluid-particle impulse at t = {:e} s (step {})",
+                fluid.time, fluid.step
+            )));
+        }
+        let src_alpha;
+        let src_f;
+        if two_way {
+            let fav: Vec<[f64; 3]> = self
+                .impulse
+                .iter()
+                .map(|j| [j[0] / dt, j[1] / dt, j[2] / dt])
+                .collect();
+            let rho = self.fluid.params().rho;
+            let [fa, fb, fc] = &mut self.f_inter;
+            self.projector
+                .interphase_source(&particles.pos, &fav, rho, [fa, fb, fc]);
+            src_f = true;
+            if released {
+                let mut a = std::mem::take(&mut self.alpha_new);
+                self.volume_fraction(particles, &mut a);
+                if let Some((i, &x)) = a.iter().enumerate().find(|(_, x)| !(**x > 0.0)) {
+                    return Err(CouplingError::Failure(format!(
+                        "fluid volume fraction {x} <= 0 in cell {i} at t = {:e} s: particles overlap too much for the mesh",
+                        fluid.time
+                    )));
+                }
+                self.alpha_new = a;
+                src_alpha = true;
+            } else {
+                src_alpha = false;
+            }
+        } else {
+            src_f = false;
+            src_alpha = false;
+        }
+        times.coupling += t3.elapsed().as_secs_f64();
+
+        let t4 = Instant::now();
+        let src = CouplingSource {
+            alpha_new: src_alpha.then_some(&self.alpha_new[..]),
+            f_inter: src_f.then(|| {
+                [
+                    &self.f_inter[0][..],
+                    &self.f_inter[1][..],
+                    &self.f_inter[2][..],
+                ]
+            }),
+        };
+        let rep = self.fluid.step(fluid, &src, dt)?;
+        times.fluid += t4.elapsed().as_secs_f64();
+        Ok(CoupledStepReport {
+            fluid: rep,
+            substeps,
+            particle_impulse: total,
+            times,
+        })
+    }
+}
