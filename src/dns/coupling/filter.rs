@@ -1,0 +1,273 @@
+//! The filtering kernel G of (2.17)-(2.18): the second step of the two-step projection.
+//!
+//! The paper (after Capecelatro & Desjardins 2013) diffuses the trilinearly extrapolated field
+//! implicitly with a second-order ADI scheme so that the result resembles a Gaussian of
+//! characteristic size delta_f. On the periodic box this crate instead applies the *exact* solution
+//! of that diffusion problem with the mesh's own second-order Laplacian, in Fourier space:
+//!
+//! ```text
+//! phi_hat(k) <- phi_hat(k) * prod_d exp(-(sigma^2 / 2) * kt_d^2),  kt_d^2 = (2/dx^2)(1 - cos(k_d dx))
+//! ```
+//!
+//! i.e. diffusion to "time" sigma^2/2 with unit diffusivity (the same coefficient NGA2 uses,
+//! `0.5 (delta_f / (2 sqrt(2 ln 2)))^2`). This is the lattice Gaussian: its kernel is positive
+//! (exp of the discrete Laplacian, which has non-negative off-diagonal entries), its k = 0 gain is
+//! exactly 1 so the mesh sum is preserved to round-off, and its variance per direction is exactly
+//! sigma^2 on any mesh (even when sigma < dx), which the tests measure.
+//!
+//! Width convention: delta_f is the full width at half maximum (FWHM), as in NGA2, so
+//! `sigma = delta_f / (2 sqrt(2 ln 2)) = delta_f / 2.3548`.
+//!
+//! The kernel is separable. Its 1-D factor h_j (the inverse DFT of the per-axis gain on the
+//! periodic lattice) decays like a Gaussian, so it is truncated where |h_j| < 1e-15 h_0 and
+//! renormalised to sum to one (changing its variance by far less than 1e-12 relative), and applied
+//! as three direct periodic convolutions along x, y and z. Lanes, rows and planes that are exactly
+//! zero stay zero, so the cost follows the region the particles occupy, not the mesh. Each output
+//! value is a fixed-order sum: parallel with rayon and independent of the thread count.
+
+use rayon::prelude::*;
+
+/// The Gaussian standard deviation of a kernel whose full width at half maximum is `fwhm`.
+pub fn sigma_from_fwhm(fwhm: f64) -> f64 {
+    fwhm / (2.0 * (2.0 * std::f64::consts::LN_2).sqrt())
+}
+
+/// Lattice-Gaussian filter on a periodic `n`^3 grid (see the module docs).
+#[derive(Debug, Clone)]
+pub struct GaussianFilter {
+    n: usize,
+    sigma: f64,
+    /// Kernel taps h_{-r..=r} (index r is the centre).
+    taps: Vec<f64>,
+    scratch: Vec<f64>,
+}
+
+impl GaussianFilter {
+    /// A filter of full width at half maximum `fwhm` (m) on an `n`^3 grid of spacing `dx` (m).
+    pub fn new(n: usize, dx: f64, fwhm: f64) -> Self {
+        let sigma = sigma_from_fwhm(fwhm);
+        let gain: Vec<f64> = (0..n)
+            .map(|m| {
+                let kdx = 2.0 * std::f64::consts::PI * m as f64 / n as f64;
+                let kt2 = 2.0 * (1.0 - kdx.cos()) / (dx * dx);
+                (-(sigma * sigma / 2.0) * kt2).exp()
+            })
+            .collect();
+        // h_j = (1/n) sum_m g_m cos(2 pi m j / n) (g is real and even)
+        let h: Vec<f64> = (0..n)
+            .map(|j| {
+                gain.iter()
+                    .enumerate()
+                    .map(|(m, g)| g * (2.0 * std::f64::consts::PI * (m * j % n) as f64 / n as f64).cos())
+                    .sum::<f64>()
+                    / n as f64
+            })
+            .collect();
+        let h0 = h[0];
+        let mut r = 0;
+        while r < n / 2 && h[r + 1].abs() >= 1e-15 * h0 {
+            r += 1;
+        }
+        // taps for offsets -r..=r; when the kernel wraps around the whole lane, keep one period
+        let mut taps: Vec<f64> = (0..=2 * r)
+            .map(|t| {
+                let off = t as i64 - r as i64;
+                h[off.rem_euclid(n as i64) as usize]
+            })
+            .collect();
+        if 2 * r + 1 > n {
+            taps.truncate(n);
+        }
+        let sum: f64 = taps.iter().sum();
+        taps.iter_mut().for_each(|t| *t /= sum);
+        GaussianFilter {
+            n,
+            sigma,
+            taps,
+            scratch: Vec::new(),
+        }
+    }
+
+    /// The Gaussian standard deviation sigma (m).
+    pub fn sigma(&self) -> f64 {
+        self.sigma
+    }
+
+    /// Kernel half-width in cells.
+    pub fn radius(&self) -> usize {
+        self.taps.len() / 2
+    }
+
+    /// Filters `field` (an `n`^3 array in `i + n (j + n k)` order) in place.
+    pub fn apply(&mut self, field: &mut [f64]) {
+        let n = self.n;
+        assert_eq!(field.len(), n * n * n, "filter: field of the wrong size");
+        let taps = &self.taps;
+        let r = (taps.len() / 2) as i64;
+        let ni = n as i64;
+        // x: along contiguous lanes
+        field.par_chunks_mut(n * n).for_each(|plane| {
+            let mut buf = vec![0.0; n];
+            for lane in plane.chunks_mut(n) {
+                if lane.iter().all(|&x| x == 0.0) {
+                    continue;
+                }
+                buf.copy_from_slice(lane);
+                lane.iter_mut().for_each(|x| *x = 0.0);
+                for (m, &x) in buf.iter().enumerate() {
+                    if x == 0.0 {
+                        continue;
+                    }
+                    for (t, h) in taps.iter().enumerate() {
+                        let i = (m as i64 + t as i64 - r).rem_euclid(ni) as usize;
+                        lane[i] += h * x;
+                    }
+                }
+            }
+        });
+        // y: rows within each z-plane
+        field.par_chunks_mut(n * n).for_each(|plane| {
+            let src = plane.to_vec();
+            plane.iter_mut().for_each(|x| *x = 0.0);
+            for j in 0..n {
+                let row = &src[n * j..n * (j + 1)];
+                if row.iter().all(|&x| x == 0.0) {
+                    continue;
+                }
+                for (t, h) in taps.iter().enumerate() {
+                    let jo = (j as i64 + t as i64 - r).rem_euclid(ni) as usize;
+                    let out = &mut plane[n * jo..n * (jo + 1)];
+                    for (o, x) in out.iter_mut().zip(row) {
+                        *o += h * x;
+                    }
+                }
+            }
+        });
+        // z: planes
+        let mut src = std::mem::take(&mut self.scratch);
+        src.clear();
+        src.extend_from_slice(field);
+        let zero: Vec<bool> = src
+            .par_chunks(n * n)
+            .map(|p| p.iter().all(|&x| x == 0.0))
+            .collect();
+        field.par_chunks_mut(n * n).enumerate().for_each(|(k, out)| {
+            out.iter_mut().for_each(|x| *x = 0.0);
+            // output plane k gathers input planes k - (t - r), in tap order
+            for (t, h) in taps.iter().enumerate() {
+                let ks = (k as i64 - (t as i64 - r)).rem_euclid(ni) as usize;
+                if zero[ks] {
+                    continue;
+                }
+                let inp = &src[n * n * ks..n * n * (ks + 1)];
+                for (o, x) in out.iter_mut().zip(inp) {
+                    *o += h * x;
+                }
+            }
+        });
+        self.scratch = src;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    /// Measured variance along each axis of the filtered unit impulse at cell (c, c, c).
+    fn impulse_moments(n: usize, dx: f64, fwhm: f64) -> (Vec<f64>, [f64; 3], f64) {
+        let c = n / 2;
+        let mut f = vec![0.0; n * n * n];
+        f[c + n * (c + n * c)] = 1.0;
+        let mut filt = GaussianFilter::new(n, dx, fwhm);
+        filt.apply(&mut f);
+        let mut var = [0.0; 3];
+        let mut sum = 0.0;
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let v = f[i + n * (j + n * k)];
+                    sum += v;
+                    let d = [
+                        (i as f64 - c as f64) * dx,
+                        (j as f64 - c as f64) * dx,
+                        (k as f64 - c as f64) * dx,
+                    ];
+                    for a in 0..3 {
+                        var[a] += v * d[a] * d[a];
+                    }
+                }
+            }
+        }
+        (f, var, sum)
+    }
+
+    #[test]
+    fn kernel_width_is_delta_f_as_fwhm_and_mass_is_kept() {
+        // 128^3 paper mesh: dx = 62.5 um, delta_f = 8 d_p = 160 um (2.56 dx).
+        let (n, dx, fwhm) = (32usize, 62.5e-6, 160e-6);
+        let (f, var, sum) = impulse_moments(n, dx, fwhm);
+        let sigma = sigma_from_fwhm(fwhm);
+        assert_relative_eq!(sum, 1.0, max_relative = 1e-13);
+        for v in var {
+            assert_relative_eq!(v.sqrt(), sigma, max_relative = 1e-6);
+        }
+        assert!(f.iter().all(|&x| x > -1e-15), "kernel must be non-negative");
+    }
+
+    #[test]
+    fn resolved_kernel_has_half_maximum_at_delta_f_over_two() {
+        // With delta_f = 10 dx the lattice Gaussian is close to the continuous one: the measured
+        // half maximum of the profile through the centre lies within 2 % of delta_f / 2.
+        let (n, dx) = (48usize, 1.0);
+        let fwhm = 10.0 * dx;
+        let (f, _, _) = impulse_moments(n, dx, fwhm);
+        let c = n / 2;
+        let peak = f[c + n * (c + n * c)];
+        let prof: Vec<f64> = (0..n).map(|i| f[i + n * (c + n * c)] / peak).collect();
+        let mut r_half = 0.0;
+        for i in c..n - 1 {
+            if prof[i] >= 0.5 && prof[i + 1] < 0.5 {
+                // interpolate ln(profile), exact for a Gaussian's parabola at this resolution
+                let (a, b) = (prof[i].ln(), prof[i + 1].ln());
+                let t = (0.5f64.ln() - a) / (b - a);
+                r_half = (i - c) as f64 * dx + t * dx;
+            }
+        }
+        assert_relative_eq!(r_half, fwhm / 2.0, max_relative = 0.02);
+    }
+
+    #[test]
+    fn subgrid_width_is_still_exact_in_variance() {
+        // 32^3 paper mesh: dx = 250 um > sigma = 68 um.
+        let (n, dx, fwhm) = (16usize, 250e-6, 160e-6);
+        let (f, var, sum) = impulse_moments(n, dx, fwhm);
+        assert_relative_eq!(sum, 1.0, max_relative = 1e-13);
+        for v in var {
+            assert_relative_eq!(v.sqrt(), sigma_from_fwhm(fwhm), max_relative = 1e-9);
+        }
+        assert!(f.iter().all(|&x| x > -1e-15));
+    }
+
+    #[test]
+    fn filter_is_linear_and_treats_axes_alike() {
+        let n = 8usize;
+        let mut a = vec![0.0; n * n * n];
+        a[1 + n * (2 + n * 3)] = 1.0;
+        let mut b = vec![0.0; n * n * n];
+        b[3 + n * (1 + n * 2)] = 1.0; // cyclic permutation of the axes
+        let mut filt = GaussianFilter::new(n, 1.0, 2.0);
+        filt.apply(&mut a);
+        filt.apply(&mut b);
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    // a(i,j,k) relative to (1,2,3) equals b(k,i,j) relative to (3,1,2)
+                    let va = a[i + n * (j + n * k)];
+                    let vb = b[k + n * (i + n * j)];
+                    assert!((va - vb).abs() < 1e-15);
+                }
+            }
+        }
+    }
+}
