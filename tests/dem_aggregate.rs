@@ -9,8 +9,12 @@ use gtab::util::threads::with_threads;
 use rand::{RngExt, SeedableRng};
 
 fn packed_682() -> ParticleSet {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calibration/aggregates/d10_n682.json");
-    Aggregate::load(&path, 20e-6, 2650.0).unwrap().to_particles().unwrap()
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("calibration/aggregates/d10_n682.json");
+    Aggregate::load(&path, 20e-6, 2650.0)
+        .unwrap()
+        .to_particles()
+        .unwrap()
 }
 
 fn agitate(set: &mut ParticleSet, speed: f64, seed: u64) {
@@ -46,7 +50,10 @@ fn cell_lists_equal_brute_force_on_the_packed_aggregate() {
     }
     let mut list = PairList::default();
     list.build(&set, Domain::Periodic(l), &range, 0.1 * d);
-    assert_eq!(list.interacting_pairs(&set, Domain::Periodic(l), &range), want);
+    assert_eq!(
+        list.interacting_pairs(&set, Domain::Periodic(l), &range),
+        want
+    );
     assert_eq!(brute_force_pairs(&set, Domain::Periodic(l), &range), want);
 }
 
@@ -59,7 +66,9 @@ fn isolated_aggregate_conserves_momentum_and_threads_do_not_matter() {
             let mut set = start.clone();
             let mut solver = DemSolver::new(DemParams::default(), &set, None).unwrap();
             let dt = solver.step_bound(&set, &NoExternalForce);
-            let rep = solver.advance(&mut set, 300.0 * dt, &NoExternalForce).unwrap();
+            let rep = solver
+                .advance(&mut set, 300.0 * dt, &NoExternalForce)
+                .unwrap();
             assert!(rep.substeps >= 300 && rep.interacting_pairs > set.len());
             set
         })
@@ -77,13 +86,19 @@ fn isolated_aggregate_conserves_momentum_and_threads_do_not_matter() {
         .sum();
     let (p0, p1) = (start.momentum(), one.momentum());
     for k in 0..3 {
-        assert!((p1[k] - p0[k]).abs() < 1e-13 * scale, "momentum {p0:?} -> {p1:?}");
+        assert!(
+            (p1[k] - p0[k]).abs() < 1e-13 * scale,
+            "momentum {p0:?} -> {p1:?}"
+        );
     }
     let c = start.centre_of_mass();
     let (l0, l1) = (start.angular_momentum(c), one.angular_momentum(c));
     let l_scale = scale * 20e-6 * 10.0;
     for k in 0..3 {
-        assert!((l1[k] - l0[k]).abs() < 1e-8 * l_scale, "angular momentum {l0:?} -> {l1:?}");
+        assert!(
+            (l1[k] - l0[k]).abs() < 1e-8 * l_scale,
+            "angular momentum {l0:?} -> {l1:?}"
+        );
     }
 }
 
@@ -99,7 +114,10 @@ fn packing_gives_one_aggregate_independent_of_threads() {
     };
     let a1 = with_threads(1, || pack(&params, &mut NoProgress).unwrap());
     let a2 = with_threads(2, || pack(&params, &mut NoProgress).unwrap());
-    assert_eq!(a1.positions, a2.positions, "packing differs between 1 and 2 threads");
+    assert_eq!(
+        a1.positions, a2.positions,
+        "packing differs between 1 and 2 threads"
+    );
     let s = a1.summary.clone().unwrap();
     assert_eq!(s.n_p, 80);
     assert_eq!(s.clusters, 1, "{s:?}");

@@ -26,10 +26,13 @@ fn pair_at_gap(s: f64) -> ParticleSet {
 fn hamaker_force_follows_2_13_saturates_and_cuts_off() {
     let s_min = 1e-9;
     let s_max = D / 4.0;
-    for &s in &[-2e-9, 2e-10, 1e-9, 3e-9, 1e-8, 1e-7, 1e-6, 4.9e-6, 5.1e-6, 1e-5] {
+    for &s in &[
+        -2e-9, 2e-10, 1e-9, 3e-9, 1e-8, 1e-7, 1e-6, 4.9e-6, 5.1e-6, 1e-5,
+    ] {
         let mut set = pair_at_gap(s);
         set.held = vec![true; 2];
-        let mut solver = DemSolver::new(params(Cohesion::hamaker(A).unwrap(), 10.0), &set, None).unwrap();
+        let mut solver =
+            DemSolver::new(params(Cohesion::hamaker(A).unwrap(), 10.0), &set, None).unwrap();
         solver.advance(&mut set, 1e-9, &NoExternalForce).unwrap();
         let f = solver.last_forces()[0][0];
         let expected = if s >= s_max {
@@ -77,7 +80,12 @@ fn separation_work(cohesion: Cohesion, k: f64) -> f64 {
         }
     }
     let s_eq = 0.5 * (lo + hi);
-    let simpson = |a: f64, b: f64| (b - a) / 6.0 * (net_attraction(&law, a) + 4.0 * net_attraction(&law, 0.5 * (a + b)) + net_attraction(&law, b));
+    let simpson = |a: f64, b: f64| {
+        (b - a) / 6.0
+            * (net_attraction(&law, a)
+                + 4.0 * net_attraction(&law, 0.5 * (a + b))
+                + net_attraction(&law, b))
+    };
     let mut w = 0.0;
     let n = 4000;
     for i in 0..n {
@@ -101,14 +109,30 @@ fn separation_work(cohesion: Cohesion, k: f64) -> f64 {
 #[test]
 fn gu_work_of_separation_does_not_depend_on_k_and_hamaker_does() {
     let ks = [10.0, 100.0, 7000.0];
-    let gu: Vec<f64> = ks.iter().map(|&k| separation_work(Cohesion::gu(A).unwrap(), k)).collect();
-    let ham: Vec<f64> = ks.iter().map(|&k| separation_work(Cohesion::hamaker(A).unwrap(), k)).collect();
+    let gu: Vec<f64> = ks
+        .iter()
+        .map(|&k| separation_work(Cohesion::gu(A).unwrap(), k))
+        .collect();
+    let ham: Vec<f64> = ks
+        .iter()
+        .map(|&k| separation_work(Cohesion::hamaker(A).unwrap(), k))
+        .collect();
     // The real contact's value: F_c^2/(2 k_r) + the work from contact to the cut-off.
     let f_c = hamaker_force(A, D, 1e-9);
-    let w_real = f_c * f_c / (2.0 * 7000.0) + HamakerModel { hamaker: A, s_min: 1e-9 }.work_contact_to_cutoff(D, D / 4.0);
-    eprintln!("real contact W = {w_real:e} J; Gu W(k = 10, 100, 7000) = {gu:?}; Hamaker W = {ham:?}");
+    let w_real = f_c * f_c / (2.0 * 7000.0)
+        + HamakerModel {
+            hamaker: A,
+            s_min: 1e-9,
+        }
+        .work_contact_to_cutoff(D, D / 4.0);
+    eprintln!(
+        "real contact W = {w_real:e} J; Gu W(k = 10, 100, 7000) = {gu:?}; Hamaker W = {ham:?}"
+    );
     for (k, w) in ks.iter().zip(&gu) {
-        assert!((w / w_real - 1.0).abs() < 0.02, "Gu, k = {k}: W = {w:e}, real contact {w_real:e}");
+        assert!(
+            (w / w_real - 1.0).abs() < 0.02,
+            "Gu, k = {k}: W = {w:e}, real contact {w_real:e}"
+        );
     }
     let spread = |v: &[f64]| {
         let max = v.iter().cloned().fold(f64::MIN, f64::max);
@@ -149,13 +173,19 @@ fn separates(k: f64, v: f64) -> (bool, f64) {
 
 #[test]
 fn cohesive_pair_sticks_below_and_separates_above_its_energy_balance() {
-    let m_pair = ParticleSet::equal_spheres(vec![[0.0; 3]], D, RHO).unwrap().mass[0] / 2.0;
+    let m_pair = ParticleSet::equal_spheres(vec![[0.0; 3]], D, RHO)
+        .unwrap()
+        .mass[0]
+        / 2.0;
     for k in [10.0, 100.0] {
         let w = separation_work(Cohesion::gu(A).unwrap(), k);
         let v_c = (2.0 * w / m_pair).sqrt();
         eprintln!("k = {k}: W = {w:e} J, v_c = {v_c:e} m/s");
         let (sep, max_gap) = separates(k, 0.97 * v_c);
-        assert!(!sep && max_gap < D / 4.0 && max_gap > 0.0, "k = {k}: 0.97 v_c separated (max gap {max_gap:e})");
+        assert!(
+            !sep && max_gap < D / 4.0 && max_gap > 0.0,
+            "k = {k}: 0.97 v_c separated (max gap {max_gap:e})"
+        );
         let (sep, _) = separates(k, 1.03 * v_c);
         assert!(sep, "k = {k}: 1.03 v_c stayed bonded");
     }

@@ -7,7 +7,8 @@ const D: f64 = 20e-6;
 const RHO: f64 = 2650.0;
 
 fn pair(gap: f64, v_rel: [f64; 3]) -> ParticleSet {
-    let mut s = ParticleSet::equal_spheres(vec![[0.0, 0.0, 0.0], [D + gap, 0.0, 0.0]], D, RHO).unwrap();
+    let mut s =
+        ParticleSet::equal_spheres(vec![[0.0, 0.0, 0.0], [D + gap, 0.0, 0.0]], D, RHO).unwrap();
     s.vel[0] = [0.5 * v_rel[0], 0.5 * v_rel[1], 0.5 * v_rel[2]];
     s.vel[1] = [-0.5 * v_rel[0], -0.5 * v_rel[1], -0.5 * v_rel[2]];
     s
@@ -21,7 +22,10 @@ fn no_cohesion() -> DemParams {
 }
 
 fn gap(s: &ParticleSet) -> f64 {
-    let d: f64 = (0..3).map(|k| (s.pos[1][k] - s.pos[0][k]).powi(2)).sum::<f64>().sqrt();
+    let d: f64 = (0..3)
+        .map(|k| (s.pos[1][k] - s.pos[0][k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
     d - D
 }
 
@@ -109,9 +113,15 @@ fn oblique(vt_over_vn: f64, steps: f64) -> (f64, f64, [f64; 3], [f64; 3], [f64; 
     for _ in 0..(5.0 * steps) as usize {
         let n0 = normal(&s);
         let v0 = s.vel[0];
-        solver.advance(&mut s, tau / steps, &NoExternalForce).unwrap();
+        solver
+            .advance(&mut s, tau / steps, &NoExternalForce)
+            .unwrap();
         let n1 = normal(&s);
-        let n = [0.5 * (n0[0] + n1[0]), 0.5 * (n0[1] + n1[1]), 0.5 * (n0[2] + n1[2])];
+        let n = [
+            0.5 * (n0[0] + n1[0]),
+            0.5 * (n0[1] + n1[1]),
+            0.5 * (n0[2] + n1[2]),
+        ];
         let dp: Vec<f64> = (0..3).map(|k| m * (s.vel[0][k] - v0[k])).collect();
         let dpn = dp[0] * n[0] + dp[1] * n[1] + dp[2] * n[2];
         jn += dpn;
@@ -155,20 +165,36 @@ fn oblique_collision_friction_bound_and_momentum() {
     // Sliding throughout (v_t = 2 v_n): J_t = mu int |f_n| dt, to the time-step error.
     let (jn, jt, p0, p1, l0, l1) = oblique(2.0, 20.0);
     let ratio = jt / (mu * jn.abs());
-    assert!((ratio / tension - 1.0).abs() < 5e-3, "sliding, 20 steps: J_t/(mu J_n) = {ratio}, expected {tension}");
+    assert!(
+        (ratio / tension - 1.0).abs() < 5e-3,
+        "sliding, 20 steps: J_t/(mu J_n) = {ratio}, expected {tension}"
+    );
     let (jn200, jt200, ..) = oblique(2.0, 200.0);
     let ratio = jt200 / (mu * jn200.abs());
-    assert!((ratio / tension - 1.0).abs() < 5e-4, "sliding, 200 steps: J_t/(mu J_n) = {ratio}, expected {tension}");
+    assert!(
+        (ratio / tension - 1.0).abs() < 5e-4,
+        "sliding, 200 steps: J_t/(mu J_n) = {ratio}, expected {tension}"
+    );
     for k in 0..3 {
-        assert!((p1[k] - p0[k]).abs() <= 1e-12 * (p0[0].abs() + 1e-3 * jn.abs()), "momentum {p0:?} {p1:?}");
+        assert!(
+            (p1[k] - p0[k]).abs() <= 1e-12 * (p0[0].abs() + 1e-3 * jn.abs()),
+            "momentum {p0:?} {p1:?}"
+        );
         let scale = l0.iter().map(|c| c.abs()).fold(0.0, f64::max) + jt.abs() * D;
         // RK2 conserves linear momentum to round-off, and angular momentum (a quadratic
         // invariant) to its truncation error.
-        assert!((l1[k] - l0[k]).abs() <= 1e-6 * scale, "angular momentum {l0:?} {l1:?}");
+        assert!(
+            (l1[k] - l0[k]).abs() <= 1e-6 * scale,
+            "angular momentum {l0:?} {l1:?}"
+        );
     }
     // Small slip: the slip stops during the contact, so friction stays below the bound.
     let (jn, jt, ..) = oblique(0.2, 20.0);
-    assert!(jt < 0.9 * mu * jn.abs(), "sticking: J_t = {jt}, mu J_n = {}", mu * jn.abs());
+    assert!(
+        jt < 0.9 * mu * jn.abs(),
+        "sticking: J_t = {jt}, mu J_n = {}",
+        mu * jn.abs()
+    );
     assert!(jt > 0.0);
 }
 
@@ -190,7 +216,11 @@ impl ExternalForce for Push {
 fn external_impulse_matches_momentum_gain_and_outer_step_is_exact() {
     // Three touching cohesive particles, one held.
     let mut s = ParticleSet::equal_spheres(
-        vec![[0.0, 0.0, 0.0], [0.999 * D, 0.0, 0.0], [0.5 * D, 0.9 * D, 0.0]],
+        vec![
+            [0.0, 0.0, 0.0],
+            [0.999 * D, 0.0, 0.0],
+            [0.5 * D, 0.9 * D, 0.0],
+        ],
         D,
         RHO,
     )
@@ -225,7 +255,10 @@ fn external_impulse_matches_momentum_gain_and_outer_step_is_exact() {
     for k in 0..3 {
         let gained = q1[k] - q0[k];
         let imp: f64 = solver2.ext_impulse().iter().map(|x| x[k]).sum();
-        assert!((gained - imp).abs() <= 1e-9 * imp.abs(), "{gained} vs {imp}");
+        assert!(
+            (gained - imp).abs() <= 1e-9 * imp.abs(),
+            "{gained} vs {imp}"
+        );
     }
     assert!(p1 != p0);
 }
@@ -243,5 +276,8 @@ fn non_finite_external_force_stops_the_run_with_its_place() {
     let err = solver.advance(&mut s, 1e-7, &Bad).unwrap_err();
     assert!(err.is_run_failure());
     let msg = err.to_string();
-    assert!(msg.contains("external force") && msg.contains("particle 1"), "{msg}");
+    assert!(
+        msg.contains("external force") && msg.contains("particle 1"),
+        "{msg}"
+    );
 }

@@ -12,8 +12,23 @@ fn turbulence_json_keys_checkpoint_and_resume() {
     let out = dir.path().join("turb.chk");
     let o = gtab()
         .args([
-            "turbulence", "--grid", "12", "--box", "0.008", "--nu", "1.5e-5", "--re-lambda", "15",
-            "--duration", "0.004", "--seed", "3", "--json", "--threads", "1", "--out",
+            "turbulence",
+            "--grid",
+            "12",
+            "--box",
+            "0.008",
+            "--nu",
+            "1.5e-5",
+            "--re-lambda",
+            "15",
+            "--duration",
+            "0.004",
+            "--seed",
+            "3",
+            "--json",
+            "--threads",
+            "1",
+            "--out",
         ])
         .arg(&out)
         .output()
@@ -21,8 +36,16 @@ fn turbulence_json_keys_checkpoint_and_resume() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     for key in [
-        "re_lambda", "u_rms", "epsilon", "eta", "lambda", "tau_f", "k_max_eta", "divergence_max",
-        "steps", "wall_seconds",
+        "re_lambda",
+        "u_rms",
+        "epsilon",
+        "eta",
+        "lambda",
+        "tau_f",
+        "k_max_eta",
+        "divergence_max",
+        "steps",
+        "wall_seconds",
     ] {
         assert!(j[key].is_number(), "key {key} missing in {j}");
     }
@@ -36,8 +59,20 @@ fn turbulence_json_keys_checkpoint_and_resume() {
     std::fs::copy(&out, dir.path().join("turb2.chk.partial")).unwrap();
     let o = gtab()
         .args([
-            "turbulence", "--grid", "12", "--box", "0.008", "--re-lambda", "15", "--duration",
-            "0.006", "--resume", "--json", "--threads", "1", "--out",
+            "turbulence",
+            "--grid",
+            "12",
+            "--box",
+            "0.008",
+            "--re-lambda",
+            "15",
+            "--duration",
+            "0.006",
+            "--resume",
+            "--json",
+            "--threads",
+            "1",
+            "--out",
         ])
         .arg(&out2)
         .output()
@@ -59,7 +94,16 @@ fn turbulence_json_keys_checkpoint_and_resume() {
 fn turbulence_bad_input_exits_2_with_field_named() {
     let dir = tempfile::tempdir().unwrap();
     let o = gtab()
-        .args(["turbulence", "--grid", "2", "--box", "0.008", "--re-lambda", "30", "--out"])
+        .args([
+            "turbulence",
+            "--grid",
+            "2",
+            "--box",
+            "0.008",
+            "--re-lambda",
+            "30",
+            "--out",
+        ])
         .arg(dir.path().join("x.chk"))
         .output()
         .unwrap();
@@ -78,7 +122,17 @@ fn turbulence_bad_input_exits_2_with_field_named() {
 #[test]
 fn bench_fluid_json() {
     let o = gtab()
-        .args(["bench", "fluid", "--grid", "16", "--steps", "2", "--threads", "1", "--json"])
+        .args([
+            "bench",
+            "fluid",
+            "--grid",
+            "16",
+            "--steps",
+            "2",
+            "--threads",
+            "1",
+            "--json",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -41,7 +41,12 @@ fn divergence_is_round_off_after_every_step_single_phase() {
     for _ in 0..30 {
         let dt = solver.stable_dt(&s, None);
         let r = solver.step(&mut s, &CouplingSource::none(), dt).unwrap();
-        assert!(r.divergence_max < 1e-12 * scale, "step {}: {}", r.step, r.divergence_max);
+        assert!(
+            r.divergence_max < 1e-12 * scale,
+            "step {}: {}",
+            r.step,
+            r.divergence_max
+        );
     }
 }
 
@@ -78,8 +83,17 @@ fn moving_alpha_field_constraint_is_round_off() {
             f_inter: None,
         };
         let r = solver.step(&mut s, &src, dt).unwrap();
-        assert!(r.alpha_mean_rate.abs() * dt < 1e-14, "{}", r.alpha_mean_rate);
-        assert!(r.divergence_max < 1e-11 * scale, "step {}: {}", r.step, r.divergence_max);
+        assert!(
+            r.alpha_mean_rate.abs() * dt < 1e-14,
+            "{}",
+            r.alpha_mean_rate
+        );
+        assert!(
+            r.divergence_max < 1e-11 * scale,
+            "step {}: {}",
+            r.step,
+            r.divergence_max
+        );
         // Independent check: div(alpha_face u) + (alpha1 - alpha0)/dt from the state itself.
         let n = g.n;
         let af = |a: &[f64], i: usize, j: usize, k: usize, d: usize| {
@@ -149,7 +163,11 @@ fn convective_term_conserves_kinetic_energy() {
     let mut s = s0.clone();
     let r = solver.step(&mut s, &CouplingSource::none(), 1e-6).unwrap();
     let scale = r.tke * r.max_velocity[0] / s.grid.dx();
-    assert!(r.other_power.abs() < 1e-13 * scale, "<u.C> = {}", r.other_power);
+    assert!(
+        r.other_power.abs() < 1e-13 * scale,
+        "<u.C> = {}",
+        r.other_power
+    );
     // Fully discrete: the energy drift over a fixed time is a time-stepping error, shrinking
     // at least as dt^2 (AB2).
     let e0 = energy(&s0);

@@ -39,7 +39,10 @@ fn energy_budget_dk_dt_equals_forcing_power_minus_dissipation() {
     assert!(((int_budget - (int_p - int_eps)) / int_eps).abs() < 1e-9);
     // The change is substantial and matches the budget within 2 % of the forcing work.
     assert!(dk > 0.1 * int_p, "dk {dk} vs int P {int_p}");
-    assert!(((dk - int_budget) / int_p).abs() < 0.02, "dk {dk} vs budget {int_budget}");
+    assert!(
+        ((dk - int_budget) / int_p).abs() < 0.02,
+        "dk {dk} vs budget {int_budget}"
+    );
 }
 
 #[test]

@@ -37,9 +37,17 @@ fn single_fourier_mode_statistics_are_exact() {
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
     assert!(rel(st.tke, A * A / 4.0) < 1e-13, "tke {}", st.tke);
     assert!(rel(st.u_rms, A / 6f64.sqrt()) < 1e-13, "u_rms {}", st.u_rms);
-    assert!(rel(st.epsilon, eps_discrete) < 1e-12, "eps {} vs {eps_discrete}", st.epsilon);
+    assert!(
+        rel(st.epsilon, eps_discrete) < 1e-12,
+        "eps {} vs {eps_discrete}",
+        st.epsilon
+    );
     // Second-order consistent with the continuous value: (kappa dx)^2/12 = 1.3 %.
-    assert!(rel(st.epsilon, eps_continuous) < 0.02, "eps {} vs {eps_continuous}", st.epsilon);
+    assert!(
+        rel(st.epsilon, eps_continuous) < 0.02,
+        "eps {} vs {eps_continuous}",
+        st.epsilon
+    );
     let lambda = (15.0 * nu / eps_discrete).sqrt() * A / 6f64.sqrt();
     assert!(rel(st.lambda, lambda) < 1e-12);
     assert!(rel(st.re_lambda, A / 6f64.sqrt() * lambda / nu) < 1e-12);
@@ -98,7 +106,8 @@ fn stress_divergence_of_shear_mode_and_pressure_mode() {
     for i in 0..grid.n {
         let x = i as f64 * dx;
         // (cos(k(x+dx/2)) - cos(k(x-dx/2)))/dx = -2 sin(k x) sin(k dx/2)/dx
-        let expect = -(1.0 / params.rho) * pa * (-2.0 * (kappa * x).sin() * (0.5 * kappa * dx).sin() / dx);
+        let expect =
+            -(1.0 / params.rho) * pa * (-2.0 * (kappa * x).sin() * (0.5 * kappa * dx).sin() / dx);
         let got = out[0][grid.idx(i, 3, 5)];
         assert!((got - expect).abs() < 1e-10, "i {i}: {got} vs {expect}");
     }

@@ -56,7 +56,10 @@ fn max_diff(a: &FluidState, b: &FluidState) -> f64 {
 #[test]
 fn second_order_in_space() {
     // Time error made negligible: dt = T/200 on every grid (CFL <= 0.05 on 32^3).
-    let e: Vec<f64> = [8, 16, 32].iter().map(|&n| error_vs_exact(&run(n, 200))).collect();
+    let e: Vec<f64> = [8, 16, 32]
+        .iter()
+        .map(|&n| error_vs_exact(&run(n, 200)))
+        .collect();
     let p1 = (e[0] / e[1]).log2();
     let p2 = (e[1] / e[2]).log2();
     eprintln!("space errors {e:?}, orders {p1:.3} {p2:.3}");

@@ -78,6 +78,10 @@ impl Param {
 
 /// The G-TAB case of a dataset row (restitution 0.9, solid fraction 0.6 and phi_c 0.64 where the
 /// row does not give them: the model's documented defaults).
+///
+/// A solid fraction at or above the maximum packing is dropped (the model's default is used):
+/// the DNS reports N_p (d_p/D)^3 with the nominal D of table 1, which is 0.68 for both the
+/// 682- and 5484-particle aggregates, above random close packing, where (4.5)'s g0 is undefined.
 pub fn row_case(row: &DataRow) -> Result<Case, ModelError> {
     let turbulence = Turbulence::from_urms_eta(row.u_rms, row.eta, row.kinematic_viscosity)?;
     Case::new(
@@ -90,7 +94,9 @@ pub fn row_case(row: &DataRow) -> Result<Case, ModelError> {
         },
         Aggregate {
             diameter: row.aggregate_diameter,
-            solid_fraction: row.solid_fraction,
+            solid_fraction: row
+                .solid_fraction
+                .filter(|&phi| phi < row.max_solid_fraction.unwrap_or(0.64)),
             max_solid_fraction: row.max_solid_fraction,
             particles: None,
         },

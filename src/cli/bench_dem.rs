@@ -47,7 +47,8 @@ pub struct Args {
 /// Runs `gtab bench dem`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let agg = match &args.aggregate {
-        Some(p) => Aggregate::load(p, args.diameter, args.density).with_context(|| "gtab bench dem: --aggregate")?,
+        Some(p) => Aggregate::load(p, args.diameter, args.density)
+            .with_context(|| "gtab bench dem: --aggregate")?,
         None => pack(&PackParams::default(), &mut NoProgress).context("gtab bench dem: packing")?,
     };
     anyhow::ensure!(args.copies >= 1, "gtab bench dem: --copies must be >= 1");
@@ -58,17 +59,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         ..DemParams::default()
     };
     let threads = args.threads;
-    let (seconds, report, n, dt) = crate::util::threads::with_threads(threads, || -> anyhow::Result<_> {
-        let mut set = set;
-        let mut solver = DemSolver::new(params, &set, None)?;
-        let dt = solver.step_bound(&set, &NoExternalForce);
-        // Warm-up: first neighbour build and page faults.
-        solver.advance(&mut set, 20.0 * dt, &NoExternalForce)?;
-        let start = std::time::Instant::now();
-        let report = solver.advance(&mut set, args.steps as f64 * dt, &NoExternalForce)?;
-        Ok((start.elapsed().as_secs_f64(), report, set.len(), dt))
-    })?;
-    let used_threads = if threads == 0 { rayon::current_num_threads() } else { threads };
+    let (seconds, report, n, dt) =
+        crate::util::threads::with_threads(threads, || -> anyhow::Result<_> {
+            let mut set = set;
+            let mut solver = DemSolver::new(params, &set, None)?;
+            let dt = solver.step_bound(&set, &NoExternalForce);
+            // Warm-up: first neighbour build and page faults.
+            solver.advance(&mut set, 20.0 * dt, &NoExternalForce)?;
+            let start = std::time::Instant::now();
+            let report = solver.advance(&mut set, args.steps as f64 * dt, &NoExternalForce)?;
+            Ok((start.elapsed().as_secs_f64(), report, set.len(), dt))
+        })?;
+    let used_threads = if threads == 0 {
+        rayon::current_num_threads()
+    } else {
+        threads
+    };
     let rate = report.substeps as f64 * n as f64 / seconds;
     let out = serde_json::json!({
         "particles": n,
@@ -116,7 +122,11 @@ pub fn replicate(agg: &Aggregate, copies: usize, agitation: f64) -> anyhow::Resu
                     break 'outer;
                 }
                 let o = [a as f64 * spacing, b as f64 * spacing, c as f64 * spacing];
-                pos.extend(agg.positions.iter().map(|x| [x[0] + o[0], x[1] + o[1], x[2] + o[2]]));
+                pos.extend(
+                    agg.positions
+                        .iter()
+                        .map(|x| [x[0] + o[0], x[1] + o[1], x[2] + o[2]]),
+                );
             }
         }
     }

@@ -53,13 +53,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     params.validate().context("gtab pack: invalid arguments")?;
     let mut bar = Bar::new(args.json, "s simulated");
     let start = std::time::Instant::now();
-    let agg = crate::util::threads::with_threads(args.threads, || pack(&params, &mut bar)).map_err(|e| {
-        if e.is_run_failure() {
-            anyhow::Error::new(crate::util::RunFailure(format!("gtab pack: {e}")))
-        } else {
-            anyhow::Error::new(e).context("gtab pack")
-        }
-    })?;
+    let agg = crate::util::threads::with_threads(args.threads, || pack(&params, &mut bar))
+        .map_err(|e| {
+            if e.is_run_failure() {
+                anyhow::Error::new(crate::util::RunFailure(format!("gtab pack: {e}")))
+            } else {
+                anyhow::Error::new(e).context("gtab pack")
+            }
+        })?;
     agg.save(&args.out)
         .with_context(|| format!("gtab pack: writing {}", args.out.display()))?;
     let summary = agg.summary.clone().context("no summary")?;

@@ -95,7 +95,10 @@ fn run_inner(args: Args) -> anyhow::Result<()> {
         .or(preset.map(|_| Preset::BOX))
         .context("--box L (or --preset) is required")?;
     let nu = args.nu.or(preset.map(|_| Preset::NU)).unwrap_or(Preset::NU);
-    let target = match (args.epsilon, args.re_lambda.or(preset.map(|p| p.re_lambda()))) {
+    let target = match (
+        args.epsilon,
+        args.re_lambda.or(preset.map(|p| p.re_lambda())),
+    ) {
         (Some(e), _) => ForcingTarget::Dissipation(e),
         (None, Some(r)) => ForcingTarget::ReLambda(r),
         (None, None) => anyhow::bail!("--re-lambda TARGET (or --epsilon, or --preset) is required"),
@@ -156,11 +159,9 @@ fn run_inner(args: Args) -> anyhow::Result<()> {
 
     let fin = solver.statistics(&state);
     let window_from = 0.5 * duration;
-    let (re_w, k_w, eps_w) = rep.window_mean(window_from).unwrap_or((
-        fin.re_lambda,
-        fin.tke,
-        fin.epsilon,
-    ));
+    let (re_w, k_w, eps_w) =
+        rep.window_mean(window_from)
+            .unwrap_or((fin.re_lambda, fin.tke, fin.epsilon));
     let w = crate::dns::fluid::FlowStats::from_k_epsilon(&grid, nu, k_w, eps_w);
     let div_max = rep
         .history

@@ -180,7 +180,11 @@ mod tests {
         let d: f64 = 20e-6;
         let m = 2650.0 * std::f64::consts::PI * d.powi(3) / 6.0;
         let fx = f.force([1e-3, 2e-3, 5e-4], [0.1, 0.0, 0.0], m, d);
-        assert_relative_eq!(fx[0], 3.0 * std::f64::consts::PI * 1.2 * 1.5e-5 * d * 0.2, max_relative = 1e-12);
+        assert_relative_eq!(
+            fx[0],
+            3.0 * std::f64::consts::PI * 1.2 * 1.5e-5 * d * 0.2,
+            max_relative = 1e-12
+        );
         assert_eq!(fx[1], 0.0);
     }
 
@@ -220,6 +224,10 @@ mod tests {
         // held: the impulse saturates at gamma u / r = m u / Lambda for long steps
         let p = mix.particle(x, [0.0; 3], m, d);
         let j = mix.held_impulse(x, m, d, 1.0);
-        assert_relative_eq!(j[0], p.gamma * u0 / (lam * p.gamma / m), max_relative = 1e-9);
+        assert_relative_eq!(
+            j[0],
+            p.gamma * u0 / (lam * p.gamma / m),
+            max_relative = 1e-9
+        );
     }
 }

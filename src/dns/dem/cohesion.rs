@@ -59,7 +59,8 @@ impl HamakerModel {
     /// Work of the attraction from contact (s = 0) to the cut-off s_max:
     /// F(A, s_min) s_min + integral_{s_min}^{s_max} F(A, s) ds (the left side of (2.16)).
     pub fn work_contact_to_cutoff(&self, d: f64, s_max: f64) -> f64 {
-        hamaker_force(self.hamaker, d, self.s_min) * self.s_min + hamaker_work(self.hamaker, d, self.s_min, s_max)
+        hamaker_force(self.hamaker, d, self.s_min) * self.s_min
+            + hamaker_work(self.hamaker, d, self.s_min, s_max)
     }
 }
 
@@ -109,7 +110,14 @@ pub struct GuModel {
 impl GuModel {
     /// Solves (2.15)-(2.16) for A (J), diameter d (m), soft and real stiffness k, k_r (N/m), s_min and
     /// s_max (m). k > k_r is refused (the model softens, it does not stiffen).
-    pub fn solve(a: f64, d: f64, k: f64, k_r: f64, s_min: f64, s_max: f64) -> Result<Self, DemError> {
+    pub fn solve(
+        a: f64,
+        d: f64,
+        k: f64,
+        k_r: f64,
+        s_min: f64,
+        s_max: f64,
+    ) -> Result<Self, DemError> {
         if !(k > 0.0 && k <= k_r * (1.0 + 1e-12)) {
             return Err(DemError::InvalidParameter {
                 name: "stiffness",
@@ -224,7 +232,10 @@ mod tests {
             let written = A / 6.0 * D * D * (D + s) / (s * s * (2.0 * D + s).powi(2))
                 * (s * (2.0 * D + s) / (D + s).powi(2) - 1.0).powi(2);
             let f = hamaker_force(A, D, s);
-            assert!((f - written).abs() <= 1e-10 * written, "s={s}: {f} vs {written}");
+            assert!(
+                (f - written).abs() <= 1e-10 * written,
+                "s={s}: {f} vs {written}"
+            );
         }
         // Near contact: A d / (24 s^2) (= A R_eff / (6 s^2), R_eff = d/4).
         let s = 1e-9;
@@ -246,7 +257,10 @@ mod tests {
         let g = GuModel::solve(A, D, 7000.0, 7000.0, 1e-9, D / 4.0).unwrap();
         assert!(g.s_offset.abs() < 1e-15);
         assert!((g.s_min_shifted - 1e-9).abs() < 1e-15);
-        let h = HamakerModel { hamaker: A, s_min: 1e-9 };
+        let h = HamakerModel {
+            hamaker: A,
+            s_min: 1e-9,
+        };
         for &s in &[-1e-9, 0.0, 5e-10, 2e-9, 1e-7, 4e-6] {
             assert!((g.force(s) - h.force(D, s, D / 4.0)).abs() <= 1e-9 * h.force(D, s, D / 4.0));
         }
@@ -262,9 +276,16 @@ mod tests {
             let right = hamaker_force(A, D, g.s_min_shifted - g.s_offset);
             assert!((left / right - 1.0).abs() < 1e-9);
             // (2.16): equal work from contact to cut-off, by direct quadrature of g.force.
-            let w_orig = HamakerModel { hamaker: A, s_min: 1e-9 }.work_contact_to_cutoff(D, D / 4.0);
+            let w_orig = HamakerModel {
+                hamaker: A,
+                s_min: 1e-9,
+            }
+            .work_contact_to_cutoff(D, D / 4.0);
             let w_quad = quad(|s| g.force(s), 0.0, D / 4.0);
-            assert!((w_quad / w_orig - 1.0).abs() < 1e-4, "k={k}: {w_quad} vs {w_orig}");
+            assert!(
+                (w_quad / w_orig - 1.0).abs() < 1e-4,
+                "k={k}: {w_quad} vs {w_orig}"
+            );
             assert!(g.s_offset > 0.0 && g.s_min_shifted > 1e-9);
         }
     }

@@ -140,7 +140,11 @@ impl PairLaw {
         let inv_r = 1.0 / r;
         let n = [dx[0] * inv_r, dx[1] * inv_r, dx[2] * inv_r];
         let s = r - sum_r;
-        let vrel = [a.vel[0] - b.vel[0], a.vel[1] - b.vel[1], a.vel[2] - b.vel[2]];
+        let vrel = [
+            a.vel[0] - b.vel[0],
+            a.vel[1] - b.vel[1],
+            a.vel[2] - b.vel[2],
+        ];
         let vn = dot(vrel, n);
         // Normal force along +n on i (attraction positive), the load that sets the friction
         // limit, and whether the contact carries friction.

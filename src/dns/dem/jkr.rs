@@ -112,7 +112,8 @@ impl JkrModel {
         let mut w = 0.0;
         for i in 0..n {
             let a = d1 + i as f64 * h;
-            w += h / 6.0 * (self.elastic(a).0 + 4.0 * self.elastic(a + 0.5 * h).0 + self.elastic(a + h).0);
+            w += h / 6.0
+                * (self.elastic(a).0 + 4.0 * self.elastic(a + 0.5 * h).0 + self.elastic(a + h).0);
         }
         -w
     }

@@ -98,7 +98,9 @@ pub fn core_solid_fraction(pos: &[[f64; 3]], dp: f64, radius: f64) -> f64 {
     }
     let inside = pos
         .iter()
-        .filter(|x| (x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2) + (x[2] - c[2]).powi(2) < radius * radius)
+        .filter(|x| {
+            (x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2) + (x[2] - c[2]).powi(2) < radius * radius
+        })
         .count();
     inside as f64 * (dp / (2.0 * radius)).powi(3)
 }
@@ -114,7 +116,11 @@ pub fn bond_gap_over_dp(params: &DemParams) -> f64 {
 
 /// The bonded pairs (i < j, sorted): surface gap below `bond_gap_over_dp` times the pair's
 /// equal-size diameter, found with the cell list.
-pub fn clusters_bonds(particles: &ParticleSet, bond_gap_over_dp: f64, domain: Domain) -> Vec<[u32; 2]> {
+pub fn clusters_bonds(
+    particles: &ParticleSet,
+    bond_gap_over_dp: f64,
+    domain: Domain,
+) -> Vec<[u32; 2]> {
     let range = GapFraction(bond_gap_over_dp);
     let mut list = PairList::default();
     list.build(particles, domain, &range, 0.0);
@@ -194,7 +200,11 @@ pub fn clusters(particles: &ParticleSet, bond_gap_over_dp: f64, domain: Domain) 
                     raw[q] = id;
                     size += 1;
                     let d = domain.separation(particles.pos[p], particles.pos[q]);
-                    unwrapped[q] = [unwrapped[p][0] + d[0], unwrapped[p][1] + d[1], unwrapped[p][2] + d[2]];
+                    unwrapped[q] = [
+                        unwrapped[p][0] + d[0],
+                        unwrapped[p][1] + d[1],
+                        unwrapped[p][2] + d[2],
+                    ];
                     queue.push_back(q);
                 }
             }
@@ -266,7 +276,12 @@ mod tests {
         // Contact only: 6.2 - 5.0 = 1.2 > 1 breaks the second chain.
         assert_eq!(clusters(&set, 0.0, Domain::Open).sizes, vec![1; 6]);
         // Periodic: a pair across the boundary of a box of side 10 is one cluster, unwrapped.
-        let set = ParticleSet::equal_spheres(vec![[0.2, 1.0, 1.0], [9.5, 1.0, 1.0], [5.0, 5.0, 5.0]], 1.0, 1.0).unwrap();
+        let set = ParticleSet::equal_spheres(
+            vec![[0.2, 1.0, 1.0], [9.5, 1.0, 1.0], [5.0, 5.0, 5.0]],
+            1.0,
+            1.0,
+        )
+        .unwrap();
         let c = clusters(&set, 0.25, Domain::Periodic(10.0));
         assert_eq!(c.sizes, vec![2, 1]);
         let p = c.positions(0);

@@ -97,7 +97,13 @@ impl PairList {
     }
 
     /// Rebuilds the list: pairs with r_ij < r_i + r_j + gap + `skin`.
-    pub fn build(&mut self, particles: &ParticleSet, domain: Domain, range: &impl PairRange, skin: f64) {
+    pub fn build(
+        &mut self,
+        particles: &ParticleSet,
+        domain: Domain,
+        range: &impl PairRange,
+        skin: f64,
+    ) {
         let pos = &particles.pos;
         let dia = &particles.diameter;
         let n = pos.len();
@@ -168,7 +174,11 @@ impl PairList {
         };
         let key_of = |c: [u64; 3]| (c[0] * nc[1] + c[1]) * nc[2] + c[2];
         self.keyed.clear();
-        self.keyed.extend(pos.iter().enumerate().map(|(i, x)| (key_of(coord(*x)), i as u32)));
+        self.keyed.extend(
+            pos.iter()
+                .enumerate()
+                .map(|(i, x)| (key_of(coord(*x)), i as u32)),
+        );
         self.keyed.sort_unstable();
         self.cell_keys.clear();
         self.cell_start.clear();
@@ -215,7 +225,8 @@ impl PairList {
                 let Ok(cn) = self.cell_keys.binary_search(&key_of(nb)) else {
                     continue;
                 };
-                let there = &self.keyed[self.cell_start[cn] as usize..self.cell_start[cn + 1] as usize];
+                let there =
+                    &self.keyed[self.cell_start[cn] as usize..self.cell_start[cn + 1] as usize];
                 for &(_, ii) in here {
                     let i = ii as usize;
                     for &(_, jj) in there {
@@ -255,7 +266,12 @@ impl PairList {
 
     /// The listed pairs that interact now (r_ij < r_i + r_j + gap), as sorted (min, max) index
     /// pairs: the set to compare with [`brute_force_pairs`].
-    pub fn interacting_pairs(&self, particles: &ParticleSet, domain: Domain, range: &impl PairRange) -> Vec<[u32; 2]> {
+    pub fn interacting_pairs(
+        &self,
+        particles: &ParticleSet,
+        domain: Domain,
+        range: &impl PairRange,
+    ) -> Vec<[u32; 2]> {
         let mut out: Vec<[u32; 2]> = self
             .pairs
             .iter()
@@ -284,7 +300,13 @@ const HALF_STENCIL: [[i64; 3]; 13] = [
     [1, 1, 1],
 ];
 
-fn interacts(particles: &ParticleSet, domain: Domain, range: &impl PairRange, i: usize, j: usize) -> bool {
+fn interacts(
+    particles: &ParticleSet,
+    domain: Domain,
+    range: &impl PairRange,
+    i: usize,
+    j: usize,
+) -> bool {
     let dx = domain.separation(particles.pos[i], particles.pos[j]);
     let (di, dj) = (particles.diameter[i], particles.diameter[j]);
     let c = 0.5 * (di + dj) + range.gap(di, dj);
@@ -292,7 +314,11 @@ fn interacts(particles: &ParticleSet, domain: Domain, range: &impl PairRange, i:
 }
 
 /// The O(N_p^2) reference: every pair (i < j) with r_ij < r_i + r_j + gap, sorted.
-pub fn brute_force_pairs(particles: &ParticleSet, domain: Domain, range: &impl PairRange) -> Vec<[u32; 2]> {
+pub fn brute_force_pairs(
+    particles: &ParticleSet,
+    domain: Domain,
+    range: &impl PairRange,
+) -> Vec<[u32; 2]> {
     let n = particles.len();
     let mut out = Vec::new();
     for i in 0..n {
@@ -327,7 +353,12 @@ mod tests {
     #[test]
     fn cell_list_equals_brute_force_open_and_periodic() {
         let range = GapFraction(0.25);
-        for (n, side, seed) in [(300usize, 8.0, 1u64), (800, 12.0, 2), (50, 3.5, 3), (400, 4.0, 4)] {
+        for (n, side, seed) in [
+            (300usize, 8.0, 1u64),
+            (800, 12.0, 2),
+            (50, 3.5, 3),
+            (400, 4.0, 4),
+        ] {
             let set = random_set(n, side, seed);
             for domain in [Domain::Open, Domain::Periodic(side)] {
                 let mut list = PairList::default();
@@ -337,7 +368,11 @@ mod tests {
                 assert!(!want.is_empty());
                 assert_eq!(got, want, "n={n} side={side} {domain:?}");
                 // Each listed pair once.
-                let mut all: Vec<_> = list.pairs.iter().map(|p| [p[0].min(p[1]), p[0].max(p[1])]).collect();
+                let mut all: Vec<_> = list
+                    .pairs
+                    .iter()
+                    .map(|p| [p[0].min(p[1]), p[0].max(p[1])])
+                    .collect();
                 all.sort_unstable();
                 let len = all.len();
                 all.dedup();

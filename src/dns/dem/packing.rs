@@ -80,7 +80,13 @@ impl Default for PackParams {
 impl PackParams {
     /// Checks every field (the error names it).
     pub fn validate(&self) -> Result<(), DemError> {
-        let bad = |name, value, allowed| Err(DemError::InvalidParameter { name, value, allowed });
+        let bad = |name, value, allowed| {
+            Err(DemError::InvalidParameter {
+                name,
+                value,
+                allowed,
+            })
+        };
         if !(2..=10_000_000).contains(&self.n_p) {
             return bad("particles", self.n_p as f64, "2 <= N_p <= 1e7");
         }
@@ -92,13 +98,20 @@ impl PackParams {
         }
         Cohesion::gu(self.hamaker)?;
         if !(self.initial_solid_fraction > 0.0 && self.initial_solid_fraction <= 0.3) {
-            return bad("initial_solid_fraction", self.initial_solid_fraction, "0 < phi_0 <= 0.3");
+            return bad(
+                "initial_solid_fraction",
+                self.initial_solid_fraction,
+                "0 < phi_0 <= 0.3",
+            );
         }
         for (name, v) in [
             ("centripetal_force_factor", self.centripetal_force_factor),
             ("fall_times", self.fall_times),
             ("ramp_collision_times", self.ramp_collision_times),
-            ("removal_interval_collision_times", self.removal_interval_collision_times),
+            (
+                "removal_interval_collision_times",
+                self.removal_interval_collision_times,
+            ),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(name, v, "> 0");
@@ -113,7 +126,9 @@ impl PackParams {
     /// The DEM parameters used while packing: `dem` with Gu cohesion of constant `hamaker`.
     pub fn dem_params(&self) -> DemParams {
         DemParams {
-            cohesion: Cohesion::Gu { hamaker: self.hamaker },
+            cohesion: Cohesion::Gu {
+                hamaker: self.hamaker,
+            },
             ..self.dem.clone()
         }
     }
@@ -213,12 +228,19 @@ impl Aggregate {
         };
         let text = std::fs::read_to_string(path).map_err(|e| file_err(e.to_string()))?;
         if text.trim_start().starts_with('{') {
-            let agg: Aggregate = serde_json::from_str(&text).map_err(|e| file_err(e.to_string()))?;
+            let agg: Aggregate =
+                serde_json::from_str(&text).map_err(|e| file_err(e.to_string()))?;
             if agg.format != FORMAT {
-                return Err(file_err(format!("format `{}`, expected `{FORMAT}`", agg.format)));
+                return Err(file_err(format!(
+                    "format `{}`, expected `{FORMAT}`",
+                    agg.format
+                )));
             }
             if !(agg.d_p > 0.0 && agg.rho_p > 0.0) {
-                return Err(file_err(format!("d_p = {:e}, rho_p = {:e} must be positive", agg.d_p, agg.rho_p)));
+                return Err(file_err(format!(
+                    "d_p = {:e}, rho_p = {:e} must be positive",
+                    agg.d_p, agg.rho_p
+                )));
             }
             return Ok(agg);
         }
@@ -228,7 +250,10 @@ impl Aggregate {
             if line.is_empty() {
                 continue;
             }
-            let fields: Vec<&str> = line.split(|c: char| c.is_whitespace() || c == ',').filter(|s| !s.is_empty()).collect();
+            let fields: Vec<&str> = line
+                .split(|c: char| c.is_whitespace() || c == ',')
+                .filter(|s| !s.is_empty())
+                .collect();
             if fields.len() != 3 {
                 return Err(file_err(format!(
                     "line {}: expected 3 numbers `x y z` (m), found {} fields in `{line}`",
@@ -238,9 +263,13 @@ impl Aggregate {
             }
             let mut x = [0.0; 3];
             for (c, f) in fields.iter().enumerate() {
-                x[c] = f.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-                    file_err(format!("line {}: `{f}` is not a finite number (m)", k + 1))
-                })?;
+                x[c] = f
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        file_err(format!("line {}: `{f}` is not a finite number (m)", k + 1))
+                    })?;
             }
             positions.push(x);
         }
@@ -355,7 +384,8 @@ pub fn remove_rigid_motion(set: &mut ParticleSet) {
 }
 
 fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let c = |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+    let c =
+        |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
     let cof = [
         [c(1, 1, 2, 2), -c(1, 0, 2, 2), c(1, 0, 2, 1)],
         [-c(0, 1, 2, 2), c(0, 0, 2, 2), -c(0, 0, 2, 1)],
@@ -389,7 +419,13 @@ pub fn random_cloud(n: usize, d: f64, r0: f64, seed: u64) -> Result<Vec<[f64; 3]
     let m = ((2.0 * rc / d).floor() as usize).clamp(1, 2048);
     let h = 2.0 * rc / m as f64;
     let mut grid: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
-    let cell = |x: &[f64; 3]| [(x[0] / h).floor() as i64, (x[1] / h).floor() as i64, (x[2] / h).floor() as i64];
+    let cell = |x: &[f64; 3]| {
+        [
+            (x[0] / h).floor() as i64,
+            (x[1] / h).floor() as i64,
+            (x[2] / h).floor() as i64,
+        ]
+    };
     let reach = (d / h).ceil() as i64;
     let mut pos: Vec<[f64; 3]> = Vec::with_capacity(n);
     let mut tries: u64 = 0;
@@ -418,7 +454,9 @@ pub fn random_cloud(n: usize, d: f64, r0: f64, seed: u64) -> Result<Vec<[f64; 3]
                     if let Some(list) = grid.get(&[c[0] + a, c[1] + b, c[2] + e]) {
                         for &j in list {
                             let y = pos[j as usize];
-                            let r2 = (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2);
+                            let r2 = (x[0] - y[0]).powi(2)
+                                + (x[1] - y[1]).powi(2)
+                                + (x[2] - y[2]).powi(2);
                             if r2 < d * d * 1.0001 {
                                 free = false;
                                 break 'search;
@@ -447,7 +485,14 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
     let mut set = ParticleSet::equal_spheres(pos, d, params.rho_p)?;
     let mut solver = DemSolver::new(dem.clone(), &set, None)?;
     let k = solver.law().stiffness;
-    let gu = GuModel::solve(params.hamaker, d, k, dem.real_stiffness, dem.s_min, dem.s_max_over_dp * d)?;
+    let gu = GuModel::solve(
+        params.hamaker,
+        d,
+        k,
+        dem.real_stiffness,
+        dem.s_min,
+        dem.s_max_over_dp * d,
+    )?;
     let force = params.centripetal_force_factor * dem.friction.max(0.1) * gu.saturated_force;
     let accel = force / set.mass[0];
     let t_fall = (2.0 * r0 / accel).sqrt();
@@ -509,7 +554,12 @@ mod tests {
 
     #[test]
     fn rigid_motion_removal_zeroes_momentum_and_spin() {
-        let mut set = ParticleSet::equal_spheres(vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.5]], 0.5, 1.0).unwrap();
+        let mut set = ParticleSet::equal_spheres(
+            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.5]],
+            0.5,
+            1.0,
+        )
+        .unwrap();
         set.vel = vec![[1.0, 2.0, 0.0], [0.0, -1.0, 3.0], [0.5, 0.5, 0.5]];
         set.omega = vec![[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0]];
         remove_rigid_motion(&mut set);
@@ -528,7 +578,10 @@ mod tests {
         assert_eq!(a.positions, vec![[0.0; 3], [1e-5, 2e-5, 3e-5]]);
         std::fs::write(&p, "0 0 0\n1 2\n").unwrap();
         let msg = Aggregate::load(&p, 20e-6, 2650.0).unwrap_err().to_string();
-        assert!(msg.contains("line 2") && msg.contains("expected 3 numbers"), "{msg}");
+        assert!(
+            msg.contains("line 2") && msg.contains("expected 3 numbers"),
+            "{msg}"
+        );
         std::fs::write(&p, "0 0 x\n").unwrap();
         let msg = Aggregate::load(&p, 20e-6, 2650.0).unwrap_err().to_string();
         assert!(msg.contains("line 1") && msg.contains("`x`"), "{msg}");
@@ -543,7 +596,10 @@ mod tests {
         let d = 1.0;
         let pos = random_cloud(500, d, 0.5 * (500.0f64 / 0.2).cbrt(), 3).unwrap();
         for i in 0..pos.len() {
-            assert!(pos[i].iter().map(|c| c * c).sum::<f64>().sqrt() <= 0.5 * (2500.0f64).cbrt() - 0.5 + 1e-12);
+            assert!(
+                pos[i].iter().map(|c| c * c).sum::<f64>().sqrt()
+                    <= 0.5 * (2500.0f64).cbrt() - 0.5 + 1e-12
+            );
             for j in i + 1..pos.len() {
                 let r2: f64 = (0..3).map(|k| (pos[i][k] - pos[j][k]).powi(2)).sum();
                 assert!(r2 >= d * d);

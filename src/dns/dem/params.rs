@@ -104,7 +104,11 @@ impl Cohesion {
     }
 
     /// The JKR model from the surface energy gamma (J/m^2), Young's modulus (Pa) and Poisson ratio.
-    pub fn jkr(surface_energy: f64, young_modulus: f64, poisson_ratio: f64) -> Result<Self, DemError> {
+    pub fn jkr(
+        surface_energy: f64,
+        young_modulus: f64,
+        poisson_ratio: f64,
+    ) -> Result<Self, DemError> {
         let c = Cohesion::Jkr {
             surface_energy,
             young_modulus,
@@ -137,8 +141,20 @@ impl Cohesion {
                 young_modulus,
                 poisson_ratio,
             } => {
-                check_range("cohesion.surface_energy", surface_energy, 0.0, 10.0, "0 < gamma <= 10 J/m^2")?;
-                check_range("cohesion.young_modulus", young_modulus, 1e3, 1e13, "1e3 <= E_s <= 1e13 Pa")?;
+                check_range(
+                    "cohesion.surface_energy",
+                    surface_energy,
+                    0.0,
+                    10.0,
+                    "0 < gamma <= 10 J/m^2",
+                )?;
+                check_range(
+                    "cohesion.young_modulus",
+                    young_modulus,
+                    1e3,
+                    1e13,
+                    "1e3 <= E_s <= 1e13 Pa",
+                )?;
                 if !(0.0..0.5).contains(&poisson_ratio) {
                     return Err(DemError::InvalidParameter {
                         name: "cohesion.poisson_ratio",
@@ -153,10 +169,22 @@ impl Cohesion {
 }
 
 fn check_hamaker(a: f64) -> Result<(), DemError> {
-    check_range("cohesion.hamaker", a, 0.0, 1e-15, "0 < A <= 1e-15 J (the paper uses 0.4e-20 to 300e-20 J)")
+    check_range(
+        "cohesion.hamaker",
+        a,
+        0.0,
+        1e-15,
+        "0 < A <= 1e-15 J (the paper uses 0.4e-20 to 300e-20 J)",
+    )
 }
 
-fn check_range(name: &'static str, v: f64, lo_excl: f64, hi_incl: f64, allowed: &'static str) -> Result<(), DemError> {
+fn check_range(
+    name: &'static str,
+    v: f64,
+    lo_excl: f64,
+    hi_incl: f64,
+    allowed: &'static str,
+) -> Result<(), DemError> {
     if v.is_finite() && v > lo_excl && v <= hi_incl {
         Ok(())
     } else {
@@ -237,8 +265,20 @@ impl DemParams {
                 allowed: "0 <= mu_f <= 10",
             });
         }
-        check_range("real_stiffness", self.real_stiffness, 0.0, 1e12, "0 < k_r <= 1e12 N/m")?;
-        check_range("stiffness_ratio", self.stiffness_ratio, 0.0, 1e12, "0 < k_r/k <= 1e12 (use >= 1)")?;
+        check_range(
+            "real_stiffness",
+            self.real_stiffness,
+            0.0,
+            1e12,
+            "0 < k_r <= 1e12 N/m",
+        )?;
+        check_range(
+            "stiffness_ratio",
+            self.stiffness_ratio,
+            0.0,
+            1e12,
+            "0 < k_r/k <= 1e12 (use >= 1)",
+        )?;
         if let Some(k) = self.stiffness {
             check_range("stiffness", k, 0.0, 1e12, "0 < k <= 1e12 N/m")?;
         }
@@ -247,11 +287,41 @@ impl DemParams {
         }
         self.cohesion.validate()?;
         check_range("s_min", self.s_min, 0.0, 1e-6, "0 < s_min <= 1e-6 m")?;
-        check_range("s_max_over_dp", self.s_max_over_dp, 0.0, 10.0, "0 < s_max/d_p <= 10")?;
-        check_range("collision_steps", self.collision_steps, 1.0 - 1e-12, 1e6, "1 <= tau_col/dt_p <= 1e6")?;
-        check_range("response_time_fraction", self.response_time_fraction, 0.0, 1.0, "0 < fraction <= 1")?;
-        check_range("advection_fraction", self.advection_fraction, 0.0, 1.0, "0 < fraction <= 1")?;
-        check_range("skin_over_dp", self.skin_over_dp, 0.0, 10.0, "0 < skin/d_p <= 10")?;
+        check_range(
+            "s_max_over_dp",
+            self.s_max_over_dp,
+            0.0,
+            10.0,
+            "0 < s_max/d_p <= 10",
+        )?;
+        check_range(
+            "collision_steps",
+            self.collision_steps,
+            1.0 - 1e-12,
+            1e6,
+            "1 <= tau_col/dt_p <= 1e6",
+        )?;
+        check_range(
+            "response_time_fraction",
+            self.response_time_fraction,
+            0.0,
+            1.0,
+            "0 < fraction <= 1",
+        )?;
+        check_range(
+            "advection_fraction",
+            self.advection_fraction,
+            0.0,
+            1.0,
+            "0 < fraction <= 1",
+        )?;
+        check_range(
+            "skin_over_dp",
+            self.skin_over_dp,
+            0.0,
+            10.0,
+            "0 < skin/d_p <= 10",
+        )?;
         if !(self.slip_regularization.is_finite() && self.slip_regularization >= 0.0) {
             return Err(DemError::InvalidParameter {
                 name: "slip_regularization",
@@ -321,7 +391,10 @@ mod tests {
             ..DemParams::default()
         };
         let msg = p.validate().unwrap_err().to_string();
-        assert!(msg.contains("restitution") && msg.contains("0 < e <= 1"), "{msg}");
+        assert!(
+            msg.contains("restitution") && msg.contains("0 < e <= 1"),
+            "{msg}"
+        );
         let msg = Cohesion::gu(-1.0).unwrap_err().to_string();
         assert!(msg.contains("cohesion.hamaker"), "{msg}");
     }

@@ -29,7 +29,11 @@ pub struct ParticleSet {
 
 impl ParticleSet {
     /// Equal spheres of diameter `diameter` (m) and density `density` (kg/m^3) at rest at `positions`.
-    pub fn equal_spheres(positions: Vec<[f64; 3]>, diameter: f64, density: f64) -> Result<Self, DemError> {
+    pub fn equal_spheres(
+        positions: Vec<[f64; 3]>,
+        diameter: f64,
+        density: f64,
+    ) -> Result<Self, DemError> {
         if !(diameter.is_finite() && diameter > 0.0) {
             return Err(DemError::InvalidParameter {
                 name: "diameter",
@@ -100,7 +104,9 @@ impl ParticleSet {
             }
         }
         if n > u32::MAX as usize / 2 {
-            return Err(DemError::InvalidParticles(format!("{n} particles: at most 2^31")));
+            return Err(DemError::InvalidParticles(format!(
+                "{n} particles: at most 2^31"
+            )));
         }
         for i in 0..n {
             let ok_vec = |v: &[f64; 3]| v.iter().all(|c| c.is_finite());

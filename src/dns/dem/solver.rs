@@ -107,7 +107,11 @@ impl DemSolver {
     /// A solver for `particles` (only their sizes and masses are read) in a periodic cube of side
     /// `domain` (m) or open space (None). Validates the parameters and solves the cohesion
     /// model's constants (Gu: s_0 and s_min^s) once.
-    pub fn new(params: DemParams, particles: &ParticleSet, domain: Option<f64>) -> Result<Self, DemError> {
+    pub fn new(
+        params: DemParams,
+        particles: &ParticleSet,
+        domain: Option<f64>,
+    ) -> Result<Self, DemError> {
         params.validate()?;
         particles.validate()?;
         if let Some(l) = domain
@@ -122,7 +126,11 @@ impl DemSolver {
         if particles.is_empty() {
             return Err(DemError::InvalidParticles("no particles".into()));
         }
-        let d_min = particles.diameter.iter().cloned().fold(f64::INFINITY, f64::min);
+        let d_min = particles
+            .diameter
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
         let d_max = particles.diameter.iter().cloned().fold(0.0, f64::max);
         let m_min = particles.mass.iter().cloned().fold(f64::INFINITY, f64::min);
         let monodisperse = d_max <= d_min * (1.0 + 1e-12);
@@ -161,7 +169,12 @@ impl DemSolver {
                 poisson_ratio,
             } => {
                 need_mono("JKR")?;
-                CohesionLaw::Jkr(JkrModel::new(surface_energy, young_modulus, poisson_ratio, d_min))
+                CohesionLaw::Jkr(JkrModel::new(
+                    surface_energy,
+                    young_modulus,
+                    poisson_ratio,
+                    d_min,
+                ))
             }
         };
         let law = PairLaw {
@@ -301,7 +314,8 @@ impl DemSolver {
         self.inv_mass.clear();
         self.inv_mass.extend(particles.mass.iter().map(|m| 1.0 / m));
         self.inv_inertia.clear();
-        self.inv_inertia.extend(particles.inertia.iter().map(|m| 1.0 / m));
+        self.inv_inertia
+            .extend(particles.inertia.iter().map(|m| 1.0 / m));
         for e in &mut self.ext_impulse {
             *e = [0.0; 3];
         }
@@ -315,7 +329,11 @@ impl DemSolver {
             let remaining = dt_outer - t;
             let bound = self.step_bound(particles, ext);
             let n_left = (remaining / bound).ceil().max(1.0);
-            let dt = if n_left <= 1.0 { remaining } else { remaining / n_left };
+            let dt = if n_left <= 1.0 {
+                remaining
+            } else {
+                remaining / n_left
+            };
             self.substep(particles, dt, ext, report.substeps, t)?;
             report.substeps += 1;
             report.dt_min = report.dt_min.min(dt);
@@ -364,7 +382,8 @@ impl DemSolver {
             let dx = self.domain.separation(particles.pos[i], particles.pos[j]);
             let r = (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt();
             let sum_r = 0.5 * (particles.diameter[i] + particles.diameter[j]);
-            let d_eq = 2.0 * particles.diameter[i] * particles.diameter[j] / (particles.diameter[i] + particles.diameter[j]);
+            let d_eq = 2.0 * particles.diameter[i] * particles.diameter[j]
+                / (particles.diameter[i] + particles.diameter[j]);
             if r < sum_r + self.law.range_gap(d_eq) {
                 count += 1;
             }
@@ -416,9 +435,14 @@ impl DemSolver {
                 let v1 = particles.vel[i][k];
                 particles.pos[i][k] = self.x0[i][k] + h * (self.v0[i][k] + v1);
                 particles.vel[i][k] = self.v0[i][k] + h * (self.f0[i][k] + self.force[i][k]) * im;
-                particles.omega[i][k] = self.w0[i][k] + h * (self.t0[i][k] + self.torque[i][k]) * ii;
+                particles.omega[i][k] =
+                    self.w0[i][k] + h * (self.t0[i][k] + self.torque[i][k]) * ii;
             }
-            let ok = particles.pos[i].iter().chain(&particles.vel[i]).chain(&particles.omega[i]).all(|c| c.is_finite());
+            let ok = particles.pos[i]
+                .iter()
+                .chain(&particles.vel[i])
+                .chain(&particles.omega[i])
+                .all(|c| c.is_finite());
             if !ok {
                 return Err(DemError::NonFinite {
                     quantity: "position, velocity or angular velocity",
@@ -467,7 +491,11 @@ impl DemSolver {
         let serial = rayon::current_num_threads() == 1;
         if serial {
             if matches!(law.cohesion, CohesionLaw::Jkr(_)) {
-                for ((p, o), b) in pairs.iter().zip(self.pair_out.iter_mut()).zip(self.bonded.iter_mut()) {
+                for ((p, o), b) in pairs
+                    .iter()
+                    .zip(self.pair_out.iter_mut())
+                    .zip(self.bonded.iter_mut())
+                {
                     kernel(p, o, b);
                 }
             } else {
@@ -535,7 +563,12 @@ impl DemSolver {
             *t = ts;
         };
         if serial {
-            for (p, (f, t)) in self.force.iter_mut().zip(self.torque.iter_mut()).enumerate() {
+            for (p, (f, t)) in self
+                .force
+                .iter_mut()
+                .zip(self.torque.iter_mut())
+                .enumerate()
+            {
                 gather(p, f, t);
             }
         } else {
@@ -567,12 +600,15 @@ impl DemSolver {
                 .collect();
             history.sort_unstable();
         }
-        self.list.build(particles, self.domain, &self.range, self.skin);
+        self.list
+            .build(particles, self.domain, &self.range, self.skin);
         self.bonded.clear();
         self.bonded.resize(self.list.pairs.len(), false);
         if jkr {
             for (p, b) in self.list.pairs.iter().zip(self.bonded.iter_mut()) {
-                *b = history.binary_search(&[p[0].min(p[1]), p[0].max(p[1])]).is_ok();
+                *b = history
+                    .binary_search(&[p[0].min(p[1]), p[0].max(p[1])])
+                    .is_ok();
             }
         }
     }

@@ -255,7 +255,8 @@ mod tests {
         for k in 0..n {
             for j in 0..n {
                 for i in 0..n {
-                    let ph = -2.0 * std::f64::consts::PI
+                    let ph = -2.0
+                        * std::f64::consts::PI
                         * ((m.0 * i as i64 + m.1 * j as i64 + m.2 * k as i64) as f64)
                         / n as f64;
                     acc += f[i + n * (j + n * k)] * Complex64::from_polar(1.0, ph);
@@ -292,10 +293,17 @@ mod tests {
                 .sum::<f64>()
                 / n3;
             let e_phys: f64 = f.iter().map(|x| x * x).sum();
-            assert!((e_spec - e_phys).abs() < 1e-10 * e_phys, "{e_spec} {e_phys}");
+            assert!(
+                (e_spec - e_phys).abs() < 1e-10 * e_phys,
+                "{e_spec} {e_phys}"
+            );
             let mut g = vec![0.0; f.len()];
             fft.inverse(&mut g);
-            let err = f.iter().zip(&g).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+            let err = f
+                .iter()
+                .zip(&g)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
             assert!(err < 1e-13, "n {n}: {err}");
         }
     }

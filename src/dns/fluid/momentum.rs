@@ -228,7 +228,9 @@ pub(crate) mod tests {
     use super::*;
 
     pub fn noise(len: usize, seed: u64) -> Vec<f64> {
-        let mut x = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut x = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (0..len)
             .map(|_| {
                 x = x
@@ -240,16 +242,14 @@ pub(crate) mod tests {
     }
 
     /// Naive reference: explicit flux and stress-tensor arrays, then their differences.
-    fn naive(
-        n: usize,
-        dx: f64,
-        nu: f64,
-        q: [&[f64]; 3],
-        u: [&[f64]; 3],
-    ) -> [Vec<f64>; 3] {
+    fn naive(n: usize, dx: f64, nu: f64, q: [&[f64]; 3], u: [&[f64]; 3]) -> [Vec<f64>; 3] {
         let m = |i: i64| ((i % n as i64 + n as i64) % n as i64) as usize;
         let at = |f: &[f64], i: i64, j: i64, k: i64| f[m(i) + n * (m(j) + n * m(k))];
-        let mut out = [vec![0.0; n * n * n], vec![0.0; n * n * n], vec![0.0; n * n * n]];
+        let mut out = [
+            vec![0.0; n * n * n],
+            vec![0.0; n * n * n],
+            vec![0.0; n * n * n],
+        ];
         // Velocity gradient components on their natural points.
         // dui/dxj for i == j at cell centres, i != j at edges.
         let grad = |a: usize, b: usize, i: i64, j: i64, k: i64| -> f64 {
@@ -270,7 +270,9 @@ pub(crate) mod tests {
                 (at(u[a], i, j, k) - at(u[a], i - bi, j - bj, k - bk)) / dx
             }
         };
-        let div = |i: i64, j: i64, k: i64| grad(0, 0, i, j, k) + grad(1, 1, i, j, k) + grad(2, 2, i, j, k);
+        let div = |i: i64, j: i64, k: i64| {
+            grad(0, 0, i, j, k) + grad(1, 1, i, j, k) + grad(2, 2, i, j, k)
+        };
         let tau = |a: usize, b: usize, i: i64, j: i64, k: i64| -> f64 {
             if a == b {
                 nu * (2.0 * grad(a, a, i, j, k) - 2.0 / 3.0 * div(i, j, k))
@@ -308,10 +310,14 @@ pub(crate) mod tests {
                             };
                             if a == b {
                                 conv -= (flux(ii, jj, kk) - flux(ii - bi, jj - bj, kk - bk)) / dx;
-                                visc += (tau(a, a, ii, jj, kk) - tau(a, a, ii - bi, jj - bj, kk - bk)) / dx;
+                                visc += (tau(a, a, ii, jj, kk)
+                                    - tau(a, a, ii - bi, jj - bj, kk - bk))
+                                    / dx;
                             } else {
                                 conv -= (flux(ii + bi, jj + bj, kk + bk) - flux(ii, jj, kk)) / dx;
-                                visc += (tau(a, b, ii + bi, jj + bj, kk + bk) - tau(a, b, ii, jj, kk)) / dx;
+                                visc += (tau(a, b, ii + bi, jj + bj, kk + bk)
+                                    - tau(a, b, ii, jj, kk))
+                                    / dx;
                             }
                         }
                         out[a][m(ii) + n * (m(jj) + n * m(kk))] = conv + visc;

@@ -91,7 +91,11 @@ impl FluidParams {
             return Err(FluidError::invalid("cfl", self.cfl, "(0, 1]"));
         }
         if !(self.viscous_cfl > 0.0 && self.viscous_cfl <= 1.0) {
-            return Err(FluidError::invalid("viscous_cfl", self.viscous_cfl, "(0, 1]"));
+            return Err(FluidError::invalid(
+                "viscous_cfl",
+                self.viscous_cfl,
+                "(0, 1]",
+            ));
         }
         let f = &self.forcing;
         match f.target {
@@ -101,7 +105,10 @@ impl FluidParams {
         }
         pos("forcing.gain", f.gain)?;
         pos("forcing.relaxation_eddy_times", f.relaxation_eddy_times)?;
-        pos("forcing.epsilon_filter_eddy_times", f.epsilon_filter_eddy_times)?;
+        pos(
+            "forcing.epsilon_filter_eddy_times",
+            f.epsilon_filter_eddy_times,
+        )?;
         if !(f.initial_length_fraction > 0.0 && f.initial_length_fraction <= 1.0) {
             return Err(FluidError::invalid(
                 "forcing.initial_length_fraction",
@@ -136,6 +143,9 @@ mod tests {
             ..FluidParams::default()
         };
         let e = bad.validate().unwrap_err().to_string();
-        assert!(e.contains("cfl") && e.contains('2') && e.contains("(0, 1]"), "{e}");
+        assert!(
+            e.contains("cfl") && e.contains('2') && e.contains("(0, 1]"),
+            "{e}"
+        );
     }
 }

@@ -127,7 +127,11 @@ mod tests {
                             - 6.0 * at(i, j, k))
                             / (dx * dx);
                         let s = i + n * (j + n * k);
-                        assert!((lap - f[s]).abs() < 1e-11, "n {n} cell {s}: {lap} vs {}", f[s]);
+                        assert!(
+                            (lap - f[s]).abs() < 1e-11,
+                            "n {n} cell {s}: {lap} vs {}",
+                            f[s]
+                        );
                     }
                 }
             }

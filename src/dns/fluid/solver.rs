@@ -232,7 +232,11 @@ impl FluidSolver {
                     a.len()
                 )));
             }
-            if let Some((s, &x)) = a.iter().enumerate().find(|(_, x)| !(**x > 0.0 && **x <= 1.0)) {
+            if let Some((s, &x)) = a
+                .iter()
+                .enumerate()
+                .find(|(_, x)| !(**x > 0.0 && **x <= 1.0))
+            {
                 return Err(FluidError::invalid_at("alpha_new", s, x, "(0, 1]"));
             }
         }
@@ -481,7 +485,11 @@ impl FluidSolver {
     /// viscous_cfl dx^2 / (12 nu), `extra_bound`) (s). `extra_bound` is any caller bound,
     /// e.g. dx / max|v_p| for the particles.
     pub fn stable_dt(&self, state: &FluidState, extra_bound: Option<f64>) -> f64 {
-        let m = |a: &[f64]| a.par_iter().fold(|| 0.0f64, |m, x| m.max(x.abs())).reduce(|| 0.0, f64::max);
+        let m = |a: &[f64]| {
+            a.par_iter()
+                .fold(|| 0.0f64, |m, x| m.max(x.abs()))
+                .reduce(|| 0.0, f64::max)
+        };
         let vsum = m(&state.u) + m(&state.v) + m(&state.w);
         let dx = self.grid.dx();
         let mut dt = self.params.viscous_cfl * dx * dx / (12.0 * self.params.nu);
@@ -525,7 +533,14 @@ impl FluidSolver {
         let mut sums = vec![[0.0; NSUM]; n];
         let [a, b, e] = out;
         momentum::momentum_rhs(&inp, [&mut *a, &mut *b, &mut *e], &mut sums);
-        pressure::subtract_gradient(n, dx, 1.0 / self.params.rho, &self.wrap, &state.p, [a, b, e]);
+        pressure::subtract_gradient(
+            n,
+            dx,
+            1.0 / self.params.rho,
+            &self.wrap,
+            &state.p,
+            [a, b, e],
+        );
     }
 
     /// Statistics of `state` (see [`super::stats`]), the integral length from the spectrum.
@@ -538,7 +553,13 @@ impl FluidSolver {
             let mut af = zeros3(c);
             momentum::cell_to_faces(self.grid.n, &self.wrap, &state.alpha, split3(&mut af));
             qstore = (0..3)
-                .map(|d| uvw[d].iter().zip(&af[d]).map(|(u, a)| u * a).collect::<Vec<f64>>())
+                .map(|d| {
+                    uvw[d]
+                        .iter()
+                        .zip(&af[d])
+                        .map(|(u, a)| u * a)
+                        .collect::<Vec<f64>>()
+                })
                 .collect::<Vec<_>>();
             [&qstore[0], &qstore[1], &qstore[2]]
         } else {
@@ -644,7 +665,11 @@ fn check_pass(grid: &Grid, wrap: &Wrap, q: [&[f64]; 3], da: Option<&[f64]>) -> (
     let mut dm = 0.0f64;
     let mut vm = [0.0f64; 3];
     for (d, v) in per {
-        dm = if d.is_nan() || dm.is_nan() { f64::NAN } else { dm.max(d) };
+        dm = if d.is_nan() || dm.is_nan() {
+            f64::NAN
+        } else {
+            dm.max(d)
+        };
         for c in 0..3 {
             vm[c] = vm[c].max(v[c]);
         }
@@ -655,7 +680,12 @@ fn check_pass(grid: &Grid, wrap: &Wrap, q: [&[f64]; 3], da: Option<&[f64]>) -> (
 /// A message naming the first non-finite value of the state.
 fn locate_non_finite(state: &FluidState) -> String {
     let g = &state.grid;
-    for (name, a) in [("u", &state.u), ("v", &state.v), ("w", &state.w), ("p", &state.p)] {
+    for (name, a) in [
+        ("u", &state.u),
+        ("v", &state.v),
+        ("w", &state.w),
+        ("p", &state.p),
+    ] {
         if let Some(s) = a.iter().position(|x| !x.is_finite()) {
             let (i, j, k) = (s % g.n, (s / g.n) % g.n, s / (g.n * g.n));
             return format!(

@@ -86,22 +86,10 @@ pub fn stationary_estimate(grid: &Grid, params: &FluidParams) -> (f64, f64) {
 
 /// The initial state of a spin-up: a random solenoidal field (seed `seed`) with the estimated
 /// stationary energy, and the controller primed with the estimated dissipation.
-pub fn initial_state(
-    solver: &mut FluidSolver,
-    seed: u64,
-    peak_mode: f64,
-) -> FluidState {
+pub fn initial_state(solver: &mut FluidSolver, seed: u64, peak_mode: f64) -> FluidState {
     let grid = *solver.grid();
     let (k0, eps0) = stationary_estimate(&grid, solver.params());
-    let mut s = random_solenoidal(
-        &grid,
-        &InitialSpectrum {
-            tke: k0,
-            peak_mode,
-        },
-        seed,
-        solver,
-    );
+    let mut s = random_solenoidal(&grid, &InitialSpectrum { tke: k0, peak_mode }, seed, solver);
     s.forcing.epsilon_filtered = eps0;
     s
 }
@@ -174,7 +162,11 @@ pub struct SpinUpReport {
 impl SpinUpReport {
     /// Means of (re_lambda, tke, epsilon) over the rows with time >= `from_time`.
     pub fn window_mean(&self, from_time: f64) -> Option<(f64, f64, f64)> {
-        let rows: Vec<_> = self.history.iter().filter(|r| r.time >= from_time).collect();
+        let rows: Vec<_> = self
+            .history
+            .iter()
+            .filter(|r| r.time >= from_time)
+            .collect();
         if rows.is_empty() {
             return None;
         }
