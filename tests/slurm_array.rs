@@ -47,7 +47,11 @@ fn slurm(conf: &str, cmd: &str, args: &[&str]) -> String {
         .env("SLURM_CONF", conf)
         .output()
         .unwrap_or_else(|e| panic!("{cmd}: {e}"));
-    assert!(o.status.success(), "{cmd} {args:?}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{cmd} {args:?}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
@@ -76,14 +80,25 @@ fn emitted_job_array_runs_on_slurm_and_matches_the_local_sweep() {
     std::fs::write(&cfile, CAMPAIGN).unwrap();
     let on_slurm = tmp.path().join("on_slurm");
     let o = Command::new(gtab)
-        .args(["sweep", cfile.to_str().unwrap(), "--out", on_slurm.to_str().unwrap(), "--emit", "slurm"])
+        .args([
+            "sweep",
+            cfile.to_str().unwrap(),
+            "--out",
+            on_slurm.to_str().unwrap(),
+            "--emit",
+            "slurm",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let script = on_slurm.join("sweep.sbatch");
     let text = std::fs::read_to_string(&script).unwrap();
     assert!(text.contains("#SBATCH --array=0-5\n"), "{text}");
-    let id = slurm(&cluster.conf, "sbatch", &["--parsable", script.to_str().unwrap()]);
+    let id = slurm(
+        &cluster.conf,
+        "sbatch",
+        &["--parsable", script.to_str().unwrap()],
+    );
     let id = id.trim().split(';').next().unwrap().to_string();
     let t0 = std::time::Instant::now();
     loop {
@@ -91,25 +106,45 @@ fn emitted_job_array_runs_on_slurm_and_matches_the_local_sweep() {
         if q.trim().is_empty() {
             break;
         }
-        assert!(t0.elapsed().as_secs() < 180, "array {id} still queued/running after 180 s: {q}");
+        assert!(
+            t0.elapsed().as_secs() < 180,
+            "array {id} still queued/running after 180 s: {q}"
+        );
         std::thread::sleep(std::time::Duration::from_millis(200));
     }
     let o = Command::new(gtab)
         .args(["collect", on_slurm.to_str().unwrap(), "--json"])
         .output()
         .unwrap();
-    assert!(o.status.success(), "collect: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "collect: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["rows"], 6, "{j}");
     // Every task wrote its Slurm log; the same campaign run locally gives the same dataset.
     let logs = std::fs::read_dir(on_slurm.join("cases"))
         .unwrap()
-        .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().starts_with("slurm-"))
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with("slurm-")
+        })
         .count();
     assert_eq!(logs, 6);
     let local = tmp.path().join("local");
     let o = Command::new(gtab)
-        .args(["sweep", cfile.to_str().unwrap(), "--out", local.to_str().unwrap(), "--jobs", "2"])
+        .args([
+            "sweep",
+            cfile.to_str().unwrap(),
+            "--out",
+            local.to_str().unwrap(),
+            "--jobs",
+            "2",
+        ])
         .output()
         .unwrap();
     assert!(o.status.success());
@@ -118,14 +153,26 @@ fn emitted_job_array_runs_on_slurm_and_matches_the_local_sweep() {
     assert_eq!(a, b);
     assert_eq!(a.lines().count(), 7);
     // Resubmitting the same script redoes nothing: every task finds its result.
-    let id2 = slurm(&cluster.conf, "sbatch", &["--parsable", "--wait", script.to_str().unwrap()]);
+    let id2 = slurm(
+        &cluster.conf,
+        "sbatch",
+        &["--parsable", "--wait", script.to_str().unwrap()],
+    );
     assert!(!id2.trim().is_empty());
-    assert_eq!(std::fs::read_to_string(on_slurm.join("dataset.csv")).unwrap(), a);
+    assert_eq!(
+        std::fs::read_to_string(on_slurm.join("dataset.csv")).unwrap(),
+        a
+    );
     let out = std::fs::read_to_string(
         std::fs::read_dir(on_slurm.join("cases"))
             .unwrap()
             .map(|e| e.unwrap().path())
-            .find(|p| p.file_name().unwrap().to_string_lossy().starts_with(&format!("slurm-{}_", id2.trim())))
+            .find(|p| {
+                p.file_name()
+                    .unwrap()
+                    .to_string_lossy()
+                    .starts_with(&format!("slurm-{}_", id2.trim()))
+            })
             .expect("log of the resubmitted array"),
     )
     .unwrap();

@@ -327,7 +327,7 @@ fn analyse(
         .map(|&i| eig.eigenvalues[i].max(0.0).sqrt())
         .collect();
     let smax = sv.first().copied().unwrap_or(0.0);
-    if !(smax > 0.0) {
+    if smax.is_nan() || smax <= 0.0 {
         return Err(FitError::Uninformative(
             "no case constrains the coefficients: at the best coefficients found every predicted t_br is insensitive to C_F, C_k, C_d and C_b (all cases outside the delayed window between Ad_eta,instant and Ad_eta,crit, or the oscillator never breaks); add delayed cases or start elsewhere (--start)".into(),
         ));
@@ -522,7 +522,7 @@ pub fn fit_rate(rows: &[DataRow], start: &Coefficients) -> Option<RateFit> {
         let (Some(rate), Ok(case)) = (r.breakup_rate, row_case(r)) else {
             continue;
         };
-        if !(rate > 0.0) || r.outcome() == Outcome::None {
+        if (rate.is_nan() || rate <= 0.0) || r.outcome() == Outcome::None {
             continue;
         }
         let g = Groups::new(&case);
@@ -579,7 +579,7 @@ pub fn fit_rate(rows: &[DataRow], start: &Coefficients) -> Option<RateFit> {
     let col: Vec<f64> = x.iter().map(|r| r[0] + r[1] / crit).collect();
     let num: f64 = col.iter().sum();
     let den: f64 = col.iter().map(|c| c * c).sum();
-    if !(den > 0.0) {
+    if den.is_nan() || den <= 0.0 {
         return None;
     }
     let k = num / den;
@@ -604,7 +604,7 @@ pub fn fit_theta(rows: &[DataRow]) -> Option<ThetaFit> {
         let Some(theta) = r.granular_temperature else {
             continue;
         };
-        if !(theta > 0.0) {
+        if theta.is_nan() || theta <= 0.0 {
             continue;
         }
         let re_d = r.u_rms * r.aggregate_diameter / r.kinematic_viscosity;

@@ -278,7 +278,7 @@ pub fn regime_map(rows: &[DataRow], c: &Coefficients) -> Chart {
     for p in &pts {
         let x = p.row.particle_density * p.row.u_rms * p.row.u_rms;
         let y = p.g.gamma / p.row.eta;
-        if !(y > 0.0) {
+        if y.is_nan() || y <= 0.0 {
             continue;
         }
         lo = lo.min(x);
@@ -338,7 +338,7 @@ pub fn breakup_rate(rows: &[DataRow], c: &Coefficients) -> Chart {
         let Some(rate) = p.row.breakup_rate else {
             continue;
         };
-        if !(rate > 0.0) {
+        if rate.is_nan() || rate <= 0.0 {
             continue;
         }
         let x = p.g.re_d * (1.0 - p.g.ad_eta / c.ad_eta_crit);
