@@ -177,6 +177,9 @@ pub struct AggregateSection {
     /// An aggregate file (JSON from `gtab pack`, or text `x y z` per line in metres) to load
     /// instead of packing; it is re-centred in the box.
     pub file: Option<PathBuf>,
+    /// An aggregate built into the program instead of a file: "d10_n682" (the 682-particle,
+    /// D = 10 d_p aggregate of calibration/aggregates/d10_n682.json).
+    pub builtin: Option<String>,
     /// Packing seed (1).
     pub seed: u64,
 }
@@ -187,6 +190,7 @@ impl Default for AggregateSection {
             diameter_over_dp: 10.0,
             n_p: None,
             file: None,
+            builtin: None,
             seed: 1,
         }
     }
@@ -362,6 +366,12 @@ pub struct Case {
     pub output: OutputSection,
 }
 
+/// Aggregates built into the program (name, JSON text in the `gtab pack` format).
+pub const BUILTIN_AGGREGATES: &[(&str, &str)] = &[(
+    "d10_n682",
+    include_str!("../../../calibration/aggregates/d10_n682.json"),
+)];
+
 /// The embedded default small case of `gtab simulate` without a case file.
 pub const DEFAULT_CASE: &str = include_str!("default_case.toml");
 
@@ -474,6 +484,15 @@ impl Case {
         check("aggregate.diameter_over_dp", a.diameter_over_dp, a.diameter_over_dp >= 1.0 && a.diameter_over_dp <= 0.4 * f.box_over_dp, "1 <= D/d_p <= 0.4 L/d_p")?;
         if let Some(np) = a.n_p {
             check("aggregate.n_p", np as f64, (1..=1_000_000).contains(&np), "1 <= N_p <= 1e6")?;
+        }
+        if let Some(b) = &a.builtin
+            && !BUILTIN_AGGREGATES.iter().any(|(name, _)| name == b)
+        {
+            return Err(CaseError::Invalid {
+                key: "aggregate.builtin",
+                value: b.clone(),
+                allowed: "\"d10_n682\"",
+            });
         }
         let c = &self.coupling;
         check("coupling.filter_width_over_dp", c.filter_width_over_dp, c.filter_width_over_dp >= 0.0 && c.filter_width_over_dp <= 100.0, "0 <= delta_f/d_p <= 100")?;

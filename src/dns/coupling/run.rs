@@ -369,9 +369,19 @@ pub fn make_aggregate(
     progress: &mut dyn Progress,
 ) -> Result<ParticleSet, CouplingError> {
     let p = &case.particles;
-    let agg = match &case.aggregate.file {
-        Some(path) => Aggregate::load(path, p.diameter, p.density)?,
-        None => pack(
+    let builtin = case.aggregate.builtin.as_ref().and_then(|b| {
+        super::case::BUILTIN_AGGREGATES
+            .iter()
+            .find(|(name, _)| name == b)
+            .map(|(_, text)| *text)
+    });
+    let agg = match (&case.aggregate.file, builtin) {
+        (Some(path), _) => Aggregate::load(path, p.diameter, p.density)?,
+        (None, Some(text)) => serde_json::from_str::<Aggregate>(text).map_err(|e| CouplingError::Io {
+            path: "builtin aggregate".into(),
+            msg: e.to_string(),
+        })?,
+        (None, None) => pack(
             &PackParams {
                 n_p: case.aggregate.particles(),
                 d_p: p.diameter,
