@@ -154,6 +154,16 @@ impl CoupledStepper {
         self.dem = None;
     }
 
+    /// F_inter (2.18) of the last step on the u, v, w faces (m/s^2); zero in one-way coupling.
+    pub fn interphase_source(&self) -> [&[f64]; 3] {
+        [&self.f_inter[0], &self.f_inter[1], &self.f_inter[2]]
+    }
+
+    /// Each particle's impulse from the fluid over the last step (N s).
+    pub fn impulses(&self) -> &[[f64; 3]] {
+        &self.impulse
+    }
+
     /// The projector (alpha and F_inter to the mesh).
     pub fn projector(&mut self) -> &mut Projector {
         &mut self.projector

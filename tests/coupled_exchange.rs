@@ -1,0 +1,202 @@
+//! Two-way exchange of the coupled step: momentum conservation, the drag time constant, and the
+//! shielding inside a held aggregate (two-way against one-way coupling).
+
+use gtab::dns::coupling::case::Case;
+use gtab::dns::coupling::drag::response_time;
+use gtab::dns::coupling::run::{fluid_params, particle_params};
+use gtab::dns::coupling::step::CoupledStepper;
+use gtab::dns::coupling::transfer::{Staggering, interpolate};
+use gtab::dns::dem::ParticleSet;
+use gtab::dns::fluid::{FluidSolver, FluidState, ForcingTarget, Grid, InitialSpectrum, random_solenoidal};
+
+fn case(text: &str) -> Case {
+    Case::from_toml(text, "test").unwrap()
+}
+
+fn stepper(case: &Case, forcing: Option<ForcingTarget>) -> CoupledStepper {
+    let grid = Grid::new(case.grid(), case.box_length()).unwrap();
+    let mut fp = fluid_params(case);
+    if let Some(f) = forcing {
+        fp.forcing.target = f;
+    }
+    let solver = FluidSolver::new(&grid, &fp).unwrap();
+    let mut s = CoupledStepper::new(case, solver);
+    s.set_particle_params(particle_params(case, 0.0).unwrap());
+    s
+}
+
+fn lcg(seed: &mut u64) -> f64 {
+    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    (*seed >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// rho dx^3 sum over faces of alpha_face u, alpha on a face the mean of its two cells.
+fn fluid_momentum(f: &FluidState, rho: f64) -> [f64; 3] {
+    let n = f.grid.n;
+    let dv = f.grid.dx().powi(3);
+    let uvw = [&f.u, &f.v, &f.w];
+    let stride = [1, n, n * n];
+    let mut p = [0.0; 3];
+    for d in 0..3 {
+        for idx in 0..n * n * n {
+            let c = (idx / stride[d]) % n;
+            let lower = if c == 0 { idx + (n - 1) * stride[d] } else { idx - stride[d] };
+            p[d] += rho * dv * 0.5 * (f.alpha[idx] + f.alpha[lower]) * uvw[d][idx];
+        }
+    }
+    p
+}
+
+#[test]
+fn fluid_plus_particles_momentum_changes_only_by_the_forcing_impulse() {
+    let c = case(
+        "[flow]\ngrid = 16\nbox_over_dp = 160\nre_lambda = 20\n[particles]\ncohesion = \"none\"\n",
+    );
+    let mut st = stepper(&c, None);
+    let grid = *st.fluid.grid();
+    let mut fluid = random_solenoidal(&grid, &InitialSpectrum { tke: 0.02, peak_mode: 2.0 }, 5, &mut st.fluid);
+    let l = grid.l;
+    let mut seed = 11;
+    let pos: Vec<[f64; 3]> = (0..40)
+        .map(|_| [l * (0.3 + 0.4 * lcg(&mut seed)), l * (0.3 + 0.4 * lcg(&mut seed)), l * (0.3 + 0.4 * lcg(&mut seed))])
+        .collect();
+    let mut parts = ParticleSet::equal_spheres(pos, 20e-6, 2650.0).unwrap();
+    for v in parts.vel.iter_mut() {
+        *v = [0.05 * (lcg(&mut seed) - 0.5), 0.05 * (lcg(&mut seed) - 0.5), 0.05 * (lcg(&mut seed) - 0.5)];
+    }
+    let mut alpha = vec![1.0; grid.cells()];
+    st.volume_fraction(&parts, &mut alpha);
+    fluid.alpha = alpha;
+    let rho = c.flow.rho;
+    for _ in 0..3 {
+        let pf0 = fluid_momentum(&fluid, rho);
+        let pp0 = parts.momentum();
+        let rep = st.step(&mut fluid, &mut parts, true).unwrap();
+        let pf1 = fluid_momentum(&fluid, rho);
+        let pp1 = parts.momentum();
+        let dv = grid.dx().powi(3);
+        let fi = st.interphase_source();
+        for d in 0..3 {
+            let sum_f: f64 = fi[d].iter().sum();
+            // forcing (2.3): sum F_t = -sum F_inter (the Q_t term has zero mean)
+            let forcing_impulse = -rho * dv * rep.fluid.dt * sum_f;
+            let j = rep.particle_impulse[d];
+            assert!(j.abs() > 1e-16, "no exchange in component {d}");
+            let total = (pf1[d] + pp1[d]) - (pf0[d] + pp0[d]);
+            assert!(
+                (total - forcing_impulse).abs() <= 1e-10 * forcing_impulse.abs(),
+                "component {d}: change {total:e} vs forcing impulse {forcing_impulse:e}"
+            );
+            // and the particles gained exactly what the mesh source removed
+            assert!((pp1[d] - pp0[d] - j).abs() <= 1e-10 * j.abs());
+            assert!((forcing_impulse - j).abs() <= 1e-10 * j.abs());
+        }
+    }
+}
+
+#[test]
+fn single_particle_relaxes_with_the_stokes_time_constant() {
+    let c = case(
+        "[flow]\ngrid = 16\nbox_over_dp = 160\n[particles]\ncohesion = \"none\"\n[coupling]\ntwo_way = false\ndrag = \"stokes\"\n",
+    );
+    let mut st = stepper(&c, Some(ForcingTarget::None));
+    let grid = *st.fluid.grid();
+    let mut fluid = FluidState::at_rest(grid);
+    let u0 = 0.05;
+    fluid.u.iter_mut().for_each(|u| *u = u0);
+    let d_p = c.particles.diameter;
+    let mut parts = ParticleSet::equal_spheres(vec![[grid.l / 3.0, grid.l / 2.0, grid.l / 5.0]], d_p, 2650.0).unwrap();
+    let tau_p = response_time(2650.0, d_p, c.flow.rho, c.flow.nu);
+    let mut checked = 0;
+    while fluid.time < 2.0 * tau_p {
+        st.step(&mut fluid, &mut parts, true).unwrap();
+        let expect = u0 * (1.0 - (-fluid.time / tau_p).exp());
+        let v = parts.vel[0][0];
+        assert!((v - expect).abs() < 1e-6 * u0, "t = {:e}: v = {v:e}, expected {expect:e}", fluid.time);
+        assert!(parts.vel[0][1].abs() < 1e-15 && parts.vel[0][2].abs() < 1e-15);
+        checked += 1;
+    }
+    assert!(checked > 10);
+    // the one-way fluid is untouched
+    assert!(fluid.u.iter().all(|u| (u - u0).abs() < 1e-12));
+}
+
+/// Slip and (2.20) drag magnitude at the inner (r < R/2) and outer (r > 0.85 R) particles of a held
+/// aggregate in a uniform stream after `steps` coupled steps.
+fn shielding(two_way: bool, steps: usize) -> (f64, f64, f64, f64) {
+    let text = format!(
+        "[flow]\ngrid = 32\nbox_over_dp = 80\n[particles]\ncohesion = \"none\"\n[coupling]\ntwo_way = {two_way}\n"
+    );
+    let c = case(&text);
+    let mut st = stepper(&c, Some(ForcingTarget::None));
+    let grid = *st.fluid.grid();
+    let mut fluid = FluidState::at_rest(grid);
+    let u0 = 0.2;
+    fluid.u.iter_mut().for_each(|u| *u = u0);
+    let d_p = c.particles.diameter;
+    let r_agg = 8.0 * d_p;
+    let centre = 0.5 * grid.l;
+    let mut pos = Vec::new();
+    let m = (r_agg / d_p) as i64;
+    for k in -m..=m {
+        for j in -m..=m {
+            for i in -m..=m {
+                let x = [i as f64 * d_p, j as f64 * d_p, k as f64 * d_p];
+                if (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt() <= r_agg - 0.5 * d_p {
+                    pos.push([centre + x[0] + 0.1 * d_p, centre + x[1], centre + x[2]]);
+                }
+            }
+        }
+    }
+    let mut parts = ParticleSet::equal_spheres(pos, d_p, 2650.0).unwrap();
+    parts.held.iter_mut().for_each(|h| *h = true);
+    if two_way {
+        let mut a = vec![1.0; grid.cells()];
+        st.volume_fraction(&parts, &mut a);
+        fluid.alpha = a;
+    }
+    let mut dt = 0.0;
+    for _ in 0..steps {
+        dt = st.step(&mut fluid, &mut parts, false).unwrap().fluid.dt;
+    }
+    let imp = st.impulses().to_vec();
+    let (n, dx) = (grid.n, grid.dx());
+    let (mut si, mut so, mut di, mut d_o, mut ni, mut no) = (0.0, 0.0, 0.0, 0.0, 0, 0);
+    for (x, j) in parts.pos.iter().zip(&imp) {
+        let u = [
+            interpolate(&fluid.u, n, dx, Staggering::FaceX, *x),
+            interpolate(&fluid.v, n, dx, Staggering::FaceY, *x),
+            interpolate(&fluid.w, n, dx, Staggering::FaceZ, *x),
+        ];
+        let slip = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+        // the drag the particle received over the last step (N)
+        let drag = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]).sqrt() / dt;
+        let r = ((x[0] - centre).powi(2) + (x[1] - centre).powi(2) + (x[2] - centre).powi(2)).sqrt();
+        if r < 0.5 * r_agg {
+            si += slip;
+            di += drag;
+            ni += 1;
+        } else if r > 0.85 * r_agg {
+            so += slip;
+            d_o += drag;
+            no += 1;
+        }
+    }
+    assert!(ni > 50 && no > 50, "{ni} inner, {no} outer particles");
+    (si / ni as f64, so / no as f64, di / ni as f64, d_o / no as f64)
+}
+
+#[test]
+fn two_way_coupling_shields_the_inside_of_a_held_aggregate() {
+    let (si, so, di, d_o) = shielding(true, 30);
+    eprintln!("two-way: slip inner {si:e} outer {so:e}; drag inner {di:e} outer {d_o:e}");
+    // free stream 0.2 m/s: the inside is nearly at rest, well below the surface
+    assert!(si < 0.05 * 0.2, "two-way: inner slip {si:e}");
+    assert!(si < 0.5 * so, "two-way: inner slip {si:e} vs outer {so:e}");
+    assert!(di < 0.3 * d_o, "two-way: inner drag {di:e} vs outer {d_o:e}");
+    let (si1, so1, di1, do1) = shielding(false, 3);
+    eprintln!("one-way: slip inner {si1:e} outer {so1:e}; drag inner {di1:e} outer {do1:e}");
+    assert!((si1 / so1 - 1.0).abs() < 0.02, "one-way: inner slip {si1:e} vs outer {so1:e}");
+    assert!((di1 / do1 - 1.0).abs() < 0.02);
+    assert!(si < 0.1 * si1 && di < 0.1 * di1, "two-way inside vs one-way");
+}
