@@ -1,0 +1,121 @@
+//! Whole coupled runs on a tiny case: outcomes at the cohesion extremes, restart, threads.
+//!
+//! The case: a 27-particle cube of touching particles (3 x 3 x 3, d_p = 20 um) in forced
+//! turbulence on 16^3 cells in a box of 100 d_p, released after a short hold.
+
+use gtab::dns::coupling::case::Case;
+use gtab::dns::coupling::output::RunResult;
+use gtab::dns::coupling::run::{RunOptions, run};
+use gtab::util::progress::NoProgress;
+use std::path::Path;
+
+fn write_cube(dir: &Path) -> std::path::PathBuf {
+    let d = 20e-6;
+    let mut s = String::from("# 27 touching spheres, x y z in metres\n");
+    for k in 0..3 {
+        for j in 0..3 {
+            for i in 0..3 {
+                s.push_str(&format!("{:e} {:e} {:e}\n", i as f64 * d, j as f64 * d, k as f64 * d));
+            }
+        }
+    }
+    let p = dir.join("cube.xyz");
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+fn tiny_case(dir: &Path, cohesion: &str, end_tau_f: f64) -> Case {
+    let cube = write_cube(dir);
+    let text = format!(
+        "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\nseed = 3\n\
+         [particles]\n{cohesion}\n\
+         [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
+         [protocol]\nhold_eddy_times = 0.05\nend_tau_f = {end_tau_f}\nstop_fraction = 0.5\n\
+         [diagnostics]\nclump_measure = \"cluster\"\n\
+         [output]\ncheckpoint_every = 10\n",
+        cube.display()
+    );
+    Case::from_toml(&text, "tiny").unwrap()
+}
+
+fn strip_wall(r: &RunResult) -> RunResult {
+    RunResult {
+        wall_seconds: 0.0,
+        wall_fluid: 0.0,
+        wall_coupling: 0.0,
+        wall_particles: 0.0,
+        ..r.clone()
+    }
+}
+
+#[test]
+fn no_cohesion_breaks_at_once_and_strong_cohesion_never() {
+    let dir = tempfile::tempdir().unwrap();
+    let loose = tiny_case(dir.path(), "cohesion = \"none\"", 40.0);
+    let out = dir.path().join("loose");
+    let r = run(&loose, &RunOptions { out: out.clone(), ..Default::default() }, &mut NoProgress)
+        .unwrap()
+        .unwrap();
+    eprintln!("no cohesion: {r:?}");
+    assert_eq!(r.outcome, "instantaneous", "{r:?}");
+    assert_eq!(r.t_br, Some(0.0));
+    assert!(r.breakup_rate > 0.0);
+    assert!(out.join("timeseries.csv").exists() && out.join("result.json").exists());
+
+    let sticky = tiny_case(dir.path(), "hamaker = 1e-17", 20.0);
+    let out = dir.path().join("sticky");
+    let r = run(&sticky, &RunOptions { out, ..Default::default() }, &mut NoProgress)
+        .unwrap()
+        .unwrap();
+    eprintln!("strong cohesion: {r:?}");
+    assert_eq!(r.outcome, "none", "{r:?}");
+    assert_eq!(r.t_br, None);
+    assert_eq!(r.breakup_rate, 0.0);
+    assert!(r.ad > 100.0);
+}
+
+#[test]
+fn restarted_run_ends_with_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = tiny_case(dir.path(), "adhesion_number = 20.0", 6.0);
+    let a = dir.path().join("a");
+    let ra = run(&case, &RunOptions { out: a.clone(), ..Default::default() }, &mut NoProgress)
+        .unwrap()
+        .unwrap();
+    let b = dir.path().join("b");
+    let first = run(
+        &case,
+        &RunOptions { out: b.clone(), restart: false, max_steps: Some(20) },
+        &mut NoProgress,
+    )
+    .unwrap();
+    assert!(first.is_none(), "the interrupted run must stop before its end");
+    let rb = run(&case, &RunOptions { out: b.clone(), restart: true, max_steps: None }, &mut NoProgress)
+        .unwrap()
+        .unwrap();
+    assert!(ra.fluid_steps > 20, "{}", ra.fluid_steps);
+    assert_eq!(strip_wall(&ra), strip_wall(&rb));
+    assert_eq!(
+        std::fs::read_to_string(a.join("timeseries.csv")).unwrap(),
+        std::fs::read_to_string(b.join("timeseries.csv")).unwrap()
+    );
+}
+
+#[test]
+fn one_and_two_threads_give_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let case = tiny_case(dir.path(), "adhesion_number = 20.0", 4.0);
+    let go = |threads: usize, name: &str| {
+        let out = dir.path().join(name);
+        gtab::util::threads::with_threads(threads, || {
+            run(&case, &RunOptions { out, ..Default::default() }, &mut NoProgress).unwrap().unwrap()
+        })
+    };
+    let r1 = go(1, "t1");
+    let r2 = go(2, "t2");
+    assert_eq!(strip_wall(&r1), strip_wall(&r2));
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("t1/timeseries.csv")).unwrap(),
+        std::fs::read_to_string(dir.path().join("t2/timeseries.csv")).unwrap()
+    );
+}
