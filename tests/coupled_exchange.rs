@@ -7,7 +7,9 @@ use gtab::dns::coupling::run::{fluid_params, particle_params};
 use gtab::dns::coupling::step::CoupledStepper;
 use gtab::dns::coupling::transfer::{Staggering, interpolate};
 use gtab::dns::dem::ParticleSet;
-use gtab::dns::fluid::{FluidSolver, FluidState, ForcingTarget, Grid, InitialSpectrum, random_solenoidal};
+use gtab::dns::fluid::{
+    FluidSolver, FluidState, ForcingTarget, Grid, InitialSpectrum, random_solenoidal,
+};
 
 fn case(text: &str) -> Case {
     Case::from_toml(text, "test").unwrap()
@@ -26,7 +28,9 @@ fn stepper(case: &Case, forcing: Option<ForcingTarget>) -> CoupledStepper {
 }
 
 fn lcg(seed: &mut u64) -> f64 {
-    *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+    *seed = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
     (*seed >> 11) as f64 / (1u64 << 53) as f64
 }
 
@@ -40,7 +44,11 @@ fn fluid_momentum(f: &FluidState, rho: f64) -> [f64; 3] {
     for d in 0..3 {
         for idx in 0..n * n * n {
             let c = (idx / stride[d]) % n;
-            let lower = if c == 0 { idx + (n - 1) * stride[d] } else { idx - stride[d] };
+            let lower = if c == 0 {
+                idx + (n - 1) * stride[d]
+            } else {
+                idx - stride[d]
+            };
             p[d] += rho * dv * 0.5 * (f.alpha[idx] + f.alpha[lower]) * uvw[d][idx];
         }
     }
@@ -54,15 +62,33 @@ fn fluid_plus_particles_momentum_changes_only_by_the_forcing_impulse() {
     );
     let mut st = stepper(&c, None);
     let grid = *st.fluid.grid();
-    let mut fluid = random_solenoidal(&grid, &InitialSpectrum { tke: 0.02, peak_mode: 2.0 }, 5, &mut st.fluid);
+    let mut fluid = random_solenoidal(
+        &grid,
+        &InitialSpectrum {
+            tke: 0.02,
+            peak_mode: 2.0,
+        },
+        5,
+        &mut st.fluid,
+    );
     let l = grid.l;
     let mut seed = 11;
     let pos: Vec<[f64; 3]> = (0..40)
-        .map(|_| [l * (0.3 + 0.4 * lcg(&mut seed)), l * (0.3 + 0.4 * lcg(&mut seed)), l * (0.3 + 0.4 * lcg(&mut seed))])
+        .map(|_| {
+            [
+                l * (0.3 + 0.4 * lcg(&mut seed)),
+                l * (0.3 + 0.4 * lcg(&mut seed)),
+                l * (0.3 + 0.4 * lcg(&mut seed)),
+            ]
+        })
         .collect();
     let mut parts = ParticleSet::equal_spheres(pos, 20e-6, 2650.0).unwrap();
     for v in parts.vel.iter_mut() {
-        *v = [0.05 * (lcg(&mut seed) - 0.5), 0.05 * (lcg(&mut seed) - 0.5), 0.05 * (lcg(&mut seed) - 0.5)];
+        *v = [
+            0.05 * (lcg(&mut seed) - 0.5),
+            0.05 * (lcg(&mut seed) - 0.5),
+            0.05 * (lcg(&mut seed) - 0.5),
+        ];
     }
     let mut alpha = vec![1.0; grid.cells()];
     st.volume_fraction(&parts, &mut alpha);
@@ -105,14 +131,23 @@ fn single_particle_relaxes_with_the_stokes_time_constant() {
     let u0 = 0.05;
     fluid.u.iter_mut().for_each(|u| *u = u0);
     let d_p = c.particles.diameter;
-    let mut parts = ParticleSet::equal_spheres(vec![[grid.l / 3.0, grid.l / 2.0, grid.l / 5.0]], d_p, 2650.0).unwrap();
+    let mut parts = ParticleSet::equal_spheres(
+        vec![[grid.l / 3.0, grid.l / 2.0, grid.l / 5.0]],
+        d_p,
+        2650.0,
+    )
+    .unwrap();
     let tau_p = response_time(2650.0, d_p, c.flow.rho, c.flow.nu);
     let mut checked = 0;
     while fluid.time < 2.0 * tau_p {
         st.step(&mut fluid, &mut parts, true).unwrap();
         let expect = u0 * (1.0 - (-fluid.time / tau_p).exp());
         let v = parts.vel[0][0];
-        assert!((v - expect).abs() < 1e-6 * u0, "t = {:e}: v = {v:e}, expected {expect:e}", fluid.time);
+        assert!(
+            (v - expect).abs() < 1e-6 * u0,
+            "t = {:e}: v = {v:e}, expected {expect:e}",
+            fluid.time
+        );
         assert!(parts.vel[0][1].abs() < 1e-15 && parts.vel[0][2].abs() < 1e-15);
         checked += 1;
     }
@@ -171,7 +206,8 @@ fn shielding(two_way: bool, steps: usize) -> (f64, f64, f64, f64) {
         let slip = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
         // the drag the particle received over the last step (N)
         let drag = (j[0] * j[0] + j[1] * j[1] + j[2] * j[2]).sqrt() / dt;
-        let r = ((x[0] - centre).powi(2) + (x[1] - centre).powi(2) + (x[2] - centre).powi(2)).sqrt();
+        let r =
+            ((x[0] - centre).powi(2) + (x[1] - centre).powi(2) + (x[2] - centre).powi(2)).sqrt();
         if r < 0.5 * r_agg {
             si += slip;
             di += drag;
@@ -183,7 +219,12 @@ fn shielding(two_way: bool, steps: usize) -> (f64, f64, f64, f64) {
         }
     }
     assert!(ni > 50 && no > 50, "{ni} inner, {no} outer particles");
-    (si / ni as f64, so / no as f64, di / ni as f64, d_o / no as f64)
+    (
+        si / ni as f64,
+        so / no as f64,
+        di / ni as f64,
+        d_o / no as f64,
+    )
 }
 
 #[test]
@@ -193,10 +234,19 @@ fn two_way_coupling_shields_the_inside_of_a_held_aggregate() {
     // free stream 0.2 m/s: the inside is nearly at rest, well below the surface
     assert!(si < 0.05 * 0.2, "two-way: inner slip {si:e}");
     assert!(si < 0.5 * so, "two-way: inner slip {si:e} vs outer {so:e}");
-    assert!(di < 0.3 * d_o, "two-way: inner drag {di:e} vs outer {d_o:e}");
+    assert!(
+        di < 0.3 * d_o,
+        "two-way: inner drag {di:e} vs outer {d_o:e}"
+    );
     let (si1, so1, di1, do1) = shielding(false, 3);
     eprintln!("one-way: slip inner {si1:e} outer {so1:e}; drag inner {di1:e} outer {do1:e}");
-    assert!((si1 / so1 - 1.0).abs() < 0.02, "one-way: inner slip {si1:e} vs outer {so1:e}");
+    assert!(
+        (si1 / so1 - 1.0).abs() < 0.02,
+        "one-way: inner slip {si1:e} vs outer {so1:e}"
+    );
     assert!((di1 / do1 - 1.0).abs() < 0.02);
-    assert!(si < 0.1 * si1 && di < 0.1 * di1, "two-way inside vs one-way");
+    assert!(
+        si < 0.1 * si1 && di < 0.1 * di1,
+        "two-way inside vs one-way"
+    );
 }

@@ -15,7 +15,12 @@ fn write_cube(dir: &Path) -> std::path::PathBuf {
     for k in 0..3 {
         for j in 0..3 {
             for i in 0..3 {
-                s.push_str(&format!("{:e} {:e} {:e}\n", i as f64 * d, j as f64 * d, k as f64 * d));
+                s.push_str(&format!(
+                    "{:e} {:e} {:e}\n",
+                    i as f64 * d,
+                    j as f64 * d,
+                    k as f64 * d
+                ));
             }
         }
     }
@@ -53,9 +58,16 @@ fn no_cohesion_breaks_at_once_and_strong_cohesion_never() {
     let dir = tempfile::tempdir().unwrap();
     let loose = tiny_case(dir.path(), "cohesion = \"none\"", 40.0);
     let out = dir.path().join("loose");
-    let r = run(&loose, &RunOptions { out: out.clone(), ..Default::default() }, &mut NoProgress)
-        .unwrap()
-        .unwrap();
+    let r = run(
+        &loose,
+        &RunOptions {
+            out: out.clone(),
+            ..Default::default()
+        },
+        &mut NoProgress,
+    )
+    .unwrap()
+    .unwrap();
     eprintln!("no cohesion: {r:?}");
     assert_eq!(r.outcome, "instantaneous", "{r:?}");
     assert_eq!(r.t_br, Some(0.0));
@@ -64,9 +76,16 @@ fn no_cohesion_breaks_at_once_and_strong_cohesion_never() {
 
     let sticky = tiny_case(dir.path(), "hamaker = 1e-17", 20.0);
     let out = dir.path().join("sticky");
-    let r = run(&sticky, &RunOptions { out, ..Default::default() }, &mut NoProgress)
-        .unwrap()
-        .unwrap();
+    let r = run(
+        &sticky,
+        &RunOptions {
+            out,
+            ..Default::default()
+        },
+        &mut NoProgress,
+    )
+    .unwrap()
+    .unwrap();
     eprintln!("strong cohesion: {r:?}");
     assert_eq!(r.outcome, "none", "{r:?}");
     assert_eq!(r.t_br, None);
@@ -79,20 +98,42 @@ fn restarted_run_ends_with_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
     let case = tiny_case(dir.path(), "adhesion_number = 20.0", 6.0);
     let a = dir.path().join("a");
-    let ra = run(&case, &RunOptions { out: a.clone(), ..Default::default() }, &mut NoProgress)
-        .unwrap()
-        .unwrap();
+    let ra = run(
+        &case,
+        &RunOptions {
+            out: a.clone(),
+            ..Default::default()
+        },
+        &mut NoProgress,
+    )
+    .unwrap()
+    .unwrap();
     let b = dir.path().join("b");
     let first = run(
         &case,
-        &RunOptions { out: b.clone(), restart: false, max_steps: Some(20) },
+        &RunOptions {
+            out: b.clone(),
+            restart: false,
+            max_steps: Some(20),
+        },
         &mut NoProgress,
     )
     .unwrap();
-    assert!(first.is_none(), "the interrupted run must stop before its end");
-    let rb = run(&case, &RunOptions { out: b.clone(), restart: true, max_steps: None }, &mut NoProgress)
-        .unwrap()
-        .unwrap();
+    assert!(
+        first.is_none(),
+        "the interrupted run must stop before its end"
+    );
+    let rb = run(
+        &case,
+        &RunOptions {
+            out: b.clone(),
+            restart: true,
+            max_steps: None,
+        },
+        &mut NoProgress,
+    )
+    .unwrap()
+    .unwrap();
     assert!(ra.fluid_steps > 20, "{}", ra.fluid_steps);
     assert_eq!(strip_wall(&ra), strip_wall(&rb));
     assert_eq!(
@@ -108,7 +149,16 @@ fn one_and_two_threads_give_the_same_result() {
     let go = |threads: usize, name: &str| {
         let out = dir.path().join(name);
         gtab::util::threads::with_threads(threads, || {
-            run(&case, &RunOptions { out, ..Default::default() }, &mut NoProgress).unwrap().unwrap()
+            run(
+                &case,
+                &RunOptions {
+                    out,
+                    ..Default::default()
+                },
+                &mut NoProgress,
+            )
+            .unwrap()
+            .unwrap()
         })
     };
     let r1 = go(1, "t1");

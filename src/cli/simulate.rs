@@ -55,15 +55,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let result = crate::util::threads::with_threads(args.threads, || {
         crate::dns::coupling::run(&case, &opts, &mut bar)
     })
-        .map_err(wrap)?
-        .ok_or_else(|| anyhow::anyhow!("run stopped before its end"))?;
+    .map_err(wrap)?
+    .ok_or_else(|| anyhow::anyhow!("run stopped before its end"))?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&result)?);
     } else {
         eprintln!(
             "outcome {}, t_br/tau_f = {}, breakup rate {:.4e} 1/s ({:.3} per tau_p), Ad_eta = {:.3}, {:.1} s; results in {}",
             result.outcome,
-            result.t_br_over_tau_f.map_or("none".into(), |t| format!("{t:.2}")),
+            result
+                .t_br_over_tau_f
+                .map_or("none".into(), |t| format!("{t:.2}")),
             result.breakup_rate,
             result.breakup_rate_tau_p,
             result.ad_eta,

@@ -433,7 +433,12 @@ impl Case {
 
     /// Checks every value; the error names the key, its value and the allowed range.
     pub fn validate(&self) -> Result<(), CaseError> {
-        fn check(key: &'static str, v: f64, ok: bool, allowed: &'static str) -> Result<(), CaseError> {
+        fn check(
+            key: &'static str,
+            v: f64,
+            ok: bool,
+            allowed: &'static str,
+        ) -> Result<(), CaseError> {
             if v.is_finite() && ok {
                 Ok(())
             } else {
@@ -445,22 +450,67 @@ impl Case {
             }
         }
         let n = self.grid();
-        check("flow.grid", n as f64, (8..=512).contains(&n), "8 <= N <= 512")?;
+        check(
+            "flow.grid",
+            n as f64,
+            (8..=512).contains(&n),
+            "8 <= N <= 512",
+        )?;
         let f = &self.flow;
-        check("flow.box_over_dp", f.box_over_dp, f.box_over_dp >= 20.0, ">= 20")?;
+        check(
+            "flow.box_over_dp",
+            f.box_over_dp,
+            f.box_over_dp >= 20.0,
+            ">= 20",
+        )?;
         let re = self.re_lambda();
-        check("flow.re_lambda", re, re > 0.0 && re <= 1000.0, "0 < Re_lambda <= 1000")?;
+        check(
+            "flow.re_lambda",
+            re,
+            re > 0.0 && re <= 1000.0,
+            "0 < Re_lambda <= 1000",
+        )?;
         check("flow.nu", f.nu, f.nu > 0.0, "> 0 m^2/s")?;
         check("flow.rho", f.rho, f.rho > 0.0, "> 0 kg/m^3")?;
         check("flow.cfl", f.cfl, f.cfl > 0.0 && f.cfl <= 1.0, "(0, 1]")?;
         let p = &self.particles;
-        check("particles.diameter", p.diameter, p.diameter > 0.0 && p.diameter < 1e-2, "0 < d_p < 1 cm")?;
-        check("particles.density", p.density, p.density > 0.0, "> 0 kg/m^3")?;
-        check("particles.restitution", p.restitution, p.restitution > 0.0 && p.restitution <= 1.0, "(0, 1]")?;
+        check(
+            "particles.diameter",
+            p.diameter,
+            p.diameter > 0.0 && p.diameter < 1e-2,
+            "0 < d_p < 1 cm",
+        )?;
+        check(
+            "particles.density",
+            p.density,
+            p.density > 0.0,
+            "> 0 kg/m^3",
+        )?;
+        check(
+            "particles.restitution",
+            p.restitution,
+            p.restitution > 0.0 && p.restitution <= 1.0,
+            "(0, 1]",
+        )?;
         check("particles.friction", p.friction, p.friction >= 0.0, ">= 0")?;
-        check("particles.real_stiffness", p.real_stiffness, p.real_stiffness > 0.0, "> 0 N/m")?;
-        check("particles.stiffness_ratio", p.stiffness_ratio, p.stiffness_ratio >= 1.0, ">= 1")?;
-        check("particles.collision_steps", p.collision_steps, p.collision_steps >= 5.0, ">= 5")?;
+        check(
+            "particles.real_stiffness",
+            p.real_stiffness,
+            p.real_stiffness > 0.0,
+            "> 0 N/m",
+        )?;
+        check(
+            "particles.stiffness_ratio",
+            p.stiffness_ratio,
+            p.stiffness_ratio >= 1.0,
+            ">= 1",
+        )?;
+        check(
+            "particles.collision_steps",
+            p.collision_steps,
+            p.collision_steps >= 5.0,
+            ">= 5",
+        )?;
         match (p.hamaker, p.adhesion_number, p.cohesion) {
             (Some(_), Some(_), _) => {
                 return Err(CaseError::Invalid {
@@ -469,8 +519,18 @@ impl Case {
                     allowed: "one of `hamaker` or `adhesion_number`",
                 });
             }
-            (Some(a), None, _) => check("particles.hamaker", a, a >= 0.0 && a <= 1e-15, "0 <= A <= 1e-15 J")?,
-            (None, Some(ad), _) => check("particles.adhesion_number", ad, (0.0..=1e4).contains(&ad), "0 <= Ad <= 1e4")?,
+            (Some(a), None, _) => check(
+                "particles.hamaker",
+                a,
+                (0.0..=1e-15).contains(&a),
+                "0 <= A <= 1e-15 J",
+            )?,
+            (None, Some(ad), _) => check(
+                "particles.adhesion_number",
+                ad,
+                (0.0..=1e4).contains(&ad),
+                "0 <= Ad <= 1e4",
+            )?,
             (None, None, CohesionChoice::None) => {}
             (None, None, _) => {
                 return Err(CaseError::Invalid {
@@ -481,9 +541,19 @@ impl Case {
             }
         }
         let a = &self.aggregate;
-        check("aggregate.diameter_over_dp", a.diameter_over_dp, a.diameter_over_dp >= 1.0 && a.diameter_over_dp <= 0.4 * f.box_over_dp, "1 <= D/d_p <= 0.4 L/d_p")?;
+        check(
+            "aggregate.diameter_over_dp",
+            a.diameter_over_dp,
+            a.diameter_over_dp >= 1.0 && a.diameter_over_dp <= 0.4 * f.box_over_dp,
+            "1 <= D/d_p <= 0.4 L/d_p",
+        )?;
         if let Some(np) = a.n_p {
-            check("aggregate.n_p", np as f64, (1..=1_000_000).contains(&np), "1 <= N_p <= 1e6")?;
+            check(
+                "aggregate.n_p",
+                np as f64,
+                (1..=1_000_000).contains(&np),
+                "1 <= N_p <= 1e6",
+            )?;
         }
         if let Some(b) = &a.builtin
             && !BUILTIN_AGGREGATES.iter().any(|(name, _)| name == b)
@@ -495,24 +565,94 @@ impl Case {
             });
         }
         let c = &self.coupling;
-        check("coupling.filter_width_over_dp", c.filter_width_over_dp, c.filter_width_over_dp >= 0.0 && c.filter_width_over_dp <= 100.0, "0 <= delta_f/d_p <= 100")?;
-        check("coupling.particle_cfl", c.particle_cfl, c.particle_cfl > 0.0 && c.particle_cfl <= 1.0, "(0, 1]")?;
+        check(
+            "coupling.filter_width_over_dp",
+            c.filter_width_over_dp,
+            c.filter_width_over_dp >= 0.0 && c.filter_width_over_dp <= 100.0,
+            "0 <= delta_f/d_p <= 100",
+        )?;
+        check(
+            "coupling.particle_cfl",
+            c.particle_cfl,
+            c.particle_cfl > 0.0 && c.particle_cfl <= 1.0,
+            "(0, 1]",
+        )?;
         let r = &self.protocol;
-        check("protocol.hold_eddy_times", r.hold_eddy_times, r.hold_eddy_times >= 0.0, ">= 0")?;
-        check("protocol.hold_eddy_times_from_field", r.hold_eddy_times_from_field, r.hold_eddy_times_from_field >= 0.0, ">= 0")?;
-        check("protocol.release_tolerance", r.release_tolerance, r.release_tolerance > 0.0, "> 0")?;
-        check("protocol.release_max_eddy_times", r.release_max_eddy_times, r.release_max_eddy_times >= 0.0, ">= 0")?;
+        check(
+            "protocol.hold_eddy_times",
+            r.hold_eddy_times,
+            r.hold_eddy_times >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "protocol.hold_eddy_times_from_field",
+            r.hold_eddy_times_from_field,
+            r.hold_eddy_times_from_field >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "protocol.release_tolerance",
+            r.release_tolerance,
+            r.release_tolerance > 0.0,
+            "> 0",
+        )?;
+        check(
+            "protocol.release_max_eddy_times",
+            r.release_max_eddy_times,
+            r.release_max_eddy_times >= 0.0,
+            ">= 0",
+        )?;
         check("protocol.end_tau_f", r.end_tau_f, r.end_tau_f > 0.0, "> 0")?;
-        check("protocol.stop_fraction", r.stop_fraction, (0.0..1.0).contains(&r.stop_fraction), "[0, 1)")?;
+        check(
+            "protocol.stop_fraction",
+            r.stop_fraction,
+            (0.0..1.0).contains(&r.stop_fraction),
+            "[0, 1)",
+        )?;
         let d = &self.diagnostics;
-        check("diagnostics.alpha_threshold", d.alpha_threshold, d.alpha_threshold > 0.0 && d.alpha_threshold < 1.0, "(0, 1)")?;
-        check("diagnostics.link_over_dp", d.link_over_dp, d.link_over_dp >= 1.0 && d.link_over_dp <= 3.0, "[1, 3]")?;
+        check(
+            "diagnostics.alpha_threshold",
+            d.alpha_threshold,
+            d.alpha_threshold > 0.0 && d.alpha_threshold < 1.0,
+            "(0, 1)",
+        )?;
+        check(
+            "diagnostics.link_over_dp",
+            d.link_over_dp,
+            d.link_over_dp >= 1.0 && d.link_over_dp <= 3.0,
+            "[1, 3]",
+        )?;
         let o = &d.outcome;
-        check("diagnostics.outcome.breakup_fraction", o.breakup_fraction, (0.0..1.0).contains(&o.breakup_fraction), "[0, 1)")?;
-        check("diagnostics.outcome.instantaneous_tau_f", o.instantaneous_tau_f, o.instantaneous_tau_f >= 0.0, ">= 0")?;
-        check("diagnostics.outcome.fit_end_fraction", o.fit_end_fraction, (0.0..1.0).contains(&o.fit_end_fraction), "[0, 1)")?;
-        check("diagnostics.outcome.no_breakup_tau_f", o.no_breakup_tau_f, o.no_breakup_tau_f > 0.0, "> 0")?;
-        check("output.checkpoint_every", self.output.checkpoint_every as f64, self.output.checkpoint_every >= 1, ">= 1")?;
+        check(
+            "diagnostics.outcome.breakup_fraction",
+            o.breakup_fraction,
+            (0.0..1.0).contains(&o.breakup_fraction),
+            "[0, 1)",
+        )?;
+        check(
+            "diagnostics.outcome.instantaneous_tau_f",
+            o.instantaneous_tau_f,
+            o.instantaneous_tau_f >= 0.0,
+            ">= 0",
+        )?;
+        check(
+            "diagnostics.outcome.fit_end_fraction",
+            o.fit_end_fraction,
+            (0.0..1.0).contains(&o.fit_end_fraction),
+            "[0, 1)",
+        )?;
+        check(
+            "diagnostics.outcome.no_breakup_tau_f",
+            o.no_breakup_tau_f,
+            o.no_breakup_tau_f > 0.0,
+            "> 0",
+        )?;
+        check(
+            "output.checkpoint_every",
+            self.output.checkpoint_every as f64,
+            self.output.checkpoint_every >= 1,
+            ">= 1",
+        )?;
         Ok(())
     }
 }
@@ -546,22 +686,37 @@ mod tests {
 
     #[test]
     fn unknown_keys_and_bad_values_are_named() {
-        let e = Case::from_toml("[flow]\ngird = 32\n", "x.toml").unwrap_err().to_string();
-        assert!(e.contains("gird") && e.contains("x.toml"), "{e}");
-        let e = Case::from_toml("preset = \"re30\"\n[particles]\nadhesion_number = 1.0\nrestitution = 1.5\n", "x.toml")
+        let e = Case::from_toml("[flow]\ngird = 32\n", "x.toml")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("particles.restitution") && e.contains("1.5") && e.contains("(0, 1]"), "{e}");
-        let e = Case::from_toml("[particles]\n", "x.toml").unwrap_err().to_string();
+        assert!(e.contains("gird") && e.contains("x.toml"), "{e}");
+        let e = Case::from_toml(
+            "preset = \"re30\"\n[particles]\nadhesion_number = 1.0\nrestitution = 1.5\n",
+            "x.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("particles.restitution") && e.contains("1.5") && e.contains("(0, 1]"),
+            "{e}"
+        );
+        let e = Case::from_toml("[particles]\n", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("adhesion_number"), "{e}");
-        let e = Case::from_toml("preset = \"re99\"\n", "x.toml").unwrap_err().to_string();
+        let e = Case::from_toml("preset = \"re99\"\n", "x.toml")
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("re99"), "{e}");
     }
 
     #[test]
     fn presets_and_aggregate_sizes() {
-        let c = Case::from_toml("preset = \"re64\"\n[particles]\nhamaker = 1e-20\n[aggregate]\ndiameter_over_dp = 20\n", "x")
-            .unwrap();
+        let c = Case::from_toml(
+            "preset = \"re64\"\n[particles]\nhamaker = 1e-20\n[aggregate]\ndiameter_over_dp = 20\n",
+            "x",
+        )
+        .unwrap();
         assert_eq!(c.grid(), 128);
         assert_eq!(c.re_lambda(), 64.0);
         assert_eq!(c.aggregate.particles(), 5484);

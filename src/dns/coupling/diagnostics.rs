@@ -175,7 +175,14 @@ pub fn clusters(pos: &[[f64; 3]], link: f64, l: Option<f64>) -> (Vec<usize>, usi
                     hi[d] = hi[d].max(p[d]);
                 }
             }
-            (lo, [hi[0] - lo[0] + link, hi[1] - lo[1] + link, hi[2] - lo[2] + link])
+            (
+                lo,
+                [
+                    hi[0] - lo[0] + link,
+                    hi[1] - lo[1] + link,
+                    hi[2] - lo[2] + link,
+                ],
+            )
         }
     };
     let nc: Vec<usize> = (0..3)
@@ -286,7 +293,11 @@ mod tests {
         assert_relative_eq!(r_g / d_p, 7.97, max_relative = 2e-3);
         let solved = fractal_dimension(5484, r_g, d_p).unwrap();
         assert_relative_eq!(solved, 2.94, max_relative = 1e-9);
-        assert_relative_eq!(fractal_dimension(5484, 7.625 * d_p, d_p).unwrap(), 2.99, max_relative = 2e-3);
+        assert_relative_eq!(
+            fractal_dimension(5484, 7.625 * d_p, d_p).unwrap(),
+            2.99,
+            max_relative = 2e-3
+        );
         assert!(fractal_dimension(1, 1e-5, d_p).is_none());
     }
 
@@ -303,7 +314,12 @@ mod tests {
         assert_ne!(lab[0], lab[3 + n * (3 + n * 3)]);
         // clump = the region with most particles
         let dx = 1.0;
-        let pos = vec![[0.5, 0.5, 0.5], [5.5, 0.2, 0.9], [3.5, 3.5, 3.5], [2.0, 2.0, 2.0]];
+        let pos = vec![
+            [0.5, 0.5, 0.5],
+            [5.5, 0.2, 0.9],
+            [3.5, 3.5, 3.5],
+            [2.0, 2.0, 2.0],
+        ];
         assert_eq!(clump_members(&a, n, dx, 0.75, &pos), vec![0, 1]);
     }
 
@@ -338,8 +354,8 @@ mod tests {
                 for i in 0..np {
                     for j in 0..np {
                         let mut r2 = 0.0;
-                        for d in 0..3 {
-                            let mut s = pos[j][d] - pos[i][d];
+                        for (a, b) in pos[j].iter().zip(&pos[i]) {
+                            let mut s = a - b;
                             if periodic {
                                 s = min_image(s, l);
                             }
@@ -372,6 +388,10 @@ mod tests {
     #[test]
     fn surface_stress_of_uniform_fluctuation() {
         let u = vec![[1.0, 2.0, 2.0]; 5];
-        assert_relative_eq!(surface_stress(1.2, &u, [1.0, 0.0, 0.0]), 1.2 * 8.0, max_relative = 1e-14);
+        assert_relative_eq!(
+            surface_stress(1.2, &u, [1.0, 0.0, 0.0]),
+            1.2 * 8.0,
+            max_relative = 1e-14
+        );
     }
 }

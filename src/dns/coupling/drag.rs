@@ -133,7 +133,16 @@ mod tests {
         let (rho_p, d_p, rho, nu) = (2650.0, 20e-6, 1.2, 1.5e-5);
         let tau_p = response_time(rho_p, d_p, rho, nu);
         let m_p = rho_p * std::f64::consts::PI * d_p.powi(3) / 6.0;
-        let f = drag_force(DragLaw::Stokes, m_p, tau_p, d_p, nu, 1.0, [0.01, 0.0, 0.0], [0.0; 3]);
+        let f = drag_force(
+            DragLaw::Stokes,
+            m_p,
+            tau_p,
+            d_p,
+            nu,
+            1.0,
+            [0.01, 0.0, 0.0],
+            [0.0; 3],
+        );
         let stokes = 3.0 * std::f64::consts::PI * rho * nu * d_p * 0.01;
         assert_relative_eq!(f[0], stokes, max_relative = 1e-12);
         assert_relative_eq!(tau_p, 3.2716e-3, max_relative = 1e-4);

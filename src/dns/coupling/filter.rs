@@ -58,7 +58,9 @@ impl GaussianFilter {
             .map(|j| {
                 gain.iter()
                     .enumerate()
-                    .map(|(m, g)| g * (2.0 * std::f64::consts::PI * (m * j % n) as f64 / n as f64).cos())
+                    .map(|(m, g)| {
+                        g * (2.0 * std::f64::consts::PI * (m * j % n) as f64 / n as f64).cos()
+                    })
                     .sum::<f64>()
                     / n as f64
             })
@@ -151,20 +153,23 @@ impl GaussianFilter {
             .par_chunks(n * n)
             .map(|p| p.iter().all(|&x| x == 0.0))
             .collect();
-        field.par_chunks_mut(n * n).enumerate().for_each(|(k, out)| {
-            out.iter_mut().for_each(|x| *x = 0.0);
-            // output plane k gathers input planes k - (t - r), in tap order
-            for (t, h) in taps.iter().enumerate() {
-                let ks = (k as i64 - (t as i64 - r)).rem_euclid(ni) as usize;
-                if zero[ks] {
-                    continue;
+        field
+            .par_chunks_mut(n * n)
+            .enumerate()
+            .for_each(|(k, out)| {
+                out.iter_mut().for_each(|x| *x = 0.0);
+                // output plane k gathers input planes k - (t - r), in tap order
+                for (t, h) in taps.iter().enumerate() {
+                    let ks = (k as i64 - (t as i64 - r)).rem_euclid(ni) as usize;
+                    if zero[ks] {
+                        continue;
+                    }
+                    let inp = &src[n * n * ks..n * n * (ks + 1)];
+                    for (o, x) in out.iter_mut().zip(inp) {
+                        *o += h * x;
+                    }
                 }
-                let inp = &src[n * n * ks..n * n * (ks + 1)];
-                for (o, x) in out.iter_mut().zip(inp) {
-                    *o += h * x;
-                }
-            }
-        });
+            });
         self.scratch = src;
     }
 }

@@ -30,6 +30,9 @@ use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::{ExternalForce, ParticleSet};
 use rayon::prelude::*;
 
+/// Three face fields (u, v, w staggering).
+pub type FaceFields<'a> = [&'a [f64]; 3];
+
 /// Frozen fluid fields over one fluid step, and the drag law; implements [`ExternalForce`].
 #[derive(Debug, Clone, Copy)]
 pub struct FluidForce<'a> {
@@ -40,7 +43,7 @@ pub struct FluidForce<'a> {
     /// Fluid velocity on the u, v, w faces, m/s.
     pub u: [&'a [f64]; 3],
     /// Mixture velocity and Lambda on the faces (two-way); None = one-way.
-    pub mixture: Option<([&'a [f64]; 3], [&'a [f64]; 3])>,
+    pub mixture: Option<(FaceFields<'a>, FaceFields<'a>)>,
     /// Cell-centred alpha for the drag law (two-way); None = 1.
     pub alpha: Option<&'a [f64]>,
     /// div(tau) on the faces (m/s^2); None = no resolved-stress force.
@@ -124,17 +127,15 @@ impl FluidForce<'_> {
     /// The impulse (N s) over `dt` on a particle held at rest (see the module docs).
     pub fn held_impulse(&self, x: [f64; 3], m: f64, d: f64, dt: f64) -> [f64; 3] {
         let p = self.particle(x, [0.0; 3], m, d);
-        let mut j = [0.0; 3];
-        for c in 0..3 {
+        std::array::from_fn(|c| {
             let r = p.lambda[c] * p.gamma / m;
             let w = if r * dt > 1e-9 {
                 (1.0 - (-r * dt).exp()) / r
             } else {
                 dt
             };
-            j[c] = p.gamma * p.u[c] * w + p.stress_force[c] * dt;
-        }
-        j
+            p.gamma * p.u[c] * w + p.stress_force[c] * dt
+        })
     }
 }
 
@@ -180,7 +181,11 @@ mod tests {
         let d: f64 = 20e-6;
         let m = 2650.0 * std::f64::consts::PI * d.powi(3) / 6.0;
         let fx = f.force([1e-3, 2e-3, 5e-4], [0.1, 0.0, 0.0], m, d);
-        assert_relative_eq!(fx[0], 3.0 * std::f64::consts::PI * 1.2 * 1.5e-5 * d * 0.2, max_relative = 1e-12);
+        assert_relative_eq!(
+            fx[0],
+            3.0 * std::f64::consts::PI * 1.2 * 1.5e-5 * d * 0.2,
+            max_relative = 1e-12
+        );
         assert_eq!(fx[1], 0.0);
     }
 
@@ -220,6 +225,10 @@ mod tests {
         // held: the impulse saturates at gamma u / r = m u / Lambda for long steps
         let p = mix.particle(x, [0.0; 3], m, d);
         let j = mix.held_impulse(x, m, d, 1.0);
-        assert_relative_eq!(j[0], p.gamma * u0 / (lam * p.gamma / m), max_relative = 1e-9);
+        assert_relative_eq!(
+            j[0],
+            p.gamma * u0 / (lam * p.gamma / m),
+            max_relative = 1e-9
+        );
     }
 }

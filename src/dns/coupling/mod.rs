@@ -6,17 +6,17 @@
 //! * [`transfer`]: trilinear interpolation to particles and its adjoint extrapolation to the mesh.
 //! * [`filter`]: the Gaussian kernel G of (2.17)-(2.18), width delta_f (FWHM).
 
+pub mod case;
+pub mod diagnostics;
 pub mod drag;
 pub mod filter;
-pub mod transfer;
-pub mod diagnostics;
-pub mod projection;
-pub mod outcome;
-pub mod case;
-pub mod output;
 pub mod force;
+pub mod outcome;
+pub mod output;
+pub mod projection;
 pub mod run;
 pub mod step;
+pub mod transfer;
 
 pub use case::Case;
 pub use run::{CoupledState, RunOptions, run};

@@ -97,9 +97,7 @@ pub fn analyse(samples: &[(f64, usize)], tau_f: f64, rules: &OutcomeRules) -> Ou
     let drop = rules
         .min_drop
         .max((rules.breakup_fraction * n0 as f64).ceil() as usize);
-    let first = samples
-        .iter()
-        .position(|&(_, n)| n + drop <= n0);
+    let first = samples.iter().position(|&(_, n)| n + drop <= n0);
     let t_end = samples.last().map(|s| s.0).unwrap_or(0.0);
     let Some(i_br) = first else {
         return Outcome {
@@ -163,7 +161,11 @@ mod tests {
         let s: Vec<(f64, usize)> = (0..400)
             .map(|i| {
                 let t = i as f64 * 1e-3 / 2.0;
-                let n = if t < 0.05 { 1000.0 } else { (1000.0 - 5000.0 * (t - 0.05)).max(0.0) };
+                let n = if t < 0.05 {
+                    1000.0
+                } else {
+                    (1000.0 - 5000.0 * (t - 0.05)).max(0.0)
+                };
                 (t, n.round() as usize)
             })
             .collect();

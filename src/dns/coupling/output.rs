@@ -259,7 +259,13 @@ mod tests {
     fn vtk_files_have_legacy_headers_and_sizes() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("p.vtk");
-        write_particles_vtk(&p, &[[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]], &[[1.0; 3], [2.0; 3]], &[1.0, 1.0]).unwrap();
+        write_particles_vtk(
+            &p,
+            &[[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]],
+            &[[1.0; 3], [2.0; 3]],
+            &[1.0, 1.0],
+        )
+        .unwrap();
         let b = std::fs::read(&p).unwrap();
         let head = String::from_utf8_lossy(&b[..60]);
         assert!(head.starts_with("# vtk DataFile Version"), "{head}");
@@ -270,13 +276,19 @@ mod tests {
         write_fields_vtk(&f, n, 0.1, &a, [&a, &a, &a]).unwrap();
         let b = std::fs::read(&f).unwrap();
         let text = String::from_utf8_lossy(&b);
-        assert!(text.contains("STRUCTURED_POINTS") && text.contains("POINT_DATA 64"), "{}", text.chars().take(400).collect::<String>());
+        assert!(
+            text.contains("STRUCTURED_POINTS") && text.contains("POINT_DATA 64"),
+            "{}",
+            text.chars().take(400).collect::<String>()
+        );
     }
 
     #[test]
     fn csv_has_the_interface_columns_first() {
         let s = timeseries_csv(&[Sample::default()]);
-        assert!(s.starts_with("t,t_over_tau_f,n_c,r_g_over_dp,d_f,surface_stress,largest_cluster,re_lambda"));
+        assert!(s.starts_with(
+            "t,t_over_tau_f,n_c,r_g_over_dp,d_f,surface_stress,largest_cluster,re_lambda"
+        ));
         assert_eq!(s.lines().count(), 2);
     }
 }

@@ -110,8 +110,16 @@ mod tests {
         let (n, l) = (12usize, 1e-3);
         let dx = l / n as f64;
         let rho = 1.2;
-        let pos = vec![[1e-5, 5e-4, 9.99e-4], [3.3e-4, 1e-4, 2e-4], [7e-4, 7e-4, 7e-4]];
-        let force = vec![[1e-9, -2e-9, 3e-10], [-4e-9, 1e-9, 0.0], [2e-9, 2e-9, -5e-9]];
+        let pos = vec![
+            [1e-5, 5e-4, 9.99e-4],
+            [3.3e-4, 1e-4, 2e-4],
+            [7e-4, 7e-4, 7e-4],
+        ];
+        let force = vec![
+            [1e-9, -2e-9, 3e-10],
+            [-4e-9, 1e-9, 0.0],
+            [2e-9, 2e-9, -5e-9],
+        ];
         let mut p = Projector::new(n, dx, 1.6e-4);
         let mut fx = vec![0.0; n * n * n];
         let mut fy = fx.clone();

@@ -24,8 +24,8 @@ use super::case::{
     Case, ClumpMeasure, CohesionChoice, ReleaseRule, adhesion_number, hamaker_from_adhesion,
 };
 use super::diagnostics::{self, clump_members, clusters, gyration_radius, unwrap};
-use super::output::{self, RunResult, Sample};
 use super::outcome::{self, Outcome};
+use super::output::{self, RunResult, Sample};
 use super::step::{CoupledStepper, CouplingError, StepTimes};
 use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::packing::{Aggregate, PackParams, pack};
@@ -33,8 +33,8 @@ use crate::dns::dem::{Cohesion, DemParams, ParticleSet};
 use crate::dns::fluid::{
     FlowStats, FluidParams, FluidSolver, FluidState, ForcingParams, ForcingTarget, Grid,
 };
-use crate::util::progress::Progress;
 use crate::util::atomic::write_atomic;
+use crate::util::progress::Progress;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -83,6 +83,8 @@ pub struct RunRecord {
     pub wall: [f64; 4],
     /// Whether the hold was seeded from a saved field.
     pub from_field: bool,
+    /// Checkpoints written (the fluid file alternates with its parity).
+    pub checkpoints: u64,
 }
 
 /// The caller-owned state of a coupled run.
@@ -137,7 +139,10 @@ impl Reader<'_> {
         }
     }
     fn u(&mut self) -> Result<u64, CouplingError> {
-        let s = self.b.get(self.pos..self.pos + 8).ok_or_else(|| self.err("truncated"))?;
+        let s = self
+            .b
+            .get(self.pos..self.pos + 8)
+            .ok_or_else(|| self.err("truncated"))?;
         self.pos += 8;
         Ok(u64::from_le_bytes(s.try_into().expect("8 bytes")))
     }
@@ -153,7 +158,9 @@ impl Reader<'_> {
     }
     fn v3(&mut self) -> Result<Vec<[f64; 3]>, CouplingError> {
         let n = self.len()?;
-        (0..n).map(|_| Ok([self.f()?, self.f()?, self.f()?])).collect()
+        (0..n)
+            .map(|_| Ok([self.f()?, self.f()?, self.f()?]))
+            .collect()
     }
     fn vf(&mut self) -> Result<Vec<f64>, CouplingError> {
         let n = self.len()?;
@@ -171,7 +178,7 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> CouplingError {
 impl CoupledState {
     /// Writes the checkpoint pair into `dir` (see the module docs).
     pub fn save_checkpoint(&self, dir: &Path) -> Result<(), CouplingError> {
-        let parity = (self.record.steps / 1) % 2;
+        let parity = self.record.checkpoints % 2;
         let fluid_path = dir.join(format!("checkpoint_fluid_{parity}.bin"));
         self.fluid.save(&fluid_path)?;
         let r = &self.record;
@@ -195,6 +202,7 @@ impl CoupledState {
         }
         w.u(r.steps);
         w.u(r.substeps);
+        w.u(r.checkpoints);
         for x in r.wall {
             w.f(x);
         }
@@ -211,7 +219,18 @@ impl CoupledState {
         w.vf(&p.inertia);
         w.u(r.samples.len() as u64);
         for s in &r.samples {
-            for x in [s.t, s.t_over_tau_f, s.r_g_over_dp, s.d_f, s.surface_stress, s.re_lambda, s.u_rms, s.epsilon, s.domain_stress, s.granular_temperature] {
+            for x in [
+                s.t,
+                s.t_over_tau_f,
+                s.r_g_over_dp,
+                s.d_f,
+                s.surface_stress,
+                s.re_lambda,
+                s.u_rms,
+                s.epsilon,
+                s.domain_stress,
+                s.granular_temperature,
+            ] {
                 w.f(x);
             }
             w.u(s.n_c as u64);
@@ -235,7 +254,10 @@ impl CoupledState {
         }
         let version = u32::from_le_bytes(b[8..12].try_into().expect("4 bytes"));
         if version != CHECKPOINT_VERSION {
-            return Err(io_err(&path, format!("version {version}, this build reads {CHECKPOINT_VERSION}")));
+            return Err(io_err(
+                &path,
+                format!("version {version}, this build reads {CHECKPOINT_VERSION}"),
+            ));
         }
         rd.pos = 12;
         let parity = rd.u()?;
@@ -246,11 +268,16 @@ impl CoupledState {
             2 => Phase::Done,
             _ => return Err(rd.err("phase")),
         };
-        let measure = if rd.u()? == 0 { MeasureUsed::Alpha } else { MeasureUsed::Cluster };
+        let measure = if rd.u()? == 0 {
+            MeasureUsed::Alpha
+        } else {
+            MeasureUsed::Cluster
+        };
         let from_field = rd.u()? != 0;
         let (hold_start, release_time, hamaker, tau_f0) = (rd.f()?, rd.f()?, rd.f()?, rd.f()?);
         let steps = rd.u()?;
         let substeps = rd.u()?;
+        let checkpoints = rd.u()?;
         let wall = [rd.f()?, rd.f()?, rd.f()?, rd.f()?];
         let pos = rd.v3()?;
         let vel = rd.v3()?;
@@ -289,7 +316,10 @@ impl CoupledState {
         if fluid.step != fluid_step {
             return Err(io_err(
                 &fluid_path,
-                format!("fluid step {} but checkpoint.bin expects {fluid_step}", fluid.step),
+                format!(
+                    "fluid step {} but checkpoint.bin expects {fluid_step}",
+                    fluid.step
+                ),
             ));
         }
         let particles = ParticleSet {
@@ -317,6 +347,7 @@ impl CoupledState {
                 substeps,
                 wall,
                 from_field,
+                checkpoints: checkpoints + 1,
             },
         })
     }
@@ -377,10 +408,12 @@ pub fn make_aggregate(
     });
     let agg = match (&case.aggregate.file, builtin) {
         (Some(path), _) => Aggregate::load(path, p.diameter, p.density)?,
-        (None, Some(text)) => serde_json::from_str::<Aggregate>(text).map_err(|e| CouplingError::Io {
-            path: "builtin aggregate".into(),
-            msg: e.to_string(),
-        })?,
+        (None, Some(text)) => {
+            serde_json::from_str::<Aggregate>(text).map_err(|e| CouplingError::Io {
+                path: "builtin aggregate".into(),
+                msg: e.to_string(),
+            })?
+        }
         (None, None) => pack(
             &PackParams {
                 n_p: case.aggregate.particles(),
@@ -443,8 +476,14 @@ pub fn initial_state(
     let pack_hamaker = match (case.particles.hamaker, case.particles.adhesion_number) {
         (Some(a), _) => a,
         (None, Some(ad)) => {
-            let (k, _) = crate::dns::fluid::spinup::stationary_estimate(&grid, stepper.fluid.params());
-            hamaker_from_adhesion(ad, case.particles.density, (2.0 * k / 3.0).sqrt(), case.particles.diameter)
+            let (k, _) =
+                crate::dns::fluid::spinup::stationary_estimate(&grid, stepper.fluid.params());
+            hamaker_from_adhesion(
+                ad,
+                case.particles.density,
+                (2.0 * k / 3.0).sqrt(),
+                case.particles.diameter,
+            )
         }
         (None, None) => 0.0,
     }
@@ -468,6 +507,7 @@ pub fn initial_state(
             substeps: 0,
             wall: [0.0; 4],
             from_field,
+            checkpoints: 0,
         },
         fluid,
         particles,
@@ -476,10 +516,16 @@ pub fn initial_state(
 
 /// The Hamaker constant at release from the case and the measured u_rms.
 pub fn release_hamaker(case: &Case, u_rms: f64) -> f64 {
-    match (case.particles.cohesion, case.particles.hamaker, case.particles.adhesion_number) {
+    match (
+        case.particles.cohesion,
+        case.particles.hamaker,
+        case.particles.adhesion_number,
+    ) {
         (CohesionChoice::None, _, _) => 0.0,
         (_, Some(a), _) => a,
-        (_, None, Some(ad)) => hamaker_from_adhesion(ad, case.particles.density, u_rms, case.particles.diameter),
+        (_, None, Some(ad)) => {
+            hamaker_from_adhesion(ad, case.particles.density, u_rms, case.particles.diameter)
+        }
         (_, None, None) => 0.0,
     }
 }
@@ -497,7 +543,13 @@ pub fn measure(
     let d_p = case.particles.diameter;
     let (labels, largest) = clusters(&particles.pos, case.diagnostics.link_over_dp * d_p, Some(l));
     let members = match which {
-        MeasureUsed::Alpha => clump_members(alpha, n, dx, case.diagnostics.alpha_threshold, &particles.pos),
+        MeasureUsed::Alpha => clump_members(
+            alpha,
+            n,
+            dx,
+            case.diagnostics.alpha_threshold,
+            &particles.pos,
+        ),
         MeasureUsed::Cluster => {
             let mut size = vec![0usize; labels.iter().copied().max().map_or(0, |m| m + 1)];
             for &c in &labels {
@@ -535,13 +587,17 @@ pub fn measure(
         let m = members.len() as f64;
         let mut vm = [0.0; 3];
         for &i in &members {
-            for d in 0..3 {
-                vm[d] += particles.vel[i][d] / m;
+            for (a, v) in vm.iter_mut().zip(particles.vel[i]) {
+                *a += v / m;
             }
         }
         members
             .iter()
-            .map(|&i| (0..3).map(|d| (particles.vel[i][d] - vm[d]).powi(2)).sum::<f64>())
+            .map(|&i| {
+                (0..3)
+                    .map(|d| (particles.vel[i][d] - vm[d]).powi(2))
+                    .sum::<f64>()
+            })
             .sum::<f64>()
             / (3.0 * m)
     };
@@ -601,7 +657,8 @@ pub fn run(
         wall.coupling += rep.times.coupling;
         wall.particles += rep.times.particles;
         let tdiag = Instant::now();
-        let stats = FlowStats::from_k_epsilon(&grid, case.flow.nu, rep.fluid.tke, rep.fluid.epsilon);
+        let stats =
+            FlowStats::from_k_epsilon(&grid, case.flow.nu, rep.fluid.tke, rep.fluid.epsilon);
         if !(stats.tke.is_finite() && stats.epsilon.is_finite()) {
             return Err(CouplingError::Failure(format!(
                 "non-finite kinetic energy or dissipation at t = {:e} s (step {})",
@@ -631,14 +688,26 @@ pub fn run(
                         ReleaseRule::SurfaceStress => {
                             let all: Vec<usize> = (0..st.particles.len()).collect();
                             let _ = all;
-                            let (_, _, _, _, s, _) =
-                                measure(case, &st.fluid, alpha, &st.particles, MeasureUsed::Cluster);
+                            let (_, _, _, _, s, _) = measure(
+                                case,
+                                &st.fluid,
+                                alpha,
+                                &st.particles,
+                                MeasureUsed::Cluster,
+                            );
                             (s / domain_stress - 1.0).abs() <= case.protocol.release_tolerance
                                 || held_for >= hold + case.protocol.release_max_eddy_times * eddy
                         }
                     };
                 }
-                progress.update(0.0, &format!("holding {:.2}/{:.2} eddy times", held_for / eddy, hold / eddy));
+                progress.update(
+                    0.0,
+                    &format!(
+                        "holding {:.2}/{:.2} eddy times",
+                        held_for / eddy,
+                        hold / eddy
+                    ),
+                );
                 if release {
                     let a = release_hamaker(case, stats.u_rms);
                     stepper.set_particle_params(particle_params(case, a)?);
@@ -648,7 +717,8 @@ pub fn run(
                     st.record.tau_f0 = stats.tau_f;
                     st.record.phase = Phase::Released;
                     // resolve the N_c measure
-                    let (m_alpha, ..) = measure(case, &st.fluid, alpha, &st.particles, MeasureUsed::Alpha);
+                    let (m_alpha, ..) =
+                        measure(case, &st.fluid, alpha, &st.particles, MeasureUsed::Alpha);
                     st.record.measure = match case.diagnostics.clump_measure {
                         ClumpMeasure::Alpha => MeasureUsed::Alpha,
                         ClumpMeasure::Cluster => MeasureUsed::Cluster,
@@ -675,7 +745,10 @@ pub fn run(
                 }
                 progress.update(
                     s.t_over_tau_f.min(end_tau_f),
-                    &format!("t = {:.1} tau_f, N_c = {}, largest cluster {}", s.t_over_tau_f, s.n_c, s.largest_cluster),
+                    &format!(
+                        "t = {:.1} tau_f, N_c = {}, largest cluster {}",
+                        s.t_over_tau_f, s.n_c, s.largest_cluster
+                    ),
                 );
                 let every = case.output.vtk_every;
                 if every > 0 && st.record.steps % every == 0 {
@@ -694,22 +767,33 @@ pub fn run(
         if st.record.steps % case.output.checkpoint_every == 0 || st.record.phase == Phase::Done {
             stepper.reset_particles();
             st.save_checkpoint(&opts.out)?;
+            st.record.checkpoints += 1;
         }
     }
     progress.finish();
     if st.record.phase != Phase::Done {
-        st.save_checkpoint(&opts.out)?;
+        if st.record.steps % case.output.checkpoint_every != 0 {
+            stepper.reset_particles();
+            st.save_checkpoint(&opts.out)?;
+        }
         return Ok(None);
     }
     let result = result_of(case, &st);
     let ts = opts.out.join("timeseries.csv");
-    write_atomic(&ts, output::timeseries_csv(&st.record.samples).as_bytes()).map_err(|e| io_err(&ts, e))?;
+    write_atomic(&ts, output::timeseries_csv(&st.record.samples).as_bytes())
+        .map_err(|e| io_err(&ts, e))?;
     let rj = opts.out.join("result.json");
     output::write_result(&rj, &result).map_err(|e| io_err(&rj, e))?;
     Ok(Some(result))
 }
 
-fn sample(case: &Case, st: &CoupledState, alpha: &[f64], stats: &FlowStats, domain_stress: f64) -> Sample {
+fn sample(
+    case: &Case,
+    st: &CoupledState,
+    alpha: &[f64],
+    stats: &FlowStats,
+    domain_stress: f64,
+) -> Sample {
     let (members, largest, rg, d_f, stress, theta) =
         measure(case, &st.fluid, alpha, &st.particles, st.record.measure);
     let t = st.fluid.time - st.record.release_time;
@@ -732,12 +816,23 @@ fn sample(case: &Case, st: &CoupledState, alpha: &[f64], stats: &FlowStats, doma
 fn write_vtk(dir: &Path, st: &CoupledState, alpha: &[f64]) -> Result<(), CouplingError> {
     let k = st.record.steps;
     let pp = dir.join(format!("particles_{k:08}.vtk"));
-    output::write_particles_vtk(&pp, &st.particles.pos, &st.particles.vel, &st.particles.diameter)
-        .map_err(|e| io_err(&pp, e))?;
+    output::write_particles_vtk(
+        &pp,
+        &st.particles.pos,
+        &st.particles.vel,
+        &st.particles.diameter,
+    )
+    .map_err(|e| io_err(&pp, e))?;
     let fp = dir.join(format!("fields_{k:08}.vtk"));
     let g = st.fluid.grid;
-    output::write_fields_vtk(&fp, g.n, g.dx(), alpha, [&st.fluid.u, &st.fluid.v, &st.fluid.w])
-        .map_err(|e| io_err(&fp, e))
+    output::write_fields_vtk(
+        &fp,
+        g.n,
+        g.dx(),
+        alpha,
+        [&st.fluid.u, &st.fluid.v, &st.fluid.w],
+    )
+    .map_err(|e| io_err(&fp, e))
 }
 
 /// result.json of a finished run.

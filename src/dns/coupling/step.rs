@@ -105,7 +105,9 @@ pub struct CoupledStepper {
 
 impl std::fmt::Debug for CoupledStepper {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("CoupledStepper").field("n", &self.n).finish()
+        f.debug_struct("CoupledStepper")
+            .field("n", &self.n)
+            .finish()
     }
 }
 
@@ -191,7 +193,11 @@ impl CoupledStepper {
             .iter()
             .map(|d| std::f64::consts::PI * d * d * d / 6.0)
             .sum();
-        let rho_p = if total_vol > 0.0 { total_mass / total_vol } else { 0.0 };
+        let rho_p = if total_vol > 0.0 {
+            total_mass / total_vol
+        } else {
+            0.0
+        };
         // local particle momentum and mass, trilinear on the faces
         let mut mom = zeros3(c);
         let mut mass = zeros3(c);
@@ -265,7 +271,11 @@ impl CoupledStepper {
             mixture: two_way.then(|| {
                 (
                     [&self.umix[0][..], &self.umix[1][..], &self.umix[2][..]],
-                    [&self.lambda[0][..], &self.lambda[1][..], &self.lambda[2][..]],
+                    [
+                        &self.lambda[0][..],
+                        &self.lambda[1][..],
+                        &self.lambda[2][..],
+                    ],
                 )
             }),
             alpha: two_way.then_some(&fluid.alpha[..]),
@@ -284,7 +294,12 @@ impl CoupledStepper {
         let mut rate_max = 0.0f64;
         let mut tau_min = f64::INFINITY;
         for i in 0..np {
-            let p = force.particle(particles.pos[i], particles.vel[i], particles.mass[i], particles.diameter[i]);
+            let p = force.particle(
+                particles.pos[i],
+                particles.vel[i],
+                particles.mass[i],
+                particles.diameter[i],
+            );
             let lmax = p.lambda.iter().copied().fold(0.0, f64::max);
             rate_max = rate_max.max(p.gamma * (1.0 + lmax) / particles.mass[i]);
             let d = particles.diameter[i];
@@ -304,10 +319,9 @@ impl CoupledStepper {
         let mut substeps = 0;
         if released {
             if self.dem.is_none() {
-                let params = self
-                    .dem_params
-                    .clone()
-                    .ok_or_else(|| CouplingError::Failure("particle parameters not set before release".into()))?;
+                let params = self.dem_params.clone().ok_or_else(|| {
+                    CouplingError::Failure("particle parameters not set before release".into())
+                })?;
                 self.dem = Some(DemSolver::new(params, particles, Some(fluid.grid.l))?);
             }
             let dem = self.dem.as_mut().expect("made above");
@@ -316,7 +330,12 @@ impl CoupledStepper {
             self.impulse.copy_from_slice(dem.ext_impulse());
         } else {
             for i in 0..np {
-                self.impulse[i] = force.held_impulse(particles.pos[i], particles.mass[i], particles.diameter[i], dt);
+                self.impulse[i] = force.held_impulse(
+                    particles.pos[i],
+                    particles.mass[i],
+                    particles.diameter[i],
+                    dt,
+                );
             }
         }
         times.particles += t2.elapsed().as_secs_f64();
@@ -350,7 +369,8 @@ impl CoupledStepper {
             if released {
                 let mut a = std::mem::take(&mut self.alpha_new);
                 self.volume_fraction(particles, &mut a);
-                if let Some((i, &x)) = a.iter().enumerate().find(|(_, x)| !(**x > 0.0)) {
+                if let Some((i, &x)) = a.iter().enumerate().find(|(_, x)| x.is_nan() || **x <= 0.0)
+                {
                     return Err(CouplingError::Failure(format!(
                         "fluid volume fraction {x} <= 0 in cell {i} at t = {:e} s: particles overlap too much for the mesh",
                         fluid.time

@@ -157,7 +157,13 @@ mod tests {
         let l = n as f64 * dx;
         let x = [0.03, 0.77, 0.95];
         let a = interpolate(&f, n, dx, Staggering::FaceY, x);
-        let b = interpolate(&f, n, dx, Staggering::FaceY, [x[0] + l, x[1] - 2.0 * l, x[2] + l]);
+        let b = interpolate(
+            &f,
+            n,
+            dx,
+            Staggering::FaceY,
+            [x[0] + l, x[1] - 2.0 * l, x[2] + l],
+        );
         assert_relative_eq!(a, b, max_relative = 1e-12);
         // At a storage point the value is the stored one.
         let node = [2.0 * dx, 3.5 * dx, 4.5 * dx];
