@@ -1,0 +1,47 @@
+//! The example case files parse and validate, and bad case files are rejected with the key named.
+
+use gtab::dns::coupling::case::Case;
+
+#[test]
+fn example_case_files_are_valid() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calibration/cases");
+    let mut count = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            let c = Case::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            if let Some(f) = &c.aggregate.file {
+                assert!(
+                    f.exists(),
+                    "{}: aggregate file {} missing",
+                    p.display(),
+                    f.display()
+                );
+            }
+            count += 1;
+        }
+    }
+    assert!(count >= 3);
+    let d = Case::default_small();
+    assert_eq!((d.grid(), d.aggregate.particles()), (32, 682));
+}
+
+#[test]
+fn bad_case_files_name_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.toml");
+    std::fs::write(
+        &p,
+        "preset = \"re30\"\n[particles]\nadhesion_number = 1\n[coupling]\nfilter_width = 8\n",
+    )
+    .unwrap();
+    let e = Case::load(&p).unwrap_err().to_string();
+    assert!(e.contains("filter_width") && e.contains("bad.toml"), "{e}");
+    std::fs::write(
+        &p,
+        "[particles]\nhamaker = 1e-20\n[protocol]\nend_tau_f = -1\n",
+    )
+    .unwrap();
+    let e = Case::load(&p).unwrap_err().to_string();
+    assert!(e.contains("protocol.end_tau_f") && e.contains("-1"), "{e}");
+}
