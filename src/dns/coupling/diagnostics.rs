@@ -150,8 +150,15 @@ pub fn fractal_dimension(n_c: usize, r_g: f64, d_p: f64) -> Option<f64> {
 /// Connected clusters of particles closer (centre to centre) than `link` on a periodic box of
 /// side `l` (or open space with `l = None`): the component label of each particle, labels in
 /// order of their lowest member, and the size of the largest cluster.
+///
+/// Neighbours are found on a sparse grid of cells of side >= `link` (particles sorted by cell
+/// key, 27 neighbouring keys looked up by binary search), so the cost is O(N log N) whatever the
+/// box size.
 pub fn clusters(pos: &[[f64; 3]], link: f64, l: Option<f64>) -> (Vec<usize>, usize) {
     let np = pos.len();
+    if np == 0 {
+        return (Vec::new(), 0);
+    }
     let mut parent: Vec<usize> = (0..np).collect();
     fn find(p: &mut [usize], mut i: usize) -> usize {
         while p[i] != i {
@@ -160,91 +167,73 @@ pub fn clusters(pos: &[[f64; 3]], link: f64, l: Option<f64>) -> (Vec<usize>, usi
         }
         i
     }
-    if np == 0 {
-        return (Vec::new(), 0);
-    }
-    // bin into cells of side >= link
-    let (lo, span) = match l {
-        Some(l) => ([0.0; 3], [l; 3]),
-        None => {
-            let mut lo = [f64::INFINITY; 3];
-            let mut hi = [f64::NEG_INFINITY; 3];
-            for p in pos {
-                for d in 0..3 {
-                    lo[d] = lo[d].min(p[d]);
-                    hi[d] = hi[d].max(p[d]);
-                }
-            }
-            (
-                lo,
-                [
-                    hi[0] - lo[0] + link,
-                    hi[1] - lo[1] + link,
-                    hi[2] - lo[2] + link,
-                ],
-            )
-        }
+    // cells per axis (periodic: an integer number of cells of side >= link)
+    let nc: i64 = match l {
+        Some(l) => ((l / link).floor() as i64).clamp(1, 1 << 20),
+        None => 1 << 20,
     };
-    let nc: Vec<usize> = (0..3)
-        .map(|d| ((span[d] / link).floor() as usize).clamp(1, 256))
-        .collect();
-    let cell = |p: &[f64; 3]| -> [usize; 3] {
-        let mut c = [0usize; 3];
+    let cell = |p: &[f64; 3]| -> [i64; 3] {
+        let mut c = [0i64; 3];
         for d in 0..3 {
-            let s = ((p[d] - lo[d]) / span[d]).rem_euclid(1.0);
-            c[d] = ((s * nc[d] as f64) as usize).min(nc[d] - 1);
+            c[d] = match l {
+                Some(l) => (((p[d] / l).rem_euclid(1.0) * nc as f64) as i64).min(nc - 1),
+                None => (p[d] / link).floor() as i64 + (1 << 19),
+            };
         }
         c
     };
-    let flat = |c: [usize; 3]| c[0] + nc[0] * (c[1] + nc[1] * c[2]);
-    let mut head = vec![usize::MAX; nc[0] * nc[1] * nc[2]];
-    let mut next = vec![usize::MAX; np];
-    for (i, p) in pos.iter().enumerate() {
-        let f = flat(cell(p));
-        next[i] = head[f];
-        head[f] = i;
-    }
+    let key =
+        |c: [i64; 3]| -> u64 { ((c[0] as u64) << 42) | ((c[1] as u64) << 21) | (c[2] as u64) };
+    let cells: Vec<[i64; 3]> = pos.iter().map(cell).collect();
+    let mut order: Vec<(u64, usize)> = cells
+        .iter()
+        .enumerate()
+        .map(|(i, c)| (key(*c), i))
+        .collect();
+    order.sort_unstable();
     let link2 = link * link;
-    for (i, p) in pos.iter().enumerate() {
-        let c = cell(p);
+    for i in 0..np {
+        let c = cells[i];
+        let mut seen = [u64::MAX; 27];
+        let mut ns = 0;
         for dz in -1i64..=1 {
             for dy in -1i64..=1 {
                 for dx in -1i64..=1 {
-                    let mut q = [0usize; 3];
-                    let mut skip = false;
-                    for (d, o) in [dx, dy, dz].into_iter().enumerate() {
-                        let v = c[d] as i64 + o;
-                        if l.is_some() {
-                            q[d] = v.rem_euclid(nc[d] as i64) as usize;
-                        } else if v < 0 || v >= nc[d] as i64 {
-                            skip = true;
-                        } else {
-                            q[d] = v as usize;
+                    let mut q = [c[0] + dx, c[1] + dy, c[2] + dz];
+                    if l.is_some() {
+                        for v in q.iter_mut() {
+                            *v = v.rem_euclid(nc);
                         }
                     }
-                    // with fewer than 3 cells along an axis the same cell is visited twice: harmless
-                    if skip {
+                    let k = key(q);
+                    // with fewer than 3 cells per axis the same cell recurs: visit it once
+                    if seen[..ns].contains(&k) {
                         continue;
                     }
-                    let mut j = head[flat(q)];
-                    while j != usize::MAX {
-                        if j > i {
-                            let mut r2 = 0.0;
-                            for d in 0..3 {
-                                let mut s = pos[j][d] - p[d];
-                                if let Some(l) = l {
-                                    s = min_image(s, l);
-                                }
-                                r2 += s * s;
+                    seen[ns] = k;
+                    ns += 1;
+                    let start = order.partition_point(|e| e.0 < k);
+                    for &(kk, j) in &order[start..] {
+                        if kk != k {
+                            break;
+                        }
+                        if j <= i {
+                            continue;
+                        }
+                        let mut r2 = 0.0;
+                        for d in 0..3 {
+                            let mut s = pos[j][d] - pos[i][d];
+                            if let Some(l) = l {
+                                s = min_image(s, l);
                             }
-                            if r2 < link2 {
-                                let (a, b) = (find(&mut parent, i), find(&mut parent, j));
-                                if a != b {
-                                    parent[a.max(b)] = a.min(b);
-                                }
+                            r2 += s * s;
+                        }
+                        if r2 < link2 {
+                            let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+                            if a != b {
+                                parent[a.max(b)] = a.min(b);
                             }
                         }
-                        j = next[j];
                     }
                 }
             }

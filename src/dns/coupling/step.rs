@@ -97,6 +97,8 @@ pub struct CoupledStepper {
     div_tau: [Vec<f64>; 3],
     umix: [Vec<f64>; 3],
     lambda: [Vec<f64>; 3],
+    mom: [Vec<f64>; 3],
+    mass: [Vec<f64>; 3],
     f_inter: [Vec<f64>; 3],
     alpha_new: Vec<f64>,
     impulse: Vec<[f64; 3]>,
@@ -137,6 +139,8 @@ impl CoupledStepper {
             div_tau: zeros3(c),
             umix: zeros3(c),
             lambda: zeros3(c),
+            mom: zeros3(c),
+            mass: zeros3(c),
             f_inter: zeros3(c),
             alpha_new: vec![1.0; c],
             impulse: Vec::new(),
@@ -199,8 +203,12 @@ impl CoupledStepper {
             0.0
         };
         // local particle momentum and mass, trilinear on the faces
-        let mut mom = zeros3(c);
-        let mut mass = zeros3(c);
+        let mut mom = std::mem::take(&mut self.mom);
+        let mut mass = std::mem::take(&mut self.mass);
+        for d in 0..3 {
+            mom[d].iter_mut().for_each(|x| *x = 0.0);
+            mass[d].iter_mut().for_each(|x| *x = 0.0);
+        }
         for i in 0..particles.len() {
             for (d, stag) in Staggering::FACES.into_iter().enumerate() {
                 let s = Stencil::new(n, self.dx, stag, particles.pos[i]);
@@ -231,6 +239,8 @@ impl CoupledStepper {
                 um[idx] = (uvw[d][idx] + l * vbar) / (1.0 + l);
             }
         }
+        self.mom = mom;
+        self.mass = mass;
     }
 
     /// Advances `fluid` and `particles` by one fluid step; `released` selects whether the
