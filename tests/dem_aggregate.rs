@@ -9,8 +9,12 @@ use gtab::util::threads::with_threads;
 use rand::{RngExt, SeedableRng};
 
 fn packed_682() -> ParticleSet {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calibration/aggregates/d10_n682.json");
-    Aggregate::load(&path, 20e-6, 2650.0).unwrap().to_particles().unwrap()
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("calibration/aggregates/d10_n682.json");
+    Aggregate::load(&path, 20e-6, 2650.0)
+        .unwrap()
+        .to_particles()
+        .unwrap()
 }
 
 fn agitate(set: &mut ParticleSet, speed: f64, seed: u64) {
@@ -46,7 +50,10 @@ fn cell_lists_equal_brute_force_on_the_packed_aggregate() {
     }
     let mut list = PairList::default();
     list.build(&set, Domain::Periodic(l), &range, 0.1 * d);
-    assert_eq!(list.interacting_pairs(&set, Domain::Periodic(l), &range), want);
+    assert_eq!(
+        list.interacting_pairs(&set, Domain::Periodic(l), &range),
+        want
+    );
     assert_eq!(brute_force_pairs(&set, Domain::Periodic(l), &range), want);
 }
 
@@ -59,7 +66,9 @@ fn isolated_aggregate_conserves_momentum_and_threads_do_not_matter() {
             let mut set = start.clone();
             let mut solver = DemSolver::new(DemParams::default(), &set, None).unwrap();
             let dt = solver.step_bound(&set, &NoExternalForce);
-            let rep = solver.advance(&mut set, 300.0 * dt, &NoExternalForce).unwrap();
+            let rep = solver
+                .advance(&mut set, 300.0 * dt, &NoExternalForce)
+                .unwrap();
             assert!(rep.substeps >= 300 && rep.interacting_pairs > set.len());
             set
         })
@@ -77,13 +86,19 @@ fn isolated_aggregate_conserves_momentum_and_threads_do_not_matter() {
         .sum();
     let (p0, p1) = (start.momentum(), one.momentum());
     for k in 0..3 {
-        assert!((p1[k] - p0[k]).abs() < 1e-13 * scale, "momentum {p0:?} -> {p1:?}");
+        assert!(
+            (p1[k] - p0[k]).abs() < 1e-13 * scale,
+            "momentum {p0:?} -> {p1:?}"
+        );
     }
     let c = start.centre_of_mass();
     let (l0, l1) = (start.angular_momentum(c), one.angular_momentum(c));
     let l_scale = scale * 20e-6 * 10.0;
     for k in 0..3 {
-        assert!((l1[k] - l0[k]).abs() < 1e-8 * l_scale, "angular momentum {l0:?} -> {l1:?}");
+        assert!(
+            (l1[k] - l0[k]).abs() < 1e-8 * l_scale,
+            "angular momentum {l0:?} -> {l1:?}"
+        );
     }
 }
 
@@ -99,7 +114,10 @@ fn packing_gives_one_aggregate_independent_of_threads() {
     };
     let a1 = with_threads(1, || pack(&params, &mut NoProgress).unwrap());
     let a2 = with_threads(2, || pack(&params, &mut NoProgress).unwrap());
-    assert_eq!(a1.positions, a2.positions, "packing differs between 1 and 2 threads");
+    assert_eq!(
+        a1.positions, a2.positions,
+        "packing differs between 1 and 2 threads"
+    );
     let s = a1.summary.clone().unwrap();
     assert_eq!(s.n_p, 80);
     assert_eq!(s.clusters, 1, "{s:?}");
@@ -109,4 +127,66 @@ fn packing_gives_one_aggregate_independent_of_threads() {
     // this test leaves the surface particles rattling, so contacts are not counted here).
     assert!(s.solid_fraction > 0.45 && s.solid_fraction < 0.75, "{s:?}");
     assert!(s.d_f > 2.5 && s.d_f < 3.1, "{s:?}");
+}
+
+#[test]
+fn packing_resumes_from_its_checkpoint() {
+    let params = PackParams {
+        n_p: 30,
+        seed: 2,
+        fall_times: 1.5,
+        ramp_collision_times: 100.0,
+        relax_collision_times: 50.0,
+        ..PackParams::default()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let ck = dir.path().join("a.json.checkpoint");
+    let whole = with_threads(1, || {
+        gtab::dns::dem::packing::pack_resumable(&params, &mut NoProgress, None, None)
+    })
+    .unwrap()
+    .unwrap();
+    let stopped = with_threads(1, || {
+        gtab::dns::dem::packing::pack_resumable(&params, &mut NoProgress, Some(&ck), Some(1e-3))
+    })
+    .unwrap();
+    assert!(stopped.is_none() && ck.exists());
+    // Other parameters refuse the checkpoint.
+    let other = PackParams {
+        seed: 3,
+        ..params.clone()
+    };
+    let err = gtab::dns::dem::packing::pack_resumable(&other, &mut NoProgress, Some(&ck), None)
+        .unwrap_err();
+    assert!(err.to_string().contains("other parameters"), "{err}");
+    let resumed = with_threads(1, || {
+        gtab::dns::dem::packing::pack_resumable(&params, &mut NoProgress, Some(&ck), None)
+    })
+    .unwrap()
+    .unwrap();
+    assert!(!ck.exists(), "the checkpoint is removed at the end");
+    let (a, b) = (whole.summary.unwrap(), resumed.summary.unwrap());
+    assert_eq!(b.n_p, 30);
+    assert_eq!(b.clusters, 1);
+    // Round-off differences grow chaotically in a packing, so compare the morphology.
+    assert!(
+        (a.r_g_over_dp - b.r_g_over_dp).abs() < 0.1 * a.r_g_over_dp,
+        "{a:?} vs {b:?}"
+    );
+}
+
+#[test]
+fn stored_5484_aggregate_meets_the_paper_morphology() {
+    // The recorded `gtab pack --particles 5484` run (docs/validation/dem.md), re-measured from
+    // its positions: one aggregate, D_f within 0.05 of the paper's 2.94, random close packing.
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("calibration/aggregates/d20_n5484.json");
+    let agg = Aggregate::load(&path, 20e-6, 2650.0).unwrap();
+    let s = agg.summarize(0.25);
+    assert_eq!(s.n_p, 5484);
+    assert_eq!(s.clusters, 1);
+    assert!((s.d_f - 2.94).abs() < 0.05, "{s:?}");
+    assert!(s.solid_fraction > 0.58 && s.solid_fraction < 0.66, "{s:?}");
+    assert!(s.max_overlap_over_dp < 0.01, "{s:?}");
+    assert!(s.coordination_number > 5.0, "{s:?}");
 }

@@ -80,7 +80,13 @@ impl Default for PackParams {
 impl PackParams {
     /// Checks every field (the error names it).
     pub fn validate(&self) -> Result<(), DemError> {
-        let bad = |name, value, allowed| Err(DemError::InvalidParameter { name, value, allowed });
+        let bad = |name, value, allowed| {
+            Err(DemError::InvalidParameter {
+                name,
+                value,
+                allowed,
+            })
+        };
         if !(2..=10_000_000).contains(&self.n_p) {
             return bad("particles", self.n_p as f64, "2 <= N_p <= 1e7");
         }
@@ -92,13 +98,20 @@ impl PackParams {
         }
         Cohesion::gu(self.hamaker)?;
         if !(self.initial_solid_fraction > 0.0 && self.initial_solid_fraction <= 0.3) {
-            return bad("initial_solid_fraction", self.initial_solid_fraction, "0 < phi_0 <= 0.3");
+            return bad(
+                "initial_solid_fraction",
+                self.initial_solid_fraction,
+                "0 < phi_0 <= 0.3",
+            );
         }
         for (name, v) in [
             ("centripetal_force_factor", self.centripetal_force_factor),
             ("fall_times", self.fall_times),
             ("ramp_collision_times", self.ramp_collision_times),
-            ("removal_interval_collision_times", self.removal_interval_collision_times),
+            (
+                "removal_interval_collision_times",
+                self.removal_interval_collision_times,
+            ),
         ] {
             if !(v.is_finite() && v > 0.0) {
                 return bad(name, v, "> 0");
@@ -113,7 +126,9 @@ impl PackParams {
     /// The DEM parameters used while packing: `dem` with Gu cohesion of constant `hamaker`.
     pub fn dem_params(&self) -> DemParams {
         DemParams {
-            cohesion: Cohesion::Gu { hamaker: self.hamaker },
+            cohesion: Cohesion::Gu {
+                hamaker: self.hamaker,
+            },
             ..self.dem.clone()
         }
     }
@@ -176,6 +191,13 @@ impl Aggregate {
         }
     }
 
+    /// Reorders the particles along a Morton (Z-order) curve of d_p-sized cells, so that
+    /// neighbours are close in memory (a permutation: the morphology does not change). Ties keep
+    /// their order.
+    pub fn sort_spatially(&mut self) {
+        self.positions = morton_sorted(&self.positions, self.d_p);
+    }
+
     /// The particles at rest.
     pub fn to_particles(&self) -> Result<ParticleSet, DemError> {
         ParticleSet::equal_spheres(self.positions.clone(), self.d_p, self.rho_p)
@@ -213,12 +235,19 @@ impl Aggregate {
         };
         let text = std::fs::read_to_string(path).map_err(|e| file_err(e.to_string()))?;
         if text.trim_start().starts_with('{') {
-            let agg: Aggregate = serde_json::from_str(&text).map_err(|e| file_err(e.to_string()))?;
+            let agg: Aggregate =
+                serde_json::from_str(&text).map_err(|e| file_err(e.to_string()))?;
             if agg.format != FORMAT {
-                return Err(file_err(format!("format `{}`, expected `{FORMAT}`", agg.format)));
+                return Err(file_err(format!(
+                    "format `{}`, expected `{FORMAT}`",
+                    agg.format
+                )));
             }
             if !(agg.d_p > 0.0 && agg.rho_p > 0.0) {
-                return Err(file_err(format!("d_p = {:e}, rho_p = {:e} must be positive", agg.d_p, agg.rho_p)));
+                return Err(file_err(format!(
+                    "d_p = {:e}, rho_p = {:e} must be positive",
+                    agg.d_p, agg.rho_p
+                )));
             }
             return Ok(agg);
         }
@@ -228,7 +257,10 @@ impl Aggregate {
             if line.is_empty() {
                 continue;
             }
-            let fields: Vec<&str> = line.split(|c: char| c.is_whitespace() || c == ',').filter(|s| !s.is_empty()).collect();
+            let fields: Vec<&str> = line
+                .split(|c: char| c.is_whitespace() || c == ',')
+                .filter(|s| !s.is_empty())
+                .collect();
             if fields.len() != 3 {
                 return Err(file_err(format!(
                     "line {}: expected 3 numbers `x y z` (m), found {} fields in `{line}`",
@@ -238,9 +270,13 @@ impl Aggregate {
             }
             let mut x = [0.0; 3];
             for (c, f) in fields.iter().enumerate() {
-                x[c] = f.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| {
-                    file_err(format!("line {}: `{f}` is not a finite number (m)", k + 1))
-                })?;
+                x[c] = f
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| {
+                        file_err(format!("line {}: `{f}` is not a finite number (m)", k + 1))
+                    })?;
             }
             positions.push(x);
         }
@@ -259,6 +295,37 @@ impl Aggregate {
         };
         summarize(&set, s_max_over_dp, Domain::Open)
     }
+}
+
+/// `pos` sorted along the Morton curve of cells of side `h` (stable).
+pub fn morton_sorted(pos: &[[f64; 3]], h: f64) -> Vec<[f64; 3]> {
+    let mut lo = [f64::INFINITY; 3];
+    for x in pos {
+        for k in 0..3 {
+            lo[k] = lo[k].min(x[k]);
+        }
+    }
+    let spread = |v: u64| {
+        // Spread the low 21 bits of v to every third bit.
+        let mut x = v & 0x1f_ffff;
+        x = (x | (x << 32)) & 0x1f00000000ffff;
+        x = (x | (x << 16)) & 0x1f0000ff0000ff;
+        x = (x | (x << 8)) & 0x100f00f00f00f00f;
+        x = (x | (x << 4)) & 0x10c30c30c30c30c3;
+        (x | (x << 2)) & 0x1249249249249249
+    };
+    let mut keyed: Vec<(u64, usize)> = pos
+        .iter()
+        .enumerate()
+        .map(|(i, x)| {
+            let c: Vec<u64> = (0..3)
+                .map(|k| ((x[k] - lo[k]) / h).floor().max(0.0) as u64)
+                .collect();
+            (spread(c[0]) | (spread(c[1]) << 1) | (spread(c[2]) << 2), i)
+        })
+        .collect();
+    keyed.sort_by_key(|&(k, i)| (k, i));
+    keyed.iter().map(|&(_, i)| pos[i]).collect()
 }
 
 /// The morphology of a particle set of equal spheres.
@@ -355,7 +422,8 @@ pub fn remove_rigid_motion(set: &mut ParticleSet) {
 }
 
 fn invert3(m: [[f64; 3]; 3]) -> Option<[[f64; 3]; 3]> {
-    let c = |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
+    let c =
+        |r0: usize, c0: usize, r1: usize, c1: usize| m[r0][c0] * m[r1][c1] - m[r0][c1] * m[r1][c0];
     let cof = [
         [c(1, 1, 2, 2), -c(1, 0, 2, 2), c(1, 0, 2, 1)],
         [-c(0, 1, 2, 2), c(0, 0, 2, 2), -c(0, 0, 2, 1)],
@@ -389,7 +457,13 @@ pub fn random_cloud(n: usize, d: f64, r0: f64, seed: u64) -> Result<Vec<[f64; 3]
     let m = ((2.0 * rc / d).floor() as usize).clamp(1, 2048);
     let h = 2.0 * rc / m as f64;
     let mut grid: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
-    let cell = |x: &[f64; 3]| [(x[0] / h).floor() as i64, (x[1] / h).floor() as i64, (x[2] / h).floor() as i64];
+    let cell = |x: &[f64; 3]| {
+        [
+            (x[0] / h).floor() as i64,
+            (x[1] / h).floor() as i64,
+            (x[2] / h).floor() as i64,
+        ]
+    };
     let reach = (d / h).ceil() as i64;
     let mut pos: Vec<[f64; 3]> = Vec::with_capacity(n);
     let mut tries: u64 = 0;
@@ -418,7 +492,9 @@ pub fn random_cloud(n: usize, d: f64, r0: f64, seed: u64) -> Result<Vec<[f64; 3]
                     if let Some(list) = grid.get(&[c[0] + a, c[1] + b, c[2] + e]) {
                         for &j in list {
                             let y = pos[j as usize];
-                            let r2 = (x[0] - y[0]).powi(2) + (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2);
+                            let r2 = (x[0] - y[0]).powi(2)
+                                + (x[1] - y[1]).powi(2)
+                                + (x[2] - y[2]).powi(2);
                             if r2 < d * d * 1.0001 {
                                 free = false;
                                 break 'search;
@@ -439,15 +515,76 @@ pub fn random_cloud(n: usize, d: f64, r0: f64, seed: u64) -> Result<Vec<[f64; 3]
 /// Makes an aggregate by centripetal packing; deterministic for a seed, and independent of the
 /// number of threads. Progress is reported in seconds of simulated time.
 pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregate, DemError> {
+    match pack_resumable(params, progress, None, None)? {
+        Some(a) => Ok(a),
+        None => unreachable!("pack_resumable without a stop time always finishes"),
+    }
+}
+
+/// The state of an unfinished packing, written atomically to the checkpoint file.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct PackCheckpoint {
+    format: String,
+    params: PackParams,
+    time: f64,
+    particles: ParticleSet,
+}
+
+const CHECKPOINT_FORMAT: &str = "gtab-pack-checkpoint-1";
+
+/// Centripetal packing with a checkpoint: when `checkpoint` is given, the full particle state
+/// and the simulated time are written to it atomically every 2 % of the schedule, and a run
+/// whose checkpoint exists with the same parameters resumes from it (the neighbour list is
+/// rebuilt, so a resumed run agrees with an uninterrupted one to round-off, not bit for bit).
+/// With `stop_at` (s of simulated time) the run stops there after writing the checkpoint and
+/// returns None. The checkpoint is removed when the aggregate is finished.
+pub fn pack_resumable(
+    params: &PackParams,
+    progress: &mut dyn Progress,
+    checkpoint: Option<&Path>,
+    stop_at: Option<f64>,
+) -> Result<Option<Aggregate>, DemError> {
     params.validate()?;
     let dem = params.dem_params();
     let d = params.d_p;
     let r0 = 0.5 * d * (params.n_p as f64 / params.initial_solid_fraction).cbrt();
-    let pos = random_cloud(params.n_p, d, r0, params.seed)?;
-    let mut set = ParticleSet::equal_spheres(pos, d, params.rho_p)?;
+    let file_err = |path: &Path, message: String| DemError::File {
+        path: path.display().to_string(),
+        message,
+    };
+    let mut resumed: Option<PackCheckpoint> = None;
+    if let Some(path) = checkpoint
+        && path.exists()
+    {
+        let text = std::fs::read_to_string(path).map_err(|e| file_err(path, e.to_string()))?;
+        let ck: PackCheckpoint =
+            serde_json::from_str(&text).map_err(|e| file_err(path, e.to_string()))?;
+        if ck.format != CHECKPOINT_FORMAT || ck.params != *params {
+            return Err(file_err(
+                path,
+                "a checkpoint of a packing with other parameters: remove it or use the same arguments".into(),
+            ));
+        }
+        resumed = Some(ck);
+    }
+    let (mut set, mut t) = match resumed {
+        Some(ck) => (ck.particles, ck.time),
+        None => {
+            let pos = random_cloud(params.n_p, d, r0, params.seed)?;
+            (ParticleSet::equal_spheres(pos, d, params.rho_p)?, 0.0)
+        }
+    };
+    set.validate()?;
     let mut solver = DemSolver::new(dem.clone(), &set, None)?;
     let k = solver.law().stiffness;
-    let gu = GuModel::solve(params.hamaker, d, k, dem.real_stiffness, dem.s_min, dem.s_max_over_dp * d)?;
+    let gu = GuModel::solve(
+        params.hamaker,
+        d,
+        k,
+        dem.real_stiffness,
+        dem.s_min,
+        dem.s_max_over_dp * d,
+    )?;
     let force = params.centripetal_force_factor * dem.friction.max(0.1) * gu.saturated_force;
     let accel = force / set.mass[0];
     let t_fall = (2.0 * r0 / accel).sqrt();
@@ -463,8 +600,22 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
         scale: 1.0,
         centre: [0.0; 3],
     };
-    let mut t = 0.0;
-    let mut last_report = 0.0;
+    let mut last_report = t;
+    let mut last_checkpoint = t;
+    let write_checkpoint = |set: &ParticleSet, t: f64| -> Result<(), DemError> {
+        if let Some(path) = checkpoint {
+            let ck = PackCheckpoint {
+                format: CHECKPOINT_FORMAT.into(),
+                params: params.clone(),
+                time: t,
+                particles: set.clone(),
+            };
+            let text = serde_json::to_string(&ck).map_err(|e| file_err(path, e.to_string()))?;
+            crate::util::atomic::write_atomic(path, text.as_bytes())
+                .map_err(|e| file_err(path, e.to_string()))?;
+        }
+        Ok(())
+    };
     while t < total {
         let dt = interval.min(total - t);
         let phase = if t < t_full {
@@ -486,6 +637,17 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
             progress.update(t, phase);
             last_report = t;
         }
+        if let Some(stop) = stop_at
+            && t >= stop
+            && t < total
+        {
+            write_checkpoint(&set, t)?;
+            return Ok(None);
+        }
+        if t - last_checkpoint >= 0.02 * total && t < total {
+            write_checkpoint(&set, t)?;
+            last_checkpoint = t;
+        }
     }
     progress.finish();
     // Centre on the centroid.
@@ -499,8 +661,14 @@ pub fn pack(params: &PackParams, progress: &mut dyn Progress) -> Result<Aggregat
         pack: Some(params.clone()),
         summary: None,
     };
+    agg.sort_spatially();
     agg.summary = Some(agg.summarize(dem.s_max_over_dp));
-    Ok(agg)
+    if let Some(path) = checkpoint
+        && path.exists()
+    {
+        std::fs::remove_file(path).map_err(|e| file_err(path, e.to_string()))?;
+    }
+    Ok(Some(agg))
 }
 
 #[cfg(test)]
@@ -508,8 +676,31 @@ mod tests {
     use super::*;
 
     #[test]
+    fn morton_order_is_a_permutation_that_groups_neighbours() {
+        let pos: Vec<[f64; 3]> = (0..64)
+            .map(|i| [(i % 4) as f64, ((i / 4) % 4) as f64, (i / 16) as f64])
+            .rev()
+            .collect();
+        let sorted = morton_sorted(&pos, 1.0);
+        let mut a: Vec<_> = pos.iter().map(|x| x.map(|c| c as i64)).collect();
+        let mut b: Vec<_> = sorted.iter().map(|x| x.map(|c| c as i64)).collect();
+        a.sort();
+        b.sort();
+        assert_eq!(a, b);
+        // Z-order: the first 8 are the 2 x 2 x 2 corner block.
+        assert!(sorted[..8].iter().all(|x| x.iter().all(|&c| c < 2.0)));
+        assert_eq!(sorted[1], [1.0, 0.0, 0.0]);
+        assert_eq!(sorted[2], [0.0, 1.0, 0.0]);
+    }
+
+    #[test]
     fn rigid_motion_removal_zeroes_momentum_and_spin() {
-        let mut set = ParticleSet::equal_spheres(vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.5]], 0.5, 1.0).unwrap();
+        let mut set = ParticleSet::equal_spheres(
+            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.5]],
+            0.5,
+            1.0,
+        )
+        .unwrap();
         set.vel = vec![[1.0, 2.0, 0.0], [0.0, -1.0, 3.0], [0.5, 0.5, 0.5]];
         set.omega = vec![[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0]];
         remove_rigid_motion(&mut set);
@@ -528,7 +719,10 @@ mod tests {
         assert_eq!(a.positions, vec![[0.0; 3], [1e-5, 2e-5, 3e-5]]);
         std::fs::write(&p, "0 0 0\n1 2\n").unwrap();
         let msg = Aggregate::load(&p, 20e-6, 2650.0).unwrap_err().to_string();
-        assert!(msg.contains("line 2") && msg.contains("expected 3 numbers"), "{msg}");
+        assert!(
+            msg.contains("line 2") && msg.contains("expected 3 numbers"),
+            "{msg}"
+        );
         std::fs::write(&p, "0 0 x\n").unwrap();
         let msg = Aggregate::load(&p, 20e-6, 2650.0).unwrap_err().to_string();
         assert!(msg.contains("line 1") && msg.contains("`x`"), "{msg}");
@@ -543,7 +737,10 @@ mod tests {
         let d = 1.0;
         let pos = random_cloud(500, d, 0.5 * (500.0f64 / 0.2).cbrt(), 3).unwrap();
         for i in 0..pos.len() {
-            assert!(pos[i].iter().map(|c| c * c).sum::<f64>().sqrt() <= 0.5 * (2500.0f64).cbrt() - 0.5 + 1e-12);
+            assert!(
+                pos[i].iter().map(|c| c * c).sum::<f64>().sqrt()
+                    <= 0.5 * (2500.0f64).cbrt() - 0.5 + 1e-12
+            );
             for j in i + 1..pos.len() {
                 let r2: f64 = (0..3).map(|k| (pos[i][k] - pos[j][k]).powi(2)).sum();
                 assert!(r2 >= d * d);
