@@ -35,6 +35,7 @@ fn lcg(seed: &mut u64) -> f64 {
 }
 
 /// rho dx^3 sum over faces of alpha_face u, alpha on a face the mean of its two cells.
+#[allow(clippy::needless_range_loop)]
 fn fluid_momentum(f: &FluidState, rho: f64) -> [f64; 3] {
     let n = f.grid.n;
     let dv = f.grid.dx().powi(3);

@@ -221,8 +221,8 @@ pub fn clusters(pos: &[[f64; 3]], link: f64, l: Option<f64>) -> (Vec<usize>, usi
                             continue;
                         }
                         let mut r2 = 0.0;
-                        for d in 0..3 {
-                            let mut s = pos[j][d] - pos[i][d];
+                        for (a, b) in pos[j].iter().zip(&pos[i]) {
+                            let mut s = a - b;
                             if let Some(l) = l {
                                 s = min_image(s, l);
                             }
