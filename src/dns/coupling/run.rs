@@ -83,6 +83,8 @@ pub struct RunRecord {
     pub wall: [f64; 4],
     /// Whether the hold was seeded from a saved field.
     pub from_field: bool,
+    /// Checkpoints written (the fluid file alternates with its parity).
+    pub checkpoints: u64,
 }
 
 /// The caller-owned state of a coupled run.
@@ -176,7 +178,7 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> CouplingError {
 impl CoupledState {
     /// Writes the checkpoint pair into `dir` (see the module docs).
     pub fn save_checkpoint(&self, dir: &Path) -> Result<(), CouplingError> {
-        let parity = (self.record.steps / 1) % 2;
+        let parity = self.record.checkpoints % 2;
         let fluid_path = dir.join(format!("checkpoint_fluid_{parity}.bin"));
         self.fluid.save(&fluid_path)?;
         let r = &self.record;
@@ -200,6 +202,7 @@ impl CoupledState {
         }
         w.u(r.steps);
         w.u(r.substeps);
+        w.u(r.checkpoints);
         for x in r.wall {
             w.f(x);
         }
@@ -274,6 +277,7 @@ impl CoupledState {
         let (hold_start, release_time, hamaker, tau_f0) = (rd.f()?, rd.f()?, rd.f()?, rd.f()?);
         let steps = rd.u()?;
         let substeps = rd.u()?;
+        let checkpoints = rd.u()?;
         let wall = [rd.f()?, rd.f()?, rd.f()?, rd.f()?];
         let pos = rd.v3()?;
         let vel = rd.v3()?;
@@ -343,6 +347,7 @@ impl CoupledState {
                 substeps,
                 wall,
                 from_field,
+                checkpoints: checkpoints + 1,
             },
         })
     }
@@ -395,9 +400,21 @@ pub fn make_aggregate(
     progress: &mut dyn Progress,
 ) -> Result<ParticleSet, CouplingError> {
     let p = &case.particles;
-    let agg = match &case.aggregate.file {
-        Some(path) => Aggregate::load(path, p.diameter, p.density)?,
-        None => pack(
+    let builtin = case.aggregate.builtin.as_ref().and_then(|b| {
+        super::case::BUILTIN_AGGREGATES
+            .iter()
+            .find(|(name, _)| name == b)
+            .map(|(_, text)| *text)
+    });
+    let agg = match (&case.aggregate.file, builtin) {
+        (Some(path), _) => Aggregate::load(path, p.diameter, p.density)?,
+        (None, Some(text)) => {
+            serde_json::from_str::<Aggregate>(text).map_err(|e| CouplingError::Io {
+                path: "builtin aggregate".into(),
+                msg: e.to_string(),
+            })?
+        }
+        (None, None) => pack(
             &PackParams {
                 n_p: case.aggregate.particles(),
                 d_p: p.diameter,
@@ -490,6 +507,7 @@ pub fn initial_state(
             substeps: 0,
             wall: [0.0; 4],
             from_field,
+            checkpoints: 0,
         },
         fluid,
         particles,
@@ -569,8 +587,8 @@ pub fn measure(
         let m = members.len() as f64;
         let mut vm = [0.0; 3];
         for &i in &members {
-            for d in 0..3 {
-                vm[d] += particles.vel[i][d] / m;
+            for (a, v) in vm.iter_mut().zip(particles.vel[i]) {
+                *a += v / m;
             }
         }
         members
@@ -749,11 +767,15 @@ pub fn run(
         if st.record.steps % case.output.checkpoint_every == 0 || st.record.phase == Phase::Done {
             stepper.reset_particles();
             st.save_checkpoint(&opts.out)?;
+            st.record.checkpoints += 1;
         }
     }
     progress.finish();
     if st.record.phase != Phase::Done {
-        st.save_checkpoint(&opts.out)?;
+        if st.record.steps % case.output.checkpoint_every != 0 {
+            stepper.reset_particles();
+            st.save_checkpoint(&opts.out)?;
+        }
         return Ok(None);
     }
     let result = result_of(case, &st);

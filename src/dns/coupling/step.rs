@@ -97,6 +97,8 @@ pub struct CoupledStepper {
     div_tau: [Vec<f64>; 3],
     umix: [Vec<f64>; 3],
     lambda: [Vec<f64>; 3],
+    mom: [Vec<f64>; 3],
+    mass: [Vec<f64>; 3],
     f_inter: [Vec<f64>; 3],
     alpha_new: Vec<f64>,
     impulse: Vec<[f64; 3]>,
@@ -137,6 +139,8 @@ impl CoupledStepper {
             div_tau: zeros3(c),
             umix: zeros3(c),
             lambda: zeros3(c),
+            mom: zeros3(c),
+            mass: zeros3(c),
             f_inter: zeros3(c),
             alpha_new: vec![1.0; c],
             impulse: Vec::new(),
@@ -154,6 +158,16 @@ impl CoupledStepper {
     /// every checkpoint so a restarted run continues exactly as the uninterrupted one.
     pub fn reset_particles(&mut self) {
         self.dem = None;
+    }
+
+    /// F_inter (2.18) of the last step on the u, v, w faces (m/s^2); zero in one-way coupling.
+    pub fn interphase_source(&self) -> [&[f64]; 3] {
+        [&self.f_inter[0], &self.f_inter[1], &self.f_inter[2]]
+    }
+
+    /// Each particle's impulse from the fluid over the last step (N s).
+    pub fn impulses(&self) -> &[[f64; 3]] {
+        &self.impulse
     }
 
     /// The projector (alpha and F_inter to the mesh).
@@ -189,8 +203,12 @@ impl CoupledStepper {
             0.0
         };
         // local particle momentum and mass, trilinear on the faces
-        let mut mom = zeros3(c);
-        let mut mass = zeros3(c);
+        let mut mom = std::mem::take(&mut self.mom);
+        let mut mass = std::mem::take(&mut self.mass);
+        for d in 0..3 {
+            mom[d].iter_mut().for_each(|x| *x = 0.0);
+            mass[d].iter_mut().for_each(|x| *x = 0.0);
+        }
         for i in 0..particles.len() {
             for (d, stag) in Staggering::FACES.into_iter().enumerate() {
                 let s = Stencil::new(n, self.dx, stag, particles.pos[i]);
@@ -221,6 +239,8 @@ impl CoupledStepper {
                 um[idx] = (uvw[d][idx] + l * vbar) / (1.0 + l);
             }
         }
+        self.mom = mom;
+        self.mass = mass;
     }
 
     /// Advances `fluid` and `particles` by one fluid step; `released` selects whether the
@@ -359,7 +379,8 @@ impl CoupledStepper {
             if released {
                 let mut a = std::mem::take(&mut self.alpha_new);
                 self.volume_fraction(particles, &mut a);
-                if let Some((i, &x)) = a.iter().enumerate().find(|(_, x)| !(**x > 0.0)) {
+                if let Some((i, &x)) = a.iter().enumerate().find(|(_, x)| x.is_nan() || **x <= 0.0)
+                {
                     return Err(CouplingError::Failure(format!(
                         "fluid volume fraction {x} <= 0 in cell {i} at t = {:e} s: particles overlap too much for the mesh",
                         fluid.time
