@@ -83,7 +83,7 @@ fn noisy_data_come_back_within_their_uncertainty_and_fit_toml_loads() {
     }
     // The strongly over-damped paper regime leaves one more direction barely visible: with noise
     // it is reported, and one coefficient along it kept at its start value.
-    assert!(r.identifiability.null_directions.len() >= 1);
+    assert!(!r.identifiability.null_directions.is_empty());
     assert!(
         r.identifiability
             .message

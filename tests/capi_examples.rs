@@ -119,8 +119,9 @@ fn c_example_links_and_agrees_with_rust() {
         .arg(&exe));
     let out = run(&mut Command::new(&exe));
     assert!(value(&out, "gtab") == gtab::VERSION);
-    // %.17g round-trips a double exactly.
-    check_output(&out, 0.0);
+    // %.17g round-trips a double exactly, but the C link may resolve libm functions (expm1)
+    // to other implementations than the Rust test binary does: allow a few ulp.
+    check_output(&out, 1e-14);
 }
 
 #[test]
@@ -140,6 +141,6 @@ fn fortran_example_links_and_agrees_with_rust() {
         .args(["-lpthread", "-ldl", "-lm", "-o"])
         .arg(&exe));
     let out = run(&mut Command::new(&exe));
-    // es25.17 prints 18 significant digits.
-    check_output(&out, 1e-15);
+    // es25.17 prints 18 significant digits; libm as for C.
+    check_output(&out, 1e-14);
 }

@@ -81,7 +81,8 @@ fn case_file_json_has_every_key_and_matches_the_library() {
         .unwrap();
     let p = gtab::model::predict(&case, &c);
     assert_eq!(v["regime"], "delayed");
-    assert_eq!(v["t_br"].as_f64().unwrap(), p.t_br.unwrap());
+    // serde_json parses floats to within an ulp.
+    assert!((v["t_br"].as_f64().unwrap() / p.t_br.unwrap() - 1.0).abs() < 1e-15);
     // The same from flags, and a coefficient file that overrides.
     let flags = ok(gtab().args([
         "predict",

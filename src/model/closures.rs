@@ -12,12 +12,12 @@ use std::f64::consts::PI;
 ///
 /// (2.13) simplifies exactly to A d_p^6 / (6 s^2 (2 d_p + s)^2 (d_p + s)^3), the form used here
 /// (no cancellation inside the bracket), which tends to A d_p/(24 s^2) as s -> 0.
-#[inline]
+#[inline(always)]
 pub fn hamaker_force(hamaker: f64, d_p: f64, s: f64) -> f64 {
-    let d2 = d_p * d_p;
-    let a = 2.0 * d_p + s;
-    let b = d_p + s;
-    hamaker * d2 * d2 * d2 / (6.0 * s * s * a * a * b * b * b)
+    let s2d = 2.0 * d_p + s;
+    let sd = d_p + s;
+    let d3 = d_p * d_p * d_p;
+    hamaker * d3 * d3 / (6.0 * s * s * s2d * s2d * sd * sd * sd)
 }
 
 /// Granular temperature inside the aggregate (4.6): Theta = C_Theta Re_D^-1 (Gamma d_p)^2 with

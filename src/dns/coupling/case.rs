@@ -659,17 +659,20 @@ impl Case {
 
 /// gamma = A / (24 pi delta^2) with delta = 0.165 nm (section 2.1).
 pub fn surface_energy(hamaker: f64) -> f64 {
-    hamaker / (24.0 * std::f64::consts::PI * (0.165e-9f64).powi(2))
+    crate::model::groups::surface_energy(hamaker, SURFACE_ENERGY_DISTANCE)
 }
 
-/// Ad = 2 gamma / (rho_p u_rms^2 d_p) (section 2.1).
+/// delta of gamma = A/(24 pi delta^2): the model's default, 0.165 nm (section 2.1).
+const SURFACE_ENERGY_DISTANCE: f64 = 0.165e-9;
+
+/// Ad = 2 gamma / (rho_p u_rms^2 d_p) (section 2.1), as the model computes it.
 pub fn adhesion_number(hamaker: f64, rho_p: f64, u_rms: f64, d_p: f64) -> f64 {
-    2.0 * surface_energy(hamaker) / (rho_p * u_rms * u_rms * d_p)
+    crate::model::groups::adhesion_number(surface_energy(hamaker), rho_p, u_rms, d_p)
 }
 
 /// The Hamaker constant giving adhesion number `ad` (inverse of [`adhesion_number`]).
 pub fn hamaker_from_adhesion(ad: f64, rho_p: f64, u_rms: f64, d_p: f64) -> f64 {
-    ad * rho_p * u_rms * u_rms * d_p * 12.0 * std::f64::consts::PI * (0.165e-9f64).powi(2)
+    ad * rho_p * u_rms * u_rms * d_p * 12.0 * std::f64::consts::PI * SURFACE_ENERGY_DISTANCE.powi(2)
 }
 
 #[cfg(test)]

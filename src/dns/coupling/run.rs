@@ -22,6 +22,7 @@
 
 use super::case::{
     Case, ClumpMeasure, CohesionChoice, ReleaseRule, adhesion_number, hamaker_from_adhesion,
+    surface_energy,
 };
 use super::diagnostics::{self, clump_members, clusters, gyration_radius, unwrap};
 use super::outcome::{self, Outcome};
@@ -872,7 +873,13 @@ pub fn result_of(case: &Case, st: &CoupledState) -> RunResult {
         tau_f,
         tau_p,
         ad,
-        ad_eta: ad * p.diameter / eta,
+        // Ad_eta = gamma/(rho_p u_rms^2 eta) = Ad d_p/(2 eta), the model's definition.
+        ad_eta: crate::model::groups::adhesion_number_eta(
+            surface_energy(st.record.hamaker),
+            p.density,
+            u_rms,
+            eta,
+        ),
         re_d: u_rms * d_agg / nu,
         n_p,
         hamaker: st.record.hamaker,

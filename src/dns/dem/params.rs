@@ -120,7 +120,7 @@ impl Cohesion {
 
     /// The surface energy gamma = A / (24 pi delta^2) that the paper uses (section 2.1).
     pub fn surface_energy_from_hamaker(hamaker: f64) -> f64 {
-        crate::model::groups::surface_energy(hamaker, VDW_EQUILIBRIUM_SEPARATION)
+        hamaker / (24.0 * std::f64::consts::PI * VDW_EQUILIBRIUM_SEPARATION.powi(2))
     }
 
     /// The Hamaker constant of the model, if it has one.
