@@ -9,17 +9,19 @@ fn root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// target/<profile>/libgtab.a, built by cargo alongside this test (crate-type staticlib).
+/// libgtab.a, built by cargo alongside this test (crate-type staticlib).
 fn static_lib() -> PathBuf {
     let exe = std::env::current_exe().unwrap();
     let profile_dir = exe.parent().unwrap().parent().unwrap();
-    let lib = profile_dir.join("libgtab.a");
-    assert!(
-        lib.exists(),
-        "{} not found: cargo builds it with the test",
-        lib.display()
-    );
-    lib
+    // `cargo build` puts it in target/<profile>; a test build leaves it in deps/.
+    let candidates = [
+        profile_dir.join("libgtab.a"),
+        profile_dir.join("deps/libgtab.a"),
+    ];
+    match candidates.iter().find(|p| p.exists()) {
+        Some(lib) => lib.clone(),
+        None => panic!("libgtab.a not found in {candidates:?}: cargo builds it with the test"),
+    }
 }
 
 fn rust_reference() -> Prediction {
