@@ -24,9 +24,7 @@ pub fn predict_batch(cases: &[Case], c: &Coefficients, out: &mut [Prediction]) {
             .for_each(|(o, case)| *o = predict(case, c));
     }
     #[cfg(not(feature = "parallel"))]
-    for (o, case) in out.iter_mut().zip(cases) {
-        *o = predict(case, c);
-    }
+    predict_batch_serial(cases, c, out);
 }
 
 /// Predicts one material in many cells, as a RANS code has it: `base` gives the material,

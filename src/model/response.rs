@@ -170,6 +170,20 @@ impl Oscillator {
         1.0 - ec - s * es
     }
 
+    /// [`Self::unit_response`] when the basis (e C, e S) at `t` is already known: reuses it
+    /// instead of evaluating it again (the parcel's hot path).
+    #[inline]
+    fn unit_response_with_basis(&self, t: f64, ec: f64, es: f64) -> f64 {
+        let q = self.omega_sq();
+        let small_t = self.omega0_sq * t * t < 0.25 && self.sigma * t < 0.5;
+        let over = q < 0.0 && (q * t * t).abs() >= SERIES_LIMIT;
+        if small_t || over {
+            self.unit_response(t)
+        } else {
+            1.0 - ec - self.sigma * es
+        }
+    }
+
     /// (y, dy/dt) from rest, y(0) = y'(0) = 0, in one evaluation of the basis: the hot path
     /// of the breakup-time solver.
     #[inline]
@@ -220,7 +234,9 @@ impl Oscillator {
             return self.state_from_rest(t);
         }
         let (ec, es) = self.basis(t);
-        let y = y0 * ec + (v0 + self.sigma * y0) * es + self.ad_c() * self.unit_response(t);
+        let y = y0 * ec
+            + (v0 + self.sigma * y0) * es
+            + self.ad_c() * self.unit_response_with_basis(t, ec, es);
         let v = v0 * ec - (self.omega0_sq * y0 + self.sigma * v0) * es + self.forcing * es;
         (y, v)
     }
