@@ -62,3 +62,31 @@ proptest! {
         }
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3000))]
+    /// The crossing over all damping classes, from barely breaking (Ad_c -> 1) to strongly
+    /// over-damped (sigma^2/omega_0^2 up to 1e8, where the slow-mode root is returned directly).
+    #[test]
+    fn breakup_time_is_an_exact_first_crossing(
+        lw in -3.0f64..6.0,
+        lad in -4.0f64..3.0,
+        lratio in -3.0f64..4.0,
+    ) {
+        let omega0_sq = 10f64.powf(lw);
+        let a = omega0_sq * (1.0 + 10f64.powf(lad));
+        let sigma = omega0_sq.sqrt() * 10f64.powf(lratio);
+        let o = Oscillator::new(a, omega0_sq, sigma);
+        let t = o.breakup_time();
+        prop_assert!(t.is_some(), "Ad_c = {} > 1 must break", o.ad_c());
+        let t = t.unwrap();
+        prop_assert!(t.is_finite() && t > 0.0);
+        let y = o.y(t);
+        prop_assert!((y - 1.0).abs() <= 1e-12, "y(t_br) - 1 = {:e} (sigma^2/omega_0^2 = {:e})",
+                     y - 1.0, sigma * sigma / omega0_sq);
+        for k in 1..50 {
+            let tk = t * k as f64 / 50.0;
+            prop_assert!(o.y(tk) < 1.0, "y({:e}) = {} before t_br = {:e}", tk, o.y(tk), t);
+        }
+    }
+}

@@ -2,7 +2,6 @@
 //! solids viscosity (4.5).
 
 use super::coefficients::Coefficients;
-use super::groups::Groups;
 use super::inputs::Case;
 use serde::Serialize;
 use std::f64::consts::PI;
@@ -29,6 +28,24 @@ pub fn granular_temperature(c_theta: f64, re_d: f64, u_rms: f64, d: f64, d_p: f6
 }
 
 /// Radial distribution at contact g0 = (1 - phi/phi_c)^-1 (section 4).
+/// g0^x, by square roots for the paper's beta - 1 = 0.75 and the other quarter powers that
+/// are common choices (0.25, 0.5, 1), by `powf` otherwise.
+#[inline]
+fn g0_power(g0: f64, x: f64) -> f64 {
+    if x == 0.75 {
+        let r = g0.sqrt();
+        (g0 * r).sqrt()
+    } else if x == 0.5 {
+        g0.sqrt()
+    } else if x == 0.25 {
+        g0.sqrt().sqrt()
+    } else if x == 1.0 {
+        g0
+    } else {
+        g0.powf(x)
+    }
+}
+
 #[inline]
 pub fn radial_distribution(phi: f64, phi_c: f64) -> f64 {
     1.0 / (1.0 - phi / phi_c)
@@ -52,29 +69,31 @@ pub struct Closures {
 }
 
 impl Closures {
-    /// Evaluates the closures of `case` (with its groups `g`).
-    pub fn new(case: &Case, g: &Groups, c: &Coefficients) -> Self {
+    /// Evaluates the closures of `case`.
+    pub fn new(case: &Case, c: &Coefficients) -> Self {
         let p = case.particle();
         let o = case.options();
         let d_p = p.diameter;
-        let m_p = p.density * PI * d_p.powi(3) / 6.0;
-        let theta = granular_temperature(
-            c.c_theta,
-            g.re_d,
-            case.turbulence().u_rms,
-            case.aggregate_diameter(),
-            d_p,
-        );
+        let d = case.aggregate_diameter();
+        let u = case.turbulence().u_rms;
+        let nu = case.fluid().kinematic_viscosity;
+        let v_p = PI / 6.0 * d_p * d_p * d_p;
+        let m_p = p.density * v_p;
+        // (4.6) with Re_D = u_rms D/nu substituted, Theta = C_Theta nu u_rms d_p^2/D^3: the same
+        // value as [`granular_temperature`] with one division instead of three in the chain
+        // that every prediction waits on.
+        let theta = c.c_theta * nu * u * d_p * d_p / (d * d * d);
         let phi_c = case.max_solid_fraction();
         let g0 = radial_distribution(case.solid_fraction(), phi_c);
-        // n_c: number density at random close packing.
-        let n_c = phi_c / (PI * d_p.powi(3) / 6.0);
-        let n0 = (1.0 + p.restitution) * (PI / 3.0) * n_c * n_c * d_p.powi(3);
+        // n_c: number density at random close packing; n0 = (1+e)(pi/3) n_c^2 d_p^3.
+        let n_c = phi_c / v_p;
+        let n0 = (1.0 + p.restitution) * (PI / 3.0) * n_c * n_c * d_p * d_p * d_p;
         let p_s = n0 * g0 * m_p * theta;
         let f_vdw = hamaker_force(p.hamaker, d_p, o.saturation_distance);
         let bond = f_vdw / (p_s * d_p * d_p);
-        let mu_p = m_p * theta.sqrt() / (d_p * d_p)
-            * g0.powf(o.viscosity_exponent - 1.0)
+        let mu_p = m_p / (d_p * d_p)
+            * theta.sqrt()
+            * g0_power(g0, o.viscosity_exponent - 1.0)
             * (1.0 + o.bond_factor * bond);
         Closures {
             granular_temperature: theta,

@@ -76,11 +76,13 @@ impl ParcelState {
         if self.broken {
             fragmenting_time = dt;
         } else {
-            let cl = Closures::new(case, &g, c);
+            let cl = Closures::new(case, c);
             let osc = oscillator(case, c, &g, &cl);
             let crossing = match regime {
                 Regime::Instantaneous => Some(0.0),
-                Regime::Delayed if osc.omega0_sq > 0.0 => osc.first_crossing(self.y, self.dydt, dt),
+                Regime::Delayed if osc.omega0_sq() > 0.0 => {
+                    osc.first_crossing(self.y, self.dydt, dt)
+                }
                 _ => None,
             };
             match crossing {
@@ -97,7 +99,7 @@ impl ParcelState {
                     breakup_in_step = Some(ts);
                     fragmenting_time = dt - ts;
                 }
-                None if osc.omega0_sq > 0.0 && dt > 0.0 => {
+                None if osc.omega0_sq() > 0.0 && dt > 0.0 => {
                     let (y, v) = osc.evolve(self.y, self.dydt, dt);
                     self.y = y;
                     self.dydt = v;

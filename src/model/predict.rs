@@ -112,10 +112,13 @@ pub fn oscillator(case: &Case, c: &Coefficients, g: &Groups, cl: &Closures) -> O
     let t = case.turbulence();
     let rho_p = p.density;
     let eta2 = t.eta * t.eta;
+    // sigma = (C_d/2) mu_p/(rho_p eta^2): mu_p ends the longest chain of a prediction, so it
+    // is multiplied by a factor computed beside it rather than divided.
+    let damping_per_viscosity = 0.5 * c.c_d / (rho_p * eta2);
     Oscillator::new(
         c.c_f / c.c_b * case.fluid().density / rho_p * t.u_rms * t.u_rms / eta2,
         c.c_k * g.gamma / (rho_p * eta2 * t.eta),
-        0.5 * c.c_d * cl.solids_viscosity / (rho_p * eta2),
+        cl.solids_viscosity * damping_per_viscosity,
     )
 }
 
@@ -123,9 +126,9 @@ pub fn oscillator(case: &Case, c: &Coefficients, g: &Groups, cl: &Closures) -> O
 /// regime and the breakup rate (4.15).
 pub fn predict(case: &Case, c: &Coefficients) -> Prediction {
     let g = Groups::new(case);
-    let cl = Closures::new(case, &g, c);
+    let cl = Closures::new(case, c);
     let osc = oscillator(case, c, &g, &cl);
-    let cohesive = osc.omega0_sq > 0.0;
+    let cohesive = osc.omega0_sq() > 0.0;
     let model_t_br = if cohesive {
         osc.breakup_time()
     } else {

@@ -19,14 +19,22 @@
 //!
 //! Breakup is the first crossing y(t_br) = 1. Between two zeros of y' the motion is monotone,
 //! so the crossing is bracketed on the first monotone segment whose end reaches 1 and solved by
-//! a safeguarded Newton iteration to |y - 1| <= 1e-14. Under-damped from rest the first segment
+//! a safeguarded Halley iteration to |y - 1| <= 1e-14. Under-damped from rest the first segment
 //! ends at pi/omega, which is (4.13)-(4.14); critically and over-damped the approach to Ad_c is
-//! monotone and breakup happens iff Ad_c > 1.
+//! monotone and breakup happens iff Ad_c > 1. Over-damped, the root of the slow mode alone is
+//! closed-form; where the fast mode e^(-r2 t) is below the last bit (r2 t > 40, as for every
+//! realistic aggregate with the paper's coefficients) it is the exact root and is returned
+//! without iterating.
+//!
+//! Speed: [`Oscillator::new`] caches omega^2, Ad_c and the roots, so y(t) costs one or two
+//! exponentials; the small-t series use tabulated coefficients (no divisions).
 
 use serde::Serialize;
 
 /// |q t^2| below which the basis functions are evaluated by their Taylor series.
 const SERIES_LIMIT: f64 = 0.05;
+/// r2 t beyond which expm1(-r2 t) rounds to -1: the fast over-damped mode is gone to the last bit.
+const FAST_MODE_GONE: f64 = 40.0;
 /// Tolerance of the crossing |y(t_br) - 1|.
 const CROSSING_TOLERANCE: f64 = 1e-14;
 
@@ -42,38 +50,127 @@ pub enum Damping {
     Over,
 }
 
-/// The oscillator (4.8) with its coefficients frozen.
+/// The oscillator (4.8) with its coefficients frozen. Built by [`Oscillator::new`], which also
+/// caches the derived rates that every evaluation of y(t) needs (omega^2, Ad_c, the roots).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Oscillator {
     /// Forcing a = (C_F/C_b)(rho/rho_p) u_rms^2/eta^2 (1/s^2).
-    pub forcing: f64,
+    forcing: f64,
     /// omega_0^2 = C_k gamma/(rho_p eta^3) (1/s^2).
-    pub omega0_sq: f64,
+    omega0_sq: f64,
     /// sigma = 1/t_d (4.10) (1/s).
-    pub sigma: f64,
+    sigma: f64,
+    /// omega^2 = omega_0^2 - sigma^2 (4.12).
+    #[serde(skip)]
+    omega_sq: f64,
+    /// Ad_c = a/omega_0^2 (4.11).
+    #[serde(skip)]
+    ad_c: f64,
+    /// sqrt(|omega^2|): omega under-damped, k over-damped.
+    #[serde(skip)]
+    root: f64,
+    /// Over-damped: the slow rate r1 = sigma - k = omega_0^2/(sigma + k) (no cancellation).
+    #[serde(skip)]
+    r1: f64,
+    /// Over-damped: the fast rate r2 = sigma + k.
+    #[serde(skip)]
+    r2: f64,
 }
+
+/// Coefficients 1/(2n)! of C(x) = sum (-x)^n/(2n)! and 1/(2n+1)! of S(x)/t, n = 0..6: for
+/// |x| < [`SERIES_LIMIT`] the next terms are below 1e-20.
+const COS_SERIES: [f64; 7] = [
+    1.0,
+    1.0 / 2.0,
+    1.0 / 24.0,
+    1.0 / 720.0,
+    1.0 / 40_320.0,
+    1.0 / 3_628_800.0,
+    1.0 / 479_001_600.0,
+];
+const SIN_SERIES: [f64; 7] = [
+    1.0,
+    1.0 / 6.0,
+    1.0 / 120.0,
+    1.0 / 5040.0,
+    1.0 / 362_880.0,
+    1.0 / 39_916_800.0,
+    1.0 / 6_227_020_800.0,
+];
+/// Terms of the small-t series of the unit response (at most).
+const RESPONSE_TERMS: usize = 40;
+/// 2/(n+2) and 1/((n+2)(n+1)) of its recurrence, n = 1..RESPONSE_TERMS.
+const RESPONSE_A: [f64; RESPONSE_TERMS] = {
+    let mut a = [0.0; RESPONSE_TERMS];
+    let mut n = 1;
+    while n < RESPONSE_TERMS {
+        a[n] = 2.0 / (n as f64 + 2.0);
+        n += 1;
+    }
+    a
+};
+const RESPONSE_B: [f64; RESPONSE_TERMS] = {
+    let mut b = [0.0; RESPONSE_TERMS];
+    let mut n = 1;
+    while n < RESPONSE_TERMS {
+        b[n] = 1.0 / ((n as f64 + 2.0) * (n as f64 + 1.0));
+        n += 1;
+    }
+    b
+};
 
 impl Oscillator {
     /// An oscillator from its three rates. Requires finite `forcing >= 0`, `omega0_sq > 0`,
     /// `sigma >= 0` (checked by the callers that build it from validated inputs).
     pub fn new(forcing: f64, omega0_sq: f64, sigma: f64) -> Self {
+        let omega_sq = omega0_sq - sigma * sigma;
+        let root = omega_sq.abs().sqrt();
+        let (r1, r2) = if omega_sq < 0.0 {
+            let r2 = sigma + root;
+            (omega0_sq / r2, r2)
+        } else {
+            (0.0, 0.0)
+        };
         Oscillator {
             forcing,
             omega0_sq,
             sigma,
+            omega_sq,
+            ad_c: forcing / omega0_sq,
+            root,
+            r1,
+            r2,
         }
+    }
+
+    /// The forcing a = (C_F/C_b)(rho/rho_p) u_rms^2/eta^2 of (4.8) (1/s^2).
+    #[inline]
+    pub fn forcing(&self) -> f64 {
+        self.forcing
+    }
+
+    /// The stiffness omega_0^2 = C_k gamma/(rho_p eta^3) of (4.8) (1/s^2).
+    #[inline]
+    pub fn omega0_sq(&self) -> f64 {
+        self.omega0_sq
+    }
+
+    /// The damping rate sigma = 1/t_d (4.10) (1/s).
+    #[inline]
+    pub fn sigma(&self) -> f64 {
+        self.sigma
     }
 
     /// Ad_c = a/omega_0^2 (4.11): the equilibrium distortion.
     #[inline]
     pub fn ad_c(&self) -> f64 {
-        self.forcing / self.omega0_sq
+        self.ad_c
     }
 
     /// omega^2 = omega_0^2 - 1/t_d^2 (4.12).
     #[inline]
     pub fn omega_sq(&self) -> f64 {
-        self.omega0_sq - self.sigma * self.sigma
+        self.omega_sq
     }
 
     /// t_d = 1/sigma (4.10) (s); infinite without damping.
@@ -97,38 +194,44 @@ impl Oscillator {
     #[inline]
     fn basis(&self, t: f64) -> (f64, f64) {
         let s = self.sigma;
-        let q = self.omega_sq();
+        let q = self.omega_sq;
         let x = q * t * t;
         if x.abs() < SERIES_LIMIT {
-            // C = sum (-x)^n/(2n)!, S = t sum (-x)^n/(2n+1)!
-            let mut c = 1.0;
-            let mut sn = 1.0;
-            let mut tc = 1.0;
-            let mut ts = 1.0;
-            for n in 1..8 {
-                let nn = n as f64;
-                tc *= -x / ((2.0 * nn - 1.0) * (2.0 * nn));
-                ts *= -x / ((2.0 * nn) * (2.0 * nn + 1.0));
-                c += tc;
-                sn += ts;
+            // C = sum (-x)^n/(2n)!, S = t sum (-x)^n/(2n+1)!, by Horner in -x.
+            let mx = -x;
+            let mut c = COS_SERIES[6];
+            let mut sn = SIN_SERIES[6];
+            for n in (0..6).rev() {
+                c = c * mx + COS_SERIES[n];
+                sn = sn * mx + SIN_SERIES[n];
             }
             let e = (-s * t).exp();
             (e * c, e * sn * t)
         } else if q > 0.0 {
-            let w = q.sqrt();
+            let w = self.root;
             let e = (-s * t).exp();
             let (sin, cos) = (w * t).sin_cos();
             (e * cos, e * sin / w)
         } else {
             // e^(-sigma t) cosh(kt) = (e^(-r1 t) + e^(-r2 t))/2 with r1 = sigma - k computed
             // stably as omega_0^2/(sigma + k), r2 = sigma + k; no overflow for large t.
-            let k = (-q).sqrt();
-            let r2 = s + k;
-            let r1 = self.omega0_sq / r2;
-            let e1 = (-r1 * t).exp();
-            let e2 = (-r2 * t).exp();
+            let k = self.root;
+            let e1 = (-self.r1 * t).exp();
+            let e2 = (-self.r2 * t).exp();
             (0.5 * (e1 + e2), 0.5 * (e1 - e2) / k)
         }
+    }
+
+    /// Whether `t` is in the small-time region where the unit response is summed as a series.
+    #[inline]
+    fn small_t(&self, t: f64) -> bool {
+        self.omega0_sq * t * t < 0.25 && self.sigma * t < 0.5
+    }
+
+    /// Whether `t` is in the over-damped region of the two-exponential closed form.
+    #[inline]
+    fn over_closed_form(&self, t: f64) -> bool {
+        self.omega_sq < 0.0 && (self.omega_sq * t * t).abs() >= SERIES_LIMIT
     }
 
     /// Phi(t) = 1 - e^(-sigma t)(C + sigma S): the response from rest to a unit equilibrium,
@@ -136,48 +239,59 @@ impl Oscillator {
     /// crossing y = 1 happens at Phi = 1/Ad_c << 1.
     #[inline]
     fn unit_response(&self, t: f64) -> f64 {
-        let s = self.sigma;
-        let q = self.omega_sq();
-        let wt2 = self.omega0_sq * t * t;
-        if wt2 < 0.25 && s * t < 0.5 {
-            // Taylor series from Phi'' + 2 sigma Phi' + omega_0^2 Phi = omega_0^2, Phi(0) =
-            // Phi'(0) = 0: b_n = a_n t^n, b_2 = omega_0^2 t^2/2,
-            // b_(n+2) = -(2 (sigma t)(n+1) b_(n+1) + (omega_0 t)^2 b_n)/((n+2)(n+1)).
-            let st = s * t;
-            let (mut b0, mut b1) = (0.0, 0.5 * wt2);
-            let mut sum = b1;
-            for n in 1..40 {
-                let nf = n as f64;
-                let b2 = -(2.0 * st * (nf + 1.0) * b1 + wt2 * b0) / ((nf + 2.0) * (nf + 1.0));
-                sum += b2;
-                if b2.abs() <= 1e-17 * sum.abs() {
-                    break;
-                }
-                b0 = b1;
-                b1 = b2;
-            }
-            return sum;
+        if self.small_t(t) {
+            return self.unit_response_series(t);
         }
-        if q < 0.0 && (q * t * t).abs() >= SERIES_LIMIT {
-            // [r2 (1 - e^(-r1 t)) - r1 (1 - e^(-r2 t))]/(r2 - r1): no cancellation for strongly
-            // over-damped aggregates.
-            let k = (-q).sqrt();
-            let r2 = s + k;
-            let r1 = self.omega0_sq / r2;
-            return (r2 * (-(-r1 * t).exp_m1()) - r1 * (-(-r2 * t).exp_m1())) / (2.0 * k);
+        if self.over_closed_form(t) {
+            return self.over_damped_from_rest(t).0;
         }
         let (ec, es) = self.basis(t);
-        1.0 - ec - s * es
+        1.0 - ec - self.sigma * es
+    }
+
+    /// The Taylor series of Phi from Phi'' + 2 sigma Phi' + omega_0^2 Phi = omega_0^2,
+    /// Phi(0) = Phi'(0) = 0, for omega_0 t < 1/2 and sigma t < 1/2: b_n = a_n t^n,
+    /// b_2 = omega_0^2 t^2/2, b_(n+2) = -(2 (sigma t)(n+1) b_(n+1) + (omega_0 t)^2 b_n)/((n+2)(n+1)).
+    #[inline]
+    fn unit_response_series(&self, t: f64) -> f64 {
+        let st = self.sigma * t;
+        let wt2 = self.omega0_sq * t * t;
+        let (mut b0, mut b1) = (0.0, 0.5 * wt2);
+        let mut sum = b1;
+        for n in 1..RESPONSE_TERMS {
+            let b2 = -(st * RESPONSE_A[n] * b1 + wt2 * RESPONSE_B[n] * b0);
+            sum += b2;
+            if b2.abs() <= 1e-17 * sum.abs() {
+                break;
+            }
+            b0 = b1;
+            b1 = b2;
+        }
+        sum
+    }
+
+    /// Over-damped, from rest: (Phi, e^(-sigma t) S) = ([r2 (1 - e1) - r1 (1 - e2)]/(r2 - r1),
+    /// (e1 - e2)/(r2 - r1)) with e_i = e^(-r_i t) through expm1: no cancellation for strongly
+    /// over-damped aggregates. Once r2 t > 40, expm1(-r2 t) is -1 to the last bit and is not
+    /// evaluated.
+    #[inline]
+    fn over_damped_from_rest(&self, t: f64) -> (f64, f64) {
+        let (r1, r2) = (self.r1, self.r2);
+        let m1 = (-r1 * t).exp_m1();
+        let m2 = if r2 * t > FAST_MODE_GONE {
+            -1.0
+        } else {
+            (-r2 * t).exp_m1()
+        };
+        let inv = 0.5 / self.root;
+        ((r1 * m2 - r2 * m1) * inv, (m1 - m2) * inv)
     }
 
     /// [`Self::unit_response`] when the basis (e C, e S) at `t` is already known: reuses it
     /// instead of evaluating it again (the parcel's hot path).
     #[inline]
     fn unit_response_with_basis(&self, t: f64, ec: f64, es: f64) -> f64 {
-        let q = self.omega_sq();
-        let small_t = self.omega0_sq * t * t < 0.25 && self.sigma * t < 0.5;
-        let over = q < 0.0 && (q * t * t).abs() >= SERIES_LIMIT;
-        if small_t || over {
+        if self.small_t(t) || self.over_closed_form(t) {
             self.unit_response(t)
         } else {
             1.0 - ec - self.sigma * es
@@ -188,36 +302,24 @@ impl Oscillator {
     /// of the breakup-time solver.
     #[inline]
     pub fn state_from_rest(&self, t: f64) -> (f64, f64) {
-        let s = self.sigma;
-        let q = self.omega_sq();
-        let ad_c = self.ad_c();
-        if q < 0.0 && (q * t * t).abs() >= SERIES_LIMIT {
-            // Over-damped: Phi = [r2 (1 - e1) - r1 (1 - e2)]/(r2 - r1) and
-            // e^(-sigma t) S = (e1 - e2)/(r2 - r1), with e_i = e^(-r_i t) through expm1.
-            let k = (-q).sqrt();
-            let r2 = s + k;
-            let r1 = self.omega0_sq / r2;
-            let m1 = (-r1 * t).exp_m1();
-            let m2 = (-r2 * t).exp_m1();
-            let inv = 0.5 / k;
-            let phi = (r1 * m2 - r2 * m1) * inv;
-            let es = (m1 - m2) * inv;
-            return (ad_c * phi, self.forcing * es);
+        if self.over_closed_form(t) {
+            let (phi, es) = self.over_damped_from_rest(t);
+            return (self.ad_c * phi, self.forcing * es);
         }
         let (ec, es) = self.basis(t);
-        let phi = if self.omega0_sq * t * t < 0.25 && s * t < 0.5 {
-            self.unit_response(t)
+        let phi = if self.small_t(t) {
+            self.unit_response_series(t)
         } else {
-            1.0 - ec - s * es
+            1.0 - ec - self.sigma * es
         };
-        (ad_c * phi, self.forcing * es)
+        (self.ad_c * phi, self.forcing * es)
     }
 
     /// Distortion y(t) from rest, y(0) = y'(0) = 0 ((4.9) and its critically and over-damped
     /// counterparts).
     #[inline]
     pub fn y(&self, t: f64) -> f64 {
-        self.state_from_rest(t).0
+        self.ad_c * self.unit_response(t)
     }
 
     /// dy/dt from rest: Ad_c omega_0^2 e^(-sigma t) S(t) = a e^(-sigma t) S(t).
@@ -252,7 +354,7 @@ impl Oscillator {
     pub fn max_y(&self) -> f64 {
         let q = self.omega_sq();
         if q > 0.0 {
-            self.ad_c() * (1.0 + (-self.sigma * std::f64::consts::PI / q.sqrt()).exp())
+            self.ad_c * (1.0 + (-self.sigma * std::f64::consts::PI / self.root).exp())
         } else {
             self.ad_c()
         }
@@ -267,7 +369,7 @@ impl Oscillator {
         let q = self.omega_sq();
         if q > 0.0 {
             // The first monotone segment ends at pi/omega ((4.13)-(4.14)).
-            let t_end = std::f64::consts::PI / q.sqrt();
+            let t_end = std::f64::consts::PI / self.root;
             let y_end = self.y(t_end);
             if y_end < 1.0 {
                 return None;
@@ -281,17 +383,31 @@ impl Oscillator {
         if ad_c <= 1.0 {
             return None;
         }
-        // The slow mode alone, r2 (1 - e^(-r1 t)) - r1 = (r2 - r1)/Ad_c, is the asymptotic
-        // solution when the fast mode has died out: an excellent guess when over-damped.
-        let k = (-q).sqrt();
-        let r2 = self.sigma + k;
-        let r1 = self.omega0_sq / r2;
-        let x = ((r2 - r1) / ad_c + r1) / r2;
-        let guess = if x < 1.0 && r1 > 0.0 {
-            -(-x).ln_1p() / r1
+        if q >= 0.0 {
+            // Exactly critically damped: start from the early-time parabola y = a t^2/2.
+            let guess = (2.0 / self.forcing).sqrt();
+            return Some(self.solve(0.0, 0.0, 0.0, f64::INFINITY, guess));
+        }
+        // The slow mode alone: with e_i = e^(-r_i t), y = Ad_c [r2 (1 - e1) - r1 (1 - e2)]/(r2 - r1)
+        // = 1 with e2 = 0 gives e1 = 1 - x, x = (r1 + (r2 - r1)/Ad_c)/r2, i.e.
+        // 1 - x = (r2 - r1)(1 - 1/Ad_c)/r2 = 2 k (a - omega_0^2)/(a r2), t = -ln(1 - x)/r1.
+        // The divisions are products by reciprocals that do not wait on one another.
+        let (r1, r2) = (self.r1, self.r2);
+        let inv_r2 = 1.0 / r2;
+        let inv_r1 = r2 / self.omega0_sq;
+        let x = (r1 + (r2 - r1) * (self.omega0_sq / self.forcing)) * inv_r2;
+        let log_1mx = if x < 0.5 {
+            (-x).ln_1p()
         } else {
-            (2.0 / self.forcing).sqrt()
+            // 1 - x without cancellation (a - omega_0^2 is exact when they are close).
+            (2.0 * self.root * (self.forcing - self.omega0_sq) / self.forcing * inv_r2).ln()
         };
+        let guess = -log_1mx * inv_r1;
+        if r2 * guess > FAST_MODE_GONE && guess.is_finite() {
+            // e^(-r2 t) is below the last bit of 1 there, so the over-damped y(t) evaluates as
+            // the slow mode alone and the guess is its exact root: nothing left to iterate.
+            return Some(guess);
+        }
         Some(self.solve(0.0, 0.0, 0.0, f64::INFINITY, guess))
     }
 
@@ -311,7 +427,7 @@ impl Oscillator {
                 m += 1;
                 let q = self.omega_sq();
                 if q > 0.0 {
-                    let t2 = t1 + std::f64::consts::PI / q.sqrt();
+                    let t2 = t1 + std::f64::consts::PI / self.root;
                     if t2 < dt {
                         ends[m] = t2;
                         m += 1;
@@ -340,7 +456,7 @@ impl Oscillator {
         }
         let q = self.omega_sq();
         if q > 0.0 {
-            let w = q.sqrt();
+            let w = self.root;
             let pi = std::f64::consts::PI;
             let mut th = (v0 * w).atan2(b).rem_euclid(pi);
             if th <= 0.0 {
@@ -348,7 +464,7 @@ impl Oscillator {
             }
             Some(th / w)
         } else if q < 0.0 {
-            let k = (-q).sqrt();
+            let k = self.root;
             let r = k * v0 / b;
             (r > 0.0 && r < 1.0).then(|| r.atanh() / k)
         } else {
