@@ -2,9 +2,10 @@
 //! packages with .ci/slurm-up.sh, submit the array that `gtab sweep --emit slurm` writes for a
 //! tiny campaign, gather it with `gtab collect`, and compare with the same campaign run locally.
 //!
-//! The campaign uses the model runner (`runner = "model"`): each array task runs
-//! `gtab sweep --model-case CASE --out DIR`, a subprocess exactly like `gtab simulate` would be,
-//! but done in milliseconds (a real 32^3 `gtab simulate` case takes minutes here).
+//! Two campaigns go through the same cluster: six cases of the model runner (`runner = "model"`,
+//! each task `gtab sweep --model-case CASE --out DIR`, milliseconds), and two real DNS cases of
+//! the default runner, each array task running `gtab simulate CASE --out DIR`: a 27-particle cube
+//! on 16^3 cells (seconds; the 32^3 campaign cases take minutes).
 //! Needs root and apt access the first time (CI has both); port base 6917 avoids a cluster on
 //! the default ports.
 
@@ -21,6 +22,99 @@ relative = 0.03
 "particle.ad_eta" = [0.4, 1.1, 2.0]
 "aggregate.d_over_dp" = [20.0]
 "#;
+
+/// Two tiny coupled DNS cases (the cube of tests/coupled_runs.rs), run by `gtab simulate`.
+fn simulate_campaign(cube: &Path) -> String {
+    format!(
+        r#"
+name = "slurm_dns"
+[base]
+[base.flow]
+grid = 16
+box_over_dp = 100
+re_lambda = 15
+seed = 3
+[base.aggregate]
+diameter_over_dp = 3
+file = "{}"
+[base.protocol]
+hold_eddy_times = 0.05
+end_tau_f = 4.0
+stop_fraction = 0.5
+[base.diagnostics]
+clump_measure = "cluster"
+[base.output]
+checkpoint_every = 10
+[product]
+"particles.adhesion_number" = [0.5, 20.0]
+"#,
+        cube.display()
+    )
+}
+
+fn write_cube(dir: &Path) -> PathBuf {
+    let d = 20e-6;
+    let mut s = String::from("# 27 touching spheres, x y z in metres\n");
+    for k in 0..3 {
+        for j in 0..3 {
+            for i in 0..3 {
+                s.push_str(&format!(
+                    "{:e} {:e} {:e}\n",
+                    i as f64 * d,
+                    j as f64 * d,
+                    k as f64 * d
+                ));
+            }
+        }
+    }
+    let p = dir.join("cube.xyz");
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+/// Emits the Slurm array of `campaign` into `out`, submits it, waits for it and collects it;
+/// returns the dataset.
+fn run_on_slurm(conf: &str, gtab: &str, campaign: &Path, out: &Path, tasks: usize) -> String {
+    let o = Command::new(gtab)
+        .args([
+            "sweep",
+            campaign.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--emit", "slurm"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let script = out.join("sweep.sbatch");
+    let text = std::fs::read_to_string(&script).unwrap();
+    assert!(
+        text.contains(&format!("#SBATCH --array=0-{}\n", tasks - 1)),
+        "{text}"
+    );
+    assert!(
+        text.contains(" simulate ") || text.contains("--model-case"),
+        "{text}"
+    );
+    let id = slurm(
+        conf,
+        "sbatch",
+        &["--parsable", "--wait", script.to_str().unwrap()],
+    );
+    assert!(!id.trim().is_empty());
+    let o = Command::new(gtab)
+        .args(["collect", out.to_str().unwrap(), "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        o.status.success(),
+        "collect: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(j["rows"], tasks, "{j}");
+    std::fs::read_to_string(out.join("dataset.csv")).unwrap()
+}
 
 struct Cluster {
     dir: PathBuf,
@@ -177,4 +271,36 @@ fn emitted_job_array_runs_on_slurm_and_matches_the_local_sweep() {
     )
     .unwrap();
     assert!(out.contains("already finished"), "{out}");
+
+    // Real DNS cases: every array task runs `gtab simulate`; the dataset equals the local sweep's.
+    let cube = write_cube(tmp.path());
+    let dns = tmp.path().join("dns.toml");
+    std::fs::write(&dns, simulate_campaign(&cube)).unwrap();
+    let dns_slurm = tmp.path().join("dns_slurm");
+    let a = run_on_slurm(&cluster.conf, gtab, &dns, &dns_slurm, 2);
+    let dns_local = tmp.path().join("dns_local");
+    let o = Command::new(gtab)
+        .args([
+            "sweep",
+            dns.to_str().unwrap(),
+            "--out",
+            dns_local.to_str().unwrap(),
+        ])
+        .args(["--jobs", "2", "--json"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let b = std::fs::read_to_string(dns_local.join("dataset.csv")).unwrap();
+    assert_eq!(a, b);
+    assert_eq!(a.lines().count(), 3, "{a}");
+    for case in std::fs::read_dir(dns_slurm.join("cases")).unwrap() {
+        let case = case.unwrap().path();
+        if case.is_dir() {
+            assert!(case.join("timeseries.csv").exists(), "{}", case.display());
+            let r: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(case.join("result.json")).unwrap())
+                    .unwrap();
+            assert_eq!(r["n_p"], 27, "{r}");
+        }
+    }
 }
