@@ -33,6 +33,14 @@ fn bench_model(c: &mut Criterion) {
             black_box(under.y(black_box(t)))
         })
     });
+    // Past the Taylor region (omega_0 t = 0.5 to 0.6): the closed form, exp and sincos.
+    let mut tu = 0.5;
+    c.bench_function("y(t) under-damped (closed form)", |b| {
+        b.iter(|| {
+            tu += 1e-9;
+            black_box(under.y(black_box(tu)))
+        })
+    });
     c.bench_function("predict (groups, closures, t_br)", |b| {
         b.iter(|| black_box(predict(black_box(&k), &coeffs)))
     });

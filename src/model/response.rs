@@ -69,6 +69,9 @@ pub struct Oscillator {
     /// sqrt(|omega^2|): omega under-damped, k over-damped.
     #[serde(skip)]
     root: f64,
+    /// 1/sqrt(|omega^2|) (infinite when critically damped, where the series is used).
+    #[serde(skip)]
+    inv_root: f64,
     /// Over-damped: the slow rate r1 = sigma - k = omega_0^2/(sigma + k) (no cancellation).
     #[serde(skip)]
     r1: f64,
@@ -138,6 +141,7 @@ impl Oscillator {
             omega_sq,
             ad_c: forcing / omega0_sq,
             root,
+            inv_root: 1.0 / root,
             r1,
             r2,
         }
@@ -208,17 +212,15 @@ impl Oscillator {
             let e = (-s * t).exp();
             (e * c, e * sn * t)
         } else if q > 0.0 {
-            let w = self.root;
             let e = (-s * t).exp();
-            let (sin, cos) = (w * t).sin_cos();
-            (e * cos, e * sin / w)
+            let (sin, cos) = (self.root * t).sin_cos();
+            (e * cos, e * sin * self.inv_root)
         } else {
             // e^(-sigma t) cosh(kt) = (e^(-r1 t) + e^(-r2 t))/2 with r1 = sigma - k computed
             // stably as omega_0^2/(sigma + k), r2 = sigma + k; no overflow for large t.
-            let k = self.root;
             let e1 = (-self.r1 * t).exp();
             let e2 = (-self.r2 * t).exp();
-            (0.5 * (e1 + e2), 0.5 * (e1 - e2) / k)
+            (0.5 * (e1 + e2), 0.5 * (e1 - e2) * self.inv_root)
         }
     }
 
@@ -283,7 +285,7 @@ impl Oscillator {
         } else {
             (-r2 * t).exp_m1()
         };
-        let inv = 0.5 / self.root;
+        let inv = 0.5 * self.inv_root;
         ((r1 * m2 - r2 * m1) * inv, (m1 - m2) * inv)
     }
 
