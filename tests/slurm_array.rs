@@ -9,6 +9,9 @@
 //! Needs root and apt access the first time (CI has both); port base 6917 avoids a cluster on
 //! the default ports.
 
+mod common;
+
+use common::write_cube;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -52,40 +55,23 @@ checkpoint_every = 10
     )
 }
 
-fn write_cube(dir: &Path) -> PathBuf {
-    let d = 20e-6;
-    let mut s = String::from("# 27 touching spheres, x y z in metres\n");
-    for k in 0..3 {
-        for j in 0..3 {
-            for i in 0..3 {
-                s.push_str(&format!(
-                    "{:e} {:e} {:e}\n",
-                    i as f64 * d,
-                    j as f64 * d,
-                    k as f64 * d
-                ));
-            }
-        }
-    }
-    let p = dir.join("cube.xyz");
-    std::fs::write(&p, s).unwrap();
-    p
+/// `gtab sweep CAMPAIGN --out OUT EXTRA...`, which must succeed.
+fn sweep(gtab: &str, campaign: &Path, out: &Path, extra: &[&str]) {
+    let o = Command::new(gtab)
+        .arg("sweep")
+        .arg(campaign)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 /// Emits the Slurm array of `campaign` into `out`, submits it, waits for it and collects it;
 /// returns the dataset.
 fn run_on_slurm(conf: &str, gtab: &str, campaign: &Path, out: &Path, tasks: usize) -> String {
-    let o = Command::new(gtab)
-        .args([
-            "sweep",
-            campaign.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .args(["--emit", "slurm"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    sweep(gtab, campaign, out, &["--emit", "slurm"]);
     let script = out.join("sweep.sbatch");
     let text = std::fs::read_to_string(&script).unwrap();
     assert!(
@@ -113,6 +99,12 @@ fn run_on_slurm(conf: &str, gtab: &str, campaign: &Path, out: &Path, tasks: usiz
     );
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(j["rows"], tasks, "{j}");
+    std::fs::read_to_string(out.join("dataset.csv")).unwrap()
+}
+
+/// Runs `campaign` on this machine, two cases at a time; returns the dataset.
+fn run_locally(gtab: &str, campaign: &Path, out: &Path) -> String {
+    sweep(gtab, campaign, out, &["--jobs", "2", "--json"]);
     std::fs::read_to_string(out.join("dataset.csv")).unwrap()
 }
 
@@ -173,50 +165,8 @@ fn emitted_job_array_runs_on_slurm_and_matches_the_local_sweep() {
     let cfile = tmp.path().join("campaign.toml");
     std::fs::write(&cfile, CAMPAIGN).unwrap();
     let on_slurm = tmp.path().join("on_slurm");
-    let o = Command::new(gtab)
-        .args([
-            "sweep",
-            cfile.to_str().unwrap(),
-            "--out",
-            on_slurm.to_str().unwrap(),
-            "--emit",
-            "slurm",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = run_on_slurm(&cluster.conf, gtab, &cfile, &on_slurm, 6);
     let script = on_slurm.join("sweep.sbatch");
-    let text = std::fs::read_to_string(&script).unwrap();
-    assert!(text.contains("#SBATCH --array=0-5\n"), "{text}");
-    let id = slurm(
-        &cluster.conf,
-        "sbatch",
-        &["--parsable", script.to_str().unwrap()],
-    );
-    let id = id.trim().split(';').next().unwrap().to_string();
-    let t0 = std::time::Instant::now();
-    loop {
-        let q = slurm(&cluster.conf, "squeue", &["-h", "-j", &id]);
-        if q.trim().is_empty() {
-            break;
-        }
-        assert!(
-            t0.elapsed().as_secs() < 180,
-            "array {id} still queued/running after 180 s: {q}"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(200));
-    }
-    let o = Command::new(gtab)
-        .args(["collect", on_slurm.to_str().unwrap(), "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "collect: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(j["rows"], 6, "{j}");
     // Every task wrote its Slurm log; the same campaign run locally gives the same dataset.
     let logs = std::fs::read_dir(on_slurm.join("cases"))
         .unwrap()
@@ -229,21 +179,7 @@ fn emitted_job_array_runs_on_slurm_and_matches_the_local_sweep() {
         })
         .count();
     assert_eq!(logs, 6);
-    let local = tmp.path().join("local");
-    let o = Command::new(gtab)
-        .args([
-            "sweep",
-            cfile.to_str().unwrap(),
-            "--out",
-            local.to_str().unwrap(),
-            "--jobs",
-            "2",
-        ])
-        .output()
-        .unwrap();
-    assert!(o.status.success());
-    let a = std::fs::read_to_string(on_slurm.join("dataset.csv")).unwrap();
-    let b = std::fs::read_to_string(local.join("dataset.csv")).unwrap();
+    let b = run_locally(gtab, &cfile, &tmp.path().join("local"));
     assert_eq!(a, b);
     assert_eq!(a.lines().count(), 7);
     // Resubmitting the same script redoes nothing: every task finds its result.
@@ -278,19 +214,7 @@ fn emitted_job_array_runs_on_slurm_and_matches_the_local_sweep() {
     std::fs::write(&dns, simulate_campaign(&cube)).unwrap();
     let dns_slurm = tmp.path().join("dns_slurm");
     let a = run_on_slurm(&cluster.conf, gtab, &dns, &dns_slurm, 2);
-    let dns_local = tmp.path().join("dns_local");
-    let o = Command::new(gtab)
-        .args([
-            "sweep",
-            dns.to_str().unwrap(),
-            "--out",
-            dns_local.to_str().unwrap(),
-        ])
-        .args(["--jobs", "2", "--json"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let b = std::fs::read_to_string(dns_local.join("dataset.csv")).unwrap();
+    let b = run_locally(gtab, &dns, &tmp.path().join("dns_local"));
     assert_eq!(a, b);
     assert_eq!(a.lines().count(), 3, "{a}");
     for case in std::fs::read_dir(dns_slurm.join("cases")).unwrap() {
