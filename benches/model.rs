@@ -64,6 +64,52 @@ fn bench_model(c: &mut Criterion) {
             )
         });
     }
+    // The same through the C ABI, as a host code calls it (GtabCase in, GtabPrediction out:
+    // validation of every cell included, less than half the memory traffic of the Rust types).
+    use gtab::capi::*;
+    let ccases: Vec<GtabCase> = (0..n)
+        .map(|i| GtabCase {
+            particle_diameter: 20e-6,
+            particle_density: 2650.0,
+            hamaker: 4e-19 + 1e-24 * (i % 1000) as f64,
+            restitution: 0.9,
+            youngs_modulus: 0.0,
+            aggregate_diameter: 400e-6,
+            solid_fraction: 0.6,
+            max_solid_fraction: 0.64,
+            particles: 5484.0,
+            fluid_density: 1.2,
+            kinematic_viscosity: 1.5e-5,
+            turbulence_kind: GTAB_TURBULENCE_URMS_ETA,
+            turbulence_a: 1.5 + 1e-6 * i as f64,
+            turbulence_b: 25e-6,
+        })
+        .collect();
+    let mut cout: Vec<GtabPrediction> = vec![GtabPrediction::default(); n];
+    let mut status = vec![0i32; n];
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        g.bench_function(format!("C ABI, {threads} thread(s)"), |b| {
+            b.iter(|| {
+                pool.install(|| {
+                    // SAFETY: n valid cases, n writable predictions and statuses.
+                    let code = unsafe {
+                        gtab_predict_batch(
+                            ccases.as_ptr(),
+                            n,
+                            std::ptr::null(),
+                            cout.as_mut_ptr(),
+                            status.as_mut_ptr(),
+                        )
+                    };
+                    assert_eq!(code, GTAB_OK);
+                })
+            })
+        });
+    }
     g.finish();
 }
 
