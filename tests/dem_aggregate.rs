@@ -190,3 +190,59 @@ fn stored_5484_aggregate_meets_the_paper_morphology() {
     assert!(s.max_overlap_over_dp < 0.01, "{s:?}");
     assert!(s.coordination_number > 5.0, "{s:?}");
 }
+
+/// A coupled checkpoint carries the JKR contact history: a solver made afresh from the saved
+/// particle state and `bonded_pairs` continues bit for bit like the one that kept running, and
+/// one made without the history does not.
+#[test]
+fn jkr_history_restored_into_a_new_solver_continues_bit_for_bit() {
+    use gtab::dns::dem::Cohesion;
+    let mut set = packed_682();
+    agitate(&mut set, 5e-3, 21);
+    let gamma = Cohesion::surface_energy_from_hamaker(1e-20);
+    let params = DemParams {
+        cohesion: Cohesion::jkr(gamma, 7e10, 0.25).unwrap(),
+        ..DemParams::default()
+    };
+    let mut solver = DemSolver::new(params.clone(), &set, None).unwrap();
+    let dt_outer = 5.0 * solver.collision_time();
+    solver
+        .advance(&mut set, dt_outer, &NoExternalForce)
+        .unwrap();
+    let saved = set.clone();
+    let history = solver.bonded_pairs();
+    assert!(history.len() > set.len() / 2, "{} bonds", history.len());
+    assert!(history.windows(2).all(|w| w[0] < w[1] && w[0][0] < w[0][1]));
+    // Some bonds are stretched (gap > 0): a fresh solver would not form them.
+    let stretched = history
+        .iter()
+        .filter(|p| {
+            let (a, b) = (saved.pos[p[0] as usize], saved.pos[p[1] as usize]);
+            let r = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2) + (b[2] - a[2]).powi(2)).sqrt();
+            r > 20e-6
+        })
+        .count();
+    assert!(stretched > 0, "no stretched bond to restore");
+    solver
+        .advance(&mut set, dt_outer, &NoExternalForce)
+        .unwrap();
+
+    let mut restored_set = saved.clone();
+    let mut restored = DemSolver::new(params.clone(), &restored_set, None).unwrap();
+    restored.set_bonded_pairs(&history);
+    assert_eq!(restored.bonded_pairs(), history);
+    restored
+        .advance(&mut restored_set, dt_outer, &NoExternalForce)
+        .unwrap();
+    assert_eq!(restored_set.pos, set.pos);
+    assert_eq!(restored_set.vel, set.vel);
+    assert_eq!(restored_set.omega, set.omega);
+    assert_eq!(restored.bonded_pairs(), solver.bonded_pairs());
+
+    let mut forgetful_set = saved;
+    let mut forgetful = DemSolver::new(params, &forgetful_set, None).unwrap();
+    forgetful
+        .advance(&mut forgetful_set, dt_outer, &NoExternalForce)
+        .unwrap();
+    assert_ne!(forgetful_set.vel, set.vel, "the history made no difference");
+}

@@ -230,3 +230,120 @@ fn jkr_pair_settles_at_its_equilibrium_overlap_and_breaks_when_pulled_hard() {
         set.vel[1]
     );
 }
+
+/// Quasi-static JKR loading and unloading of a held pair (Chen, Li & Marshall 2019): no force on
+/// approach until the surfaces touch; the contact then forms with the attraction of a/a_0 =
+/// (2/3)^(2/3), follows F_ne of the overlap, and on separation stays attractive past delta = 0
+/// down to -delta_C, where it breaks at 5/9 F_C. The largest tension is the pull-off force
+/// F_C = (3/2) pi w R*, w = 2 gamma. The bond survives a neighbour-list rebuild.
+#[test]
+fn jkr_pair_loading_unloading_hysteresis_and_pull_off_force() {
+    let gamma = Cohesion::surface_energy_from_hamaker(A);
+    let p = DemParams {
+        cohesion: Cohesion::jkr(gamma, 7e10, 0.25).unwrap(),
+        ..DemParams::default()
+    };
+    let mut set = pair_at_gap(D);
+    set.held = vec![true; 2];
+    let mut solver = DemSolver::new(p.clone(), &set, None).unwrap();
+    let gtab::dns::dem::contact::CohesionLaw::Jkr(j) = solver.law().cohesion else {
+        panic!("not JKR")
+    };
+    let (dc, fc) = (j.critical_overlap, j.pull_off_force);
+    let r_star = D / 4.0;
+    assert!((fc / (1.5 * std::f64::consts::PI * 2.0 * gamma * r_star) - 1.0).abs() < 1e-12);
+    let skin = p.skin_over_dp * D;
+    // Attraction on particle 0 (towards particle 1, +x) at overlap delta; `shift` moves both.
+    fn force_at(
+        solver: &mut DemSolver,
+        set: &mut ParticleSet,
+        delta: f64,
+        shift: f64,
+    ) -> (f64, u64) {
+        set.pos[0] = [0.0, shift, 0.0];
+        set.pos[1] = [D - delta, shift, 0.0];
+        let rep = solver.advance(set, 1e-12, &NoExternalForce).unwrap();
+        assert_eq!(rep.substeps, 1);
+        (solver.last_forces()[0][0], rep.neighbour_builds)
+    }
+    let mut at =
+        |solver: &mut DemSolver, delta: f64, shift: f64| force_at(solver, &mut set, delta, shift);
+    // delta(x) = 6^(1/3) delta_C (2 x^2 - (4/3) x^(1/2)), x = a/a_0.
+    let delta_of = |x: f64| 6f64.cbrt() * dc * (2.0 * x * x - 4.0 / 3.0 * x.sqrt());
+    let f_ne = |x: f64| 4.0 * fc * (x.powi(3) - x.powf(1.5));
+    // Approach from -3 dc to 0 (exactly) in steps: no force until touch.
+    for k in 0..300 {
+        let delta = -3.0 * dc * (1.0 - k as f64 / 300.0);
+        assert!(delta < 0.0);
+        assert_eq!(
+            at(&mut solver, delta, 0.0).0,
+            0.0,
+            "approach at delta = {delta:e}"
+        );
+    }
+    let (f0, _) = at(&mut solver, 0.0, 0.0);
+    assert!((f0 / (8.0 / 9.0 * fc) - 1.0).abs() < 1e-9, "jump-in {f0:e}");
+    assert_eq!(solver.bonded_pairs(), vec![[0, 1]]);
+    // Loaded: the force follows F_ne on the contact radius that the overlap fixes.
+    for x in [0.8, 1.0, 1.5, 2.0] {
+        let (f, _) = at(&mut solver, delta_of(x), 0.0);
+        assert!(
+            (f + f_ne(x)).abs() < 1e-6 * fc,
+            "x = {x}: {f:e} vs {:e}",
+            -f_ne(x)
+        );
+    }
+    // Unloading from delta(2) to -2 dc, finely around the break at -dc (there the force has
+    // an infinite slope in delta); past -0.25 dc both particles move by 3 skins, which
+    // rebuilds the neighbour list while the pair is stretched and bonded.
+    let hi = delta_of(2.0);
+    let fine = 1e-6 * dc;
+    let mut deltas: Vec<f64> = (0..4000)
+        .map(|k| hi - (hi + 0.99 * dc) * k as f64 / 4000.0)
+        .collect();
+    deltas.extend((0..20_000).map(|k| -0.99 * dc - fine * k as f64));
+    deltas.extend((0..100).map(|k| -1.01 * dc - 0.01 * dc * k as f64));
+    let (mut f_max, mut last_attraction, mut broke_at, mut builds_bonded) = (0.0f64, 0.0, None, 0);
+    for &delta in &deltas {
+        let shift = if delta < -0.25 * dc { 3.0 * skin } else { 0.0 };
+        let (f, builds) = at(&mut solver, delta, shift);
+        if delta < 0.0 && broke_at.is_none() {
+            if f > 0.0 {
+                last_attraction = f;
+                builds_bonded += builds;
+                assert_eq!(solver.bonded_pairs(), vec![[0, 1]]);
+            } else {
+                broke_at = Some(delta);
+            }
+        }
+        if broke_at.is_some() {
+            assert_eq!(f, 0.0, "force after the break at delta = {delta:e}");
+        }
+        f_max = f_max.max(f);
+    }
+    let broke_at = broke_at.expect("the contact never broke");
+    assert!(
+        (broke_at + dc).abs() <= 1.5 * fine,
+        "broke at {broke_at:e}, -delta_C = {:e}",
+        -dc
+    );
+    assert!(
+        (f_max / fc - 1.0).abs() < 0.01,
+        "largest tension {f_max:e} vs F_C {fc:e}"
+    );
+    assert!(
+        (last_attraction / (5.0 / 9.0 * fc) - 1.0).abs() < 0.01,
+        "force at necking {last_attraction:e}"
+    );
+    assert!(builds_bonded >= 1, "no neighbour rebuild while bonded");
+    assert!(solver.bonded_pairs().is_empty());
+    // Hysteresis: at delta = -dc/2 the approaching pair feels nothing, the separating one F_C.
+    let mut fresh_set = pair_at_gap(D);
+    fresh_set.held = vec![true; 2];
+    let mut fresh = DemSolver::new(p, &fresh_set, None).unwrap();
+    fresh_set.pos[1] = [D + 0.5 * dc, 0.0, 0.0];
+    fresh
+        .advance(&mut fresh_set, 1e-12, &NoExternalForce)
+        .unwrap();
+    assert_eq!(fresh.last_forces()[0][0], 0.0);
+}

@@ -89,6 +89,27 @@ pub struct MonoPair {
 /// particle (the second feels -f_i) and the torques are r_i g and r_j g.
 pub type PairOutput = [f64; 6];
 
+/// The constants of one pair: sizes, interaction range, reduced mass and damping (2.9).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PairGeometry {
+    /// r_i + r_j, m.
+    pub sum_r: f64,
+    /// 1 / (r_i + r_j).
+    pub inv_sum_r: f64,
+    /// Equal-size diameter 4 r_i r_j / (r_i + r_j), m.
+    pub d_eq: f64,
+    /// Square of the interaction range r_i + r_j + gap, m^2.
+    pub cut2: f64,
+    /// r_i, m.
+    pub radius_i: f64,
+    /// r_j, m.
+    pub radius_j: f64,
+    /// m_i m_j / (m_i + m_j), kg.
+    pub reduced_mass: f64,
+    /// zeta of (2.9) for the spring k, kg/s.
+    pub zeta: f64,
+}
+
 /// The state of one particle that the pair kernel reads.
 #[derive(Clone, Copy, Debug)]
 pub struct Side {
@@ -118,48 +139,97 @@ impl PairLaw {
         self.range_gap(d_ref) / d_ref
     }
 
-    /// The pair force for separation `dx = x_j - x_i`. `bonded` is the pair's contact history
-    /// (JKR only: a JKR contact persists until the necking gap, and forms at touch).
+    /// The per-pair constants of spheres `a` and `b` (the reference path for any sizes and
+    /// masses; the solver precomputes them once for equal spheres, [`PairLaw::mono_geometry`]).
     #[inline(always)]
-    pub fn pair_force(&self, dx: [f64; 3], a: &Side, b: &Side, bonded: &mut bool) -> PairOutput {
-        let r2 = dot(dx, dx);
+    pub fn geometry(&self, radius_i: f64, radius_j: f64, mass_i: f64, mass_j: f64) -> PairGeometry {
         let (sum_r, inv_sum_r, d_eq, cut2) = match self.mono {
             Some(m) => (m.sum_r, m.inv_sum_r, m.d_eq, m.cut2),
             None => {
-                let sum_r = a.radius + b.radius;
-                let d_eq = 4.0 * a.radius * b.radius / sum_r;
+                let sum_r = radius_i + radius_j;
+                let d_eq = 4.0 * radius_i * radius_j / sum_r;
                 let cut = sum_r + self.range_gap(d_eq);
                 (sum_r, 1.0 / sum_r, d_eq, cut * cut)
             }
         };
-        if r2 >= cut2 || r2 == 0.0 {
+        let zeta = if self.mono_damping >= 0.0 {
+            self.mono_damping
+        } else {
+            self.damping_factor * (self.stiffness * mass_i * mass_j / (mass_i + mass_j)).sqrt()
+        };
+        PairGeometry {
+            sum_r,
+            inv_sum_r,
+            d_eq,
+            cut2,
+            radius_i,
+            radius_j,
+            reduced_mass: mass_i * mass_j / (mass_i + mass_j),
+            zeta,
+        }
+    }
+
+    /// The pair constants shared by every pair when all particles are equal spheres of
+    /// diameter `d` and mass `m` (None unless the law was made for equal spheres and equal masses).
+    pub fn mono_geometry(&self, d: f64, m: f64) -> Option<PairGeometry> {
+        (self.mono.is_some() && self.mono_damping >= 0.0)
+            .then(|| self.geometry(0.5 * d, 0.5 * d, m, m))
+    }
+
+    /// The pair force for separation `dx = x_j - x_i`. `bonded` is the pair's contact history
+    /// (JKR only: a JKR contact persists until the necking gap, and forms at touch).
+    /// The reference form; the solver calls [`PairLaw::kernel`] with hoisted constants, which
+    /// gives bit for bit the same result.
+    #[inline(always)]
+    pub fn pair_force(&self, dx: [f64; 3], a: &Side, b: &Side, bonded: &mut bool) -> PairOutput {
+        let g = self.geometry(a.radius, b.radius, a.mass, b.mass);
+        self.kernel(dx, a.vel, b.vel, a.omega, b.omega, &g, bonded)
+    }
+
+    /// The pair kernel: the force for separation `dx = x_j - x_i` between particles of
+    /// velocities `vi`, `vj` and angular velocities `wi`, `wj`, with the pair constants `g`.
+    /// A pair beyond the interaction range costs one squared-distance test.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    pub fn kernel(
+        &self,
+        dx: [f64; 3],
+        vi: [f64; 3],
+        vj: [f64; 3],
+        wi: [f64; 3],
+        wj: [f64; 3],
+        g: &PairGeometry,
+        bonded: &mut bool,
+    ) -> PairOutput {
+        let r2 = dot(dx, dx);
+        if r2 >= g.cut2 || r2 == 0.0 {
             *bonded = false;
             return [0.0; 6];
         }
         let r = r2.sqrt();
         let inv_r = 1.0 / r;
         let n = [dx[0] * inv_r, dx[1] * inv_r, dx[2] * inv_r];
-        let s = r - sum_r;
-        let vrel = [
-            a.vel[0] - b.vel[0],
-            a.vel[1] - b.vel[1],
-            a.vel[2] - b.vel[2],
-        ];
+        let s = r - g.sum_r;
+        let vrel = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
         let vn = dot(vrel, n);
         // Normal force along +n on i (attraction positive), the load that sets the friction
         // limit, and whether the contact carries friction.
         let (fnorm, load, in_contact) = match self.cohesion {
             CohesionLaw::None => {
-                let f = self.collision(s, vn, a.mass, b.mass);
+                let f = collision(self.stiffness, g.zeta, s, vn);
                 (-f, f, s < 0.0)
             }
             CohesionLaw::Hamaker(h) => {
-                let f = self.collision(s, vn, a.mass, b.mass);
-                (h.force(d_eq, s, self.s_max_over_dp * d_eq) - f, f, s < 0.0)
+                let f = collision(self.stiffness, g.zeta, s, vn);
+                (
+                    h.force(g.d_eq, s, self.s_max_over_dp * g.d_eq) - f,
+                    f,
+                    s < 0.0,
+                )
             }
-            CohesionLaw::Gu(g) => {
-                let f = self.collision(s, vn, a.mass, b.mass);
-                (g.force(s) - f, f, s < 0.0)
+            CohesionLaw::Gu(gu) => {
+                let f = collision(self.stiffness, g.zeta, s, vn);
+                (gu.force(s) - f, f, s < 0.0)
             }
             CohesionLaw::Jkr(j) => {
                 let overlap = -s;
@@ -173,20 +243,19 @@ impl PairLaw {
                     *bonded = false;
                     return [0.0; 6];
                 }
-                let m_pair = a.mass * b.mass / (a.mass + b.mass);
                 let (f_el, k_n) = j.elastic(overlap);
-                let f = f_el + self.damping_factor * (k_n * m_pair).sqrt() * vn;
+                let f = f_el + self.damping_factor * (k_n * g.reduced_mass).sqrt() * vn;
                 (-f, f_el + 2.0 * j.pull_off_force, true)
             }
         };
         let mut out = [0.0; 6];
         if in_contact {
-            let fr = r * inv_sum_r;
-            let (ai, aj) = (fr * a.radius, fr * b.radius);
+            let fr = r * g.inv_sum_r;
+            let (ai, aj) = (fr * g.radius_i, fr * g.radius_j);
             let w = [
-                ai * a.omega[0] + aj * b.omega[0],
-                ai * a.omega[1] + aj * b.omega[1],
-                ai * a.omega[2] + aj * b.omega[2],
+                ai * wi[0] + aj * wj[0],
+                ai * wi[1] + aj * wj[1],
+                ai * wi[2] + aj * wj[2],
             ];
             let wxn = cross(w, n);
             let vt = [
@@ -199,8 +268,8 @@ impl PairLaw {
             if denom > 0.0 {
                 let c = -self.friction * load.abs() / denom;
                 let ft = [c * vt[0], c * vt[1], c * vt[2]];
-                let g = cross(n, ft);
-                out = [ft[0], ft[1], ft[2], g[0] * fr, g[1] * fr, g[2] * fr];
+                let gt = cross(n, ft);
+                out = [ft[0], ft[1], ft[2], gt[0] * fr, gt[1] * fr, gt[2] * fr];
             }
         }
         out[0] += fnorm * n[0];
@@ -208,19 +277,14 @@ impl PairLaw {
         out[2] += fnorm * n[2];
         out
     }
+}
 
-    /// The collision force magnitude k delta + zeta v_n of (2.8) (positive = repulsive), 0
-    /// outside contact.
-    #[inline(always)]
-    fn collision(&self, s: f64, vn: f64, mi: f64, mj: f64) -> f64 {
-        if s >= 0.0 {
-            return 0.0;
-        }
-        let zeta = if self.mono_damping >= 0.0 {
-            self.mono_damping
-        } else {
-            self.damping_factor * (self.stiffness * mi * mj / (mi + mj)).sqrt()
-        };
-        -self.stiffness * s + zeta * vn
+/// The collision force magnitude k delta + zeta v_n of (2.8) (positive = repulsive), 0
+/// outside contact.
+#[inline(always)]
+fn collision(stiffness: f64, zeta: f64, s: f64, vn: f64) -> f64 {
+    if s >= 0.0 {
+        return 0.0;
     }
+    -stiffness * s + zeta * vn
 }

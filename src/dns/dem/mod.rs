@@ -5,12 +5,14 @@
 //! * [`params`]: [`DemParams`] (defaults = the paper) and the [`Cohesion`] model choice.
 //! * [`cohesion`]: the Hamaker force (2.13) and the Gu, Ozel & Sundaresan model (2.14)-(2.16).
 //! * [`jkr`]: JKR adhesive contact (Chen, Li & Marshall 2019), for comparison.
+//! * [`batch`]: the same pair force for equal spheres over blocks of pairs (vectorised).
 //! * [`contact`]: the pair force: contact (2.8)-(2.10), friction (2.11), torque (2.6), cohesion.
 //! * [`neighbour`]: cell lists and the half pair list, and the brute-force reference.
 //! * [`solver`]: [`DemSolver`], the RK2 sub-stepper with its step bounds (section 2.5).
 //! * [`morphology`]: gyration radius (3.1), fractal dimension (3.2)-(3.3), clusters.
 //! * [`packing`]: centripetal packing of an aggregate (section 2.1), its JSON and xyz files.
 
+pub mod batch;
 pub mod cohesion;
 pub mod contact;
 pub mod jkr;

@@ -59,7 +59,8 @@ impl PairRange for GapFraction {
     }
 }
 
-/// A half pair list (i, j listed once) with a skin, and the per-particle index of its pairs.
+/// A half pair list (i < j, each pair once, sorted) with a skin, and the per-particle index of
+/// its pairs.
 #[derive(Clone, Debug, Default)]
 pub struct PairList {
     /// The listed pairs; includes pairs up to the interaction range plus the skin.
@@ -94,6 +95,11 @@ impl PairList {
             let d = [x[0] - x0[0], x[1] - x0[1], x[2] - x0[2]];
             d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > lim2
         })
+    }
+
+    /// Forces a rebuild at the next [`Self::needs_rebuild`] check.
+    pub fn invalidate(&mut self) {
+        self.ref_pos.clear();
     }
 
     /// Rebuilds the list: pairs with r_ij < r_i + r_j + gap + `skin`.
@@ -238,6 +244,14 @@ impl PairList {
                 }
             }
         }
+        // Each pair as (lower, higher) index, the list sorted: a particle's forward pairs are
+        // consecutive and, in a spatially sorted set, their partners are near it in memory.
+        for p in &mut self.pairs {
+            if p[0] > p[1] {
+                p.swap(0, 1);
+            }
+        }
+        self.pairs.sort_unstable();
         self.build_index(n);
     }
 

@@ -15,8 +15,9 @@
 //! exactly the weights that updated the velocity, so the coupling can take from the fluid
 //! exactly what the particles gained.
 
+use super::batch::{BLOCK, MonoKernel, PairBlock};
 use super::cohesion::{GuModel, HamakerModel};
-use super::contact::{CohesionLaw, PairLaw, PairOutput, Side};
+use super::contact::{CohesionLaw, PairGeometry, PairLaw, PairOutput};
 use super::jkr::JkrModel;
 use super::neighbour::{Domain, GapFraction, PairList};
 use super::params::{Cohesion, DemError, DemParams};
@@ -79,6 +80,11 @@ const PARTICLE_CHUNK: usize = 1024;
 pub struct DemSolver {
     params: DemParams,
     law: PairLaw,
+    mono_geometry: Option<PairGeometry>,
+    mono_kernel: Option<MonoKernel>,
+    block: Box<PairBlock>,
+    acc: Vec<[f64; 6]>,
+    restored_history: Option<Vec<[u32; 2]>>,
     domain: Domain,
     range: GapFraction,
     skin: f64,
@@ -203,6 +209,11 @@ impl DemSolver {
         Ok(DemSolver {
             params,
             law,
+            mono_geometry: law.mono_geometry(d_min, m_min),
+            mono_kernel: MonoKernel::new(&law, d_min, m_min),
+            block: Box::default(),
+            acc: Vec::new(),
+            restored_history: None,
             domain: Domain::from_side(domain),
             range,
             skin,
@@ -267,6 +278,48 @@ impl DemSolver {
     /// The total (pair + external) force of the last force evaluation, N.
     pub fn last_forces(&self) -> &[[f64; 3]] {
         &self.force
+    }
+
+    /// The JKR contact history: the pairs whose contact is formed (bonded), as sorted (i < j)
+    /// particle index pairs. A JKR contact forms at touch and holds until the necking gap, so
+    /// two particles at the same gap attract or not depending on their past: a checkpoint must
+    /// carry this set ([`Self::set_bonded_pairs`] restores it). Empty for the other cohesion
+    /// laws, which have no history.
+    pub fn bonded_pairs(&self) -> Vec<[u32; 2]> {
+        if let Some(h) = &self.restored_history {
+            return h.clone();
+        }
+        let mut out: Vec<[u32; 2]> = self
+            .list
+            .pairs
+            .iter()
+            .zip(&self.bonded)
+            .filter(|(_, b)| **b)
+            .map(|(p, _)| [p[0].min(p[1]), p[0].max(p[1])])
+            .collect();
+        out.sort_unstable();
+        out
+    }
+
+    /// Restores the JKR contact history saved by [`Self::bonded_pairs`] (pairs in any order and
+    /// orientation; duplicates are ignored). It replaces the current history and is applied at
+    /// the next force evaluation, which rebuilds the neighbour list: pairs farther apart than
+    /// the necking gap then are dropped (their contact would break at once). With the same
+    /// particle state and parameters, a solver made afresh and given the history continues bit
+    /// for bit like the one that saved it. Ignored (nothing to restore) for the other laws.
+    pub fn set_bonded_pairs(&mut self, pairs: &[[u32; 2]]) {
+        if !matches!(self.law.cohesion, CohesionLaw::Jkr(_)) {
+            return;
+        }
+        let mut h: Vec<[u32; 2]> = pairs
+            .iter()
+            .map(|p| [p[0].min(p[1]), p[0].max(p[1])])
+            .filter(|p| p[0] != p[1])
+            .collect();
+        h.sort_unstable();
+        h.dedup();
+        self.restored_history = Some(h);
+        self.list.invalidate();
     }
 
     /// The largest sub-step allowed now: min(tau_col / collision_steps, fraction tau_p,
@@ -495,56 +548,7 @@ impl DemSolver {
         if self.list.needs_rebuild(&particles.pos, self.domain) {
             self.rebuild(particles);
         }
-        let np = self.list.pairs.len();
-        self.pair_out.resize(np, [0.0; 6]);
-        let law = self.law;
-        let domain = self.domain;
-        let pairs = &self.list.pairs;
-        let kernel = |pair: &[u32; 2], out: &mut PairOutput, bonded: &mut bool| {
-            let (i, j) = (pair[0] as usize, pair[1] as usize);
-            let dx = domain.separation(particles.pos[i], particles.pos[j]);
-            let a = Side {
-                vel: particles.vel[i],
-                omega: particles.omega[i],
-                radius: 0.5 * particles.diameter[i],
-                mass: particles.mass[i],
-            };
-            let b = Side {
-                vel: particles.vel[j],
-                omega: particles.omega[j],
-                radius: 0.5 * particles.diameter[j],
-                mass: particles.mass[j],
-            };
-            *out = law.pair_force(dx, &a, &b, bonded);
-        };
-        let serial = rayon::current_num_threads() == 1;
-        if serial {
-            if matches!(law.cohesion, CohesionLaw::Jkr(_)) {
-                for ((p, o), b) in pairs
-                    .iter()
-                    .zip(self.pair_out.iter_mut())
-                    .zip(self.bonded.iter_mut())
-                {
-                    kernel(p, o, b);
-                }
-            } else {
-                let mut unused = false;
-                for (p, o) in pairs.iter().zip(self.pair_out.iter_mut()) {
-                    kernel(p, o, &mut unused);
-                }
-            }
-        } else {
-            pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(self.pair_out.par_chunks_mut(PAIR_CHUNK))
-                .zip(self.bonded.par_chunks_mut(PAIR_CHUNK))
-                .for_each(|((pc, oc), bc)| {
-                    for ((p, o), b) in pc.iter().zip(oc.iter_mut()).zip(bc.iter_mut()) {
-                        kernel(p, o, b);
-                    }
-                });
-        }
-        // External forces and torques at this stage state.
+        // External forces and torques at this stage state (they start the per-particle sums).
         for e in &mut self.ext_f {
             *e = [0.0; 3];
         }
@@ -563,19 +567,142 @@ impl DemSolver {
                 });
             }
         }
+        let law = self.law;
+        let domain = self.domain;
+        let mono = self.mono_geometry;
+        let pos = &particles.pos[..];
+        let vel = &particles.vel[..];
+        let omega = &particles.omega[..];
+        let diameter = &particles.diameter[..];
+        let mass = &particles.mass[..];
+        // The scalar kernel (any sizes, JKR).
+        let kernel = |pair: &[u32; 2], bonded: &mut bool| -> PairOutput {
+            let (i, j) = (pair[0] as usize, pair[1] as usize);
+            let dx = domain.separation(pos[i], pos[j]);
+            let g = match &mono {
+                Some(g) => *g,
+                None => law.geometry(0.5 * diameter[i], 0.5 * diameter[j], mass[i], mass[j]),
+            };
+            law.kernel(dx, vel[i], vel[j], omega[i], omega[j], &g, bonded)
+        };
+        // The block kernel (equal spheres, no JKR): bit for bit the scalar one.
+        let block_kernel = self.mono_kernel;
+        let load = |blk: &mut PairBlock, mk: &MonoKernel, pc: &[[u32; 2]]| {
+            for (l, p) in pc.iter().enumerate() {
+                let (i, j) = (p[0] as usize, p[1] as usize);
+                let dx = domain.separation(pos[i], pos[j]);
+                blk.set(l, dx, vel[i], vel[j], omega[i], omega[j]);
+            }
+            blk.clear_from(pc.len());
+            mk.compute(blk);
+        };
+        let ext_f = &self.ext_f;
+        let ext_t = &self.ext_t;
+        if rayon::current_num_threads() == 1 {
+            // Serial: each pair's force is added to its two particles as soon as it is made
+            // (no pair array, no gather). Every particle's sum still runs over its pairs in list
+            // order, starting from the external force, exactly as the parallel gather sums it:
+            // the result is bit for bit the parallel one.
+            // Per particle [force, sum of torque arms g] in one line of memory.
+            self.acc.resize(self.force.len(), [0.0; 6]);
+            let acc = &mut self.acc[..];
+            for (a, f) in acc.iter_mut().zip(ext_f) {
+                *a = [f[0], f[1], f[2], 0.0, 0.0, 0.0];
+            }
+            let mut add = |p: &[u32; 2], o: &PairOutput| {
+                let (i, j) = (p[0] as usize, p[1] as usize);
+                let ai = &mut acc[i];
+                ai[0] += o[0];
+                ai[1] += o[1];
+                ai[2] += o[2];
+                ai[3] += o[3];
+                ai[4] += o[4];
+                ai[5] += o[5];
+                let aj = &mut acc[j];
+                aj[0] -= o[0];
+                aj[1] -= o[1];
+                aj[2] -= o[2];
+                aj[3] += o[3];
+                aj[4] += o[4];
+                aj[5] += o[5];
+            };
+            if let Some(mk) = &block_kernel {
+                let blk = &mut self.block;
+                for pc in self.list.pairs.chunks(BLOCK) {
+                    load(blk, mk, pc);
+                    for (l, p) in pc.iter().enumerate() {
+                        add(p, &blk.output(l));
+                    }
+                }
+            } else {
+                let jkr = matches!(law.cohesion, CohesionLaw::Jkr(_));
+                let mut unused = false;
+                for (k, p) in self.list.pairs.iter().enumerate() {
+                    let b = if jkr {
+                        &mut self.bonded[k]
+                    } else {
+                        &mut unused
+                    };
+                    add(p, &kernel(p, b));
+                }
+            }
+            for (p, ((f, t), a)) in self
+                .force
+                .iter_mut()
+                .zip(self.torque.iter_mut())
+                .zip(&self.acc)
+                .enumerate()
+            {
+                *f = [a[0], a[1], a[2]];
+                let mut ts = if has_torque { ext_t[p] } else { [0.0; 3] };
+                let r = 0.5 * diameter[p];
+                ts[0] += r * a[3];
+                ts[1] += r * a[4];
+                ts[2] += r * a[5];
+                *t = ts;
+            }
+            return Ok(());
+        }
+        let np = self.list.pairs.len();
+        self.pair_out.resize(np, [0.0; 6]);
+        if let Some(mk) = &block_kernel {
+            self.list
+                .pairs
+                .par_chunks(PAIR_CHUNK)
+                .zip(self.pair_out.par_chunks_mut(PAIR_CHUNK))
+                .for_each(|(pc, oc)| {
+                    let mut blk = Box::<PairBlock>::default();
+                    for (bp, bo) in pc.chunks(BLOCK).zip(oc.chunks_mut(BLOCK)) {
+                        load(&mut blk, mk, bp);
+                        for (l, o) in bo.iter_mut().enumerate() {
+                            *o = blk.output(l);
+                        }
+                    }
+                });
+        } else {
+            self.list
+                .pairs
+                .par_chunks(PAIR_CHUNK)
+                .zip(self.pair_out.par_chunks_mut(PAIR_CHUNK))
+                .zip(self.bonded.par_chunks_mut(PAIR_CHUNK))
+                .for_each(|((pc, oc), bc)| {
+                    for ((p, o), b) in pc.iter().zip(oc.iter_mut()).zip(bc.iter_mut()) {
+                        *o = kernel(p, b);
+                    }
+                });
+        }
         // Gather in the fixed order of the per-particle index.
         let pair_out = &self.pair_out;
         let start = &self.list.start;
         let entries = &self.list.entries;
-        let ext_f = &self.ext_f;
-        let ext_t = &self.ext_t;
         let gather = |p: usize, f: &mut [f64; 3], t: &mut [f64; 3]| {
             let mut fs = ext_f[p];
             let mut ts = if has_torque { ext_t[p] } else { [0.0; 3] };
             let mut g = [0.0; 3];
             for &e in &entries[start[p] as usize..start[p + 1] as usize] {
                 let o = &pair_out[(e >> 1) as usize];
-                // +1 for the pair's first particle, -1 for its second (branch-free).
+                // +1 for the pair's first particle, -1 for its second (branch-free; exact, so
+                // the sum equals the serial one's adds and subtracts bit for bit).
                 let sign = 1.0 - 2.0 * (e & 1) as f64;
                 fs[0] += sign * o[0];
                 fs[1] += sign * o[1];
@@ -584,33 +711,22 @@ impl DemSolver {
                 g[1] += o[4];
                 g[2] += o[5];
             }
-            let r = 0.5 * particles.diameter[p];
+            let r = 0.5 * diameter[p];
             ts[0] += r * g[0];
             ts[1] += r * g[1];
             ts[2] += r * g[2];
             *f = fs;
             *t = ts;
         };
-        if serial {
-            for (p, (f, t)) in self
-                .force
-                .iter_mut()
-                .zip(self.torque.iter_mut())
-                .enumerate()
-            {
-                gather(p, f, t);
-            }
-        } else {
-            self.force
-                .par_chunks_mut(PARTICLE_CHUNK)
-                .zip(self.torque.par_chunks_mut(PARTICLE_CHUNK))
-                .enumerate()
-                .for_each(|(c, (fc, tc))| {
-                    for (k, (f, t)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
-                        gather(c * PARTICLE_CHUNK + k, f, t);
-                    }
-                });
-        }
+        self.force
+            .par_chunks_mut(PARTICLE_CHUNK)
+            .zip(self.torque.par_chunks_mut(PARTICLE_CHUNK))
+            .enumerate()
+            .for_each(|(c, (fc, tc))| {
+                for (k, (f, t)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
+                    gather(c * PARTICLE_CHUNK + k, f, t);
+                }
+            });
         Ok(())
     }
 
@@ -618,7 +734,9 @@ impl DemSolver {
     fn rebuild(&mut self, particles: &ParticleSet) {
         let jkr = matches!(self.law.cohesion, CohesionLaw::Jkr(_));
         let mut history: Vec<[u32; 2]> = Vec::new();
-        if jkr {
+        if let Some(h) = self.restored_history.take() {
+            history = h;
+        } else if jkr {
             history = self
                 .list
                 .pairs
