@@ -51,8 +51,18 @@ impl DragLaw {
 pub fn tenneti(alpha: f64, re_p: f64) -> f64 {
     let phi = (1.0 - alpha).max(0.0);
     let a3 = alpha * alpha * alpha;
-    let f_isol = 1.0 + 0.15 * re_p.powf(0.687);
-    let f_phi = 5.81 * phi / a3 + 0.48 * phi.cbrt() / (a3 * alpha);
+    // (the powers are skipped where their argument is 0: the same value, without the libm call)
+    let f_isol = 1.0
+        + if re_p > 0.0 {
+            0.15 * re_p.powf(0.687)
+        } else {
+            0.0
+        };
+    let f_phi = if phi > 0.0 {
+        5.81 * phi / a3 + 0.48 * phi.cbrt() / (a3 * alpha)
+    } else {
+        0.0
+    };
     let phi3 = phi * phi * phi;
     let f_phi_re = phi3 * re_p * (0.95 + 0.61 * phi3 / (alpha * alpha));
     f_isol / a3 + f_phi + f_phi_re

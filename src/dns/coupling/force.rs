@@ -24,14 +24,76 @@
 //! (2.20) with the frozen u and alpha = 1. Re_p uses the actual slip alpha |u - v| d_p / nu.
 //! Held particles cannot move, so their impulse over the step is integrated exactly with the fluid
 //! relaxing towards rest: J = gamma u (1 - exp(-r dt)) / r, r = Lambda gamma / m.
+//!
+//! ## Cost (one evaluation per particle per RK stage)
+//! The frozen face fields are interleaved into one [`FacePoint`] per face (u, the drag target,
+//! Lambda, div(tau)), so one trilinear gather fetches all four; the six one-dimensional stencils
+//! (offset 0 and 1/2 along each axis) are computed once per particle and combined into the three
+//! face stencils and the cell stencil of alpha. Small particle sets are evaluated serially (no
+//! rayon dispatch); every particle's force depends on that particle only, so the result does not
+//! depend on the number of threads.
 
 use super::drag::DragLaw;
-use super::transfer::{Staggering, Stencil};
+use super::transfer::{Axis, Stencil};
 use crate::dns::dem::{ExternalForce, ParticleSet};
 use rayon::prelude::*;
 
 /// Three face fields (u, v, w staggering).
 pub type FaceFields<'a> = [&'a [f64]; 3];
+
+/// Particle sets smaller than this are evaluated on the calling thread.
+pub const PARALLEL_MIN_PARTICLES: usize = 4096;
+
+/// Particles per parallel work item.
+const PARALLEL_CHUNK: usize = 1024;
+
+/// The frozen fluid data at one face storage point, for the velocity component of that face.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C)]
+pub struct FacePoint {
+    /// Fluid velocity component, m/s.
+    pub u: f64,
+    /// The velocity the drag pulls towards: u_mix (two-way) or u (one-way), m/s.
+    pub target: f64,
+    /// Mass ratio Lambda = rho_p (1 - alpha) / (rho alpha) on the face (0 one-way).
+    pub lambda: f64,
+    /// Resolved-stress divergence div(tau) component, m/s^2 (0 without that force).
+    pub div_tau: f64,
+}
+
+impl FacePoint {
+    /// Interleaves the frozen face fields: the fluid velocity `u`, optionally the mixture
+    /// velocity and Lambda (two-way; otherwise target = u and Lambda = 0) and div(tau)
+    /// (otherwise 0), into `out` (resized to the field length).
+    pub fn interleave(
+        u: FaceFields<'_>,
+        mixture: Option<(FaceFields<'_>, FaceFields<'_>)>,
+        div_tau: Option<FaceFields<'_>>,
+        out: &mut [Vec<FacePoint>; 3],
+    ) {
+        for c in 0..3 {
+            let o = &mut out[c];
+            o.clear();
+            o.extend(u[c].iter().map(|&u| FacePoint {
+                u,
+                target: u,
+                lambda: 0.0,
+                div_tau: 0.0,
+            }));
+            if let Some((um, lam)) = mixture {
+                for ((p, &t), &l) in o.iter_mut().zip(um[c]).zip(lam[c]) {
+                    p.target = t;
+                    p.lambda = l;
+                }
+            }
+            if let Some(dt) = div_tau {
+                for (p, &g) in o.iter_mut().zip(dt[c]) {
+                    p.div_tau = g;
+                }
+            }
+        }
+    }
+}
 
 /// Frozen fluid fields over one fluid step, and the drag law; implements [`ExternalForce`].
 #[derive(Debug, Clone, Copy)]
@@ -40,14 +102,10 @@ pub struct FluidForce<'a> {
     pub n: usize,
     /// Cell size, m.
     pub dx: f64,
-    /// Fluid velocity on the u, v, w faces, m/s.
-    pub u: [&'a [f64]; 3],
-    /// Mixture velocity and Lambda on the faces (two-way); None = one-way.
-    pub mixture: Option<(FaceFields<'a>, FaceFields<'a>)>,
+    /// The interleaved frozen data on the u, v, w faces ([`FacePoint::interleave`]).
+    pub faces: [&'a [FacePoint]; 3],
     /// Cell-centred alpha for the drag law (two-way); None = 1.
     pub alpha: Option<&'a [f64]>,
-    /// div(tau) on the faces (m/s^2); None = no resolved-stress force.
-    pub div_tau: Option<[&'a [f64]; 3]>,
     /// F(alpha, Re_p).
     pub law: DragLaw,
     /// Fluid density, kg/m^3.
@@ -75,46 +133,58 @@ pub struct ParticleForcing {
 
 impl FluidForce<'_> {
     /// The interpolated quantities for a particle at `x` with velocity `v`, mass `m`, diameter `d`.
+    #[inline]
     pub fn particle(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64) -> ParticleForcing {
+        let n = self.n;
+        // one-dimensional stencils: storage offset 0 (a face along its own axis) and 1/2
+        let s: [f64; 3] = std::array::from_fn(|k| x[k] / self.dx);
+        let on: [Axis; 3] = std::array::from_fn(|k| Axis::new(s[k], n));
+        let half: [Axis; 3] = std::array::from_fn(|k| Axis::new(s[k] - 0.5, n));
         let mut u = [0.0; 3];
         let mut target = [0.0; 3];
         let mut lambda = [0.0; 3];
-        let mut stress_force = [0.0; 3];
-        let vol = std::f64::consts::PI * d * d * d / 6.0;
-        for (c, stag) in Staggering::FACES.into_iter().enumerate() {
-            let s = Stencil::new(self.n, self.dx, stag, x);
-            u[c] = s.interpolate(self.u[c]);
-            if let Some((um, lam)) = self.mixture {
-                target[c] = s.interpolate(um[c]);
-                lambda[c] = s.interpolate(lam[c]);
-            } else {
-                target[c] = u[c];
+        let mut div_tau = [0.0; 3];
+        for c in 0..3 {
+            let pick = |k: usize| if k == c { on[k] } else { half[k] };
+            let st = Stencil::from_axes(n, pick(0), pick(1), pick(2));
+            let face = self.faces[c];
+            let mut acc = [0.0; 4];
+            for (&i, &w) in st.idx.iter().zip(&st.w) {
+                let p = &face[i];
+                acc[0] += w * p.u;
+                acc[1] += w * p.target;
+                acc[2] += w * p.lambda;
+                acc[3] += w * p.div_tau;
             }
-            if let Some(dt) = self.div_tau {
-                stress_force[c] = self.rho * vol * s.interpolate(dt[c]);
-            }
+            u[c] = acc[0];
+            target[c] = acc[1];
+            lambda[c] = acc[2];
+            div_tau[c] = acc[3];
         }
         let alpha = match self.alpha {
-            Some(a) => Stencil::new(self.n, self.dx, Staggering::Cell, x)
+            Some(a) => Stencil::from_axes(n, half[0], half[1], half[2])
                 .interpolate(a)
                 .clamp(1e-3, 1.0),
             None => 1.0,
         };
+        let vol = std::f64::consts::PI * d * d * d / 6.0;
         let slip = ((u[0] - v[0]).powi(2) + (u[1] - v[1]).powi(2) + (u[2] - v[2]).powi(2)).sqrt();
         let re_p = alpha * slip * d / self.nu;
         let rho_p = m / vol;
         let tau_p = rho_p * d * d / (18.0 * self.rho * self.nu);
         let gamma = m * self.law.coefficient(alpha, re_p) * alpha / tau_p;
+        let sv = self.rho * vol;
         ParticleForcing {
             gamma,
             lambda,
             u,
             target,
-            stress_force,
+            stress_force: [sv * div_tau[0], sv * div_tau[1], sv * div_tau[2]],
         }
     }
 
     /// The force on a free particle (N).
+    #[inline]
     pub fn force(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64) -> [f64; 3] {
         let p = self.particle(x, v, m, d);
         let mut f = [0.0; 3];
@@ -137,18 +207,29 @@ impl FluidForce<'_> {
             p.gamma * p.u[c] * w + p.stress_force[c] * dt
         })
     }
-}
 
-impl ExternalForce for FluidForce<'_> {
-    fn forces(&self, particles: &ParticleSet, out: &mut [[f64; 3]]) {
-        out.par_iter_mut().enumerate().for_each(|(i, o)| {
+    fn forces_from(&self, particles: &ParticleSet, first: usize, out: &mut [[f64; 3]]) {
+        for (k, o) in out.iter_mut().enumerate() {
+            let i = first + k;
             *o = self.force(
                 particles.pos[i],
                 particles.vel[i],
                 particles.mass[i],
                 particles.diameter[i],
             );
-        });
+        }
+    }
+}
+
+impl ExternalForce for FluidForce<'_> {
+    fn forces(&self, particles: &ParticleSet, out: &mut [[f64; 3]]) {
+        if out.len() < PARALLEL_MIN_PARTICLES || rayon::current_num_threads() == 1 {
+            self.forces_from(particles, 0, out);
+        } else {
+            out.par_chunks_mut(PARALLEL_CHUNK)
+                .enumerate()
+                .for_each(|(c, o)| self.forces_from(particles, c * PARALLEL_CHUNK, o));
+        }
     }
 
     fn response_time(&self) -> Option<f64> {
@@ -166,13 +247,13 @@ mod tests {
         let n = 4;
         let ux = vec![0.3; n * n * n];
         let z = vec![0.0; n * n * n];
+        let mut faces: [Vec<FacePoint>; 3] = Default::default();
+        FacePoint::interleave([&ux, &z, &z], None, None, &mut faces);
         let f = FluidForce {
             n,
             dx: 1e-3,
-            u: [&ux, &z, &z],
-            mixture: None,
+            faces: [&faces[0], &faces[1], &faces[2]],
             alpha: None,
-            div_tau: None,
             law: DragLaw::Stokes,
             rho: 1.2,
             nu: 1.5e-5,
@@ -190,6 +271,72 @@ mod tests {
     }
 
     #[test]
+    fn interleaved_gather_equals_field_by_field_interpolation() {
+        // the naive reference: one Stencil::new per field and staggering
+        use crate::dns::coupling::transfer::{Staggering, interpolate};
+        let n = 5;
+        let c = n * n * n;
+        let dx = 1e-4;
+        let mut seed = 11u64;
+        let mut rnd = |a: f64| {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            a * ((seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+        };
+        let fields: Vec<Vec<f64>> = (0..12)
+            .map(|_| (0..c).map(|_| rnd(1.0)).collect())
+            .collect();
+        let lam: Vec<Vec<f64>> = (0..3)
+            .map(|_| (0..c).map(|_| 50.0 + rnd(40.0)).collect())
+            .collect();
+        let alpha: Vec<f64> = (0..c).map(|_| 0.8 + rnd(0.3)).collect();
+        let f3 = |k: usize| [&fields[k][..], &fields[k + 1][..], &fields[k + 2][..]];
+        let mut faces: [Vec<FacePoint>; 3] = Default::default();
+        FacePoint::interleave(
+            f3(0),
+            Some((f3(3), [&lam[0][..], &lam[1][..], &lam[2][..]])),
+            Some(f3(6)),
+            &mut faces,
+        );
+        let force = FluidForce {
+            n,
+            dx,
+            faces: [&faces[0], &faces[1], &faces[2]],
+            alpha: Some(&alpha),
+            law: DragLaw::Tenneti,
+            rho: 1.2,
+            nu: 1.5e-5,
+            response: None,
+        };
+        let (d, m) = (20e-6, 1.1e-11);
+        let vol = std::f64::consts::PI * d * d * d / 6.0;
+        for _ in 0..200 {
+            let x = [rnd(3e-3), rnd(3e-3), rnd(3e-3)];
+            let v = [rnd(0.5), rnd(0.5), rnd(0.5)];
+            let p = force.particle(x, v, m, d);
+            for (k, stag) in Staggering::FACES.into_iter().enumerate() {
+                let e = |f: &[f64]| interpolate(f, n, dx, stag, x);
+                assert_relative_eq!(p.u[k], e(&fields[k]), epsilon = 1e-14);
+                assert_relative_eq!(p.target[k], e(&fields[3 + k]), epsilon = 1e-14);
+                assert_relative_eq!(p.lambda[k], e(&lam[k]), max_relative = 1e-14);
+                assert_relative_eq!(
+                    p.stress_force[k],
+                    1.2 * vol * e(&fields[6 + k]),
+                    max_relative = 1e-12,
+                    epsilon = 1e-30
+                );
+            }
+            let a = interpolate(&alpha, n, dx, Staggering::Cell, x).clamp(1e-3, 1.0);
+            let w: Vec<f64> = (0..3).map(|k| p.u[k] - v[k]).collect();
+            let re = a * (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt() * d / 1.5e-5;
+            let tau_p = (m / vol) * d * d / (18.0 * 1.2 * 1.5e-5);
+            let gamma = m * DragLaw::Tenneti.coefficient(a, re) * a / tau_p;
+            assert_relative_eq!(p.gamma, gamma, max_relative = 1e-12);
+        }
+    }
+
+    #[test]
     fn mixture_drag_equals_plain_drag_when_particles_share_the_local_mean() {
         // u_mix - v = (u - v)/(1 + Lambda) when vbar = v: the force is gamma (u - v).
         let n = 4;
@@ -200,20 +347,27 @@ mod tests {
         let l = vec![lam; c];
         let z = vec![0.0; c];
         let a = vec![0.6; c];
+        let mut plain: [Vec<FacePoint>; 3] = Default::default();
+        FacePoint::interleave([&ux, &z, &z], None, None, &mut plain);
+        let mut mixed: [Vec<FacePoint>; 3] = Default::default();
+        FacePoint::interleave(
+            [&ux, &z, &z],
+            Some(([&um, &z, &z], [&l, &l, &l])),
+            None,
+            &mut mixed,
+        );
         let base = FluidForce {
             n,
             dx: 1e-4,
-            u: [&ux, &z, &z],
-            mixture: None,
+            faces: [&plain[0], &plain[1], &plain[2]],
             alpha: Some(&a),
-            div_tau: None,
             law: DragLaw::Tenneti,
             rho: 1.2,
             nu: 1.5e-5,
             response: None,
         };
         let mix = FluidForce {
-            mixture: Some(([&um, &z, &z], [&l, &l, &l])),
+            faces: [&mixed[0], &mixed[1], &mixed[2]],
             ..base
         };
         let d = 20e-6;

@@ -15,7 +15,7 @@
 //! skin); [`CoupledStepper::reset_particles`] drops it so a restart continues identically.
 
 use super::case::Case;
-use super::force::FluidForce;
+use super::force::{FacePoint, FluidForce};
 use super::projection::Projector;
 use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
@@ -95,8 +95,7 @@ pub struct CoupledStepper {
     n: usize,
     dx: f64,
     div_tau: [Vec<f64>; 3],
-    umix: [Vec<f64>; 3],
-    lambda: [Vec<f64>; 3],
+    faces: [Vec<FacePoint>; 3],
     mom: [Vec<f64>; 3],
     mass: [Vec<f64>; 3],
     f_inter: [Vec<f64>; 3],
@@ -137,8 +136,11 @@ impl CoupledStepper {
             n,
             dx,
             div_tau: zeros3(c),
-            umix: zeros3(c),
-            lambda: zeros3(c),
+            faces: [
+                vec![FacePoint::default(); c],
+                vec![FacePoint::default(); c],
+                vec![FacePoint::default(); c],
+            ],
             mom: zeros3(c),
             mass: zeros3(c),
             f_inter: zeros3(c),
@@ -186,10 +188,14 @@ impl CoupledStepper {
             .volume_fraction(&particles.pos, &self.volume, out);
     }
 
-    /// The frozen two-way fields: mixture velocity and Lambda on the faces.
-    fn mixture_fields(&mut self, fluid: &FluidState, particles: &ParticleSet) {
+    /// The frozen face data of the step ([`FacePoint`]): u, div(tau) (zero without the
+    /// resolved-stress force) and, two-way, the mixture velocity and Lambda; one-way the drag
+    /// target is u and Lambda = 0.
+    fn frozen_faces(&mut self, fluid: &FluidState, particles: &ParticleSet) {
         let n = self.n;
         let c = n * n * n;
+        let two_way = self.case.coupling.two_way;
+        let stress = self.case.coupling.resolved_stress;
         let rho = self.fluid.params().rho;
         let total_mass: f64 = particles.mass.iter().sum();
         let total_vol: f64 = particles
@@ -205,38 +211,52 @@ impl CoupledStepper {
         // local particle momentum and mass, trilinear on the faces
         let mut mom = std::mem::take(&mut self.mom);
         let mut mass = std::mem::take(&mut self.mass);
-        for d in 0..3 {
-            mom[d].iter_mut().for_each(|x| *x = 0.0);
-            mass[d].iter_mut().for_each(|x| *x = 0.0);
-        }
-        for i in 0..particles.len() {
-            for (d, stag) in Staggering::FACES.into_iter().enumerate() {
-                let s = Stencil::new(n, self.dx, stag, particles.pos[i]);
-                s.extrapolate(&mut mom[d], particles.mass[i] * particles.vel[i][d]);
-                s.extrapolate(&mut mass[d], particles.mass[i]);
+        if two_way {
+            for d in 0..3 {
+                mom[d].iter_mut().for_each(|x| *x = 0.0);
+                mass[d].iter_mut().for_each(|x| *x = 0.0);
+            }
+            for i in 0..particles.len() {
+                for (d, stag) in Staggering::FACES.into_iter().enumerate() {
+                    let s = Stencil::new(n, self.dx, stag, particles.pos[i]);
+                    s.extrapolate(&mut mom[d], particles.mass[i] * particles.vel[i][d]);
+                    s.extrapolate(&mut mass[d], particles.mass[i]);
+                }
             }
         }
         let uvw = [&fluid.u, &fluid.v, &fluid.w];
         let stride = [1usize, n, n * n];
         for d in 0..3 {
-            let (um, lam) = (&mut self.umix[d], &mut self.lambda[d]);
-            for idx in 0..c {
-                // alpha on the face: mean of the two neighbouring cells (lower cell along d)
-                let coord = (idx / stride[d]) % n;
-                let lower = if coord == 0 {
-                    idx + (n - 1) * stride[d]
+            let face = &mut self.faces[d];
+            face.resize(c, FacePoint::default());
+            let div_tau = &self.div_tau[d];
+            for (idx, p) in face.iter_mut().enumerate() {
+                let u = uvw[d][idx];
+                let (target, lambda) = if two_way {
+                    // alpha on the face: mean of the two neighbouring cells (lower cell along d)
+                    let coord = (idx / stride[d]) % n;
+                    let lower = if coord == 0 {
+                        idx + (n - 1) * stride[d]
+                    } else {
+                        idx - stride[d]
+                    };
+                    let a = 0.5 * (fluid.alpha[idx] + fluid.alpha[lower]);
+                    let l = rho_p * (1.0 - a).max(0.0) / (rho * a);
+                    let vbar = if mass[d][idx] > 0.0 {
+                        mom[d][idx] / mass[d][idx]
+                    } else {
+                        u
+                    };
+                    ((u + l * vbar) / (1.0 + l), l)
                 } else {
-                    idx - stride[d]
+                    (u, 0.0)
                 };
-                let a = 0.5 * (fluid.alpha[idx] + fluid.alpha[lower]);
-                let l = rho_p * (1.0 - a).max(0.0) / (rho * a);
-                let vbar = if mass[d][idx] > 0.0 {
-                    mom[d][idx] / mass[d][idx]
-                } else {
-                    uvw[d][idx]
+                *p = FacePoint {
+                    u,
+                    target,
+                    lambda,
+                    div_tau: if stress { div_tau[idx] } else { 0.0 },
                 };
-                lam[idx] = l;
-                um[idx] = (uvw[d][idx] + l * vbar) / (1.0 + l);
             }
         }
         self.mom = mom;
@@ -268,34 +288,15 @@ impl CoupledStepper {
             .fold(0.0f64, f64::max);
         let bound = (vmax > 0.0).then(|| self.case.coupling.particle_cfl * self.dx / vmax);
         let dt = self.fluid.stable_dt(fluid, bound);
-        if two_way {
-            self.mixture_fields(fluid, particles);
-        }
+        self.frozen_faces(fluid, particles);
         let np = particles.len();
         // response-time hint: resolve the coupled drag rate gamma (1 + Lambda) / m at r dt_p <= 0.5
         // (the DEM takes dt_p <= response_time_fraction x this; 0.1 by default)
         let mut force = FluidForce {
             n: self.n,
             dx: self.dx,
-            u: [&fluid.u, &fluid.v, &fluid.w],
-            mixture: two_way.then(|| {
-                (
-                    [&self.umix[0][..], &self.umix[1][..], &self.umix[2][..]],
-                    [
-                        &self.lambda[0][..],
-                        &self.lambda[1][..],
-                        &self.lambda[2][..],
-                    ],
-                )
-            }),
+            faces: [&self.faces[0], &self.faces[1], &self.faces[2]],
             alpha: two_way.then_some(&fluid.alpha[..]),
-            div_tau: self.case.coupling.resolved_stress.then(|| {
-                [
-                    &self.div_tau[0][..],
-                    &self.div_tau[1][..],
-                    &self.div_tau[2][..],
-                ]
-            }),
             law: self.case.coupling.drag,
             rho: self.fluid.params().rho,
             nu: self.fluid.params().nu,

@@ -52,33 +52,20 @@ impl Stencil {
     #[inline]
     pub fn new(n: usize, dx: f64, stag: Staggering, x: [f64; 3]) -> Self {
         let o = stag.offset();
-        let mut base = [0usize; 3];
-        let mut next = [0usize; 3];
-        let mut f = [0.0f64; 3];
-        let nf = n as f64;
-        for d in 0..3 {
-            let mut s = (x[d] / dx - o[d]).rem_euclid(nf);
-            if s >= nf {
-                s = 0.0; // rem_euclid can round up to n for tiny negative inputs
-            }
-            let i0 = s.floor();
-            f[d] = s - i0;
-            let i0 = (i0 as usize).min(n - 1);
-            base[d] = i0;
-            next[d] = if i0 + 1 == n { 0 } else { i0 + 1 };
-        }
+        let ax: [Axis; 3] = std::array::from_fn(|d| Axis::new(x[d] / dx - o[d], n));
+        Stencil::from_axes(n, ax[0], ax[1], ax[2])
+    }
+
+    /// The stencil made of three one-dimensional stencils (x, y, z); corner `c` takes the upper
+    /// point along x if bit 0 of `c` is set, along y for bit 1, along z for bit 2.
+    #[inline]
+    pub fn from_axes(n: usize, ax: Axis, ay: Axis, az: Axis) -> Self {
         let mut idx = [0usize; 8];
         let mut w = [0.0f64; 8];
         for c in 0..8 {
             let (a, b, e) = (c & 1, (c >> 1) & 1, (c >> 2) & 1);
-            let i = if a == 0 { base[0] } else { next[0] };
-            let j = if b == 0 { base[1] } else { next[1] };
-            let k = if e == 0 { base[2] } else { next[2] };
-            idx[c] = i + n * (j + n * k);
-            let wx = if a == 0 { 1.0 - f[0] } else { f[0] };
-            let wy = if b == 0 { 1.0 - f[1] } else { f[1] };
-            let wz = if e == 0 { 1.0 - f[2] } else { f[2] };
-            w[c] = wx * wy * wz;
+            idx[c] = ax.i[a] + n * (ay.i[b] + n * az.i[e]);
+            w[c] = ax.w[a] * ay.w[b] * az.w[e];
         }
         Stencil { idx, w }
     }
@@ -102,6 +89,40 @@ impl Stencil {
     }
 }
 
+/// One-dimensional linear-interpolation stencil on a periodic line of `n` points: the two point
+/// indices and their weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Axis {
+    /// Lower and upper point index (0..n).
+    pub i: [usize; 2],
+    /// Their weights (1 - f, f).
+    pub w: [f64; 2],
+}
+
+impl Axis {
+    /// The stencil of `s`, the position in units of the spacing measured from storage point 0
+    /// (any real value; wrapped periodically). A NaN `s` gives NaN weights (the caller's
+    /// non-finite check reports it).
+    #[inline]
+    pub fn new(s: f64, n: usize) -> Self {
+        // floor without the libm call: truncate, then step down for negative non-integers
+        let t = s as i64;
+        let i0 = if (t as f64) > s { t - 1 } else { t };
+        let f = s - i0 as f64;
+        let ni = n as i64;
+        let lo = if (0..ni).contains(&i0) {
+            i0 as usize
+        } else {
+            i0.rem_euclid(ni) as usize
+        };
+        let hi = if lo + 1 == n { 0 } else { lo + 1 };
+        Axis {
+            i: [lo, hi],
+            w: [1.0 - f, f],
+        }
+    }
+}
+
 /// Trilinear interpolation of `field` (staggered as `stag`) at `x`.
 pub fn interpolate(field: &[f64], n: usize, dx: f64, stag: Staggering, x: [f64; 3]) -> f64 {
     Stencil::new(n, dx, stag, x).interpolate(field)
@@ -117,6 +138,27 @@ mod tests {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    #[test]
+    fn axis_stencil_matches_floor_and_euclidean_wrap() {
+        let n = 7usize;
+        let mut seed = 3;
+        for _ in 0..2000 {
+            let s = (lcg(&mut seed) - 0.5) * 40.0;
+            let a = Axis::new(s, n);
+            let i0 = s.floor();
+            let f = s - i0;
+            let lo = (i0 as i64).rem_euclid(n as i64) as usize;
+            assert_eq!(a.i, [lo, (lo + 1) % n], "s = {s}");
+            assert_relative_eq!(a.w[1], f, epsilon = 1e-12);
+            assert_relative_eq!(a.w[0] + a.w[1], 1.0, epsilon = 1e-15);
+        }
+        // integers land on their own point with weight one
+        let a = Axis::new(-7.0, n);
+        assert_eq!((a.i[0], a.w[0]), (0, 1.0));
+        let a = Axis::new(13.0, n);
+        assert_eq!((a.i[0], a.w[0]), (6, 1.0));
     }
 
     #[test]
