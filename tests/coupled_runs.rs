@@ -3,31 +3,14 @@
 //! The case: a 27-particle cube of touching particles (3 x 3 x 3, d_p = 20 um) in forced
 //! turbulence on 16^3 cells in a box of 100 d_p, released after a short hold.
 
+mod common;
+
+use common::write_cube;
 use gtab::dns::coupling::case::Case;
 use gtab::dns::coupling::output::RunResult;
 use gtab::dns::coupling::run::{RunOptions, run};
 use gtab::util::progress::NoProgress;
 use std::path::Path;
-
-fn write_cube(dir: &Path) -> std::path::PathBuf {
-    let d = 20e-6;
-    let mut s = String::from("# 27 touching spheres, x y z in metres\n");
-    for k in 0..3 {
-        for j in 0..3 {
-            for i in 0..3 {
-                s.push_str(&format!(
-                    "{:e} {:e} {:e}\n",
-                    i as f64 * d,
-                    j as f64 * d,
-                    k as f64 * d
-                ));
-            }
-        }
-    }
-    let p = dir.join("cube.xyz");
-    std::fs::write(&p, s).unwrap();
-    p
-}
 
 fn tiny_case(dir: &Path, cohesion: &str, end_tau_f: f64) -> Case {
     let cube = write_cube(dir);
