@@ -133,12 +133,50 @@ impl Fft3 {
     /// Forward transform of the real `input` (length n^3, x fastest) into [`Fft3::spectrum`]:
     /// F(m) = sum_x f(x) exp(-2 pi i m.x / n).
     pub fn forward(&mut self, input: &[f64]) {
+        assert_eq!(input.len(), self.n.pow(3), "Fft3::forward: input length");
+        self.forward_xy(input);
+        self.z_pass(true, |fwd, _, slab, scratch, _| {
+            fwd.process_with_scratch(slab, scratch);
+        });
+    }
+
+    /// Inverse transform of [`Fft3::spectrum`] into the real `output` (length n^3), normalised
+    /// by 1/n^3 so that `inverse(forward(f)) = f`. The spectrum is used as scratch (destroyed).
+    pub fn inverse(&mut self, output: &mut [f64]) {
+        assert_eq!(output.len(), self.n.pow(3), "Fft3::inverse: output length");
+        self.z_pass(false, |_, inv, slab, scratch, _| {
+            inv.process_with_scratch(slab, scratch);
+        });
+        self.inverse_xy(output);
+    }
+
+    /// `inverse(symbol * forward(input))` in one sweep: the spectrum is multiplied by the real
+    /// `symbol` (one value per stored mode, in the layout of [`Fft3::spectrum`]) between the
+    /// forward and the inverse z transforms of each slab, while the slab is in cache. The
+    /// result is bit for bit that of [`Fft3::forward`], a multiplication and [`Fft3::inverse`].
+    pub fn filter(&mut self, input: &[f64], symbol: &[f64], output: &mut [f64]) {
+        let n3 = self.n.pow(3);
+        assert_eq!(input.len(), n3, "Fft3::filter: input length");
+        assert_eq!(output.len(), n3, "Fft3::filter: output length");
+        assert_eq!(symbol.len(), self.spec.len(), "Fft3::filter: symbol length");
+        self.forward_xy(input);
+        self.z_pass(true, |fwd, inv, slab, scratch, off| {
+            fwd.process_with_scratch(slab, scratch);
+            let len = slab.len();
+            for (z, l) in slab.iter_mut().zip(&symbol[off..off + len]) {
+                *z *= *l;
+            }
+            inv.process_with_scratch(slab, scratch);
+        });
+        self.inverse_xy(output);
+    }
+
+    /// x (real) and y transforms, plane by plane, into `tmp` (layout `j + n (mx + nc k)`).
+    fn forward_xy(&mut self, input: &[f64]) {
         let (n, nc) = (self.n, self.nc);
-        assert_eq!(input.len(), n * n * n, "Fft3::forward: input length");
         let pl = n * nc;
         let sl = self.scratch_len;
         let (r2c, fwd) = (&self.r2c, &self.fwd);
-        // x (real) then y, plane by plane.
         self.work
             .par_chunks_mut(pl)
             .zip(self.tmp.par_chunks_mut(pl))
@@ -158,72 +196,106 @@ impl Fft3 {
                 transpose(work, tmp, n, nc);
                 fwd.process_with_scratch(tmp, &mut scratch[..fwd.get_inplace_scratch_len()]);
             });
-        // Global transpose tmp[k][mx][my] -> spec[my][mx][k], then z.
+    }
+
+    /// The z pass on the spectrum: with `gather` (right after [`Fft3::forward_xy`]) the
+    /// global transpose tmp[k][mx][my] -> spec[my][mx][k] first; then `f(fwd, inv, slab, scratch, offset)` on
+    /// each slab of fixed my (contiguous z lines; `offset` is the slab's index in the
+    /// spectrum). Slabs go in groups of [`GROUP`] consecutive my so that each cache line of
+    /// `tmp` read by the transpose is used whole.
+    fn z_pass<F>(&mut self, gather: bool, f: F)
+    where
+        F: Fn(&dyn Fft<f64>, &dyn Fft<f64>, &mut [Complex64], &mut [Complex64], usize) + Sync,
+    {
+        let (n, nc) = (self.n, self.nc);
+        let pl = n * nc;
+        let sl = self.scratch_len;
+        let (fwd, inv) = (&*self.fwd, &*self.inv);
+        let scr = fwd
+            .get_inplace_scratch_len()
+            .max(inv.get_inplace_scratch_len());
         let tmp = &self.tmp;
         self.spec
-            .par_chunks_mut(pl)
-            .zip(self.scratch.par_chunks_mut(sl))
+            .par_chunks_mut(pl * GROUP)
+            .zip(self.scratch.par_chunks_mut(sl * GROUP))
             .enumerate()
-            .for_each(|(my, (slab, scratch))| {
-                for mx in 0..nc {
-                    let row = &mut slab[mx * n..(mx + 1) * n];
-                    for (k, r) in row.iter_mut().enumerate() {
-                        *r = tmp[my + n * (mx + nc * k)];
+            .for_each(|(g, (slabs, scratch))| {
+                let my0 = g * GROUP;
+                let cnt = slabs.len() / pl;
+                if gather {
+                    for mx in 0..nc {
+                        for k in 0..n {
+                            let src = &tmp[my0 + n * (mx + nc * k)..][..cnt];
+                            for (t, v) in src.iter().enumerate() {
+                                slabs[t * pl + mx * n + k] = *v;
+                            }
+                        }
                     }
                 }
-                fwd.process_with_scratch(slab, &mut scratch[..fwd.get_inplace_scratch_len()]);
+                for (t, slab) in slabs.chunks_mut(pl).enumerate() {
+                    f(fwd, inv, slab, &mut scratch[..scr], (my0 + t) * pl);
+                }
             });
     }
 
-    /// Inverse transform of [`Fft3::spectrum`] into the real `output` (length n^3), normalised
-    /// by 1/n^3 so that `inverse(forward(f)) = f`. The spectrum is used as scratch (destroyed).
-    pub fn inverse(&mut self, output: &mut [f64]) {
+    /// Inverse y and x (real) transforms of the spectrum after its inverse z pass, normalised
+    /// by 1/n^3, into `output`. Planes of fixed k go in groups of [`GROUP`] so that the
+    /// gather from the z-fastest spectrum uses whole cache lines.
+    fn inverse_xy(&mut self, output: &mut [f64]) {
         let (n, nc) = (self.n, self.nc);
-        assert_eq!(output.len(), n * n * n, "Fft3::inverse: output length");
         let pl = n * nc;
         let sl = self.scratch_len;
         let (c2r, inv) = (&self.c2r, &self.inv);
-        self.spec
-            .par_chunks_mut(pl)
-            .zip(self.scratch.par_chunks_mut(sl))
-            .for_each(|(slab, scratch)| {
-                inv.process_with_scratch(slab, &mut scratch[..inv.get_inplace_scratch_len()]);
-            });
         let spec = &self.spec;
         let norm = 1.0 / (n * n * n) as f64;
         let even = n % 2 == 0;
         self.tmp
-            .par_chunks_mut(pl)
-            .zip(self.work.par_chunks_mut(pl))
-            .zip(self.scratch.par_chunks_mut(sl))
-            .zip(output.par_chunks_mut(n * n))
+            .par_chunks_mut(pl * GROUP)
+            .zip(self.work.par_chunks_mut(pl * GROUP))
+            .zip(self.scratch.par_chunks_mut(sl * GROUP))
+            .zip(output.par_chunks_mut(n * n * GROUP))
             .enumerate()
-            .for_each(|(k, (((tmp, work), scratch), plane))| {
+            .for_each(|(g, (((tmps, works), scratch), planes))| {
+                let k0 = g * GROUP;
+                let cnt = tmps.len() / pl;
                 for mx in 0..nc {
-                    let row = &mut tmp[mx * n..(mx + 1) * n];
-                    for (my, r) in row.iter_mut().enumerate() {
-                        *r = spec[k + n * (mx + nc * my)];
+                    for my in 0..n {
+                        let src = &spec[k0 + n * (mx + nc * my)..][..cnt];
+                        for (t, v) in src.iter().enumerate() {
+                            tmps[t * pl + mx * n + my] = *v;
+                        }
                     }
                 }
-                inv.process_with_scratch(tmp, &mut scratch[..inv.get_inplace_scratch_len()]);
-                transpose(tmp, work, nc, n);
-                for j in 0..n {
-                    let line = &mut work[j * nc..(j + 1) * nc];
-                    // c2r needs exactly real k = 0 and Nyquist bins (they are, up to round-off).
-                    line[0].im = 0.0;
-                    if even {
-                        line[nc - 1].im = 0.0;
-                    }
-                    let out = &mut plane[j * n..(j + 1) * n];
-                    c2r.process_with_scratch(line, out, &mut scratch[..c2r.get_scratch_len()])
-                        .expect("realfft inverse: buffer sizes are fixed at planning");
-                    for o in out.iter_mut() {
-                        *o *= norm;
+                for ((tmp, work), plane) in tmps
+                    .chunks_mut(pl)
+                    .zip(works.chunks_mut(pl))
+                    .zip(planes.chunks_mut(n * n))
+                {
+                    inv.process_with_scratch(tmp, &mut scratch[..inv.get_inplace_scratch_len()]);
+                    transpose(tmp, work, nc, n);
+                    for j in 0..n {
+                        let line = &mut work[j * nc..(j + 1) * nc];
+                        // c2r needs exactly real k = 0 and Nyquist bins (they are, up to
+                        // round-off).
+                        line[0].im = 0.0;
+                        if even {
+                            line[nc - 1].im = 0.0;
+                        }
+                        let out = &mut plane[j * n..(j + 1) * n];
+                        c2r.process_with_scratch(line, out, &mut scratch[..c2r.get_scratch_len()])
+                            .expect("realfft inverse: buffer sizes are fixed at planning");
+                        for o in out.iter_mut() {
+                            *o *= norm;
+                        }
                     }
                 }
             });
     }
 }
+
+/// Slabs (or planes) handled together by the global transposes: 4 complex values = one
+/// 64-byte cache line.
+const GROUP: usize = 4;
 
 /// Transposes a `rows` x `cols` row-major block `a` into the `cols` x `rows` block `b`.
 fn transpose(a: &[Complex64], b: &mut [Complex64], rows: usize, cols: usize) {

@@ -45,14 +45,8 @@ impl Poisson {
 
     /// Solves lap_h p = `rhs` (whose mean is ignored), writing the zero-mean solution into `p`.
     pub fn solve(&mut self, rhs: &[f64], p: &mut [f64]) {
-        self.fft.forward(rhs);
-        let inv = &self.inv_symbol;
-        self.fft
-            .spectrum_mut()
-            .par_iter_mut()
-            .zip(inv.par_iter())
-            .for_each(|(z, l)| *z *= *l);
-        self.fft.inverse(p);
+        // Forward, division by the symbol and inverse in one sweep over the spectrum.
+        self.fft.filter(rhs, &self.inv_symbol, p);
     }
 
     /// The transform inside, reused between solves (e.g. for spectra).
