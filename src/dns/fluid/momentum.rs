@@ -21,7 +21,7 @@
 //! grad(div u) part is evaluated only when alpha varies: with alpha = 1 the projected field is
 //! discretely solenoidal and that term is round-off.
 
-use super::grid::{Grid, Wrap};
+use super::grid::Wrap;
 use rayon::prelude::*;
 
 /// Per-plane sums of the momentum pass, reduced in plane order.
@@ -71,84 +71,28 @@ pub(crate) fn momentum_rhs(inp: &MomentumInput, out: [&mut [f64]; 3], sums: &mut
         });
 }
 
-/// The rows of every field a row (j, k) of the kernel reads, each of length n.
-struct Rows<'a> {
-    u: [&'a [f64]; 5],
-    v: [&'a [f64]; 5],
-    w: [&'a [f64]; 5],
-    qx: [&'a [f64]; 3],
-    qy: [&'a [f64]; 5],
-    qz: [&'a [f64]; 5],
-    d: [&'a [f64]; 3],
-}
-
-// Row slots: 0 = (j, k), 1 = (j+1, k), 2 = (j-1, k), 3 = (j, k+1), 4 = (j, k-1).
-// qx: 0 = (j, k), 1 = (j-1, k), 2 = (j, k-1).
-// qy: 0 = (j, k), 1 = (j+1, k), 2 = (j, k-1), 3 = (j+1, k-1), 4 = (j-1, k).
-// qz: 0 = (j, k), 1 = (j, k+1), 2 = (j-1, k), 3 = (j-1, k+1), 4 = (j, k-1).
-// d:  0 = (j, k), 1 = (j-1, k), 2 = (j, k-1).
-
-struct Coef {
-    conv: f64,
-    lap: f64,
-    gd: f64,
-}
-
-/// C + V and V of the three components at position i of the row (im = i-1, ip = i+1 mod n).
+/// One edge or centre flux per position of a row, the product of two face averages:
+/// `out[i] = (a[i - SA] + b[i]) (c[i - SC] + d[i])` (periodic in i). Every flux of the
+/// convective term has this form; the kernel evaluates each once and uses it for the two
+/// faces it separates (the upper flux of one cell is the lower flux of the next).
 #[inline(always)]
-fn cell<const CONV: bool, const GRADDIV: bool>(
-    r: &Rows,
-    c: &Coef,
-    i: usize,
-    im: usize,
-    ip: usize,
-) -> ([f64; 3], [f64; 3]) {
-    let [u0, uyp, uym, uzp, uzm] = r.u;
-    let [v0, vyp, vym, vzp, vzm] = r.v;
-    let [w0, wyp, wym, wzp, wzm] = r.w;
-    let (uc, vc, wc) = (u0[i], v0[i], w0[i]);
-    let mut vx = c.lap * (u0[ip] + u0[im] + uyp[i] + uym[i] + uzp[i] + uzm[i] - 6.0 * uc);
-    let mut vy = c.lap * (v0[ip] + v0[im] + vyp[i] + vym[i] + vzp[i] + vzm[i] - 6.0 * vc);
-    let mut vz = c.lap * (w0[ip] + w0[im] + wyp[i] + wym[i] + wzp[i] + wzm[i] - 6.0 * wc);
-    if GRADDIV {
-        let [d0, dym, dzm] = r.d;
-        let dc = d0[i];
-        vx += c.gd * (dc - d0[im]);
-        vy += c.gd * (dc - dym[i]);
-        vz += c.gd * (dc - dzm[i]);
+fn flux<const SA: bool, const SC: bool>(
+    out: &mut [f64],
+    a: &[f64],
+    b: &[f64],
+    c: &[f64],
+    d: &[f64],
+) {
+    let n = out.len();
+    let (a, b, c, d) = (&a[..n], &b[..n], &c[..n], &d[..n]);
+    let am = if SA { a[n - 1] } else { a[0] };
+    let cm = if SC { c[n - 1] } else { c[0] };
+    out[0] = (am + b[0]) * (cm + d[0]);
+    for i in 1..n {
+        let ai = if SA { a[i - 1] } else { a[i] };
+        let ci = if SC { c[i - 1] } else { c[i] };
+        out[i] = (ai + b[i]) * (ci + d[i]);
     }
-    let (mut cx, mut cy, mut cz) = (0.0, 0.0, 0.0);
-    if CONV {
-        let [qx0, qxym, qxzm] = r.qx;
-        let [qy0, qyyp, qyzm, qyypzm, qyym] = r.qy;
-        let [qz0, qzzp, qzym, qzymzp, qzzm] = r.qz;
-        let (qxc, qyc, qzc) = (qx0[i], qy0[i], qz0[i]);
-        // x-momentum on the u-face.
-        let fxx_p = (qxc + qx0[ip]) * (uc + u0[ip]);
-        let fxx_m = (qx0[im] + qxc) * (u0[im] + uc);
-        let fyx_p = (qyyp[im] + qyyp[i]) * (uc + uyp[i]);
-        let fyx_m = (qy0[im] + qyc) * (uym[i] + uc);
-        let fzx_p = (qzzp[im] + qzzp[i]) * (uc + uzp[i]);
-        let fzx_m = (qz0[im] + qzc) * (uzm[i] + uc);
-        cx = -c.conv * (fxx_p - fxx_m + fyx_p - fyx_m + fzx_p - fzx_m);
-        // y-momentum on the v-face.
-        let fyy_p = (qyc + qyyp[i]) * (vc + vyp[i]);
-        let fyy_m = (qyym[i] + qyc) * (vym[i] + vc);
-        let fxy_p = (qxym[ip] + qx0[ip]) * (vc + v0[ip]);
-        let fxy_m = (qxym[i] + qxc) * (v0[im] + vc);
-        let fzy_p = (qzymzp[i] + qzzp[i]) * (vc + vzp[i]);
-        let fzy_m = (qzym[i] + qzc) * (vzm[i] + vc);
-        cy = -c.conv * (fyy_p - fyy_m + fxy_p - fxy_m + fzy_p - fzy_m);
-        // z-momentum on the w-face.
-        let fzz_p = (qzc + qzzp[i]) * (wc + wzp[i]);
-        let fzz_m = (qzzm[i] + qzc) * (wzm[i] + wc);
-        let fxz_p = (qxzm[ip] + qx0[ip]) * (wc + w0[ip]);
-        let fxz_m = (qxzm[i] + qxc) * (w0[im] + wc);
-        let fyz_p = (qyypzm[i] + qyyp[i]) * (wc + wyp[i]);
-        let fyz_m = (qyzm[i] + qyc) * (wym[i] + wc);
-        cz = -c.conv * (fzz_p - fzz_m + fxz_p - fxz_m + fyz_p - fyz_m);
-    }
-    ([cx + vx, cy + vy, cz + vz], [vx, vy, vz])
 }
 
 /// Row (j, k) of a field on the n^3 grid.
@@ -156,6 +100,142 @@ fn cell<const CONV: bool, const GRADDIV: bool>(
 fn row(a: &[f64], n: usize, j: usize, k: usize) -> &[f64] {
     let o = n * (j + n * k);
     &a[o..o + n]
+}
+
+/// Flux rows of one direction, one per momentum component (x, y, z).
+type Flux3 = [Vec<f64>; 3];
+
+fn flux3(n: usize) -> Flux3 {
+    [vec![0.0; n], vec![0.0; n], vec![0.0; n]]
+}
+
+/// The y fluxes on the lower y-edges/centres of row (j, k) (the fluxes Fyx, Fyy, Fyz between
+/// rows j-1 and j), into `out`.
+fn y_fluxes(inp: &MomentumInput, j: usize, k: usize, out: &mut Flux3) {
+    let n = inp.n;
+    let (jm, km) = (inp.wrap.minus[j], inp.wrap.minus[k]);
+    let [_, qy, _] = inp.q;
+    let [u, v, w] = inp.u;
+    let [ox, oy, oz] = out;
+    let qy0 = row(qy, n, j, k);
+    flux::<true, false>(ox, qy0, qy0, row(u, n, jm, k), row(u, n, j, k));
+    flux::<false, false>(
+        oy,
+        row(qy, n, jm, k),
+        qy0,
+        row(v, n, jm, k),
+        row(v, n, j, k),
+    );
+    flux::<false, false>(
+        oz,
+        row(qy, n, j, km),
+        qy0,
+        row(w, n, jm, k),
+        row(w, n, j, k),
+    );
+}
+
+/// The z fluxes on the lower z-edges/centres of row (j, k) (between planes k-1 and k).
+fn z_fluxes(inp: &MomentumInput, j: usize, k: usize, out: &mut Flux3) {
+    let n = inp.n;
+    let (jm, km) = (inp.wrap.minus[j], inp.wrap.minus[k]);
+    let [_, _, qz] = inp.q;
+    let [u, v, w] = inp.u;
+    let [ox, oy, oz] = out;
+    let qz0 = row(qz, n, j, k);
+    flux::<true, false>(ox, qz0, qz0, row(u, n, j, km), row(u, n, j, k));
+    flux::<false, false>(
+        oy,
+        row(qz, n, jm, k),
+        qz0,
+        row(v, n, j, km),
+        row(v, n, j, k),
+    );
+    flux::<false, false>(
+        oz,
+        row(qz, n, j, km),
+        qz0,
+        row(w, n, j, km),
+        row(w, n, j, k),
+    );
+}
+
+/// `out[i] = lap (a[i+1] + a[i-1] + yp[i] + ym[i] + zp[i] + zm[i] - 6 a[i])` (periodic in i):
+/// the viscous term nu lap_h u of one row.
+#[inline(always)]
+fn laplacian_row(
+    out: &mut [f64],
+    lap: f64,
+    a: &[f64],
+    yp: &[f64],
+    ym: &[f64],
+    zp: &[f64],
+    zm: &[f64],
+) {
+    let n = out.len();
+    let (a, yp, ym, zp, zm) = (&a[..n], &yp[..n], &ym[..n], &zp[..n], &zm[..n]);
+    let at = |i: usize, im: usize, ip: usize| {
+        lap * (a[ip] + a[im] + yp[i] + ym[i] + zp[i] + zm[i] - 6.0 * a[i])
+    };
+    out[0] = at(0, n - 1, 1);
+    for i in 1..n - 1 {
+        out[i] = lap * (a[i + 1] + a[i - 1] + yp[i] + ym[i] + zp[i] + zm[i] - 6.0 * a[i]);
+    }
+    out[n - 1] = at(n - 1, n - 2, 0);
+}
+
+/// Adds the (nu/3) grad(div u) part of the viscous stress to the three rows.
+#[inline(always)]
+fn grad_div_row(
+    vx: &mut [f64],
+    vy: &mut [f64],
+    vz: &mut [f64],
+    gd: f64,
+    d0: &[f64],
+    dym: &[f64],
+    dzm: &[f64],
+) {
+    let n = vx.len();
+    let (vy, vz, d0, dym, dzm) = (&mut vy[..n], &mut vz[..n], &d0[..n], &dym[..n], &dzm[..n]);
+    vx[0] += gd * (d0[0] - d0[n - 1]);
+    for i in 1..n {
+        vx[i] += gd * (d0[i] - d0[i - 1]);
+    }
+    for i in 0..n {
+        vy[i] += gd * (d0[i] - dym[i]);
+        vz[i] += gd * (d0[i] - dzm[i]);
+    }
+}
+
+/// `out[i] = -conv (sum of the three flux differences) + vis[i]`, the x-flux difference
+/// `fx[i+1] - fx[i]` first (X_FIRST, x-momentum) or second (y- and z-momentum), after the
+/// difference `p1 - p0` of the component's own direction.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn convection_row<const X_FIRST: bool>(
+    out: &mut [f64],
+    vis: &[f64],
+    conv: f64,
+    fx: &[f64],
+    p1: &[f64],
+    p0: &[f64],
+    q1: &[f64],
+    q0: &[f64],
+) {
+    let n = out.len();
+    let (vis, fx, p1, p0, q1, q0) = (&vis[..n], &fx[..n], &p1[..n], &p0[..n], &q1[..n], &q0[..n]);
+    let at = |i: usize, ip: usize| {
+        let t = if X_FIRST {
+            fx[ip] - fx[i] + p1[i] - p0[i] + q1[i] - q0[i]
+        } else {
+            p1[i] - p0[i] + fx[ip] - fx[i] + q1[i] - q0[i]
+        };
+        -conv * t + vis[i]
+    };
+    for i in 0..n - 1 {
+        out[i] = at(i, i + 1);
+    }
+    out[n - 1] = at(n - 1, 0);
 }
 
 fn plane<const CONV: bool, const GRADDIV: bool>(
@@ -170,76 +250,87 @@ fn plane<const CONV: bool, const GRADDIV: bool>(
     let [u, v, w] = inp.u;
     let divu = inp.divu.unwrap_or(&[]);
     let idx = 1.0 / inp.dx;
-    let coef = Coef {
-        conv: 0.25 * idx,
-        lap: inp.nu * idx * idx,
-        gd: inp.nu * idx / 3.0,
-    };
+    let conv = 0.25 * idx;
+    let lap = inp.nu * idx * idx;
+    let gd = inp.nu * idx / 3.0;
     let wr = inp.wrap;
     let (kp, km) = (wr.plus[k], wr.minus[k]);
     let mut s = [0.0; NSUM];
+    // Flux rows: x fluxes of this row, y fluxes below and above it, z fluxes below and above.
+    let (mut fx, mut ylo, mut yup, mut zlo, mut zup) =
+        (flux3(n), flux3(n), flux3(n), flux3(n), flux3(n));
+    let mut vis = flux3(n);
+    if CONV {
+        y_fluxes(inp, 0, k, &mut ylo);
+    }
     for j in 0..n {
         let (jp, jm) = (wr.plus[j], wr.minus[j]);
-        let five = |a| {
-            [
-                row(a, n, j, k),
-                row(a, n, jp, k),
-                row(a, n, jm, k),
-                row(a, n, j, kp),
-                row(a, n, j, km),
-            ]
-        };
-        let row = |a, jj, kk| row(a, n, jj, kk);
-        let rows = Rows {
-            u: five(u),
-            v: five(v),
-            w: five(w),
-            qx: [row(qx, j, k), row(qx, jm, k), row(qx, j, km)],
-            qy: [
-                row(qy, j, k),
-                row(qy, jp, k),
-                row(qy, j, km),
-                row(qy, jp, km),
-                row(qy, jm, k),
-            ],
-            qz: [
-                row(qz, j, k),
-                row(qz, j, kp),
-                row(qz, jm, k),
-                row(qz, jm, kp),
-                row(qz, j, km),
-            ],
-            d: if GRADDIV {
-                [row(divu, j, k), row(divu, jm, k), row(divu, j, km)]
-            } else {
-                [&[][..]; 3]
-            },
+        let r = |a, jj, kk| row(a, n, jj, kk);
+        let (u0, uyp, uym, uzp, uzm) = (
+            r(u, j, k),
+            r(u, jp, k),
+            r(u, jm, k),
+            r(u, j, kp),
+            r(u, j, km),
+        );
+        let (v0, vyp, vym, vzp, vzm) = (
+            r(v, j, k),
+            r(v, jp, k),
+            r(v, jm, k),
+            r(v, j, kp),
+            r(v, j, km),
+        );
+        let (w0, wyp, wym, wzp, wzm) = (
+            r(w, j, k),
+            r(w, jp, k),
+            r(w, jm, k),
+            r(w, j, kp),
+            r(w, j, km),
+        );
+        if CONV {
+            let qx0 = r(qx, j, k);
+            let [fxx, fxy, fxz] = &mut fx;
+            flux::<true, true>(fxx, qx0, qx0, u0, u0);
+            flux::<false, true>(fxy, r(qx, jm, k), qx0, v0, v0);
+            flux::<false, true>(fxz, r(qx, j, km), qx0, w0, w0);
+            y_fluxes(inp, jp, k, &mut yup);
+            z_fluxes(inp, j, k, &mut zlo);
+            z_fluxes(inp, j, kp, &mut zup);
+        }
+        let (d0, dym, dzm) = if GRADDIV {
+            (r(divu, j, k), r(divu, jm, k), r(divu, j, km))
+        } else {
+            (&[][..], &[][..], &[][..])
         };
         let ox = &mut px[j * n..(j + 1) * n];
         let oy = &mut py[j * n..(j + 1) * n];
         let oz = &mut pz[j * n..(j + 1) * n];
-        // Viscous part kept per row for the work sums, which run after the (vectorisable)
-        // stencil loop so that no floating-point reduction sits inside it.
-        let mut vis = [[0.0f64; Grid::MAX_N]; 3];
         {
+            // V first (kept for the work sums, which run after these vectorisable loops so
+            // that no floating-point reduction sits inside them), then C + V.
             let [vx, vy, vz] = &mut vis;
-            let (vx, vy, vz) = (&mut vx[..n], &mut vy[..n], &mut vz[..n]);
-            let mut put = |i: usize, (t, vv): ([f64; 3], [f64; 3])| {
-                ox[i] = t[0];
-                oy[i] = t[1];
-                oz[i] = t[2];
-                vx[i] = vv[0];
-                vy[i] = vv[1];
-                vz[i] = vv[2];
-            };
-            put(0, cell::<CONV, GRADDIV>(&rows, &coef, 0, n - 1, 1));
-            for i in 1..n - 1 {
-                put(i, cell::<CONV, GRADDIV>(&rows, &coef, i, i - 1, i + 1));
+            laplacian_row(vx, lap, u0, uyp, uym, uzp, uzm);
+            laplacian_row(vy, lap, v0, vyp, vym, vzp, vzm);
+            laplacian_row(vz, lap, w0, wyp, wym, wzp, wzm);
+            if GRADDIV {
+                grad_div_row(vx, vy, vz, gd, d0, dym, dzm);
             }
-            put(n - 1, cell::<CONV, GRADDIV>(&rows, &coef, n - 1, n - 2, 0));
+            if CONV {
+                let [fxx, fxy, fxz] = &fx;
+                let [yx0, yy0, yz0] = &ylo;
+                let [yx1, yy1, yz1] = &yup;
+                let [zx0, zy0, zz0] = &zlo;
+                let [zx1, zy1, zz1] = &zup;
+                convection_row::<true>(ox, vx, conv, fxx, yx1, yx0, zx1, zx0);
+                convection_row::<false>(oy, vy, conv, fxy, yy1, yy0, zy1, zy0);
+                convection_row::<false>(oz, vz, conv, fxz, zz1, zz0, yz1, yz0);
+            } else {
+                ox.copy_from_slice(vx);
+                oy.copy_from_slice(vy);
+                oz.copy_from_slice(vz);
+            }
         }
         let (mut sw, mut sv, mut su2) = (0.0, 0.0, 0.0);
-        let (u0, v0, w0) = (rows.u[0], rows.v[0], rows.w[0]);
         for i in 0..n {
             let (uc, vc, wc) = (u0[i], v0[i], w0[i]);
             sw += uc * ox[i] + vc * oy[i] + wc * oz[i];
@@ -250,10 +341,12 @@ fn plane<const CONV: bool, const GRADDIV: bool>(
         s[S_VISC] += sv;
         s[S_U2] += su2;
         if CONV {
-            let q0 = [rows.qx[0], rows.qy[0], rows.qz[0]];
+            let q0 = [r(qx, j, k), r(qy, j, k), r(qz, j, k)];
             for d in 0..3 {
                 s[S_Q + d] += q0[d].iter().sum::<f64>();
             }
+            // The upper y fluxes of this row are the lower ones of the next.
+            std::mem::swap(&mut ylo, &mut yup);
         }
     }
     s
