@@ -381,6 +381,33 @@ mod tests {
     }
 
     #[test]
+    fn filter_equals_forward_multiply_inverse_bit_for_bit() {
+        // n = 10: the groups of 4 slabs end with a partial group of 2.
+        for n in [10usize, 8, 7] {
+            let f = field(n);
+            let mut fft = Fft3::new(n);
+            let symbol: Vec<f64> = (0..fft.spectral_len())
+                .map(|s| {
+                    let (a, b, c) = fft.mode(s);
+                    1.0 / (1.0 + (a * a + 2 * b * b + 3 * c * c) as f64)
+                })
+                .collect();
+            fft.forward(&f);
+            for (z, l) in fft.spectrum_mut().iter_mut().zip(&symbol) {
+                *z *= *l;
+            }
+            let mut reference = vec![0.0; f.len()];
+            fft.inverse(&mut reference);
+            let mut filtered = vec![0.0; f.len()];
+            fft.filter(&f, &symbol, &mut filtered);
+            assert_eq!(filtered, reference, "n {n}");
+            // And it is a filter: the mean mode (symbol 1) is kept.
+            let mean = |a: &[f64]| a.iter().sum::<f64>() / a.len() as f64;
+            assert!((mean(&filtered) - mean(&f)).abs() < 1e-12, "n {n}");
+        }
+    }
+
+    #[test]
     fn same_result_on_one_and_two_threads() {
         let n = 16;
         let f = field(n);

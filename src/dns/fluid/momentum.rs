@@ -11,8 +11,13 @@
 //! ```
 //!
 //! with the mass flux q = alpha u on the faces (alpha averaged from the two cells beside the
-//! face). It conserves momentum exactly and, when div q = 0 holds discretely, kinetic energy:
-//! sum over faces of u . C = 0 to round-off (tested).
+//! face). Each flux is evaluated once per row and used for the two faces it separates (x
+//! fluxes along the row, y fluxes carried from one row to the next; z fluxes are evaluated on
+//! both sides, as planes run in parallel), in row passes that the compiler vectorises; the
+//! arithmetic of every flux and of every sum is the same as in the cell-by-cell form, so the
+//! result does not depend on this organisation. It conserves momentum exactly and, when
+//! div q = 0 holds discretely, kinetic energy: sum over faces of u . C = 0 to round-off
+//! (tested).
 //!
 //! Viscous stress: div(nu (grad u + grad u^T - 2/3 (div u) I)). On a uniform periodic MAC grid
 //! the discrete differences commute, so the x-component of div(grad u^T) is D_x(div u) exactly
