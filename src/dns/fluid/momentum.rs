@@ -237,10 +237,11 @@ fn convection_row<const X_FIRST: bool>(
         };
         -conv * t + vis[i]
     };
-    for i in 0..n - 1 {
-        out[i] = at(i, i + 1);
+    let (head, last) = out.split_at_mut(n - 1);
+    for (i, o) in head.iter_mut().enumerate() {
+        *o = at(i, i + 1);
     }
-    out[n - 1] = at(n - 1, 0);
+    last[0] = at(n - 1, 0);
 }
 
 fn plane<const CONV: bool, const GRADDIV: bool>(
