@@ -286,9 +286,14 @@ impl DemSolver {
     /// carry this set ([`Self::set_bonded_pairs`] restores it). Empty for the other cohesion
     /// laws, which have no history.
     pub fn bonded_pairs(&self) -> Vec<[u32; 2]> {
-        if let Some(h) = &self.restored_history {
-            return h.clone();
+        match &self.restored_history {
+            Some(h) => h.clone(),
+            None => self.listed_bonds(),
         }
+    }
+
+    /// The bonded pairs of the current pair list, sorted, i < j.
+    fn listed_bonds(&self) -> Vec<[u32; 2]> {
         let mut out: Vec<[u32; 2]> = self
             .list
             .pairs
@@ -733,20 +738,11 @@ impl DemSolver {
     /// Rebuilds the neighbour list, carrying the JKR contact history over.
     fn rebuild(&mut self, particles: &ParticleSet) {
         let jkr = matches!(self.law.cohesion, CohesionLaw::Jkr(_));
-        let mut history: Vec<[u32; 2]> = Vec::new();
-        if let Some(h) = self.restored_history.take() {
-            history = h;
-        } else if jkr {
-            history = self
-                .list
-                .pairs
-                .iter()
-                .zip(&self.bonded)
-                .filter(|(_, b)| **b)
-                .map(|(p, _)| [p[0].min(p[1]), p[0].max(p[1])])
-                .collect();
-            history.sort_unstable();
-        }
+        let history = match self.restored_history.take() {
+            Some(h) => h,
+            None if jkr => self.listed_bonds(),
+            None => Vec::new(),
+        };
         self.list
             .build(particles, self.domain, &self.range, self.skin);
         self.bonded.clear();
