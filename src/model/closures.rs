@@ -127,4 +127,29 @@ mod tests {
         let near = hamaker_force(1e-20, d, 1e-12);
         assert!((near / (1e-20 * d / (24.0 * 1e-24)) - 1.0).abs() < 1e-6);
     }
+
+    #[test]
+    fn granular_temperature_in_the_closures_is_4_6() {
+        // Closures::new writes (4.6) with Re_D substituted; it must equal the form with Re_D.
+        use crate::model::{Coefficients, Groups, Turbulence, paper_case};
+        for (a, u) in [(1e-20, 0.3), (8e-19, 2.44), (5e-18, 7.0)] {
+            let case = paper_case(
+                20.0,
+                a,
+                Turbulence::from_urms_eta(u, 25e-6, 1.5e-5).unwrap(),
+            )
+            .unwrap();
+            let c = Coefficients::default();
+            let g = Groups::new(&case);
+            let theta = granular_temperature(
+                c.c_theta,
+                g.re_d,
+                u,
+                case.aggregate_diameter(),
+                case.particle().diameter,
+            );
+            let cl = Closures::new(&case, &c);
+            assert!((cl.granular_temperature / theta - 1.0).abs() < 1e-14);
+        }
+    }
 }
