@@ -220,3 +220,75 @@ fn noisy_lightly_damped_data_determine_c_k_c_d_and_the_ratio() {
         "c_f/c_b = {v} +- {u}"
     );
 }
+
+#[test]
+fn instant_threshold_is_placed_between_the_instantaneous_and_delayed_cases() {
+    // Model data whose instantaneous band ends at 0.2 instead of the paper's 0.5.
+    let truth = Coefficients {
+        ad_eta_instant: 0.2,
+        ..Default::default()
+    };
+    let ad = [
+        0.05, 0.1, 0.15, 0.3, 0.45, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6, 2.5,
+    ];
+    let rows = paper_grid(&truth, &ad, &[10.0, 20.0], 0.0, 1);
+    let f = gtab::calibrate::fit::fit_instant(&rows).unwrap();
+    assert_eq!(f.misclassified, 0);
+    assert!(f.between.0 <= 0.2 && f.between.1 > 0.2, "{f:?}");
+    assert!(f.ad_eta_instant > f.between.0 && f.ad_eta_instant < f.between.1);
+    // the fit uses it (so the delayed cases at 0.3 and 0.45 are fitted, not called
+    // instantaneous), and --keep-instant would not
+    let r = fit(&rows, &FitOptions::default()).unwrap();
+    assert_eq!(r.coefficients.ad_eta_instant, f.ad_eta_instant);
+    assert!(
+        r.residuals.iter().all(|c| c.residual.abs() < 1e-3),
+        "{}",
+        r.summary()
+    );
+    let kept = fit(
+        &rows,
+        &FitOptions {
+            fit_instant: false,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(kept.coefficients.ad_eta_instant, 0.5);
+    assert!(kept.instant.is_none());
+    assert!(
+        kept.loss > 100.0 * r.loss.max(1e-12),
+        "{} vs {}",
+        kept.loss,
+        r.loss
+    );
+}
+
+#[test]
+fn a_censored_no_breakup_row_only_penalises_breakup_inside_its_window() {
+    use gtab::calibrate::loss::TbrLoss;
+    let truth = Coefficients::default();
+    // two delayed cases of the model; the second becomes "no breakup seen" in a run watched for
+    // half / twice its model t_br (the first sets the scale s_ref of (A3))
+    let mut rows = paper_grid(&truth, &[0.8, 1.0], &[20.0], 0.0, 1);
+    let t = rows[1].t_br;
+    assert!(t.is_finite() && t > 0.0 && rows[0].t_br.is_finite());
+    rows[1].t_br = f64::INFINITY;
+    rows[1].end_time = Some(0.5 * t);
+    let short = TbrLoss::new(&rows).unwrap();
+    assert!(short.is_censored(1) && !short.is_censored(0));
+    assert_eq!(
+        short.cost(&truth),
+        0.0,
+        "breakup after the window agrees with the row"
+    );
+    rows[1].end_time = Some(2.0 * t);
+    let long = TbrLoss::new(&rows).unwrap();
+    assert!(
+        long.cost(&truth) > 1e-2,
+        "breakup inside the window contradicts it"
+    );
+    rows[1].end_time = None;
+    let plain = TbrLoss::new(&rows).unwrap();
+    assert!(!plain.is_censored(1));
+    assert!(plain.cost(&truth) > long.cost(&truth));
+}

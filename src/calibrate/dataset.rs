@@ -5,7 +5,8 @@
 //! `eta` (m), `t_br` (s; `0` for instantaneous breakup, `inf` for no breakup).
 //!
 //! Optional columns (empty cell = unknown): `restitution`, `solid_fraction`, `max_solid_fraction`,
-//! `breakup_rate` (dN_c/dt, 1/s), `granular_temperature` (m^2/s^2), `re_lambda`, `label`.
+//! `breakup_rate` (dN_c/dt, 1/s), `granular_temperature` (m^2/s^2), `re_lambda`, `end_time` (s observed after release; a
+//! no-breakup row with it is censored, t_br > end_time), `label`.
 //! Columns may come in any order; unknown columns are ignored (so a file can carry notes),
 //! a missing required column or a bad cell is an error naming the file, the line and the column.
 
@@ -45,6 +46,10 @@ pub struct DataRow {
     pub granular_temperature: Option<f64>,
     /// Taylor-microscale Reynolds number of the run.
     pub re_lambda: Option<f64>,
+    /// How long the run was observed after release (s). A no-breakup row (t_br = inf) with an
+    /// end time is censored: it says t_br > end_time, not t_br = inf, which is what a DNS run
+    /// shorter than the paper's 1000 tau_f can show (the loss treats it so, see `loss`).
+    pub end_time: Option<f64>,
     /// Free-form case label.
     pub label: Option<String>,
 }
@@ -141,13 +146,14 @@ pub const REQUIRED_COLUMNS: [&str; 9] = [
 ];
 
 /// The optional columns, in the order [`write_csv`] writes them.
-pub const OPTIONAL_COLUMNS: [&str; 7] = [
+pub const OPTIONAL_COLUMNS: [&str; 8] = [
     "restitution",
     "solid_fraction",
     "max_solid_fraction",
     "breakup_rate",
     "granular_temperature",
     "re_lambda",
+    "end_time",
     "label",
 ];
 
@@ -248,8 +254,8 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<DataRow>, DatasetError> 
             }
             *v = parse_cell(cell, range_of(name)).map_err(|r| bad(name, cell, r))?;
         }
-        let mut opt = [None; 6];
-        for (k, name) in OPTIONAL_COLUMNS[..6].iter().enumerate() {
+        let mut opt = [None; 7];
+        for (k, name) in OPTIONAL_COLUMNS[..7].iter().enumerate() {
             if let Some(idx) = optional[k] {
                 let cell = record.get(idx).unwrap_or("");
                 if !cell.is_empty() {
@@ -267,7 +273,7 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<DataRow>, DatasetError> 
                 format!("is out of range: must be below max_solid_fraction = {phi_c}"),
             ));
         }
-        let label = optional[6]
+        let label = optional[7]
             .and_then(|idx| record.get(idx))
             .filter(|s| !s.is_empty())
             .map(str::to_string);
@@ -287,6 +293,7 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<DataRow>, DatasetError> 
             breakup_rate: opt[3],
             granular_temperature: opt[4],
             re_lambda: opt[5],
+            end_time: opt[6],
             label,
         });
     }
@@ -346,6 +353,7 @@ pub fn to_csv_string(rows: &[DataRow]) -> String {
             r.breakup_rate,
             r.granular_temperature,
             r.re_lambda,
+            r.end_time,
         ] {
             cells.push(v.map(fmt_f64).unwrap_or_default());
         }
@@ -394,6 +402,7 @@ mod tests {
             breakup_rate: Some(12.5),
             granular_temperature: None,
             re_lambda: Some(64.0),
+            end_time: None,
             label: Some("re64, \"Ad\" 0.3".into()),
         }
     }

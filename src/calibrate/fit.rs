@@ -53,6 +53,9 @@ pub struct FitOptions {
     pub fit_rate: bool,
     /// Fit C_Theta from the granular_temperature column when present (true).
     pub fit_theta: bool,
+    /// Place Ad_eta,instant between the instantaneous and the delayed cases when the data have
+    /// both (true); otherwise the start value is kept.
+    pub fit_instant: bool,
 }
 
 impl Default for FitOptions {
@@ -66,6 +69,7 @@ impl Default for FitOptions {
             rank_tolerance: 1e-6,
             fit_rate: true,
             fit_theta: true,
+            fit_instant: true,
         }
     }
 }
@@ -114,6 +118,60 @@ pub struct CaseResidual {
     pub model_t_br_over_tau_f: f64,
     /// t^_model - t^_data of (A3).
     pub residual: f64,
+}
+
+/// Ad_eta,instant placed between the instantaneous and the delayed cases (section 4: the paper
+/// reads 0.5 off its regime map, figure 10).
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstantFit {
+    /// The threshold: the geometric mean of the two neighbouring Ad_eta that separate the classes
+    /// with the fewest misclassified cases.
+    pub ad_eta_instant: f64,
+    /// The largest instantaneous and the smallest delayed Ad_eta on either side of it.
+    pub between: (f64, f64),
+    /// Cases on the wrong side of it (an instantaneous case above, a delayed one below).
+    pub misclassified: usize,
+}
+
+/// Ad_eta,instant from the outcome classes of `rows` (see [`InstantFit`]); None unless both
+/// instantaneous and delayed cases are present. Rows that are not valid cases are skipped.
+pub fn fit_instant(rows: &[DataRow]) -> Option<InstantFit> {
+    // (Ad_eta, instantaneous?) of the instantaneous and delayed cases, by Ad_eta
+    let mut pts: Vec<(f64, bool)> = rows
+        .iter()
+        .filter(|r| r.outcome() != Outcome::None)
+        .filter_map(|r| {
+            let case = row_case(r).ok()?;
+            Some((
+                Groups::new(&case).ad_eta,
+                r.outcome() == Outcome::Instantaneous,
+            ))
+        })
+        .filter(|p| p.0.is_finite() && p.0 > 0.0)
+        .collect();
+    if !pts.iter().any(|p| p.1) || pts.iter().all(|p| p.1) {
+        return None;
+    }
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // threshold between pts[k-1] and pts[k]: errors = delayed at or below + instantaneous above
+    let mut best: Option<(usize, usize)> = None;
+    for k in 1..pts.len() {
+        if pts[k].0 == pts[k - 1].0 {
+            continue;
+        }
+        let wrong =
+            pts[..k].iter().filter(|p| !p.1).count() + pts[k..].iter().filter(|p| p.1).count();
+        if best.is_none_or(|(_, w)| wrong < w) {
+            best = Some((k, wrong));
+        }
+    }
+    let (k, wrong) = best?;
+    let (lo, hi) = (pts[k - 1].0, pts[k].0);
+    Some(InstantFit {
+        ad_eta_instant: (lo * hi).sqrt(),
+        between: (lo, hi),
+        misclassified: wrong,
+    })
 }
 
 /// The fit of (4.15) to the breakup_rate column.
@@ -173,6 +231,8 @@ pub struct FitReport {
     pub rate: Option<RateFit>,
     /// The C_Theta fit, when the granular_temperature column has data.
     pub theta: Option<ThetaFit>,
+    /// Ad_eta,instant from the outcome classes, when the data have both kinds of case.
+    pub instant: Option<InstantFit>,
     /// Loss evaluations spent.
     pub evaluations: usize,
 }
@@ -659,6 +719,14 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
             base.ad_eta_crit = a;
         }
     }
+    let instant = if opts.fit_instant {
+        fit_instant(rows).filter(|f| f.ad_eta_instant < base.ad_eta_crit)
+    } else {
+        None
+    };
+    if let Some(f) = &instant {
+        base.ad_eta_instant = f.ad_eta_instant;
+    }
     let loss = TbrLoss::new(rows).map_err(FitError::BadRow)?;
     let start_loss = loss.cost(&base);
     let evals = std::cell::Cell::new(0);
@@ -860,6 +928,7 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
         counts,
         rate,
         theta,
+        instant,
         evaluations: problem.evals.get(),
     })
 }

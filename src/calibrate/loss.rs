@@ -12,6 +12,13 @@
 //! measured t_br/tau_f (zeros would only shrink the scale; with none, s_ref = 1). The residual of
 //! case i is t^_model,i - t^_data,i and the loss is the sum of squared residuals.
 //!
+//! A no-breakup row that gives its `end_time` (how long the run was watched after release) is
+//! *censored*: it only says t_br > end_time. Its residual is 0 when the model's t_br is at least
+//! end_time (or infinite), and t^_model - t^(end_time/tau_f) otherwise, so a short DNS run that
+//! saw no breakup pulls the model only away from predicting breakup inside the watched window,
+//! never towards "no breakup at all" (the paper needs 1000 tau_f for that, which a calibration
+//! campaign on a laptop cannot afford). Rows without `end_time` keep t^ = 1.
+//!
 //! The predicted t_br is that of [`crate::model::predict`]: 0 at or below Ad_eta,instant, none
 //! above Ad_eta,crit, and the oscillator's first crossing (4.14) in between, where the oscillator
 //! itself may also say "no breakup" (max y < 1, (4.13)). So at the true coefficients the residual
@@ -129,6 +136,8 @@ pub struct TbrLoss {
     pub tau_f: Vec<f64>,
     /// s_ref of (A3), in tau_f units.
     pub s_ref: f64,
+    /// For censored no-breakup rows, end_time/tau_f: the measured t_br only exceeds it.
+    pub censored_at: Vec<Option<f64>>,
     data_hat: Vec<f64>,
 }
 
@@ -139,6 +148,7 @@ impl TbrLoss {
         let mut cases = Vec::with_capacity(rows.len());
         let mut data = Vec::with_capacity(rows.len());
         let mut tau_f = Vec::with_capacity(rows.len());
+        let mut censored_at = Vec::with_capacity(rows.len());
         for (i, r) in rows.iter().enumerate() {
             let case = row_case(r).map_err(|e| {
                 format!(
@@ -151,6 +161,11 @@ impl TbrLoss {
             cases.push(case);
             tau_f.push(tf);
             data.push(r.t_br / tf);
+            censored_at.push(
+                r.end_time
+                    .filter(|t| r.t_br.is_infinite() && t.is_finite() && *t > 0.0)
+                    .map(|t| t / tf),
+            );
         }
         let finite: Vec<f64> = data
             .iter()
@@ -162,12 +177,17 @@ impl TbrLoss {
         } else {
             finite.iter().sum::<f64>() / finite.len() as f64
         };
-        let data_hat = data.iter().map(|&s| bounded(s, s_ref)).collect();
+        let data_hat = data
+            .iter()
+            .zip(&censored_at)
+            .map(|(&s, c)| bounded(c.unwrap_or(s), s_ref))
+            .collect();
         Ok(TbrLoss {
             cases,
             data,
             tau_f,
             s_ref,
+            censored_at,
             data_hat,
         })
     }
@@ -195,10 +215,25 @@ impl TbrLoss {
         self.data_hat[i]
     }
 
+    /// The residual of case `i` given the model's t_br/tau_f `s_model`: t^_model - t^_data, or
+    /// for a censored row 0 once the model's t_br reaches the end of the watched window.
+    #[inline]
+    fn residual(&self, i: usize, s_model: f64) -> f64 {
+        match self.censored_at[i] {
+            Some(end) if s_model >= end => 0.0,
+            _ => bounded(s_model, self.s_ref) - self.data_hat[i],
+        }
+    }
+
+    /// Whether case `i` is a censored no-breakup row (t_br > end_time).
+    pub fn is_censored(&self, i: usize) -> bool {
+        self.censored_at[i].is_some()
+    }
+
     /// Residuals t^_model - t^_data, written into `out` (length = number of cases).
     pub fn residuals_into(&self, c: &Coefficients, out: &mut [f64]) {
         for (i, r) in out.iter_mut().enumerate() {
-            *r = bounded(self.model_s(i, c), self.s_ref) - self.data_hat[i];
+            *r = self.residual(i, self.model_s(i, c));
         }
     }
 
@@ -213,7 +248,7 @@ impl TbrLoss {
     pub fn cost(&self, c: &Coefficients) -> f64 {
         let mut s = 0.0;
         for i in 0..self.len() {
-            let r = bounded(self.model_s(i, c), self.s_ref) - self.data_hat[i];
+            let r = self.residual(i, self.model_s(i, c));
             s += r * r;
         }
         s
@@ -241,6 +276,7 @@ mod tests {
             breakup_rate: None,
             granular_temperature: None,
             re_lambda: None,
+            end_time: None,
             label: None,
         }
     }

@@ -131,6 +131,16 @@ impl FitReport {
             }),
         );
         m.insert(
+            "instant_fit".into(),
+            self.instant.as_ref().map_or(Value::Null, |f| {
+                json!({
+                    "ad_eta_instant": num(f.ad_eta_instant),
+                    "between": [num(f.between.0), num(f.between.1)],
+                    "misclassified": f.misclassified,
+                })
+            }),
+        );
+        m.insert(
             "theta_fit".into(),
             self.theta.as_ref().map_or(Value::Null, |t| {
                 json!({
@@ -261,6 +271,22 @@ impl FitReport {
                 let _ = writeln!(
                     s,
                     "breakup rate: no breakup_rate data, rate constant and Ad_eta,crit kept"
+                );
+            }
+        }
+        match &self.instant {
+            Some(f) => {
+                let _ = writeln!(
+                    s,
+                    "Ad_eta,instant {:.4}: between the largest instantaneous case (Ad_eta {:.4}) and the smallest delayed one ({:.4}), {} case(s) on the wrong side",
+                    f.ad_eta_instant, f.between.0, f.between.1, f.misclassified
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "Ad_eta,instant kept at {} (the data do not have both instantaneous and delayed cases)",
+                    self.coefficients.ad_eta_instant
                 );
             }
         }

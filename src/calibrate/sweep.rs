@@ -353,6 +353,7 @@ pub fn result_to_row(text: &str, path: &Path) -> Result<DataRow, SweepError> {
         breakup_rate: opt("breakup_rate").map(f64::abs),
         granular_temperature: opt("granular_temperature").filter(|&t| t >= 0.0),
         re_lambda: opt("re_lambda"),
+        end_time: opt("end_time").filter(|&t| t.is_finite() && t > 0.0),
         label: v
             .get("label")
             .and_then(serde_json::Value::as_str)

@@ -288,6 +288,7 @@ pub fn model_row(
         breakup_rate: rate,
         granular_temperature: Some(theta),
         re_lambda: Some(g.re_lambda),
+        end_time: None,
         label: None,
     };
     (

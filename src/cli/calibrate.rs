@@ -37,6 +37,10 @@ pub struct Args {
     /// Do not fit C_Theta from the granular_temperature column.
     #[arg(long)]
     pub no_theta: bool,
+    /// Keep Ad_eta,instant at its start value (0.5, or --start's) instead of placing it between
+    /// the instantaneous and the delayed cases.
+    #[arg(long)]
+    pub keep_instant: bool,
 }
 
 /// Parses `--fix NAME=VALUE`.
@@ -91,6 +95,7 @@ pub fn calibrate(args: &Args) -> anyhow::Result<Outcome> {
         start_decades: args.start_decades,
         fit_rate: !args.no_rate,
         fit_theta: !args.no_theta,
+        fit_instant: !args.keep_instant,
         ..Default::default()
     };
     let report =

@@ -102,6 +102,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         start_decades: 1.0,
         no_rate: false,
         no_theta: false,
+        keep_instant: false,
     })?;
     if !args.json {
         eprintln!("[3/3] figures in {}", fig_dir.display());

@@ -7,20 +7,21 @@
 //! so with the fluid velocity frozen over a fluid step, the fluid would receive an impulse up to
 //! Lambda = rho_s / (rho alpha) times what it can absorb, and the explicit exchange is unstable
 //! (the fluid-side drag rate Lambda F alpha / tau_p reaches 1e5-1e7 1/s against fluid steps of
-//! 1e-5-1e-4 s). The paper does not say how NGA handles this. Here, in two-way coupling, the drag
-//! is written with the local *mixture* velocity, the exact rewriting of the two-phase relaxation
-//! problem dv/dt = (gamma/m)(u - v), du/dt = -Lambda (gamma/m)(u - v):
+//! 1e-5-1e-4 s). The paper does not say how NGA handles this. Here, in two-way coupling, the
+//! fluid velocity a particle sees is advanced within the step by the local momentum balance of
+//! the two phases ([`super::balance`]):
 //!
 //! ```text
-//! f_drag,i = gamma_i (1 + Lambda) (u_mix - v_i),  u_mix = (u + Lambda vbar) / (1 + Lambda)
+//! f_drag,i = gamma_i (u_i - r_i - v_i),   r_i = sum_k w_ik Lambda_k (vbar_k(t) - vbar_k(t^n))
 //! gamma_i  = m_i F(alpha, Re_p) alpha / tau_p        (2.20)
 //! ```
 //!
-//! with Lambda = rho_p (1 - alpha) / (rho alpha) from the filtered alpha (on the faces) and vbar the
-//! local mass-weighted particle velocity (trilinear, unfiltered). For a uniform region this is
-//! identical to (2.20) with the fluid velocity evolving as it should; the particle then relaxes at
-//! the coupled rate and the fluid, receiving minus the same impulse, ends at u_mix instead of
-//! overshooting. In dilute regions Lambda -> 0 and it is (2.20) as written. One-way coupling uses
+//! with Lambda = rho_p (1 - alpha) / (rho alpha) from the filtered alpha (on the faces) and vbar
+//! the local mass-weighted particle velocity (trilinear, unfiltered) of the current RK stage. The
+//! mean motion of a dense region then relaxes to the mixture velocity (u + Lambda vbar)/(1 +
+//! Lambda) at the coupled rate, so the fluid, receiving minus the same impulse, does not
+//! overshoot; the motion of a particle relative to its neighbours keeps the single-particle rate
+//! of (2.20). In dilute regions Lambda -> 0 and it is (2.20) as written. One-way coupling uses
 //! (2.20) with the frozen u and alpha = 1. Re_p uses the actual slip alpha |u - v| d_p / nu.
 //! Held particles cannot move, so their impulse over the step is integrated exactly with the fluid
 //! relaxing towards rest: J = gamma u (1 - exp(-r dt)) / r, r = Lambda gamma / m.
@@ -33,6 +34,7 @@
 //! rayon dispatch); every particle's force depends on that particle only, so the result does not
 //! depend on the number of threads.
 
+use super::balance::LocalBalance;
 use super::drag::DragLaw;
 use super::transfer::{Axis, Stencil};
 use crate::dns::dem::{ExternalForce, ParticleSet};
@@ -114,6 +116,8 @@ pub struct FluidForce<'a> {
     pub nu: f64,
     /// Response-time hint for the DEM step bound, s.
     pub response: Option<f64>,
+    /// The local momentum balance of the two-way drag (None = the fluid velocity stays frozen).
+    pub balance: Option<&'a LocalBalance>,
 }
 
 /// What [`FluidForce::particle`] returns for one particle.
@@ -183,13 +187,14 @@ impl FluidForce<'_> {
         }
     }
 
-    /// The force on a free particle (N).
+    /// The force on a free particle (N), with `response` the fluid's velocity change at the
+    /// particle since the step's start ([`LocalBalance::fluid_response`]; zero one-way).
     #[inline]
-    pub fn force(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64) -> [f64; 3] {
+    pub fn force(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64, response: [f64; 3]) -> [f64; 3] {
         let p = self.particle(x, v, m, d);
         let mut f = [0.0; 3];
         for c in 0..3 {
-            f[c] = p.gamma * (1.0 + p.lambda[c]) * (p.target[c] - v[c]) + p.stress_force[c];
+            f[c] = p.gamma * (p.u[c] - response[c] - v[c]) + p.stress_force[c];
         }
         f
     }
@@ -208,7 +213,13 @@ impl FluidForce<'_> {
         })
     }
 
-    fn forces_from(&self, particles: &ParticleSet, first: usize, out: &mut [[f64; 3]]) {
+    fn forces_from(
+        &self,
+        particles: &ParticleSet,
+        response: &[[f64; 3]],
+        first: usize,
+        out: &mut [[f64; 3]],
+    ) {
         for (k, o) in out.iter_mut().enumerate() {
             let i = first + k;
             *o = self.force(
@@ -216,6 +227,7 @@ impl FluidForce<'_> {
                 particles.vel[i],
                 particles.mass[i],
                 particles.diameter[i],
+                response.get(i).copied().unwrap_or([0.0; 3]),
             );
         }
     }
@@ -223,12 +235,18 @@ impl FluidForce<'_> {
 
 impl ExternalForce for FluidForce<'_> {
     fn forces(&self, particles: &ParticleSet, out: &mut [[f64; 3]]) {
+        let mut response = Vec::new();
+        if let Some(b) = self.balance
+            && b.len() == particles.len()
+        {
+            b.fluid_response(particles, &mut response);
+        }
         if out.len() < PARALLEL_MIN_PARTICLES || rayon::current_num_threads() == 1 {
-            self.forces_from(particles, 0, out);
+            self.forces_from(particles, &response, 0, out);
         } else {
             out.par_chunks_mut(PARALLEL_CHUNK)
                 .enumerate()
-                .for_each(|(c, o)| self.forces_from(particles, c * PARALLEL_CHUNK, o));
+                .for_each(|(c, o)| self.forces_from(particles, &response, c * PARALLEL_CHUNK, o));
         }
     }
 
@@ -258,10 +276,11 @@ mod tests {
             rho: 1.2,
             nu: 1.5e-5,
             response: None,
+            balance: None,
         };
         let d: f64 = 20e-6;
         let m = 2650.0 * std::f64::consts::PI * d.powi(3) / 6.0;
-        let fx = f.force([1e-3, 2e-3, 5e-4], [0.1, 0.0, 0.0], m, d);
+        let fx = f.force([1e-3, 2e-3, 5e-4], [0.1, 0.0, 0.0], m, d, [0.0; 3]);
         assert_relative_eq!(
             fx[0],
             3.0 * std::f64::consts::PI * 1.2 * 1.5e-5 * d * 0.2,
@@ -308,6 +327,7 @@ mod tests {
             rho: 1.2,
             nu: 1.5e-5,
             response: None,
+            balance: None,
         };
         let (d, m) = (20e-6, 1.1e-11);
         let vol = std::f64::consts::PI * d * d * d / 6.0;
@@ -337,45 +357,104 @@ mod tests {
     }
 
     #[test]
-    fn mixture_drag_equals_plain_drag_when_particles_share_the_local_mean() {
-        // u_mix - v = (u - v)/(1 + Lambda) when vbar = v: the force is gamma (u - v).
+    fn dense_region_mean_relaxes_at_the_coupled_rate_and_deviations_at_the_particle_rate() {
+        // Two particles at one point in a uniform dense region (Lambda = 300): integrated with
+        // small explicit steps, their mean relaxes to u_mix = (u + Lambda vbar)/(1 + Lambda) at
+        // (1 + Lambda) gamma/m, their difference decays at gamma/m only, as in (2.20).
         let n = 4;
         let c = n * n * n;
-        let (u0, v0, lam) = (0.5, 0.1, 300.0);
+        let (u0, lam) = (0.5, 300.0);
         let ux = vec![u0; c];
-        let um = vec![(u0 + lam * v0) / (1.0 + lam); c];
         let l = vec![lam; c];
         let z = vec![0.0; c];
         let a = vec![0.6; c];
-        let mut plain: [Vec<FacePoint>; 3] = Default::default();
-        FacePoint::interleave([&ux, &z, &z], None, None, &mut plain);
-        let mut mixed: [Vec<FacePoint>; 3] = Default::default();
+        let mut faces: [Vec<FacePoint>; 3] = Default::default();
         FacePoint::interleave(
             [&ux, &z, &z],
-            Some(([&um, &z, &z], [&l, &l, &l])),
+            Some(([&ux, &z, &z], [&l, &l, &l])),
             None,
-            &mut mixed,
+            &mut faces,
         );
-        let base = FluidForce {
+        let mut p = ParticleSet::default();
+        let x = [1.3e-4, 2.2e-4, 0.7e-4];
+        p.push_sphere(x, 20e-6, 2650.0);
+        p.push_sphere(x, 20e-6, 2650.0);
+        p.vel[0][0] = 0.1;
+        p.vel[1][0] = 0.3;
+        let mut balance = LocalBalance::default();
+        balance.build(n, 1e-4, &p, |_, _| lam);
+        let force = FluidForce {
             n,
             dx: 1e-4,
-            faces: [&plain[0], &plain[1], &plain[2]],
+            faces: [&faces[0], &faces[1], &faces[2]],
+            alpha: Some(&a),
+            law: DragLaw::Stokes,
+            rho: 1.2,
+            nu: 1.5e-5,
+            response: None,
+            balance: Some(&balance),
+        };
+        let m = p.mass[0];
+        let rate = force.particle(x, [0.0; 3], m, 20e-6).gamma / m;
+        let (mean0, diff0) = (0.2, -0.2);
+        let u_mix = (u0 + lam * mean0) / (1.0 + lam);
+        let t_end = 5.0 / ((1.0 + lam) * rate);
+        let steps = 20000;
+        let dt = t_end / steps as f64;
+        let mut f = vec![[0.0; 3]; 2];
+        for _ in 0..steps {
+            force.forces(&p, &mut f);
+            for i in 0..2 {
+                p.vel[i][0] += dt * f[i][0] / m;
+            }
+        }
+        let mean = 0.5 * (p.vel[0][0] + p.vel[1][0]);
+        let diff = p.vel[0][0] - p.vel[1][0];
+        let want_mean = u_mix + (mean0 - u_mix) * (-5.0f64).exp();
+        assert_relative_eq!(mean, want_mean, max_relative = 1e-4);
+        assert_relative_eq!(diff, diff0 * (-rate * t_end).exp(), max_relative = 1e-4);
+        // without the balance the fluid velocity would stay frozen and keep pulling the pair
+        // towards u: the net force would be far from the (nearly) balanced one
+        let mut frozen_f = vec![[0.0; 3]; 2];
+        FluidForce {
+            balance: None,
+            ..force
+        }
+        .forces(&p, &mut frozen_f);
+        force.forces(&p, &mut f);
+        let net = |g: &[[f64; 3]]| g[0][0] + g[1][0];
+        assert!(net(&f).abs() < 0.02 * net(&frozen_f), "{f:?} {frozen_f:?}");
+    }
+
+    #[test]
+    fn held_impulse_saturates_at_the_fluid_momentum() {
+        let n = 4;
+        let c = n * n * n;
+        let (u0, lam) = (0.5, 300.0);
+        let ux = vec![u0; c];
+        let l = vec![lam; c];
+        let z = vec![0.0; c];
+        let a = vec![0.6; c];
+        let mut faces: [Vec<FacePoint>; 3] = Default::default();
+        FacePoint::interleave(
+            [&ux, &z, &z],
+            Some(([&ux, &z, &z], [&l, &l, &l])),
+            None,
+            &mut faces,
+        );
+        let mix = FluidForce {
+            n,
+            dx: 1e-4,
+            faces: [&faces[0], &faces[1], &faces[2]],
             alpha: Some(&a),
             law: DragLaw::Tenneti,
             rho: 1.2,
             nu: 1.5e-5,
             response: None,
+            balance: None,
         };
-        let mix = FluidForce {
-            faces: [&mixed[0], &mixed[1], &mixed[2]],
-            ..base
-        };
-        let d = 20e-6;
-        let m = 1e-11;
+        let (d, m) = (20e-6, 1e-11);
         let x = [1.3e-4, 2.2e-4, 0.7e-4];
-        let f1 = base.force(x, [v0, 0.0, 0.0], m, d);
-        let f2 = mix.force(x, [v0, 0.0, 0.0], m, d);
-        assert_relative_eq!(f1[0], f2[0], max_relative = 1e-12);
         // held: the impulse saturates at gamma u / r = m u / Lambda for long steps
         let p = mix.particle(x, [0.0; 3], m, d);
         let j = mix.held_impulse(x, m, d, 1.0);

@@ -6,14 +6,15 @@
 //! * [`transfer`]: trilinear interpolation to particles and its adjoint extrapolation to the mesh.
 //! * [`filter`]: the Gaussian kernel G of (2.17)-(2.18), width delta_f (FWHM).
 //! * [`projection`]: alpha (2.17) and F_inter (2.18) from the particles.
-//! * [`force`]: the fluid force on the particles (2.19)-(2.20) as the DEM's external force, and
-//!   the stable (mixture-velocity) form of the two-way drag.
+//! * [`force`]: the fluid force on the particles (2.19)-(2.20) as the DEM's external force.
+//! * [`balance`]: the local two-phase momentum balance that keeps the two-way drag stable.
 //! * [`step`]: one coupled fluid step with particle sub-steps ([`CoupledStepper`]).
 //! * [`diagnostics`]: V_c, N_c, R_g, D_f, surface stress, clusters (section 3.2).
 //! * [`outcome`]: t_br, breakup rate, outcome class.
 //! * [`case`]: the case file ([`Case`]); [`output`]: result.json, timeseries.csv, VTK.
 //! * [`run`]: the run protocol (hold, release, end), checkpoints and restart.
 
+pub mod balance;
 pub mod case;
 pub mod diagnostics;
 pub mod drag;

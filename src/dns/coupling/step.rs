@@ -14,10 +14,10 @@
 //! The neighbour list is the DEM's own (skin-based, rebuilt when a particle has moved half the
 //! skin); [`CoupledStepper::reset_particles`] drops it so a restart continues identically.
 
+use super::balance::LocalBalance;
 use super::case::Case;
 use super::force::{FacePoint, FluidForce};
 use super::projection::Projector;
-use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
 use crate::dns::fluid::{CouplingSource, FluidSolver, FluidState, StepReport};
 use std::time::Instant;
@@ -96,8 +96,7 @@ pub struct CoupledStepper {
     dx: f64,
     div_tau: [Vec<f64>; 3],
     faces: [Vec<FacePoint>; 3],
-    mom: [Vec<f64>; 3],
-    mass: [Vec<f64>; 3],
+    balance: LocalBalance,
     f_inter: [Vec<f64>; 3],
     alpha_new: Vec<f64>,
     impulse: Vec<[f64; 3]>,
@@ -141,8 +140,7 @@ impl CoupledStepper {
                 vec![FacePoint::default(); c],
                 vec![FacePoint::default(); c],
             ],
-            mom: zeros3(c),
-            mass: zeros3(c),
+            balance: LocalBalance::default(),
             f_inter: zeros3(c),
             alpha_new: vec![1.0; c],
             impulse: Vec::new(),
@@ -208,45 +206,34 @@ impl CoupledStepper {
         } else {
             0.0
         };
-        // local particle momentum and mass, trilinear on the faces
-        let mut mom = std::mem::take(&mut self.mom);
-        let mut mass = std::mem::take(&mut self.mass);
-        if two_way {
-            for d in 0..3 {
-                mom[d].iter_mut().for_each(|x| *x = 0.0);
-                mass[d].iter_mut().for_each(|x| *x = 0.0);
-            }
-            for i in 0..particles.len() {
-                for (d, stag) in Staggering::FACES.into_iter().enumerate() {
-                    let s = Stencil::new(n, self.dx, stag, particles.pos[i]);
-                    s.extrapolate(&mut mom[d], particles.mass[i] * particles.vel[i][d]);
-                    s.extrapolate(&mut mass[d], particles.mass[i]);
-                }
-            }
-        }
         let uvw = [&fluid.u, &fluid.v, &fluid.w];
         let stride = [1usize, n, n * n];
+        // Lambda on face idx of component d: alpha on the face is the mean of the two
+        // neighbouring cells (the lower cell along d)
+        let lambda = |d: usize, idx: usize| {
+            let coord = (idx / stride[d]) % n;
+            let lower = if coord == 0 {
+                idx + (n - 1) * stride[d]
+            } else {
+                idx - stride[d]
+            };
+            let a = 0.5 * (fluid.alpha[idx] + fluid.alpha[lower]);
+            rho_p * (1.0 - a).max(0.0) / (rho * a)
+        };
+        if two_way {
+            self.balance.build(n, self.dx, particles, lambda);
+        } else {
+            self.balance = LocalBalance::default();
+        }
         for d in 0..3 {
             let face = &mut self.faces[d];
             face.resize(c, FacePoint::default());
             let div_tau = &self.div_tau[d];
             for (idx, p) in face.iter_mut().enumerate() {
                 let u = uvw[d][idx];
-                let (target, lambda) = if two_way {
-                    // alpha on the face: mean of the two neighbouring cells (lower cell along d)
-                    let coord = (idx / stride[d]) % n;
-                    let lower = if coord == 0 {
-                        idx + (n - 1) * stride[d]
-                    } else {
-                        idx - stride[d]
-                    };
-                    let a = 0.5 * (fluid.alpha[idx] + fluid.alpha[lower]);
-                    let l = rho_p * (1.0 - a).max(0.0) / (rho * a);
-                    let vbar = if mass[d][idx] > 0.0 {
-                        mom[d][idx] / mass[d][idx]
-                    } else {
-                        u
-                    };
+                let (target, l) = if two_way {
+                    let l = lambda(d, idx);
+                    let vbar = self.balance.vbar0_at(d, idx).unwrap_or(u);
                     ((u + l * vbar) / (1.0 + l), l)
                 } else {
                     (u, 0.0)
@@ -254,13 +241,11 @@ impl CoupledStepper {
                 *p = FacePoint {
                     u,
                     target,
-                    lambda,
+                    lambda: l,
                     div_tau: if stress { div_tau[idx] } else { 0.0 },
                 };
             }
         }
-        self.mom = mom;
-        self.mass = mass;
     }
 
     /// Advances `fluid` and `particles` by one fluid step; `released` selects whether the
@@ -301,6 +286,7 @@ impl CoupledStepper {
             rho: self.fluid.params().rho,
             nu: self.fluid.params().nu,
             response: None,
+            balance: two_way.then_some(&self.balance),
         };
         let mut rate_max = 0.0f64;
         let mut tau_min = f64::INFINITY;
