@@ -65,6 +65,8 @@ fn isolated_aggregate_conserves_momentum_and_threads_do_not_matter() {
         with_threads(threads, || {
             let mut set = start.clone();
             let mut solver = DemSolver::new(DemParams::default(), &set, None).unwrap();
+            // the parallel path even for this small set
+            solver.set_parallel_min_pairs(0);
             let dt = solver.step_bound(&set, &NoExternalForce);
             let rep = solver
                 .advance(&mut set, 300.0 * dt, &NoExternalForce)

@@ -35,11 +35,19 @@ fn points(rows: &[DataRow]) -> Vec<Point<'_>> {
         .collect()
 }
 
-/// Group key: (Re_lambda rounded, D/d_p rounded).
+/// The paper's nominal Re_lambda (table 1), to which a measured value within 20 % is assigned:
+/// a campaign at one forcing gives Re_lambda scattered by a few per cent from case to case.
+const NOMINAL_RE_LAMBDA: [f64; 3] = [30.0, 43.0, 64.0];
+
+/// Group key: (Re_lambda, the nearest nominal value within 20 % or else rounded; D/d_p rounded).
 fn group_key(p: &Point<'_>) -> (i64, i64) {
     let re = p.row.re_lambda.unwrap_or(p.g.re_lambda);
+    let nominal = NOMINAL_RE_LAMBDA
+        .into_iter()
+        .find(|n| (re / n - 1.0).abs() < 0.2)
+        .unwrap_or(re);
     (
-        re.round() as i64,
+        nominal.round() as i64,
         (p.row.aggregate_diameter / p.row.particle_diameter).round() as i64,
     )
 }
@@ -83,7 +91,7 @@ fn marker_for(re: i64, d_over_dp: i64) -> (Marker, usize) {
 }
 
 fn group_label(re: i64, d: i64) -> String {
-    format!("Re_lambda = {re}, D/d_p = {d}")
+    format!("Re_lambda ~ {re}, D/d_p = {d}")
 }
 
 /// The case of `p` with the Hamaker constant that gives turbulent adhesion number `ad_eta`.
@@ -507,7 +515,7 @@ mod tests {
             } else {
                 let s = String::from_utf8(bytes).unwrap();
                 assert!(s.contains("<svg") && s.trim_end().ends_with("</svg>"));
-                assert!(s.contains("Re_lambda = 64, D/d_p = 20"), "{}", f.display());
+                assert!(s.contains("Re_lambda ~ 64, D/d_p = 20"), "{}", f.display());
             }
         }
     }

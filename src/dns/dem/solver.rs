@@ -72,6 +72,11 @@ pub struct SubstepReport {
 /// Pair chunk length for the parallel force loop (fixed, so the split never depends on the
 /// thread count; it only affects scheduling, never the arithmetic).
 const PAIR_CHUNK: usize = 2048;
+/// Below this many listed pairs the forces are computed on the calling thread even when more
+/// threads are available: for the 682-particle aggregate (~5000 pairs) the rayon dispatch of
+/// every sub-step costs more than the work it spreads (the default case ran 2x slower on two
+/// threads than on one). Both paths give the same result bit for bit.
+pub const PARALLEL_MIN_PAIRS: usize = 16384;
 const PARTICLE_CHUNK: usize = 1024;
 
 /// The DEM stepper: holds the resolved force law and scratch (neighbour list, force buffers),
@@ -107,6 +112,7 @@ pub struct DemSolver {
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
     total_substeps: u64,
+    parallel_min_pairs: usize,
 }
 
 impl DemSolver {
@@ -236,7 +242,15 @@ impl DemSolver {
             inv_mass: Vec::new(),
             inv_inertia: Vec::new(),
             total_substeps: 0,
+            parallel_min_pairs: PARALLEL_MIN_PAIRS,
         })
+    }
+
+    /// Sets the number of listed pairs below which forces are computed serially
+    /// ([`PARALLEL_MIN_PAIRS`] by default; 0 always uses the thread pool, as tests of thread
+    /// independence on small sets do).
+    pub fn set_parallel_min_pairs(&mut self, pairs: usize) {
+        self.parallel_min_pairs = pairs;
     }
 
     /// The parameters.
@@ -603,7 +617,7 @@ impl DemSolver {
         };
         let ext_f = &self.ext_f;
         let ext_t = &self.ext_t;
-        if rayon::current_num_threads() == 1 {
+        if rayon::current_num_threads() == 1 || self.list.pairs.len() < self.parallel_min_pairs {
             // Serial: each pair's force is added to its two particles as soon as it is made
             // (no pair array, no gather). Every particle's sum still runs over its pairs in list
             // order, starting from the external force, exactly as the parallel gather sums it:
