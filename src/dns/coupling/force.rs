@@ -404,8 +404,8 @@ mod tests {
         let mut f = vec![[0.0; 3]; 2];
         for _ in 0..steps {
             force.forces(&p, &mut f);
-            for i in 0..2 {
-                p.vel[i][0] += dt * f[i][0] / m;
+            for (v, fi) in p.vel.iter_mut().zip(&f) {
+                v[0] += dt * fi[0] / m;
             }
         }
         let mean = 0.5 * (p.vel[0][0] + p.vel[1][0]);

@@ -225,12 +225,12 @@ impl CoupledStepper {
         } else {
             self.balance = LocalBalance::default();
         }
-        for d in 0..3 {
+        for (d, field) in uvw.into_iter().enumerate() {
             let face = &mut self.faces[d];
             face.resize(c, FacePoint::default());
             let div_tau = &self.div_tau[d];
             for (idx, p) in face.iter_mut().enumerate() {
-                let u = uvw[d][idx];
+                let u = field[idx];
                 let (target, l) = if two_way {
                     let l = lambda(d, idx);
                     let vbar = self.balance.vbar0_at(d, idx).unwrap_or(u);
