@@ -17,7 +17,8 @@ pub struct Args {
     /// Continue from the last checkpoint in --out.
     #[arg(long)]
     pub restart: bool,
-    /// Worker threads (0 = all cores).
+    /// Worker threads (0 = auto: one on grids of 32^3 or less, where spreading the work costs
+    /// more than it saves, all cores otherwise).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
     /// Print result.json on stdout and no progress bar.
@@ -27,6 +28,9 @@ pub struct Args {
     #[arg(long)]
     pub print_default_case: bool,
 }
+
+/// With `--threads 0`, cases on grids up to this many cells per side run on one thread.
+pub const SERIAL_GRID_MAX: usize = 32;
 
 fn wrap(e: CouplingError) -> anyhow::Error {
     if e.is_run_failure() {
@@ -52,7 +56,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         max_steps: None,
     };
     let mut bar = super::progress::Bar::new(args.json, "tau_f");
-    let result = crate::util::threads::with_threads(args.threads, || {
+    // The default case (32^3, 682 particles) ran 35 s on two threads and 26 s on one: rayon's
+    // dispatch per fluid step and per particle sub-step outweighs the work it spreads.
+    let threads = match args.threads {
+        0 if case.grid() <= SERIAL_GRID_MAX => 1,
+        t => t,
+    };
+    let result = crate::util::threads::with_threads(threads, || {
         crate::dns::coupling::run(&case, &opts, &mut bar)
     })
     .map_err(wrap)?

@@ -50,9 +50,7 @@ pub struct LocalBalance {
 
 impl LocalBalance {
     /// Builds the balance for the particles' current state on an `n`^3 mesh of spacing `dx`;
-    /// `lambda(c, k)` gives Lambda on face k of component c. Returns, per component, the step-start
-    /// mean velocity of each mesh point (None where no particle's stencil reaches) through
-    /// [`LocalBalance::vbar0_at`].
+    /// `lambda(c, k)` gives Lambda on face k of component c.
     pub fn build(
         &mut self,
         n: usize,
@@ -99,13 +97,6 @@ impl LocalBalance {
                 *mom = if m > 0.0 { *mom / m } else { 0.0 };
             }
         }
-    }
-
-    /// The step-start mean particle velocity at mesh face `k` of component `c`, if a particle's
-    /// stencil reaches it.
-    pub fn vbar0_at(&self, c: usize, k: usize) -> Option<f64> {
-        let p = *self.map[c].get(k)?;
-        (p != UNSET && self.mass[c][p as usize] > 0.0).then(|| self.vbar0[c][p as usize])
     }
 
     /// Number of particles the balance was built for.
@@ -197,6 +188,5 @@ mod tests {
             assert_eq!(ri[1], 0.0);
         }
         assert_eq!(r[2], [0.0; 3]);
-        assert_eq!(b.vbar0_at(0, 0), None);
     }
 }

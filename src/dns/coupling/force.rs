@@ -27,8 +27,8 @@
 //! relaxing towards rest: J = gamma u (1 - exp(-r dt)) / r, r = Lambda gamma / m.
 //!
 //! ## Cost (one evaluation per particle per RK stage)
-//! The frozen face fields are interleaved into one [`FacePoint`] per face (u, the drag target,
-//! Lambda, div(tau)), so one trilinear gather fetches all four; the six one-dimensional stencils
+//! The frozen face fields are interleaved into one [`FacePoint`] per face (u, Lambda, div(tau)),
+//! so one trilinear gather fetches all three; the six one-dimensional stencils
 //! (offset 0 and 1/2 along each axis) are computed once per particle and combined into the three
 //! face stencils and the cell stencil of alpha. Small particle sets are evaluated serially (no
 //! rayon dispatch); every particle's force depends on that particle only, so the result does not
@@ -55,8 +55,6 @@ const PARALLEL_CHUNK: usize = 1024;
 pub struct FacePoint {
     /// Fluid velocity component, m/s.
     pub u: f64,
-    /// The velocity the drag pulls towards: u_mix (two-way) or u (one-way), m/s.
-    pub target: f64,
     /// Mass ratio Lambda = rho_p (1 - alpha) / (rho alpha) on the face (0 one-way).
     pub lambda: f64,
     /// Resolved-stress divergence div(tau) component, m/s^2 (0 without that force).
@@ -64,12 +62,11 @@ pub struct FacePoint {
 }
 
 impl FacePoint {
-    /// Interleaves the frozen face fields: the fluid velocity `u`, optionally the mixture
-    /// velocity and Lambda (two-way; otherwise target = u and Lambda = 0) and div(tau)
-    /// (otherwise 0), into `out` (resized to the field length).
+    /// Interleaves the frozen face fields: the fluid velocity `u`, optionally Lambda (two-way;
+    /// otherwise 0) and div(tau) (otherwise 0), into `out` (resized to the field length).
     pub fn interleave(
         u: FaceFields<'_>,
-        mixture: Option<(FaceFields<'_>, FaceFields<'_>)>,
+        lambda: Option<FaceFields<'_>>,
         div_tau: Option<FaceFields<'_>>,
         out: &mut [Vec<FacePoint>; 3],
     ) {
@@ -78,13 +75,11 @@ impl FacePoint {
             o.clear();
             o.extend(u[c].iter().map(|&u| FacePoint {
                 u,
-                target: u,
                 lambda: 0.0,
                 div_tau: 0.0,
             }));
-            if let Some((um, lam)) = mixture {
-                for ((p, &t), &l) in o.iter_mut().zip(um[c]).zip(lam[c]) {
-                    p.target = t;
+            if let Some(lam) = lambda {
+                for (p, &l) in o.iter_mut().zip(lam[c]) {
                     p.lambda = l;
                 }
             }
@@ -129,8 +124,6 @@ pub struct ParticleForcing {
     pub lambda: [f64; 3],
     /// Fluid velocity at the particle.
     pub u: [f64; 3],
-    /// The velocity the drag pulls towards (u_mix two-way, u one-way).
-    pub target: [f64; 3],
     /// rho V_p div(tau), N.
     pub stress_force: [f64; 3],
 }
@@ -145,25 +138,22 @@ impl FluidForce<'_> {
         let on: [Axis; 3] = std::array::from_fn(|k| Axis::new(s[k], n));
         let half: [Axis; 3] = std::array::from_fn(|k| Axis::new(s[k] - 0.5, n));
         let mut u = [0.0; 3];
-        let mut target = [0.0; 3];
         let mut lambda = [0.0; 3];
         let mut div_tau = [0.0; 3];
         for c in 0..3 {
             let pick = |k: usize| if k == c { on[k] } else { half[k] };
             let st = Stencil::from_axes(n, pick(0), pick(1), pick(2));
             let face = self.faces[c];
-            let mut acc = [0.0; 4];
+            let mut acc = [0.0; 3];
             for (&i, &w) in st.idx.iter().zip(&st.w) {
                 let p = &face[i];
                 acc[0] += w * p.u;
-                acc[1] += w * p.target;
-                acc[2] += w * p.lambda;
-                acc[3] += w * p.div_tau;
+                acc[1] += w * p.lambda;
+                acc[2] += w * p.div_tau;
             }
             u[c] = acc[0];
-            target[c] = acc[1];
-            lambda[c] = acc[2];
-            div_tau[c] = acc[3];
+            lambda[c] = acc[1];
+            div_tau[c] = acc[2];
         }
         let alpha = match self.alpha {
             Some(a) => Stencil::from_axes(n, half[0], half[1], half[2])
@@ -182,7 +172,6 @@ impl FluidForce<'_> {
             gamma,
             lambda,
             u,
-            target,
             stress_force: [sv * div_tau[0], sv * div_tau[1], sv * div_tau[2]],
         }
     }
@@ -314,7 +303,7 @@ mod tests {
         let mut faces: [Vec<FacePoint>; 3] = Default::default();
         FacePoint::interleave(
             f3(0),
-            Some((f3(3), [&lam[0][..], &lam[1][..], &lam[2][..]])),
+            Some([&lam[0][..], &lam[1][..], &lam[2][..]]),
             Some(f3(6)),
             &mut faces,
         );
@@ -338,7 +327,6 @@ mod tests {
             for (k, stag) in Staggering::FACES.into_iter().enumerate() {
                 let e = |f: &[f64]| interpolate(f, n, dx, stag, x);
                 assert_relative_eq!(p.u[k], e(&fields[k]), epsilon = 1e-14);
-                assert_relative_eq!(p.target[k], e(&fields[3 + k]), epsilon = 1e-14);
                 assert_relative_eq!(p.lambda[k], e(&lam[k]), max_relative = 1e-14);
                 assert_relative_eq!(
                     p.stress_force[k],
@@ -371,7 +359,7 @@ mod tests {
         let mut faces: [Vec<FacePoint>; 3] = Default::default();
         FacePoint::interleave(
             [&ux, &z, &z],
-            Some(([&ux, &z, &z], [&l, &l, &l])),
+            Some([&l, &l, &l]),
             None,
             &mut faces,
         );
@@ -438,7 +426,7 @@ mod tests {
         let mut faces: [Vec<FacePoint>; 3] = Default::default();
         FacePoint::interleave(
             [&ux, &z, &z],
-            Some(([&ux, &z, &z], [&l, &l, &l])),
+            Some([&l, &l, &l]),
             None,
             &mut faces,
         );

@@ -2,7 +2,8 @@
 //!
 //! For each fluid step dt (from the CFL number and dt <= `particle_cfl` dx / max|v_p|):
 //! 1. the fluid fields at t^n are frozen: u on the faces, div(tau) of (2.2) (for the resolved-stress
-//!    force of (2.19)), alpha, and (two-way) the mixture velocity and mass ratio of [`super::force`];
+//!    force of (2.19)), alpha, and (two-way) the mass ratio Lambda and the local momentum balance
+//!    of [`super::balance`];
 //! 2. the particles are sub-stepped by `DemSolver::advance` (RK2, dt_p from the collision time,
 //!    0.1 tau_p and 0.1 d_p/|v_p|) until in sync, with the fluid force evaluated at every RK stage;
 //!    the DEM returns each particle's impulse J_i, accumulated with the RK weights that changed its
@@ -187,8 +188,8 @@ impl CoupledStepper {
     }
 
     /// The frozen face data of the step ([`FacePoint`]): u, div(tau) (zero without the
-    /// resolved-stress force) and, two-way, the mixture velocity and Lambda; one-way the drag
-    /// target is u and Lambda = 0.
+    /// resolved-stress force) and, two-way, Lambda, with the local momentum balance built from
+    /// the particles; one-way Lambda = 0 and no balance.
     fn frozen_faces(&mut self, fluid: &FluidState, particles: &ParticleSet) {
         let n = self.n;
         let c = n * n * n;
@@ -231,17 +232,9 @@ impl CoupledStepper {
             let div_tau = &self.div_tau[d];
             for (idx, p) in face.iter_mut().enumerate() {
                 let u = field[idx];
-                let (target, l) = if two_way {
-                    let l = lambda(d, idx);
-                    let vbar = self.balance.vbar0_at(d, idx).unwrap_or(u);
-                    ((u + l * vbar) / (1.0 + l), l)
-                } else {
-                    (u, 0.0)
-                };
                 *p = FacePoint {
                     u,
-                    target,
-                    lambda: l,
+                    lambda: if two_way { lambda(d, idx) } else { 0.0 },
                     div_tau: if stress { div_tau[idx] } else { 0.0 },
                 };
             }
