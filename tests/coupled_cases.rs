@@ -45,3 +45,35 @@ fn bad_case_files_name_the_key() {
     let e = Case::load(&p).unwrap_err().to_string();
     assert!(e.contains("protocol.end_tau_f") && e.contains("-1"), "{e}");
 }
+
+#[test]
+fn every_simulate_campaign_expands_to_valid_case_files() {
+    use gtab::calibrate::campaign::{Campaign, Runner};
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("calibration/campaigns");
+    let mut cases = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
+        let c = Campaign::load(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        if c.runner != Runner::Simulate {
+            continue;
+        }
+        for spec in c.expand() {
+            let text = toml::to_string(&spec.table).unwrap();
+            let case = Case::from_toml(&text, &spec.name)
+                .unwrap_or_else(|e| panic!("{} case {}: {e}", p.display(), spec.name));
+            // the campaigns rely on built-in aggregates, not on packing
+            assert!(
+                case.aggregate.builtin_text().is_some(),
+                "{} case {}: no built-in aggregate",
+                p.display(),
+                spec.name
+            );
+            cases += 1;
+        }
+    }
+    // default (9) + regime map (12) + table 1 (42)
+    assert!(cases >= 63, "{cases}");
+}

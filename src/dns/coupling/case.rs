@@ -177,8 +177,10 @@ pub struct AggregateSection {
     /// An aggregate file (JSON from `gtab pack`, or text `x y z` per line in metres) to load
     /// instead of packing; it is re-centred in the box.
     pub file: Option<PathBuf>,
-    /// An aggregate built into the program instead of a file: "d10_n682" (the 682-particle,
-    /// D = 10 d_p aggregate of calibration/aggregates/d10_n682.json).
+    /// An aggregate built into the program instead of a file: "d10_n682" or "d20_n5484" (the
+    /// paper's two packed aggregates, calibration/aggregates/*.json, for d_p = 20 um), or "auto":
+    /// the built-in one whose D/d_p and N_p match the case, else packing (so that a campaign can
+    /// vary D/d_p).
     pub builtin: Option<String>,
     /// Packing seed (1).
     pub seed: u64,
@@ -197,6 +199,23 @@ impl Default for AggregateSection {
 }
 
 impl AggregateSection {
+    /// The JSON text of the built-in aggregate the section names (resolving "auto" by D/d_p and
+    /// N_p), or None to load a file or pack.
+    pub fn builtin_text(&self) -> Option<&'static str> {
+        let name = match self.builtin.as_deref()? {
+            "auto" => format!(
+                "d{}_n{}",
+                self.diameter_over_dp.round() as i64,
+                self.particles()
+            ),
+            b => b.to_string(),
+        };
+        BUILTIN_AGGREGATES
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(_, text)| *text)
+    }
+
     /// The number of particles N_p.
     pub fn particles(&self) -> usize {
         self.n_p.unwrap_or({
@@ -367,10 +386,16 @@ pub struct Case {
 }
 
 /// Aggregates built into the program (name, JSON text in the `gtab pack` format).
-pub const BUILTIN_AGGREGATES: &[(&str, &str)] = &[(
-    "d10_n682",
-    include_str!("../../../calibration/aggregates/d10_n682.json"),
-)];
+pub const BUILTIN_AGGREGATES: &[(&str, &str)] = &[
+    (
+        "d10_n682",
+        include_str!("../../../calibration/aggregates/d10_n682.json"),
+    ),
+    (
+        "d20_n5484",
+        include_str!("../../../calibration/aggregates/d20_n5484.json"),
+    ),
+];
 
 /// The embedded default small case of `gtab simulate` without a case file.
 pub const DEFAULT_CASE: &str = include_str!("default_case.toml");
@@ -556,12 +581,13 @@ impl Case {
             )?;
         }
         if let Some(b) = &a.builtin
+            && b != "auto"
             && !BUILTIN_AGGREGATES.iter().any(|(name, _)| name == b)
         {
             return Err(CaseError::Invalid {
                 key: "aggregate.builtin",
                 value: b.clone(),
-                allowed: "\"d10_n682\"",
+                allowed: "\"d10_n682\", \"d20_n5484\" or \"auto\"",
             });
         }
         let c = &self.coupling;
@@ -731,5 +757,31 @@ mod tests {
         let a = hamaker_from_adhesion(0.3, 2650.0, 2.4, 20e-6);
         let ad = adhesion_number(a, 2650.0, 2.4, 20e-6);
         assert!((ad - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn auto_builtin_aggregate_follows_the_size() {
+        let agg = |d: f64| AggregateSection {
+            diameter_over_dp: d,
+            builtin: Some("auto".into()),
+            ..Default::default()
+        };
+        let n_of = |t: &str| t.matches("\"x\"").count().max(t.matches('[').count());
+        let t10 = agg(10.0).builtin_text().expect("D = 10 d_p is built in");
+        let t20 = agg(20.0).builtin_text().expect("D = 20 d_p is built in");
+        assert!(n_of(t20) > 5 * n_of(t10));
+        assert_eq!(agg(15.0).builtin_text(), None, "other sizes are packed");
+        let named = AggregateSection {
+            builtin: Some("d20_n5484".into()),
+            ..Default::default()
+        };
+        assert_eq!(named.builtin_text(), Some(t20));
+        let e = Case::from_toml(
+            "[particles]\nhamaker = 1e-20\n[aggregate]\nbuiltin = \"big\"\n",
+            "x",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("auto"), "{e}");
     }
 }

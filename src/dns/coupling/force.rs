@@ -357,12 +357,7 @@ mod tests {
         let z = vec![0.0; c];
         let a = vec![0.6; c];
         let mut faces: [Vec<FacePoint>; 3] = Default::default();
-        FacePoint::interleave(
-            [&ux, &z, &z],
-            Some([&l, &l, &l]),
-            None,
-            &mut faces,
-        );
+        FacePoint::interleave([&ux, &z, &z], Some([&l, &l, &l]), None, &mut faces);
         let mut p = ParticleSet::default();
         let x = [1.3e-4, 2.2e-4, 0.7e-4];
         p.push_sphere(x, 20e-6, 2650.0);
@@ -424,12 +419,7 @@ mod tests {
         let z = vec![0.0; c];
         let a = vec![0.6; c];
         let mut faces: [Vec<FacePoint>; 3] = Default::default();
-        FacePoint::interleave(
-            [&ux, &z, &z],
-            Some([&l, &l, &l]),
-            None,
-            &mut faces,
-        );
+        FacePoint::interleave([&ux, &z, &z], Some([&l, &l, &l]), None, &mut faces);
         let mix = FluidForce {
             n,
             dx: 1e-4,

@@ -401,12 +401,7 @@ pub fn make_aggregate(
     progress: &mut dyn Progress,
 ) -> Result<ParticleSet, CouplingError> {
     let p = &case.particles;
-    let builtin = case.aggregate.builtin.as_ref().and_then(|b| {
-        super::case::BUILTIN_AGGREGATES
-            .iter()
-            .find(|(name, _)| name == b)
-            .map(|(_, text)| *text)
-    });
+    let builtin = case.aggregate.builtin_text();
     let agg = match (&case.aggregate.file, builtin) {
         (Some(path), _) => Aggregate::load(path, p.diameter, p.density)?,
         (None, Some(text)) => {
