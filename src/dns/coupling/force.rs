@@ -344,20 +344,22 @@ mod tests {
         }
     }
 
+    /// Faces of a uniform region on an `n`^3 mesh: u = (u0, 0, 0), Lambda = `lam`, alpha = 0.6.
+    fn uniform_dense_region(n: usize, u0: f64, lam: f64) -> ([Vec<FacePoint>; 3], Vec<f64>) {
+        let c = n * n * n;
+        let (ux, l, z) = (vec![u0; c], vec![lam; c], vec![0.0; c]);
+        let mut faces: [Vec<FacePoint>; 3] = Default::default();
+        FacePoint::interleave([&ux, &z, &z], Some([&l, &l, &l]), None, &mut faces);
+        (faces, vec![0.6; c])
+    }
+
     #[test]
     fn dense_region_mean_relaxes_at_the_coupled_rate_and_deviations_at_the_particle_rate() {
         // Two particles at one point in a uniform dense region (Lambda = 300): integrated with
         // small explicit steps, their mean relaxes to u_mix = (u + Lambda vbar)/(1 + Lambda) at
         // (1 + Lambda) gamma/m, their difference decays at gamma/m only, as in (2.20).
-        let n = 4;
-        let c = n * n * n;
-        let (u0, lam) = (0.5, 300.0);
-        let ux = vec![u0; c];
-        let l = vec![lam; c];
-        let z = vec![0.0; c];
-        let a = vec![0.6; c];
-        let mut faces: [Vec<FacePoint>; 3] = Default::default();
-        FacePoint::interleave([&ux, &z, &z], Some([&l, &l, &l]), None, &mut faces);
+        let (n, u0, lam) = (4, 0.5, 300.0);
+        let (faces, a) = uniform_dense_region(n, u0, lam);
         let mut p = ParticleSet::default();
         let x = [1.3e-4, 2.2e-4, 0.7e-4];
         p.push_sphere(x, 20e-6, 2650.0);
@@ -411,15 +413,8 @@ mod tests {
 
     #[test]
     fn held_impulse_saturates_at_the_fluid_momentum() {
-        let n = 4;
-        let c = n * n * n;
-        let (u0, lam) = (0.5, 300.0);
-        let ux = vec![u0; c];
-        let l = vec![lam; c];
-        let z = vec![0.0; c];
-        let a = vec![0.6; c];
-        let mut faces: [Vec<FacePoint>; 3] = Default::default();
-        FacePoint::interleave([&ux, &z, &z], Some([&l, &l, &l]), None, &mut faces);
+        let (n, u0, lam) = (4, 0.5, 300.0);
+        let (faces, a) = uniform_dense_region(n, u0, lam);
         let mix = FluidForce {
             n,
             dx: 1e-4,
