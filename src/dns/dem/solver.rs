@@ -73,10 +73,12 @@ pub struct SubstepReport {
 /// thread count; it only affects scheduling, never the arithmetic).
 const PAIR_CHUNK: usize = 2048;
 /// Below this many listed pairs the forces are computed on the calling thread even when more
-/// threads are available: for the 682-particle aggregate (~5000 pairs) the rayon dispatch of
-/// every sub-step costs more than the work it spreads (the default case ran 2x slower on two
-/// threads than on one). Both paths give the same result bit for bit.
-pub const PARALLEL_MIN_PAIRS: usize = 16384;
+/// threads are available: the rayon dispatch of every sub-step and the pair array plus gather of
+/// the parallel path cost more than they spread up to ~10^4 particles (idle machine, BENCHMARKS.md:
+/// the 5484-particle aggregate, ~31 000 pairs, ran 5.8e6 particle sub-steps/s serially and 4.7e6
+/// on two threads; 43 872 particles gained 1.13x from the second thread). Both paths give the
+/// same result bit for bit.
+pub const PARALLEL_MIN_PAIRS: usize = 65536;
 const PARTICLE_CHUNK: usize = 1024;
 
 /// The DEM stepper: holds the resolved force law and scratch (neighbour list, force buffers),
