@@ -127,8 +127,11 @@ impl GaussianFilter {
                 }
             }
         });
-        // y: rows within each z-plane
+        // y: rows within each z-plane (an all-zero plane stays zero: no copy, no pass)
         field.par_chunks_mut(n * n).for_each(|plane| {
+            if plane.iter().all(|&x| x == 0.0) {
+                return;
+            }
             let src = plane.to_vec();
             plane.iter_mut().for_each(|x| *x = 0.0);
             for j in 0..n {
@@ -145,17 +148,35 @@ impl GaussianFilter {
                 }
             }
         });
-        // z: planes
-        let mut src = std::mem::take(&mut self.scratch);
-        src.clear();
-        src.extend_from_slice(field);
-        let zero: Vec<bool> = src
+        // z: planes. Only the non-zero input planes are copied (compactly, `slot`), and only the
+        // output planes within the kernel's reach of one are written; the others are zero
+        // already. Per output value the sum runs over the same taps in the same order as a full
+        // pass would.
+        let zero: Vec<bool> = field
             .par_chunks(n * n)
             .map(|p| p.iter().all(|&x| x == 0.0))
+            .collect();
+        let mut slot = vec![usize::MAX; n];
+        let mut src = std::mem::take(&mut self.scratch);
+        src.clear();
+        for (k, z) in zero.iter().enumerate() {
+            if !z {
+                slot[k] = src.len() / (n * n);
+                src.extend_from_slice(&field[n * n * k..n * n * (k + 1)]);
+            }
+        }
+        let reached: Vec<bool> = (0..n)
+            .map(|k| {
+                taps.iter().enumerate().any(|(t, _)| {
+                    let ks = (k as i64 - (t as i64 - r)).rem_euclid(ni) as usize;
+                    !zero[ks]
+                })
+            })
             .collect();
         field
             .par_chunks_mut(n * n)
             .enumerate()
+            .filter(|(k, _)| reached[*k])
             .for_each(|(k, out)| {
                 out.iter_mut().for_each(|x| *x = 0.0);
                 // output plane k gathers input planes k - (t - r), in tap order
@@ -164,7 +185,7 @@ impl GaussianFilter {
                     if zero[ks] {
                         continue;
                     }
-                    let inp = &src[n * n * ks..n * n * (ks + 1)];
+                    let inp = &src[n * n * slot[ks]..n * n * (slot[ks] + 1)];
                     for (o, x) in out.iter_mut().zip(inp) {
                         *o += h * x;
                     }
