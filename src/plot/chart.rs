@@ -120,8 +120,11 @@ pub enum PlotError {
     },
 }
 
+/// Number of colours in the palette (series beyond it repeat the colours).
+pub const PALETTE_SIZE: usize = 8;
+
 /// Colour-blind-safe palette (Okabe-Ito).
-const PALETTE: [RGBColor; 8] = [
+const PALETTE: [RGBColor; PALETTE_SIZE] = [
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
     RGBColor(0, 114, 178),

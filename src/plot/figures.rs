@@ -11,7 +11,7 @@
 //! Symbols follow the paper: a shape per Re_lambda (square 30, circle 43, triangle 64, plus other
 //! values), filled for D/d_p <= 15 and hollow above, crosses for no breakup.
 
-use super::chart::{Chart, Curve, Marker, PlotError, Series, render};
+use super::chart::{Chart, Curve, Marker, PALETTE_SIZE, PlotError, Series, render};
 use crate::calibrate::dataset::{DataRow, Outcome};
 use crate::calibrate::loss::row_case;
 use crate::model::{Case, Coefficients, Groups, Particle, predict};
@@ -450,15 +450,17 @@ pub fn history(runs: &[History]) -> (Chart, Chart) {
         "R_g / d_p",
     );
     for (i, r) in runs.iter().enumerate() {
+        // the palette has 8 colours: the next 8 runs reuse them dashed
+        let dashed = (i / PALETTE_SIZE) % 2 == 1;
         a.curves.push(Curve {
             label: r.label.clone(),
-            dashed: false,
+            dashed,
             color: i,
             points: r.n_c.clone(),
         });
         b.curves.push(Curve {
             label: r.label.clone(),
-            dashed: false,
+            dashed,
             color: i,
             points: r.r_g.clone(),
         });

@@ -682,8 +682,6 @@ pub fn run(
                     release = match case.protocol.release {
                         ReleaseRule::AfterHold => true,
                         ReleaseRule::SurfaceStress => {
-                            let all: Vec<usize> = (0..st.particles.len()).collect();
-                            let _ = all;
                             let (_, _, _, _, s, _) = measure(
                                 case,
                                 &st.fluid,
