@@ -23,6 +23,7 @@
 
 use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::ParticleSet;
+use std::sync::Mutex;
 
 /// No compact point yet for this mesh index.
 const UNSET: u32 = u32::MAX;
@@ -30,7 +31,7 @@ const UNSET: u32 = u32::MAX;
 /// The frozen part of the balance for one fluid step: for each velocity component, the compact
 /// list of face points that some particle's stencil touches, with their particle mass, Lambda and
 /// step-start mean particle velocity, and each particle's stencil into that list.
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Default)]
 pub struct LocalBalance {
     /// Per component: each particle's eight compact point indices.
     idx: [Vec<[u32; 8]>; 3],
@@ -46,6 +47,10 @@ pub struct LocalBalance {
     map: [Vec<u32>; 3],
     /// Per component: the mesh index of each compact point (to reset `map`).
     cells: [Vec<usize>; 3],
+    /// Reused buffers of [`LocalBalance::with_fluid_response`] (point momenta, per-particle
+    /// response): it runs at every RK stage, and fresh buffers of this size would be mapped and
+    /// zeroed by the allocator each time.
+    scratch: Mutex<(Vec<f64>, Vec<[f64; 3]>)>,
 }
 
 impl LocalBalance {
@@ -113,10 +118,26 @@ impl LocalBalance {
     /// sum_k w_ik Lambda_k (vbar_k(t) - vbar_k(t^n)), for the particles' current velocities
     /// (summed in particle order, so the result does not depend on the number of threads).
     pub fn fluid_response(&self, particles: &ParticleSet, out: &mut Vec<[f64; 3]>) {
+        self.response_into(particles, &mut Vec::new(), out);
+    }
+
+    /// Calls `f` with [`LocalBalance::fluid_response`] of `particles`, computed into the
+    /// balance's own reused buffers.
+    pub fn with_fluid_response<R>(
+        &self,
+        particles: &ParticleSet,
+        f: impl FnOnce(&[[f64; 3]]) -> R,
+    ) -> R {
+        let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
+        let (mom, out) = &mut *guard;
+        self.response_into(particles, mom, out);
+        f(out)
+    }
+
+    fn response_into(&self, particles: &ParticleSet, mom: &mut Vec<f64>, out: &mut Vec<[f64; 3]>) {
         let np = particles.len();
         out.clear();
         out.resize(np, [0.0; 3]);
-        let mut mom: Vec<f64> = Vec::new();
         for c in 0..3 {
             mom.clear();
             mom.resize(self.mass[c].len(), 0.0);

@@ -224,18 +224,22 @@ impl FluidForce<'_> {
 
 impl ExternalForce for FluidForce<'_> {
     fn forces(&self, particles: &ParticleSet, out: &mut [[f64; 3]]) {
-        let mut response = Vec::new();
-        if let Some(b) = self.balance
-            && b.len() == particles.len()
-        {
-            b.fluid_response(particles, &mut response);
-        }
-        if out.len() < PARALLEL_MIN_PARTICLES || rayon::current_num_threads() == 1 {
-            self.forces_from(particles, &response, 0, out);
-        } else {
-            out.par_chunks_mut(PARALLEL_CHUNK)
-                .enumerate()
-                .for_each(|(c, o)| self.forces_from(particles, &response, c * PARALLEL_CHUNK, o));
+        let apply = |response: &[[f64; 3]], out: &mut [[f64; 3]]| {
+            if out.len() < PARALLEL_MIN_PARTICLES || rayon::current_num_threads() == 1 {
+                self.forces_from(particles, response, 0, out);
+            } else {
+                out.par_chunks_mut(PARALLEL_CHUNK)
+                    .enumerate()
+                    .for_each(|(c, o)| {
+                        self.forces_from(particles, response, c * PARALLEL_CHUNK, o)
+                    });
+            }
+        };
+        match self.balance {
+            Some(b) if b.len() == particles.len() => {
+                b.with_fluid_response(particles, |r| apply(r, out))
+            }
+            _ => apply(&[], out),
         }
     }
 
