@@ -114,15 +114,10 @@ impl LocalBalance {
         self.len() == 0
     }
 
-    /// The change of the fluid velocity at each particle since the step's start,
+    /// Calls `f` with the change of the fluid velocity at each particle since the step's start,
     /// sum_k w_ik Lambda_k (vbar_k(t) - vbar_k(t^n)), for the particles' current velocities
-    /// (summed in particle order, so the result does not depend on the number of threads).
-    pub fn fluid_response(&self, particles: &ParticleSet, out: &mut Vec<[f64; 3]>) {
-        self.response_into(particles, &mut Vec::new(), out);
-    }
-
-    /// Calls `f` with [`LocalBalance::fluid_response`] of `particles`, computed into the
-    /// balance's own reused buffers.
+    /// (summed in particle order, so the result does not depend on the number of threads),
+    /// computed into the balance's own reused buffers.
     pub fn with_fluid_response<R>(
         &self,
         particles: &ParticleSet,
@@ -190,20 +185,20 @@ mod tests {
         let mut p = set(&[x, x, far], &[[0.1, 0.0, 0.0], [0.3, 0.0, 0.0], [0.0; 3]]);
         let mut b = LocalBalance::default();
         b.build(n, dx, &p, |_, _| 50.0);
-        let mut r = Vec::new();
-        b.fluid_response(&p, &mut r);
+        let response = |p: &ParticleSet| b.with_fluid_response(p, |r| r.to_vec());
+        let r = response(&p);
         assert!(r.iter().flatten().all(|x| x.abs() < 1e-13), "{r:?}");
         // equal and opposite deviations of two equal particles at one point: the mean is
         // unchanged, so the fluid does not respond
         p.vel[0][0] += 0.05;
         p.vel[1][0] -= 0.05;
-        b.fluid_response(&p, &mut r);
+        let r = response(&p);
         assert!(r.iter().flatten().all(|x| x.abs() < 1e-13), "{r:?}");
         // a common acceleration: the fluid loses Lambda times the mean gain; the far particle's
         // neighbourhood is untouched
         p.vel[0][0] = 0.15;
         p.vel[1][0] = 0.35;
-        b.fluid_response(&p, &mut r);
+        let r = response(&p);
         for ri in &r[..2] {
             assert!((ri[0] - 50.0 * 0.05).abs() < 1e-12, "{ri:?}");
             assert_eq!(ri[1], 0.0);

@@ -177,7 +177,7 @@ impl FluidForce<'_> {
     }
 
     /// The force on a free particle (N), with `response` the fluid's velocity change at the
-    /// particle since the step's start ([`LocalBalance::fluid_response`]; zero one-way).
+    /// particle since the step's start ([`LocalBalance::with_fluid_response`]; zero one-way).
     #[inline]
     pub fn force(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64, response: [f64; 3]) -> [f64; 3] {
         let p = self.particle(x, v, m, d);

@@ -219,12 +219,16 @@ impl CoupledStepper {
                 idx - stride[d]
             };
             let a = 0.5 * (fluid.alpha[idx] + fluid.alpha[lower]);
-            rho_p * (1.0 - a).max(0.0) / (rho * a)
+            // most faces hold no particles: skip the division there (same value, 0)
+            if a >= 1.0 {
+                0.0
+            } else {
+                rho_p * (1.0 - a) / (rho * a)
+            }
         };
+        // one-way coupling never reads the balance
         if two_way {
             self.balance.build(n, self.dx, particles, lambda);
-        } else {
-            self.balance = LocalBalance::default();
         }
         for (d, field) in uvw.into_iter().enumerate() {
             let face = &mut self.faces[d];
