@@ -32,16 +32,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut solver = FluidSolver::new(&grid, &params)?;
         let mut state = spinup::initial_state(&mut solver, 1, 2.0);
         let src = CouplingSource::none();
+        let mut dt = solver.stable_dt(&state, None);
         for _ in 0..3 {
-            let dt = solver.stable_dt(&state, None);
-            solver.step(&mut state, &src, dt)?;
+            let r = solver.step(&mut state, &src, dt)?;
+            dt = solver.stable_dt_from_max(r.max_fluid_velocity, None);
         }
         let mut phases = PhaseTimes::default();
         let cpu0 = process_cpu_seconds();
         let t0 = std::time::Instant::now();
         for _ in 0..args.steps {
-            let dt = solver.stable_dt(&state, None);
             let r = solver.step(&mut state, &src, dt)?;
+            // The CFL bound from the maxima the step measured (no extra pass over the field).
+            dt = solver.stable_dt_from_max(r.max_fluid_velocity, None);
             let p = r.times;
             phases.setup += p.setup;
             phases.momentum += p.momentum;
@@ -49,7 +51,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             phases.poisson_rhs += p.poisson_rhs;
             phases.fft += p.fft;
             phases.projection += p.projection;
-            phases.check += p.check;
         }
         let wall = t0.elapsed().as_secs_f64();
         let cpu = match (cpu0, process_cpu_seconds()) {
@@ -68,7 +69,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             poisson_rhs: scale(phases.poisson_rhs),
             fft: scale(phases.fft),
             projection: scale(phases.projection),
-            check: scale(phases.check),
         };
         let cps = cells / per;
         if args.json {

@@ -102,6 +102,9 @@ pub struct CoupledStepper {
     alpha_new: Vec<f64>,
     impulse: Vec<[f64; 3]>,
     volume: Vec<f64>,
+    /// Velocity maxima the last fluid step measured, with the step count and time of the state
+    /// it left: the next CFL bound without a pass over the field when the state is that one.
+    last_max: Option<(u64, f64, [f64; 3])>,
 }
 
 impl std::fmt::Debug for CoupledStepper {
@@ -146,6 +149,7 @@ impl CoupledStepper {
             alpha_new: vec![1.0; c],
             impulse: Vec::new(),
             volume: Vec::new(),
+            last_max: None,
         }
     }
 
@@ -269,7 +273,12 @@ impl CoupledStepper {
             .map(|(v, _)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
             .fold(0.0f64, f64::max);
         let bound = (vmax > 0.0).then(|| self.case.coupling.particle_cfl * self.dx / vmax);
-        let dt = self.fluid.stable_dt(fluid, bound);
+        let dt = match self.last_max {
+            Some((step, time, m)) if step == fluid.step && time == fluid.time => {
+                self.fluid.stable_dt_from_max(m, bound)
+            }
+            _ => self.fluid.stable_dt(fluid, bound),
+        };
         self.frozen_faces(fluid, particles);
         let np = particles.len();
         // response-time hint: resolve the coupled drag rate gamma (1 + Lambda) / m at r dt_p <= 0.5
@@ -393,6 +402,7 @@ impl CoupledStepper {
             }),
         };
         let rep = self.fluid.step(fluid, &src, dt)?;
+        self.last_max = Some((fluid.step, fluid.time, rep.max_fluid_velocity));
         times.fluid += t4.elapsed().as_secs_f64();
         Ok(CoupledStepReport {
             fluid: rep,

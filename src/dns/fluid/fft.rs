@@ -27,8 +27,8 @@ pub struct Fft3 {
     inv: Arc<dyn Fft<f64>>,
     /// The half spectrum, layout `mz + n (mx + nc my)`.
     spec: Vec<Complex64>,
-    /// Plane work buffer, layout `mx + nc (j + n k)`.
-    work: Vec<Complex64>,
+    /// Per-thread plane buffers (see [`PlaneScratch`]).
+    pool: PlaneScratch,
     /// Transposed planes, layout `j + n (mx + nc k)`.
     tmp: Vec<Complex64>,
     /// Per-plane scratch of rustfft and realfft.
@@ -71,7 +71,7 @@ impl Fft3 {
             fwd,
             inv,
             spec: vec![zero; len],
-            work: vec![zero; len],
+            pool: PlaneScratch::new((GROUP + 1) * n * nc),
             tmp: vec![zero; len],
             scratch: vec![zero; scratch_len * n],
             scratch_len,
@@ -177,13 +177,15 @@ impl Fft3 {
         let pl = n * nc;
         let sl = self.scratch_len;
         let (r2c, fwd) = (&self.r2c, &self.fwd);
-        self.work
+        let pool = &self.pool;
+        self.tmp
             .par_chunks_mut(pl)
-            .zip(self.tmp.par_chunks_mut(pl))
             .zip(self.scratch.par_chunks_mut(sl))
             .zip(self.rline.par_chunks_mut(n))
             .zip(input.par_chunks(n * n))
-            .for_each(|((((work, tmp), scratch), rline), plane)| {
+            .for_each(|(((tmp, scratch), rline), plane)| {
+                let mut buf = pool.get();
+                let work = &mut buf[..pl];
                 for j in 0..n {
                     rline.copy_from_slice(&plane[j * n..(j + 1) * n]);
                     r2c.process_with_scratch(
@@ -249,15 +251,17 @@ impl Fft3 {
         let spec = &self.spec;
         let norm = 1.0 / (n * n * n) as f64;
         let even = n % 2 == 0;
-        self.tmp
-            .par_chunks_mut(pl * GROUP)
-            .zip(self.work.par_chunks_mut(pl * GROUP))
-            .zip(self.scratch.par_chunks_mut(sl * GROUP))
+        let pool = &self.pool;
+        self.scratch
+            .par_chunks_mut(sl * GROUP)
             .zip(output.par_chunks_mut(n * n * GROUP))
             .enumerate()
-            .for_each(|(g, (((tmps, works), scratch), planes))| {
+            .for_each(|(g, (scratch, planes))| {
                 let k0 = g * GROUP;
-                let cnt = tmps.len() / pl;
+                let cnt = planes.len() / (n * n);
+                let mut buf = pool.get();
+                let (tmps, work) = buf.split_at_mut(pl * GROUP);
+                let (tmps, work) = (&mut tmps[..pl * cnt], &mut work[..pl]);
                 for mx in 0..nc {
                     for my in 0..n {
                         let src = &spec[k0 + n * (mx + nc * my)..][..cnt];
@@ -266,11 +270,7 @@ impl Fft3 {
                         }
                     }
                 }
-                for ((tmp, work), plane) in tmps
-                    .chunks_mut(pl)
-                    .zip(works.chunks_mut(pl))
-                    .zip(planes.chunks_mut(n * n))
-                {
+                for (tmp, plane) in tmps.chunks_mut(pl).zip(planes.chunks_mut(n * n)) {
                     inv.process_with_scratch(tmp, &mut scratch[..inv.get_inplace_scratch_len()]);
                     transpose(tmp, work, nc, n);
                     for j in 0..n {
@@ -290,6 +290,80 @@ impl Fft3 {
                     }
                 }
             });
+    }
+}
+
+/// Plane-sized work buffers, one per worker thread, for the steps that never leave a plane
+/// (x transform and local transpose, inverse y transform and transpose): kept in the cache
+/// instead of a field-sized buffer that would be streamed through memory twice. Their content
+/// never outlives one plane, so which thread uses which buffer does not change the result.
+struct PlaneScratch {
+    len: usize,
+    bufs: std::sync::RwLock<Vec<std::sync::Mutex<Vec<Complex64>>>>,
+}
+
+impl PlaneScratch {
+    fn new(len: usize) -> Self {
+        PlaneScratch {
+            len,
+            bufs: std::sync::RwLock::new(Vec::new()),
+        }
+    }
+
+    /// The calling worker's buffer (made on first use).
+    fn get(&self) -> PlaneGuard<'_> {
+        let t = rayon::current_thread_index().unwrap_or(0);
+        loop {
+            {
+                let bufs = self.bufs.read().unwrap_or_else(|e| e.into_inner());
+                if let Some(m) = bufs.get(t) {
+                    // A worker runs one plane at a time, so the buffer is free; a poisoned
+                    // lock only held scratch.
+                    let mut v = std::mem::take(&mut *m.lock().unwrap_or_else(|e| e.into_inner()));
+                    drop(bufs);
+                    if v.len() < self.len {
+                        // Taken by another caller outside the pool (index 0): a fresh one.
+                        v = vec![Complex64::new(0.0, 0.0); self.len];
+                    }
+                    return PlaneGuard { owner: self, t, v };
+                }
+            }
+            let mut bufs = self.bufs.write().unwrap_or_else(|e| e.into_inner());
+            while bufs.len() <= t {
+                bufs.push(std::sync::Mutex::new(vec![
+                    Complex64::new(0.0, 0.0);
+                    self.len
+                ]));
+            }
+        }
+    }
+}
+
+/// A worker's plane buffer, handed back on drop.
+struct PlaneGuard<'a> {
+    owner: &'a PlaneScratch,
+    t: usize,
+    v: Vec<Complex64>,
+}
+
+impl std::ops::Deref for PlaneGuard<'_> {
+    type Target = [Complex64];
+    fn deref(&self) -> &[Complex64] {
+        &self.v
+    }
+}
+
+impl std::ops::DerefMut for PlaneGuard<'_> {
+    fn deref_mut(&mut self) -> &mut [Complex64] {
+        &mut self.v
+    }
+}
+
+impl Drop for PlaneGuard<'_> {
+    fn drop(&mut self) {
+        let bufs = self.owner.bufs.read().unwrap_or_else(|e| e.into_inner());
+        let mut g = bufs[self.t].lock().unwrap_or_else(|e| e.into_inner());
+        *g = std::mem::take(&mut self.v);
     }
 }
 

@@ -18,6 +18,14 @@
 //! * target epsilon: Q_t = eps_target / W (the forcing injects the target power; the flow
 //!   settles where the dissipation equals it).
 //! * none: Q_t = 0.
+//!
+//! When: the budget of t^n is measured by the fused predictor pass of step n (it is a by-product
+//! of the convection and viscous kernel), so the Q_t chosen from it drives step n+1; the first
+//! step of a run from rest uses Q_t = 0, a restart the Q_t stored in the checkpoint. Lagging the
+//! coefficient by one step (dt ~ tau_f/40 on the paper's grids) changes the relaxation by a
+//! fraction dt/tau ~ 1e-2 of a loop that is first order and needs no phase margin; it lets
+//! the forcing, the AB2 update and the Poisson right-hand side ride in the same pass over
+//! memory as the kernel. The forcing power reported for a step is that of the Q_t applied in it.
 
 use super::params::{ForcingParams, ForcingTarget};
 use super::state::ForcingState;

@@ -30,15 +30,13 @@ use super::grid::Wrap;
 use rayon::prelude::*;
 
 /// Per-plane sums of the momentum pass, reduced in plane order.
-pub(crate) const NSUM: usize = 6;
+pub(crate) const NSUM: usize = 3;
 /// Index of sum u.(C+V) over faces.
 pub(crate) const S_WORK: usize = 0;
 /// Index of sum u.V (viscous work, the negative of the discrete dissipation).
 pub(crate) const S_VISC: usize = 1;
 /// Index of sum |u|^2.
 pub(crate) const S_U2: usize = 2;
-/// Indices of sum q_x, q_y, q_z.
-pub(crate) const S_Q: usize = 3;
 
 /// Inputs of the fused kernel.
 pub(crate) struct MomentumInput<'a> {
@@ -56,6 +54,29 @@ pub(crate) struct MomentumInput<'a> {
     pub convection: bool,
 }
 
+/// Receives each finished row of one plane of the kernel: `row(j, [rx, ry, rz])` with C + V
+/// (m/s^2) of row j of the three components. The plain sink stores them; the fused AB2
+/// predictor ([`super::predictor`]) advances the row at once, while it is in cache.
+pub(crate) trait RowSink {
+    fn row(&mut self, j: usize, r: [&[f64]; 3]);
+}
+
+/// Stores the rows into the three planes of the output.
+struct PlaneOut<'a> {
+    n: usize,
+    p: [&'a mut [f64]; 3],
+}
+
+impl RowSink for PlaneOut<'_> {
+    #[inline(always)]
+    fn row(&mut self, j: usize, r: [&[f64]; 3]) {
+        let n = self.n;
+        for (p, r) in self.p.iter_mut().zip(r) {
+            p[j * n..(j + 1) * n].copy_from_slice(r);
+        }
+    }
+}
+
 /// Writes C + V (m/s^2) of the three components into `out` and the per-plane sums into `sums`.
 pub(crate) fn momentum_rhs(inp: &MomentumInput, out: [&mut [f64]; 3], sums: &mut [[f64; NSUM]]) {
     let n = inp.n;
@@ -67,13 +88,24 @@ pub(crate) fn momentum_rhs(inp: &MomentumInput, out: [&mut [f64]; 3], sums: &mut
         .zip(sums.par_iter_mut())
         .enumerate()
         .for_each(|(k, (((px, py), pz), s))| {
-            *s = match (inp.convection, inp.divu.is_some()) {
-                (true, false) => plane::<true, false>(inp, k, px, py, pz),
-                (true, true) => plane::<true, true>(inp, k, px, py, pz),
-                (false, false) => plane::<false, false>(inp, k, px, py, pz),
-                (false, true) => plane::<false, true>(inp, k, px, py, pz),
-            };
+            let mut sink = PlaneOut { n, p: [px, py, pz] };
+            *s = plane_dispatch(inp, k, &mut sink);
         });
+}
+
+/// [`plane`] with the variant for `inp`'s switches.
+#[inline(always)]
+pub(crate) fn plane_dispatch<S: RowSink>(
+    inp: &MomentumInput,
+    k: usize,
+    sink: &mut S,
+) -> [f64; NSUM] {
+    match (inp.convection, inp.divu.is_some()) {
+        (true, false) => plane::<true, false, S>(inp, k, sink),
+        (true, true) => plane::<true, true, S>(inp, k, sink),
+        (false, false) => plane::<false, false, S>(inp, k, sink),
+        (false, true) => plane::<false, true, S>(inp, k, sink),
+    }
 }
 
 /// One edge or centre flux per position of a row, the product of two face averages:
@@ -98,6 +130,12 @@ fn flux<const SA: bool, const SC: bool>(
         let ci = if SC { c[i - 1] } else { c[i] };
         out[i] = (ai + b[i]) * (ci + d[i]);
     }
+}
+
+/// Plane k (`pl` = n^2 values) of a field on the n^3 grid.
+#[inline(always)]
+pub(crate) fn plane_of(a: &[f64], pl: usize, k: usize) -> &[f64] {
+    &a[k * pl..(k + 1) * pl]
 }
 
 /// Row (j, k) of a field on the n^3 grid.
@@ -244,15 +282,14 @@ fn convection_row<const X_FIRST: bool>(
     last[0] = at(n - 1, 0);
 }
 
-fn plane<const CONV: bool, const GRADDIV: bool>(
+/// C + V of plane k, row by row into `sink`, and the plane's sums.
+fn plane<const CONV: bool, const GRADDIV: bool, S: RowSink>(
     inp: &MomentumInput,
     k: usize,
-    px: &mut [f64],
-    py: &mut [f64],
-    pz: &mut [f64],
+    sink: &mut S,
 ) -> [f64; NSUM] {
     let n = inp.n;
-    let [qx, qy, qz] = inp.q;
+    let [qx, _, _] = inp.q;
     let [u, v, w] = inp.u;
     let divu = inp.divu.unwrap_or(&[]);
     let idx = 1.0 / inp.dx;
@@ -266,6 +303,7 @@ fn plane<const CONV: bool, const GRADDIV: bool>(
     let (mut fx, mut ylo, mut yup, mut zlo, mut zup) =
         (flux3(n), flux3(n), flux3(n), flux3(n), flux3(n));
     let mut vis = flux3(n);
+    let mut out = flux3(n);
     if CONV {
         y_fluxes(inp, 0, k, &mut ylo);
     }
@@ -308,9 +346,7 @@ fn plane<const CONV: bool, const GRADDIV: bool>(
         } else {
             (&[][..], &[][..], &[][..])
         };
-        let ox = &mut px[j * n..(j + 1) * n];
-        let oy = &mut py[j * n..(j + 1) * n];
-        let oz = &mut pz[j * n..(j + 1) * n];
+        let [ox, oy, oz] = &mut out;
         {
             // V first (kept for the work sums, which run after these vectorisable loops so
             // that no floating-point reduction sits inside them), then C + V.
@@ -346,16 +382,65 @@ fn plane<const CONV: bool, const GRADDIV: bool>(
         s[S_WORK] += sw;
         s[S_VISC] += sv;
         s[S_U2] += su2;
+        sink.row(j, [ox, oy, oz]);
         if CONV {
-            let q0 = [r(qx, j, k), r(qy, j, k), r(qz, j, k)];
-            for d in 0..3 {
-                s[S_Q + d] += q0[d].iter().sum::<f64>();
-            }
             // The upper y fluxes of this row are the lower ones of the next.
             std::mem::swap(&mut ylo, &mut yup);
         }
     }
     s
+}
+
+/// One row of the cell-centred divergence: `out[i] = c (x0[i+1] - x0[i] + y1[i] - y0[i] +
+/// z1[i] - z0[i])` (periodic in i), with the x row, the y rows at j and j+1 and the z rows at
+/// k and k+1 of a face field. Every divergence of the solver goes through here, so the fused
+/// passes and the stand-alone ones agree bit for bit.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn divergence_row(
+    out: &mut [f64],
+    c: f64,
+    x0: &[f64],
+    y0: &[f64],
+    y1: &[f64],
+    z0: &[f64],
+    z1: &[f64],
+) {
+    let n = out.len();
+    let (x0, y0, y1, z0, z1) = (&x0[..n], &y0[..n], &y1[..n], &z0[..n], &z1[..n]);
+    for i in 0..n - 1 {
+        out[i] = c * (x0[i + 1] - x0[i] + y1[i] - y0[i] + z1[i] - z0[i]);
+    }
+    let i = n - 1;
+    out[i] = c * (x0[0] - x0[i] + y1[i] - y0[i] + z1[i] - z0[i]);
+}
+
+/// One cell plane of the divergence times `c` = scale/dx from the face planes: `fx`, `fy`
+/// and `fz0` of plane k, `fz1` of plane k+1.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn divergence_plane(
+    n: usize,
+    c: f64,
+    wrap: &Wrap,
+    fx: &[f64],
+    fy: &[f64],
+    fz0: &[f64],
+    fz1: &[f64],
+    out: &mut [f64],
+) {
+    for j in 0..n {
+        let jp = wrap.plus[j];
+        let rj = j * n..(j + 1) * n;
+        divergence_row(
+            &mut out[rj.clone()],
+            c,
+            &fx[rj.clone()],
+            &fy[rj.clone()],
+            &fy[jp * n..(jp + 1) * n],
+            &fz0[rj.clone()],
+            &fz1[rj],
+        );
+    }
 }
 
 /// Cell-centred divergence of a face field times `scale`:
@@ -373,20 +458,8 @@ pub(crate) fn divergence_scaled(
     let c = scale / dx;
     out.par_chunks_mut(pl).enumerate().for_each(|(k, o)| {
         let kp = wrap.plus[k];
-        for j in 0..n {
-            let jp = wrap.plus[j];
-            let x0 = row(fx, n, j, k);
-            let y0 = row(fy, n, j, k);
-            let y1 = row(fy, n, jp, k);
-            let z0 = row(fz, n, j, k);
-            let z1 = row(fz, n, j, kp);
-            let o = &mut o[j * n..(j + 1) * n];
-            for i in 0..n - 1 {
-                o[i] = c * (x0[i + 1] - x0[i] + y1[i] - y0[i] + z1[i] - z0[i]);
-            }
-            let i = n - 1;
-            o[i] = c * (x0[0] - x0[i] + y1[i] - y0[i] + z1[i] - z0[i]);
-        }
+        let pk = |a, k| plane_of(a, pl, k);
+        divergence_plane(n, c, wrap, pk(fx, k), pk(fy, k), pk(fz, k), pk(fz, kp), o);
     });
 }
 
@@ -395,7 +468,9 @@ pub(crate) fn divergence(n: usize, dx: f64, wrap: &Wrap, f: [&[f64]; 3], out: &m
     divergence_scaled(n, dx, 1.0, wrap, f, out);
 }
 
-/// max over cells of |div f + da| (NaN if any is NaN) and max |f| per component.
+/// max over cells of |div f + da| (NaN if any is NaN) and max |f| per component: the plain
+/// reference of the fused check in [`super::projection`].
+#[cfg(test)]
 pub(crate) fn divergence_check(
     n: usize,
     dx: f64,

@@ -73,30 +73,43 @@ pub(crate) fn subtract_gradient(
         .zip(qz.par_chunks_mut(pl))
         .enumerate()
         .for_each(|(k, ((px, py), pz))| {
-            let km = wrap.minus[k];
-            for j in 0..n {
-                let jm = wrap.minus[j];
-                let o = n * (j + n * k);
-                let p0 = &p[o..o + n];
-                let oy = n * (jm + n * k);
-                let py0 = &p[oy..oy + n];
-                let oz = n * (j + n * km);
-                let pz0 = &p[oz..oz + n];
-                let (rx, ry, rz) = (
-                    &mut px[j * n..(j + 1) * n],
-                    &mut py[j * n..(j + 1) * n],
-                    &mut pz[j * n..(j + 1) * n],
-                );
-                rx[0] -= c * (p0[0] - p0[n - 1]);
-                for i in 1..n {
-                    rx[i] -= c * (p0[i] - p0[i - 1]);
-                }
-                for i in 0..n {
-                    ry[i] -= c * (p0[i] - py0[i]);
-                    rz[i] -= c * (p0[i] - pz0[i]);
-                }
-            }
+            subtract_gradient_plane(n, c, wrap, p, k, [px, py, pz]);
         });
+}
+
+/// Plane k of [`subtract_gradient`] with `c` = coef/dx: `q` holds the three face planes.
+pub(crate) fn subtract_gradient_plane(
+    n: usize,
+    c: f64,
+    wrap: &super::grid::Wrap,
+    p: &[f64],
+    k: usize,
+    q: [&mut [f64]; 3],
+) {
+    let [px, py, pz] = q;
+    let km = wrap.minus[k];
+    for j in 0..n {
+        let jm = wrap.minus[j];
+        let o = n * (j + n * k);
+        let p0 = &p[o..o + n];
+        let oy = n * (jm + n * k);
+        let py0 = &p[oy..oy + n];
+        let oz = n * (j + n * km);
+        let pz0 = &p[oz..oz + n];
+        let (rx, ry, rz) = (
+            &mut px[j * n..(j + 1) * n],
+            &mut py[j * n..(j + 1) * n],
+            &mut pz[j * n..(j + 1) * n],
+        );
+        rx[0] -= c * (p0[0] - p0[n - 1]);
+        for i in 1..n {
+            rx[i] -= c * (p0[i] - p0[i - 1]);
+        }
+        for i in 0..n {
+            ry[i] -= c * (p0[i] - py0[i]);
+            rz[i] -= c * (p0[i] - pz0[i]);
+        }
+    }
 }
 
 #[cfg(test)]

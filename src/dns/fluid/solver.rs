@@ -12,7 +12,10 @@
 //! q^{n+1} = q* - (dt/rho) grad p,   u^{n+1} = q^{n+1} / alpha^{n+1}_face
 //! ```
 //!
-//! with q = alpha u on the faces. Why explicit: the issue allows it and on the paper's grids
+//! with q = alpha u on the faces. Q_t is the controller's choice from the budget of the previous
+//! step ([`super::forcing`], "When"). The predictor (everything up to the Poisson right-hand
+//! side) is one fused pass over memory ([`super::predictor`]), and so are the projection and
+//! its checks ([`super::projection`]); the step is bound by memory traffic at 128^3. Why explicit: the issue allows it and on the paper's grids
 //! the explicit viscous limit dt < dx^2/(12 nu) is about ten times the convective CFL step,
 //! so the implicit viscous treatment of the paper's Crank-Nicolson scheme buys nothing, while
 //! one projection per step keeps the cost at one forward and one inverse FFT. For periodic
@@ -27,9 +30,11 @@
 
 use super::forcing::{self, Budget};
 use super::grid::{Grid, Wrap};
-use super::momentum::{self, MomentumInput, NSUM, S_Q, S_U2, S_VISC, S_WORK};
+use super::momentum::{self, MomentumInput, NSUM, S_U2, S_VISC, S_WORK};
 use super::params::FluidParams;
+use super::predictor::{self, Ab2};
 use super::pressure::{self, Poisson};
+use super::projection::{self, Porous};
 use super::state::FluidState;
 use super::stats::{self, FlowStats};
 use super::{Fft3, FluidError};
@@ -57,32 +62,27 @@ impl CouplingSource<'_> {
 /// Wall time of each phase of one step (s).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PhaseTimes {
-    /// Face alpha, mass flux and div u (only where alpha varies).
+    /// Face alpha, mass flux and div u (only where alpha varies), and the means the
+    /// predictor needs (<q>, <F_inter>).
     pub setup: f64,
-    /// Fused convection + viscous stress kernel.
+    /// The fused predictor ([`super::predictor`]): convection + viscous stress kernel,
+    /// forcing, AB2 update and the divergence of q* (the Poisson right-hand side).
     pub momentum: f64,
-    /// Forcing, AB2 update.
+    /// Budget sums and the forcing controller.
     pub update: f64,
-    /// Poisson right-hand side (divergence).
+    /// The d alpha/dt part of the Poisson right-hand side (only with a moving alpha).
     pub poisson_rhs: f64,
     /// FFT Poisson solve (forward, divide, inverse).
     pub fft: f64,
-    /// Pressure-gradient correction and u = q / alpha.
+    /// The fused projection ([`super::projection`]): pressure-gradient correction,
+    /// u = q / alpha, constraint residual, NaN check and velocity maxima.
     pub projection: f64,
-    /// Divergence check, NaN check and velocity maxima.
-    pub check: f64,
 }
 
 impl PhaseTimes {
     /// Sum of all phases.
     pub fn total(&self) -> f64 {
-        self.setup
-            + self.momentum
-            + self.update
-            + self.poisson_rhs
-            + self.fft
-            + self.projection
-            + self.check
+        self.setup + self.momentum + self.update + self.poisson_rhs + self.fft + self.projection
     }
 }
 
@@ -113,6 +113,10 @@ pub struct StepReport {
     pub alpha_mean_rate: f64,
     /// max |alpha u|, |alpha v|, |alpha w| after the step (m/s; the velocity when alpha = 1).
     pub max_velocity: [f64; 3],
+    /// max |u|, |v|, |w| after the step (m/s): what [`FluidSolver::stable_dt_from_max`] needs
+    /// for the next step.
+    #[serde(default)]
+    pub max_fluid_velocity: [f64; 3],
     /// Wall time per phase.
     pub times: PhaseTimes,
 }
@@ -125,6 +129,8 @@ pub struct FluidSolver {
     poisson: Poisson,
     rhs: [Vec<f64>; 3],
     q: [Vec<f64>; 3],
+    /// q* of the predictor, swapped into the state.
+    next: [Vec<f64>; 3],
     af: [Vec<f64>; 3],
     cell: Vec<f64>,
     sums: Vec<[f64; NSUM]>,
@@ -162,6 +168,7 @@ impl FluidSolver {
             poisson: Poisson::new(grid.n, grid.dx()),
             rhs: zeros3(c),
             q: zeros3(c),
+            next: zeros3(c),
             af: zeros3(c),
             cell: vec![0.0; c],
             sums: vec![[0.0; NSUM]; grid.n],
@@ -256,7 +263,7 @@ impl FluidSolver {
         let nc = c as f64;
         let (nu, rho) = (self.params.nu, self.params.rho);
         let mut times = PhaseTimes::default();
-        let var = src.alpha_new.is_some() || state.alpha.iter().any(|a| *a != 1.0);
+        let var = src.alpha_new.is_some() || !all_one(&state.alpha);
 
         // 1. Mass flux q = alpha_face u and div u where alpha varies.
         let t0 = Instant::now();
@@ -278,10 +285,53 @@ impl FluidSolver {
                 &mut self.cell,
             );
         }
+
+        // 2. Means at t^n that the fused pass needs before it starts (<q^n> for the forcing,
+        // <F_inter>) and the other budget sums (<u>, <u.q>, <u.F_inter>).
+        let (q_mean, u_mean, uq_sum) = {
+            let mut qm = [0.0; 3];
+            let mut um = [0.0; 3];
+            let mut uq = 0.0;
+            for d in 0..3 {
+                let uu = state.velocity(d);
+                if var {
+                    let (su, sq, suq) = plane_sums3(uu, &self.q[d], pl);
+                    um[d] = su / nc;
+                    qm[d] = sq / nc;
+                    uq += suq;
+                } else {
+                    // q = u; sum u.q = sum |u|^2 comes with the kernel's sums.
+                    um[d] = plane_sum(uu, pl) / nc;
+                    qm[d] = um[d];
+                }
+            }
+            (qm, um, if var { Some(uq) } else { None })
+        };
+        let mut f_mean = [0.0; 3];
+        let mut inter_power = 0.0;
+        if let Some(f) = &src.f_inter {
+            for d in 0..3 {
+                let uu = state.velocity(d);
+                let (a, b) = plane_sums2(f[d], uu, pl);
+                f_mean[d] = a / nc;
+                // <u (F - <F>)> = <u F> - <u> <F>
+                inter_power += b / nc - u_mean[d] * f_mean[d];
+            }
+        }
         times.setup = t0.elapsed().as_secs_f64();
 
-        // 2. Convection + viscous stress.
+        // 3. The fused predictor: C + V at t^n, forcing with the Q_t the controller chose at
+        // the end of the last step, AB2 update of q* (into `next`) and of R, and the Poisson
+        // right-hand side (rho/dt) div q* (into rhs[0]).
         let t0 = Instant::now();
+        let q_t = state.forcing.q_t;
+        let (ca, cb) = if state.dt_prev > 0.0 {
+            let w = dt / state.dt_prev;
+            (1.0 + 0.5 * w, 0.5 * w)
+        } else {
+            (1.0, 0.0)
+        };
+        let scale = rho / dt;
         {
             let uvw: [&[f64]; 3] = [&state.u, &state.v, &state.w];
             let q: [&[f64]; 3] = if var {
@@ -299,12 +349,33 @@ impl FluidSolver {
                 divu: if var { Some(&self.cell) } else { None },
                 convection: true,
             };
-            let [rx, ry, rz] = &mut self.rhs;
-            momentum::momentum_rhs(&inp, [rx, ry, rz], &mut self.sums);
+            let ab = Ab2 {
+                dt,
+                ca,
+                cb,
+                q_t,
+                q_mean,
+                f_inter: src.f_inter,
+                f_mean,
+            };
+            let [r0, r1, r2] = &mut state.rhs_prev;
+            let [n0, n1, n2] = &mut self.next;
+            predictor::predict(
+                &inp,
+                &ab,
+                [r0, r1, r2],
+                [n0, n1, n2],
+                scale,
+                &mut self.rhs[0],
+                &mut self.sums,
+            );
         }
+        std::mem::swap(&mut state.u, &mut self.next[0]);
+        std::mem::swap(&mut state.v, &mut self.next[1]);
+        std::mem::swap(&mut state.w, &mut self.next[2]);
         times.momentum = t0.elapsed().as_secs_f64();
 
-        // 3. Budget, forcing coefficient, AB2 update q* (stored in state.u/v/w).
+        // 4. Budget at t^n and the controller: its Q_t drives the next step.
         let t0 = Instant::now();
         let mut tot = [0.0; NSUM];
         for s in &self.sums {
@@ -312,31 +383,8 @@ impl FluidSolver {
                 *t += x;
             }
         }
-        let q_mean = [tot[S_Q] / nc, tot[S_Q + 1] / nc, tot[S_Q + 2] / nc];
         let k = 0.5 * tot[S_U2] / nc;
-        let (u_mean, uq) = if var {
-            let mut um = [0.0; 3];
-            let mut uq = 0.0;
-            for (d, m) in um.iter_mut().enumerate() {
-                let (a, b) = plane_sums2(state.velocity(d), &self.q[d], pl);
-                *m = a / nc;
-                uq += b / nc;
-            }
-            (um, uq)
-        } else {
-            (q_mean, tot[S_U2] / nc)
-        };
-        let mut f_mean = [0.0; 3];
-        let mut inter_power = 0.0;
-        if let Some(f) = &src.f_inter {
-            for d in 0..3 {
-                let uu = state.velocity(d);
-                let (a, b) = plane_sums2(f[d], uu, pl);
-                f_mean[d] = a / nc;
-                // <u (F - <F>)> = <u F> - <u> <F>
-                inter_power += b / nc - u_mean[d] * f_mean[d];
-            }
-        }
+        let uq = uq_sum.unwrap_or(tot[S_U2]) / nc;
         let forcing_work = uq - (0..3).map(|d| u_mean[d] * q_mean[d]).sum::<f64>();
         let budget = Budget {
             k,
@@ -344,83 +392,12 @@ impl FluidSolver {
             power_other: tot[S_WORK] / nc + inter_power,
             forcing_work,
         };
-        let q_t = forcing::update(&self.params.forcing, nu, &mut state.forcing, &budget, dt);
-        let (ca, cb) = if state.dt_prev > 0.0 {
-            let w = dt / state.dt_prev;
-            (1.0 + 0.5 * w, 0.5 * w)
-        } else {
-            (1.0, 0.0)
-        };
-        for d in 0..3 {
-            let target = match d {
-                0 => &mut state.u,
-                1 => &mut state.v,
-                _ => &mut state.w,
-            };
-            let fshift = f_mean[d];
-            let qm = q_mean[d];
-            let fin = src.f_inter.map(|f| f[d]);
-            let qsrc: Option<&[f64]> = if var { Some(&self.q[d]) } else { None };
-            target
-                .par_chunks_mut(pl)
-                .zip(self.rhs[d].par_chunks_mut(pl))
-                .zip(state.rhs_prev[d].par_chunks_mut(pl))
-                .enumerate()
-                .for_each(|(kk, ((uq, r), rp))| {
-                    let o = kk * pl;
-                    let len = uq.len();
-                    // The source of the mass flux (q = u where alpha = 1) and of F_inter.
-                    let qrow: &[f64] = match qsrc {
-                        Some(q) => &q[o..o + len],
-                        None => &[],
-                    };
-                    let frow: Option<&[f64]> = fin.map(|f| &f[o..o + len]);
-                    // Specialised loops, so that each vectorises.
-                    match (qsrc.is_some(), frow) {
-                        (false, None) => {
-                            for ((u, r), rp) in uq.iter_mut().zip(r.iter()).zip(rp.iter_mut()) {
-                                let rr = r + q_t * (*u - qm);
-                                *u += dt * (ca * rr - cb * *rp);
-                                *rp = rr;
-                            }
-                        }
-                        (false, Some(f)) => {
-                            for (((u, r), rp), f) in
-                                uq.iter_mut().zip(r.iter()).zip(rp.iter_mut()).zip(f)
-                            {
-                                let rr = r + q_t * (*u - qm) + (f - fshift);
-                                *u += dt * (ca * rr - cb * *rp);
-                                *rp = rr;
-                            }
-                        }
-                        (true, f) => {
-                            for s in 0..len {
-                                let qv = qrow[s];
-                                let mut rr = r[s] + q_t * (qv - qm);
-                                if let Some(f) = f {
-                                    rr += f[s] - fshift;
-                                }
-                                uq[s] = qv + dt * (ca * rr - cb * rp[s]);
-                                rp[s] = rr;
-                            }
-                        }
-                    }
-                });
-        }
+        forcing::update(&self.params.forcing, nu, &mut state.forcing, &budget, dt);
         times.update = t0.elapsed().as_secs_f64();
 
-        // 4. Poisson right-hand side (rho/dt)(div q* + d alpha/dt - <d alpha/dt>); the
-        // d alpha/dt - <d alpha/dt> part is kept in rhs[1] for the divergence check.
+        // 5. The d alpha/dt - <d alpha/dt> part of the Poisson right-hand side, kept in rhs[1]
+        // for the residual check.
         let t0 = Instant::now();
-        let scale = rho / dt;
-        momentum::divergence_scaled(
-            n,
-            dx,
-            scale,
-            &self.wrap,
-            [&state.u, &state.v, &state.w],
-            &mut self.rhs[0],
-        );
         let mut alpha_mean_rate = 0.0;
         if let Some(an) = src.alpha_new {
             let s_new = plane_sums2(an, an, pl).0;
@@ -439,47 +416,49 @@ impl FluidSolver {
         }
         times.poisson_rhs = t0.elapsed().as_secs_f64();
 
-        // 5. FFT solve.
+        // 6. FFT solve.
         let t0 = Instant::now();
         self.poisson.solve(&self.rhs[0], &mut state.p);
         times.fft = t0.elapsed().as_secs_f64();
 
-        // 6. Projection q^{n+1} = q* - (dt/rho) grad p, u = q / alpha_face^{n+1}.
+        // 7. Projection q^{n+1} = q* - (dt/rho) grad p, u = q / alpha_face^{n+1}, and the
+        // checks (constraint residual, non-finite values, velocity maxima) in one pass.
         let t0 = Instant::now();
-        {
-            let [a, b, e] = [&mut state.u, &mut state.v, &mut state.w];
-            pressure::subtract_gradient(n, dx, dt / rho, &self.wrap, &state.p, [a, b, e]);
-        }
         if var {
             if let Some(an) = src.alpha_new {
                 state.alpha.copy_from_slice(an);
             }
             momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af));
-            for d in 0..3 {
-                let uu = state.velocity_mut(d);
-                // Keep q^{n+1} for the divergence check.
-                self.q[d].copy_from_slice(uu);
-                uu.par_iter_mut()
-                    .zip(self.af[d].par_iter())
-                    .for_each(|(u, a)| *u /= a);
-            }
         }
-        times.projection = t0.elapsed().as_secs_f64();
-
-        // 7. Checks: constraint residual, NaN, velocity maxima.
-        let t0 = Instant::now();
-        let qn: [&[f64]; 3] = if var {
-            [&self.q[0], &self.q[1], &self.q[2]]
-        } else {
-            [&state.u, &state.v, &state.w]
+        let checked = {
+            let porous = if var {
+                let [a0, a1, a2] = &self.af;
+                let [q0, q1, q2] = &mut self.q;
+                Some(Porous {
+                    alpha_face: [a0, a1, a2],
+                    q_out: [q0, q1, q2],
+                })
+            } else {
+                None
+            };
+            let da: Option<&[f64]> = src.alpha_new.map(|_| self.rhs[1].as_slice());
+            projection::project_and_check(
+                n,
+                dx,
+                dt / rho,
+                &self.wrap,
+                &state.p,
+                [&mut state.u, &mut state.v, &mut state.w],
+                porous,
+                da,
+            )
         };
-        let da: Option<&[f64]> = src.alpha_new.map(|_| self.rhs[1].as_slice());
-        let (divergence_max, max_velocity) = momentum::divergence_check(n, dx, &self.wrap, qn, da);
-        times.check = t0.elapsed().as_secs_f64();
+        let divergence_max = checked.divergence_max;
+        times.projection = t0.elapsed().as_secs_f64();
         state.time += dt;
         state.step += 1;
         state.dt_prev = dt;
-        if !divergence_max.is_finite() || !k.is_finite() || !q_t.is_finite() {
+        if !divergence_max.is_finite() || !k.is_finite() || !state.forcing.q_t.is_finite() {
             return Err(FluidError::Diverged(locate_non_finite(state)));
         }
         Ok(StepReport {
@@ -494,7 +473,8 @@ impl FluidSolver {
             other_power: budget.power_other,
             divergence_max,
             alpha_mean_rate,
-            max_velocity,
+            max_velocity: checked.max_flux,
+            max_fluid_velocity: checked.max_velocity,
             times,
         })
     }
@@ -508,7 +488,14 @@ impl FluidSolver {
                 .fold(|| 0.0f64, |m, x| m.max(x.abs()))
                 .reduce(|| 0.0, f64::max)
         };
-        let vsum = m(&state.u) + m(&state.v) + m(&state.w);
+        self.stable_dt_from_max([m(&state.u), m(&state.v), m(&state.w)], extra_bound)
+    }
+
+    /// [`FluidSolver::stable_dt`] from the velocity maxima max |u|, |v|, |w| (m/s), e.g. the
+    /// `max_fluid_velocity` of the last [`StepReport`], which saves a pass over the field;
+    /// the same value as `stable_dt` of the state that step left.
+    pub fn stable_dt_from_max(&self, max_abs: [f64; 3], extra_bound: Option<f64>) -> f64 {
+        let vsum = max_abs[0] + max_abs[1] + max_abs[2];
         let dx = self.grid.dx();
         let mut dt = self.params.viscous_cfl * dx * dx / (12.0 * self.params.nu);
         if vsum > 0.0 {
@@ -529,7 +516,7 @@ impl FluidSolver {
         let n = self.grid.n;
         let dx = self.grid.dx();
         let c = self.grid.cells();
-        let var = state.alpha.iter().any(|a| *a != 1.0);
+        let var = !all_one(&state.alpha);
         let divu = if var {
             let mut d = vec![0.0; c];
             momentum::divergence(n, dx, &self.wrap, [&state.u, &state.v, &state.w], &mut d);
@@ -563,7 +550,7 @@ impl FluidSolver {
 
     /// Statistics of `state` (see [`super::stats`]), the integral length from the spectrum.
     pub fn statistics(&self, state: &FluidState) -> FlowStats {
-        let var = state.alpha.iter().any(|a| *a != 1.0);
+        let var = !all_one(&state.alpha);
         let uvw: [&[f64]; 3] = [&state.u, &state.v, &state.w];
         let qstore;
         let q: [&[f64]; 3] = if var {
@@ -625,6 +612,60 @@ impl FluidSolver {
         pressure::subtract_gradient(n, dx, 1.0, &self.wrap, &phi, [a, b, e]);
         self.rhs[0] = phi;
     }
+}
+
+/// True if every value is exactly 1 (in blocks without early exit inside, so it vectorises).
+fn all_one(a: &[f64]) -> bool {
+    a.chunks(4096)
+        .all(|c| c.iter().fold(true, |t, x| t & (*x == 1.0)))
+}
+
+/// Sum of `a` over planes, each plane in four lanes (so that the additions do not wait on
+/// one another), reduced in plane order (thread-count independent).
+fn plane_sum(a: &[f64], pl: usize) -> f64 {
+    let v: Vec<f64> = a
+        .par_chunks(pl)
+        .map(|x| {
+            let mut l = [0.0; 4];
+            let mut it = x.chunks_exact(4);
+            for c in &mut it {
+                for t in 0..4 {
+                    l[t] += c[t];
+                }
+            }
+            (l[0] + l[1]) + (l[2] + l[3]) + it.remainder().iter().sum::<f64>()
+        })
+        .collect();
+    v.iter().sum()
+}
+
+/// Sums of a, of b and of a*b over planes, in lanes as [`plane_sum`].
+fn plane_sums3(a: &[f64], b: &[f64], pl: usize) -> (f64, f64, f64) {
+    let v: Vec<[f64; 3]> = a
+        .par_chunks(pl)
+        .zip(b.par_chunks(pl))
+        .map(|(x, y)| {
+            let mut l = [[0.0; 4]; 3];
+            let mut ix = x.chunks_exact(4);
+            let mut iy = y.chunks_exact(4);
+            for (c, e) in (&mut ix).zip(&mut iy) {
+                for t in 0..4 {
+                    l[0][t] += c[t];
+                    l[1][t] += e[t];
+                    l[2][t] += c[t] * e[t];
+                }
+            }
+            let mut s = l.map(|l| (l[0] + l[1]) + (l[2] + l[3]));
+            for (p, q) in ix.remainder().iter().zip(iy.remainder()) {
+                s[0] += p;
+                s[1] += q;
+                s[2] += p * q;
+            }
+            s
+        })
+        .collect();
+    v.iter()
+        .fold((0.0, 0.0, 0.0), |t, s| (t.0 + s[0], t.1 + s[1], t.2 + s[2]))
 }
 
 /// Sums of a and of a*b over planes, reduced in plane order (thread-count independent).

@@ -7,7 +7,8 @@ use std::path::Path;
 /// restart continues bit for bit).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ForcingState {
-    /// Forcing coefficient Q_t of (2.3) used in the last step (1/s).
+    /// Forcing coefficient Q_t of (2.3) that the controller chose from the budget of the last
+    /// step, applied in the next one (1/s; see [`super::forcing`]).
     pub q_t: f64,
     /// Running mean of the dissipation rate (m^2/s^3); 0 = none measured yet.
     pub epsilon_filtered: f64,

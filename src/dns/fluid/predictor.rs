@@ -1,0 +1,279 @@
+//! The AB2 predictor of the step, fused into one pass: for each row of the grid, the
+//! convection + viscous stress kernel of [`super::momentum`] at t^n, the forcing (2.3) and
+//! F_inter, the Adams-Bashforth update of q* and of the stored right-hand side, and, one
+//! plane behind, the divergence of q* that the Poisson equation needs.
+//!
+//! Why fused: at 128^3 every field is 16.8 MB, far beyond the caches, and the step was bound by
+//! memory traffic, not arithmetic. Written as separate passes (kernel, update, divergence) the
+//! predictor streamed 29 field-sized arrays through memory; fused it streams 17 (read q^n and
+//! R^{n-1}, write R^n, q* and the divergence), while the kernel's rows are still in the first
+//! level cache when they are used.
+//!
+//! Slabs: the grid is cut into slabs of [`SLAB`] consecutive k-planes, processed in parallel,
+//! planes in order inside a slab. The divergence of cell plane k needs w* on plane k+1, so it
+//! is written one plane behind; the last cell plane of each slab, whose upper neighbour
+//! belongs to the next slab, is done after all slabs are finished. The slab size is fixed, the
+//! per-plane sums are reduced in plane order and every value is computed by the same
+//! arithmetic wherever it is computed: the result does not depend on the number of threads.
+
+use super::grid::Wrap;
+use super::momentum::{self, MomentumInput, NSUM, RowSink, plane_of};
+use rayon::prelude::*;
+
+/// k-planes per slab of the fused passes (fixed: results must not depend on the threads).
+pub(crate) const SLAB: usize = 8;
+
+/// The scalars and sources of the AB2 update
+/// `R^n = (C + V)^n + Q_t (q^n - <q^n>) + F_inter - <F_inter>`,
+/// `q* = q^n + dt (ca R^n - cb R^{n-1})`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Ab2<'a> {
+    pub dt: f64,
+    /// 1 + w/2 (1 on the first, Euler, step).
+    pub ca: f64,
+    /// w/2 (0 on the first step), w = dt / dt_prev.
+    pub cb: f64,
+    /// Forcing coefficient Q_t (1/s).
+    pub q_t: f64,
+    /// <q^n> per component (m/s).
+    pub q_mean: [f64; 3],
+    /// F_inter on the faces (m/s^2), if any.
+    pub f_inter: Option<[&'a [f64]; 3]>,
+    /// <F_inter> per component (m/s^2).
+    pub f_mean: [f64; 3],
+}
+
+/// Advances each finished row of the kernel: R^n into the history slab, q* into its slab.
+struct Ab2Sink<'s> {
+    n: usize,
+    /// Global index of the plane's first value and its index inside the slab.
+    plane_start: usize,
+    slab_start: usize,
+    ab: &'s Ab2<'s>,
+    /// q^n, whole fields.
+    q: [&'s [f64]; 3],
+    /// R^{n-1} in, R^n out: the slab.
+    rp: [&'s mut [f64]; 3],
+    /// q*: the slab.
+    us: [&'s mut [f64]; 3],
+}
+
+impl RowSink for Ab2Sink<'_> {
+    #[inline(always)]
+    fn row(&mut self, j: usize, r: [&[f64]; 3]) {
+        let n = self.n;
+        let g = self.plane_start + j * n;
+        let o = self.slab_start + j * n;
+        let ab = self.ab;
+        let (qt, dt, ca, cb) = (ab.q_t, ab.dt, ab.ca, ab.cb);
+        for d in 0..3 {
+            let q = &self.q[d][g..g + n];
+            let rp = &mut self.rp[d][o..o + n];
+            let us = &mut self.us[d][o..o + n];
+            let r = &r[d][..n];
+            let qm = ab.q_mean[d];
+            match ab.f_inter {
+                None => {
+                    for i in 0..n {
+                        let rr = r[i] + qt * (q[i] - qm);
+                        us[i] = q[i] + dt * (ca * rr - cb * rp[i]);
+                        rp[i] = rr;
+                    }
+                }
+                Some(f) => {
+                    let f = &f[d][g..g + n];
+                    let fs = ab.f_mean[d];
+                    for i in 0..n {
+                        let rr = r[i] + qt * (q[i] - qm) + (f[i] - fs);
+                        us[i] = q[i] + dt * (ca * rr - cb * rp[i]);
+                        rp[i] = rr;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// One cell plane of `c` div q* from whole fields (the slab-boundary planes).
+fn divergence_at(n: usize, c: f64, wrap: &Wrap, f: [&[f64]; 3], k: usize, out: &mut [f64]) {
+    let pl = n * n;
+    let kp = wrap.plus[k];
+    momentum::divergence_plane(
+        n,
+        c,
+        wrap,
+        plane_of(f[0], pl, k),
+        plane_of(f[1], pl, k),
+        plane_of(f[2], pl, k),
+        plane_of(f[2], pl, kp),
+        out,
+    );
+}
+
+/// The fused predictor: from `inp` (q^n, u^n at t^n) and `ab`, writes q* into `ustar`,
+/// R^n over R^{n-1} into `rhs_prev`, `scale` div q* into `div` (cell centres) and the
+/// kernel's per-plane sums at t^n into `sums`.
+pub(crate) fn predict(
+    inp: &MomentumInput,
+    ab: &Ab2,
+    rhs_prev: [&mut [f64]; 3],
+    ustar: [&mut [f64]; 3],
+    scale: f64,
+    div: &mut [f64],
+    sums: &mut [[f64; NSUM]],
+) {
+    let n = inp.n;
+    let pl = n * n;
+    let sl = SLAB * pl;
+    let c = scale / inp.dx;
+    let wrap = inp.wrap;
+    let [rx, ry, rz] = rhs_prev;
+    let [ux, uy, uz] = ustar;
+    rx.par_chunks_mut(sl)
+        .zip(ry.par_chunks_mut(sl))
+        .zip(rz.par_chunks_mut(sl))
+        .zip(ux.par_chunks_mut(sl))
+        .zip(uy.par_chunks_mut(sl))
+        .zip(uz.par_chunks_mut(sl))
+        .zip(div.par_chunks_mut(sl))
+        .zip(sums.par_chunks_mut(SLAB))
+        .enumerate()
+        .for_each(|(b, (((((((rx, ry), rz), ux), uy), uz), dv), sm))| {
+            let k0 = b * SLAB;
+            for (kl, s) in sm.iter_mut().enumerate() {
+                let k = k0 + kl;
+                {
+                    let mut sink = Ab2Sink {
+                        n,
+                        plane_start: k * pl,
+                        slab_start: kl * pl,
+                        ab,
+                        q: inp.q,
+                        rp: [&mut *rx, &mut *ry, &mut *rz],
+                        us: [&mut *ux, &mut *uy, &mut *uz],
+                    };
+                    *s = momentum::plane_dispatch(inp, k, &mut sink);
+                }
+                if kl > 0 {
+                    let m = kl - 1;
+                    momentum::divergence_plane(
+                        n,
+                        c,
+                        wrap,
+                        plane_of(ux, pl, m),
+                        plane_of(uy, pl, m),
+                        plane_of(uz, pl, m),
+                        plane_of(uz, pl, kl),
+                        &mut dv[m * pl..kl * pl],
+                    );
+                }
+            }
+        });
+    let f = [&*ux, &*uy, &*uz];
+    div.par_chunks_mut(sl).enumerate().for_each(|(b, dv)| {
+        let last = dv.len() / pl - 1;
+        divergence_at(n, c, wrap, f, b * SLAB + last, &mut dv[last * pl..]);
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dns::fluid::momentum::tests::noise;
+    use crate::dns::fluid::momentum::{cell_to_faces, divergence, divergence_scaled, momentum_rhs};
+
+    /// The fused pass against the separate kernel, update and divergence it replaces, on a
+    /// grid whose last slab is partial, with and without alpha and F_inter: equal bit for bit.
+    #[test]
+    fn fused_predictor_equals_separate_passes() {
+        for (n, var, with_f) in [(11usize, false, false), (10, true, true), (9, false, true)] {
+            let dx = 0.13;
+            let c = n * n * n;
+            let wrap = Wrap::new(n);
+            let u = [noise(c, 1), noise(c, 2), noise(c, 3)];
+            let (q, divu) = if var {
+                let alpha: Vec<f64> = noise(c, 4).iter().map(|x| 0.8 + 0.3 * x).collect();
+                let mut af = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
+                {
+                    let [a, b, d] = &mut af;
+                    cell_to_faces(n, &wrap, &alpha, [a, b, d]);
+                }
+                let q: Vec<Vec<f64>> = (0..3)
+                    .map(|a| u[a].iter().zip(&af[a]).map(|(x, y)| x * y).collect())
+                    .collect();
+                let mut d = vec![0.0; c];
+                divergence(n, dx, &wrap, [&u[0], &u[1], &u[2]], &mut d);
+                (q, Some(d))
+            } else {
+                (u.to_vec(), None)
+            };
+            let inp = MomentumInput {
+                n,
+                dx,
+                nu: 0.3,
+                wrap: &wrap,
+                q: [&q[0], &q[1], &q[2]],
+                u: [&u[0], &u[1], &u[2]],
+                divu: divu.as_deref(),
+                convection: true,
+            };
+            let fi = [noise(c, 7), noise(c, 8), noise(c, 9)];
+            let ab = Ab2 {
+                dt: 0.01,
+                ca: 1.3,
+                cb: 0.3,
+                q_t: 0.7,
+                q_mean: [0.01, -0.02, 0.03],
+                f_inter: if with_f {
+                    Some([&fi[0], &fi[1], &fi[2]])
+                } else {
+                    None
+                },
+                f_mean: [0.1, 0.2, -0.1],
+            };
+            let rp0 = [noise(c, 11), noise(c, 12), noise(c, 13)];
+            // Separate passes.
+            let mut r = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
+            let mut sums_ref = vec![[0.0; NSUM]; n];
+            {
+                let [a, b, d] = &mut r;
+                momentum_rhs(&inp, [a, b, d], &mut sums_ref);
+            }
+            let mut us_ref = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
+            let mut rp_ref = rp0.clone();
+            for d in 0..3 {
+                for s in 0..c {
+                    let mut rr = r[d][s] + ab.q_t * (q[d][s] - ab.q_mean[d]);
+                    if with_f {
+                        rr += fi[d][s] - ab.f_mean[d];
+                    }
+                    us_ref[d][s] = q[d][s] + ab.dt * (ab.ca * rr - ab.cb * rp_ref[d][s]);
+                    rp_ref[d][s] = rr;
+                }
+            }
+            let mut div_ref = vec![0.0; c];
+            divergence_scaled(
+                n,
+                dx,
+                2.5,
+                &wrap,
+                [&us_ref[0], &us_ref[1], &us_ref[2]],
+                &mut div_ref,
+            );
+            // Fused.
+            let mut us = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
+            let mut rp = rp0.clone();
+            let mut dv = vec![0.0; c];
+            let mut sums = vec![[0.0; NSUM]; n];
+            {
+                let [a, b, d] = &mut rp;
+                let [e, f, g] = &mut us;
+                predict(&inp, &ab, [a, b, d], [e, f, g], 2.5, &mut dv, &mut sums);
+            }
+            assert_eq!(us, us_ref, "q* (n = {n}, var = {var}, F = {with_f})");
+            assert_eq!(rp, rp_ref, "R^n (n = {n})");
+            assert_eq!(dv, div_ref, "div q* (n = {n})");
+            assert_eq!(sums, sums_ref, "sums (n = {n})");
+        }
+    }
+}

@@ -1,0 +1,363 @@
+//! The end of the step in one pass: the projection q^{n+1} = q* - (dt/rho) grad p of (2.1),
+//! the velocity u^{n+1} = q^{n+1} / alpha_face^{n+1} where alpha varies, and the checks of the
+//! result: the constraint residual max |div q^{n+1} + d alpha/dt - <d alpha/dt>|, non-finite
+//! values, and the largest |q| and |u| of each component (the next step's CFL bound, so that
+//! no further pass over the velocity is needed before it).
+//!
+//! Slabs of [`SLAB`] planes as in [`super::predictor`]: the residual of cell plane k needs
+//! q^{n+1} on plane k+1, so it runs one plane behind, and the last cell plane of each slab
+//! after all slabs are done. Maxima do not depend on the order of evaluation, so the result
+//! does not depend on the number of threads.
+
+use super::grid::Wrap;
+use super::momentum::{divergence_row, plane_of};
+use super::predictor::SLAB;
+use super::pressure::subtract_gradient_plane;
+use rayon::prelude::*;
+
+/// What the pass measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Checked {
+    /// max |div q^{n+1} + da| over the cells (1/s); NaN if any value was not finite.
+    pub divergence_max: f64,
+    /// max |q| = max |alpha_face u| per component (m/s).
+    pub max_flux: [f64; 3],
+    /// max |u| per component (m/s).
+    pub max_velocity: [f64; 3],
+}
+
+/// Where alpha varies: the face alpha at t^{n+1} and the fields that receive q^{n+1}.
+pub(crate) struct Porous<'a> {
+    pub alpha_face: [&'a [f64]; 3],
+    pub q_out: [&'a mut [f64]; 3],
+}
+
+/// max(m, |a_i|) over `a`, in four independent lanes (the comparison form `x > m` maps onto
+/// the packed max instruction; NaN are skipped here and caught by the residual sum).
+#[inline(always)]
+fn abs_max(a: &[f64], m: f64) -> f64 {
+    let mut l = [m; 4];
+    let mut it = a.chunks_exact(4);
+    for c in &mut it {
+        for t in 0..4 {
+            let x = c[t].abs();
+            l[t] = if x > l[t] { x } else { l[t] };
+        }
+    }
+    let mut m = l[0].max(l[1]).max(l[2].max(l[3]));
+    for x in it.remainder() {
+        m = m.max(x.abs());
+    }
+    m
+}
+
+/// Residual of one cell plane: (max, sum) of |c div f + da| with `fx`, `fy`, `fz0` on the
+/// plane and `fz1` on the plane above; `row` is scratch of n values.
+#[allow(clippy::too_many_arguments)]
+fn residual_plane(
+    n: usize,
+    c: f64,
+    wrap: &Wrap,
+    f: [&[f64]; 4],
+    da: Option<&[f64]>,
+    row: &mut [f64],
+    acc: &mut (f64, f64),
+) {
+    let [fx, fy, fz0, fz1] = f;
+    for j in 0..n {
+        let jp = wrap.plus[j];
+        let rj = j * n..(j + 1) * n;
+        divergence_row(
+            row,
+            c,
+            &fx[rj.clone()],
+            &fy[rj.clone()],
+            &fy[jp * n..(jp + 1) * n],
+            &fz0[rj.clone()],
+            &fz1[rj.clone()],
+        );
+        if let Some(d) = da {
+            for (r, d) in row.iter_mut().zip(&d[rj]) {
+                *r += d;
+            }
+        }
+        let mut s = 0.0;
+        for r in row.iter() {
+            s += r.abs();
+        }
+        acc.1 += s;
+        acc.0 = abs_max(row, acc.0);
+    }
+}
+
+/// Per-slab result: residual (max, sum), max |q|, max |u|.
+type SlabOut = ((f64, f64), [f64; 3], [f64; 3]);
+
+/// The slab starting at plane `k0`: projection, u = q/alpha, maxima, interior residuals.
+#[allow(clippy::too_many_arguments)]
+fn slab(
+    n: usize,
+    c_grad: f64,
+    c_div: f64,
+    wrap: &Wrap,
+    p: &[f64],
+    k0: usize,
+    u: [&mut [f64]; 3],
+    mut porous: Option<Porous>,
+    da: Option<&[f64]>,
+) -> SlabOut {
+    let pl = n * n;
+    let [ux, uy, uz] = u;
+    let planes = ux.len() / pl;
+    let mut row = vec![0.0; n];
+    let mut acc = (0.0f64, 0.0f64);
+    let (mut mq, mut mu) = ([0.0f64; 3], [0.0f64; 3]);
+    for kl in 0..planes {
+        let k = k0 + kl;
+        let r = kl * pl..(kl + 1) * pl;
+        subtract_gradient_plane(
+            n,
+            c_grad,
+            wrap,
+            p,
+            k,
+            [&mut ux[r.clone()], &mut uy[r.clone()], &mut uz[r.clone()]],
+        );
+        let up: [&mut [f64]; 3] = [&mut ux[r.clone()], &mut uy[r.clone()], &mut uz[r.clone()]];
+        match &mut porous {
+            Some(Porous {
+                alpha_face: af,
+                q_out: q,
+            }) => {
+                for (d, u) in up.into_iter().enumerate() {
+                    let qd = &mut q[d][r.clone()];
+                    qd.copy_from_slice(u);
+                    mq[d] = abs_max(qd, mq[d]);
+                    for (u, a) in u.iter_mut().zip(plane_of(af[d], pl, k)) {
+                        *u /= a;
+                    }
+                    mu[d] = abs_max(u, mu[d]);
+                }
+            }
+            None => {
+                for (d, u) in up.into_iter().enumerate() {
+                    mu[d] = abs_max(u, mu[d]);
+                }
+            }
+        }
+        if kl > 0 {
+            let m = kl - 1;
+            let f: [&[f64]; 3] = match &porous {
+                Some(Porous { q_out: q, .. }) => [&*q[0], &*q[1], &*q[2]],
+                None => [&*ux, &*uy, &*uz],
+            };
+            residual_plane(
+                n,
+                c_div,
+                wrap,
+                [
+                    plane_of(f[0], pl, m),
+                    plane_of(f[1], pl, m),
+                    plane_of(f[2], pl, m),
+                    plane_of(f[2], pl, kl),
+                ],
+                da.map(|d| plane_of(d, pl, k - 1)),
+                &mut row,
+                &mut acc,
+            );
+        }
+    }
+    if porous.is_none() {
+        mq = mu;
+    }
+    (acc, mq, mu)
+}
+
+/// The fused projection and check: `u` holds q* on entry and u^{n+1} on return; with
+/// `porous`, q^{n+1} goes to its `q_out` and u = q / alpha_face; `da` is the part
+/// (alpha^{n+1} - alpha^n)/dt - <.> of the constraint; `coef` = dt/rho.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn project_and_check(
+    n: usize,
+    dx: f64,
+    coef: f64,
+    wrap: &Wrap,
+    p: &[f64],
+    u: [&mut [f64]; 3],
+    porous: Option<Porous>,
+    da: Option<&[f64]>,
+) -> Checked {
+    let pl = n * n;
+    let sl = SLAB * pl;
+    let (c_grad, c_div) = (coef / dx, 1.0 / dx);
+    let [ux, uy, uz] = u;
+    let per: Vec<SlabOut> = match porous {
+        Some(Porous { alpha_face, q_out }) => {
+            let [qx, qy, qz] = q_out;
+            let v = ux
+                .par_chunks_mut(sl)
+                .zip(uy.par_chunks_mut(sl))
+                .zip(uz.par_chunks_mut(sl))
+                .zip(qx.par_chunks_mut(sl))
+                .zip(qy.par_chunks_mut(sl))
+                .zip(qz.par_chunks_mut(sl))
+                .enumerate()
+                .map(|(b, (((((ux, uy), uz), qx), qy), qz))| {
+                    slab(
+                        n,
+                        c_grad,
+                        c_div,
+                        wrap,
+                        p,
+                        b * SLAB,
+                        [ux, uy, uz],
+                        Some(Porous {
+                            alpha_face,
+                            q_out: [qx, qy, qz],
+                        }),
+                        da,
+                    )
+                })
+                .collect();
+            let f = [&*qx, &*qy, &*qz];
+            boundaries(n, c_div, wrap, f, da, v)
+        }
+        None => {
+            let v = ux
+                .par_chunks_mut(sl)
+                .zip(uy.par_chunks_mut(sl))
+                .zip(uz.par_chunks_mut(sl))
+                .enumerate()
+                .map(|(b, ((ux, uy), uz))| {
+                    slab(n, c_grad, c_div, wrap, p, b * SLAB, [ux, uy, uz], None, da)
+                })
+                .collect();
+            let f = [&*ux, &*uy, &*uz];
+            boundaries(n, c_div, wrap, f, da, v)
+        }
+    };
+    let mut out = Checked {
+        divergence_max: 0.0,
+        max_flux: [0.0; 3],
+        max_velocity: [0.0; 3],
+    };
+    let mut sum = 0.0;
+    for ((m, s), q, u) in per {
+        out.divergence_max = out.divergence_max.max(m);
+        sum += s;
+        for d in 0..3 {
+            out.max_flux[d] = out.max_flux[d].max(q[d]);
+            out.max_velocity[d] = out.max_velocity[d].max(u[d]);
+        }
+    }
+    if !sum.is_finite() || out.max_velocity.iter().any(|x| !x.is_finite()) {
+        out.divergence_max = f64::NAN;
+    }
+    out
+}
+
+/// Adds the residual of each slab's last cell plane (its upper face plane is the next slab's).
+fn boundaries(
+    n: usize,
+    c: f64,
+    wrap: &Wrap,
+    f: [&[f64]; 3],
+    da: Option<&[f64]>,
+    mut per: Vec<SlabOut>,
+) -> Vec<SlabOut> {
+    let pl = n * n;
+    per.par_iter_mut().enumerate().for_each(|(b, out)| {
+        let k = (b * SLAB + SLAB).min(n) - 1;
+        let kp = wrap.plus[k];
+        let mut row = vec![0.0; n];
+        residual_plane(
+            n,
+            c,
+            wrap,
+            [
+                plane_of(f[0], pl, k),
+                plane_of(f[1], pl, k),
+                plane_of(f[2], pl, k),
+                plane_of(f[2], pl, kp),
+            ],
+            da.map(|d| plane_of(d, pl, k)),
+            &mut row,
+            &mut out.0,
+        );
+    });
+    per
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dns::fluid::momentum::divergence_check;
+    use crate::dns::fluid::momentum::tests::noise;
+    use crate::dns::fluid::pressure::subtract_gradient;
+
+    /// The fused pass against projection, division and check done separately.
+    #[test]
+    fn fused_projection_equals_separate_passes() {
+        for (n, var) in [(11usize, false), (10, true), (17, true)] {
+            let dx = 0.2;
+            let c = n * n * n;
+            let wrap = Wrap::new(n);
+            let p = noise(c, 5);
+            let u0 = [noise(c, 1), noise(c, 2), noise(c, 3)];
+            let af: Vec<Vec<f64>> = (0..3)
+                .map(|d| {
+                    noise(c, 20 + d as u64)
+                        .iter()
+                        .map(|x| 0.7 + 0.2 * x)
+                        .collect()
+                })
+                .collect();
+            let da = noise(c, 30);
+            // Separate.
+            let mut r = u0.clone();
+            {
+                let [a, b, e] = &mut r;
+                subtract_gradient(n, dx, 0.3, &wrap, &p, [a, b, e]);
+            }
+            let q_ref = r.clone();
+            if var {
+                for d in 0..3 {
+                    for s in 0..c {
+                        r[d][s] /= af[d][s];
+                    }
+                }
+            }
+            let (dm_ref, vq_ref) =
+                divergence_check(n, dx, &wrap, [&q_ref[0], &q_ref[1], &q_ref[2]], Some(&da));
+            let vu_ref: Vec<f64> = r
+                .iter()
+                .map(|a| a.iter().fold(0.0f64, |m, x| m.max(x.abs())))
+                .collect();
+            // Fused.
+            let mut u = u0.clone();
+            let mut q = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
+            let got = {
+                let [a, b, e] = &mut u;
+                let [x, y, z] = &mut q;
+                let porous = var.then_some(Porous {
+                    alpha_face: [&af[0], &af[1], &af[2]],
+                    q_out: [x, y, z],
+                });
+                project_and_check(n, dx, 0.3, &wrap, &p, [a, b, e], porous, Some(&da))
+            };
+            assert_eq!(u, r, "u (n = {n}, var = {var})");
+            if var {
+                assert_eq!(q, q_ref);
+            }
+            assert_eq!(got.divergence_max, dm_ref, "residual (n = {n})");
+            assert_eq!(got.max_flux, vq_ref);
+            assert_eq!(got.max_velocity.to_vec(), vu_ref);
+            // A NaN anywhere is reported.
+            let mut bad = u0.clone();
+            bad[1][c / 2] = f64::NAN;
+            let [a, b, e] = &mut bad;
+            let got = project_and_check(n, dx, 0.3, &wrap, &p, [a, b, e], None, None);
+            assert!(got.divergence_max.is_nan());
+        }
+    }
+}
