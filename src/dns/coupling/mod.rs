@@ -23,6 +23,7 @@ pub mod force;
 pub mod outcome;
 pub mod output;
 pub mod projection;
+pub mod region;
 pub mod run;
 pub mod step;
 pub mod transfer;

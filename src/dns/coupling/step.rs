@@ -19,6 +19,7 @@ use super::balance::LocalBalance;
 use super::case::Case;
 use super::force::{FacePoint, FluidForce};
 use super::projection::Projector;
+use super::region::{MARGIN, Region};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
 use crate::dns::fluid::{CouplingSource, FluidSolver, FluidState, StepReport};
 use std::time::Instant;
@@ -102,6 +103,8 @@ pub struct CoupledStepper {
     alpha_new: Vec<f64>,
     impulse: Vec<[f64; 3]>,
     volume: Vec<f64>,
+    /// The blocks whose face data `faces` holds (see [`super::region`]).
+    region: Region,
     /// Velocity maxima the last fluid step measured, with the step count and time of the state
     /// it left: the next CFL bound without a pass over the field when the state is that one.
     last_max: Option<(u64, f64, [f64; 3])>,
@@ -139,17 +142,14 @@ impl CoupledStepper {
             n,
             dx,
             div_tau: zeros3(c),
-            faces: [
-                vec![FacePoint::default(); c],
-                vec![FacePoint::default(); c],
-                vec![FacePoint::default(); c],
-            ],
+            faces: [Vec::new(), Vec::new(), Vec::new()],
             balance: LocalBalance::default(),
             f_inter: zeros3(c),
             alpha_new: vec![1.0; c],
             impulse: Vec::new(),
             volume: Vec::new(),
             last_max: None,
+            region: Region::empty(n),
         }
     }
 
@@ -234,19 +234,40 @@ impl CoupledStepper {
         if two_way {
             self.balance.build(n, self.dx, particles, lambda);
         }
-        for (d, field) in uvw.into_iter().enumerate() {
-            let face = &mut self.faces[d];
-            face.resize(c, FacePoint::default());
-            let div_tau = &self.div_tau[d];
-            for (idx, p) in face.iter_mut().enumerate() {
-                let u = field[idx];
-                *p = FacePoint {
-                    u,
+        // Only where the particles can reach during this step (`region`); elsewhere NaN.
+        let region = Region::around(n, self.dx, &particles.pos, MARGIN);
+        if stress {
+            let [a, b, e] = &mut self.div_tau;
+            self.fluid
+                .stress_divergence_at(fluid, region.cells(), [a, b, e]);
+        }
+        let nan = FacePoint {
+            u: f64::NAN,
+            lambda: f64::NAN,
+            div_tau: f64::NAN,
+        };
+        for face in &mut self.faces {
+            face.resize(c, nan);
+        }
+        for &b in self.region.blocks() {
+            if !region.contains_block(b) {
+                for idx in self.region.block_cells(b) {
+                    for face in &mut self.faces {
+                        face[idx] = nan;
+                    }
+                }
+            }
+        }
+        for idx in region.cells() {
+            for (d, face) in self.faces.iter_mut().enumerate() {
+                face[idx] = FacePoint {
+                    u: uvw[d][idx],
                     lambda: if two_way { lambda(d, idx) } else { 0.0 },
-                    div_tau: if stress { div_tau[idx] } else { 0.0 },
+                    div_tau: if stress { self.div_tau[d][idx] } else { 0.0 },
                 };
             }
         }
+        self.region = region;
     }
 
     /// Advances `fluid` and `particles` by one fluid step; `released` selects whether the
@@ -259,10 +280,6 @@ impl CoupledStepper {
     ) -> Result<CoupledStepReport, CouplingError> {
         let two_way = self.case.coupling.two_way;
         let mut times = StepTimes::default();
-        let t0 = Instant::now();
-        let [a, b, c] = &mut self.div_tau;
-        self.fluid.stress_divergence(fluid, [a, b, c]);
-        times.fluid += t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
         let vmax = particles

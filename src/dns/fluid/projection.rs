@@ -13,10 +13,11 @@ use super::grid::Wrap;
 use super::momentum::{divergence_row, plane_of};
 use super::predictor::SLAB;
 use super::pressure::subtract_gradient_plane;
+use super::reduce::{lane_sum, lane_sums3};
 use rayon::prelude::*;
 
 /// What the pass measured.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Checked {
     /// max |div q^{n+1} + da| over the cells (1/s); NaN if any value was not finite.
     pub divergence_max: f64,
@@ -24,6 +25,11 @@ pub(crate) struct Checked {
     pub max_flux: [f64; 3],
     /// max |u| per component (m/s).
     pub max_velocity: [f64; 3],
+    /// Per plane and component d: [sum u_d, sum q_d, sum u_d q_d] at index 3 d, with
+    /// q = alpha_face u recomputed from the new u as the next step's setup computes it (sum q
+    /// = sum u without `porous`; the third is then not computed): the means the next step needs,
+    /// bit for bit as [`super::reduce::grid_sums3`] would give them.
+    pub plane_sums: Vec<[f64; 9]>,
 }
 
 /// Where alpha varies: the face alpha at t^{n+1} and the fields that receive q^{n+1}.
@@ -90,8 +96,8 @@ fn residual_plane(
     }
 }
 
-/// Per-slab result: residual (max, sum), max |q|, max |u|.
-type SlabOut = ((f64, f64), [f64; 3], [f64; 3]);
+/// Per-slab result: residual (max, sum), max |q|, max |u|, per-plane sums.
+type SlabOut = ((f64, f64), [f64; 3], [f64; 3], Vec<[f64; 9]>);
 
 /// The slab starting at plane `k0`: projection, u = q/alpha, maxima, interior residuals.
 #[allow(clippy::too_many_arguments)]
@@ -112,6 +118,12 @@ fn slab(
     let mut row = vec![0.0; n];
     let mut acc = (0.0f64, 0.0f64);
     let (mut mq, mut mu) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut sums = vec![[0.0; 9]; planes];
+    let mut qnext = if porous.is_some() {
+        vec![0.0; pl]
+    } else {
+        Vec::new()
+    };
     for kl in 0..planes {
         let k = k0 + kl;
         let r = kl * pl..(kl + 1) * pl;
@@ -133,15 +145,24 @@ fn slab(
                     let qd = &mut q[d][r.clone()];
                     qd.copy_from_slice(u);
                     mq[d] = abs_max(qd, mq[d]);
-                    for (u, a) in u.iter_mut().zip(plane_of(af[d], pl, k)) {
+                    let a = plane_of(af[d], pl, k);
+                    for (u, a) in u.iter_mut().zip(a) {
                         *u /= a;
                     }
                     mu[d] = abs_max(u, mu[d]);
+                    // q of the next step's setup: alpha_face u of the new u.
+                    for ((q, u), a) in qnext.iter_mut().zip(u.iter()).zip(a) {
+                        *q = a * u;
+                    }
+                    let [su, sq, suq] = lane_sums3(u, &qnext);
+                    sums[kl][3 * d..3 * d + 3].copy_from_slice(&[su, sq, suq]);
                 }
             }
             None => {
                 for (d, u) in up.into_iter().enumerate() {
                     mu[d] = abs_max(u, mu[d]);
+                    let su = lane_sum(u);
+                    sums[kl][3 * d..3 * d + 3].copy_from_slice(&[su, su, 0.0]);
                 }
             }
         }
@@ -170,7 +191,7 @@ fn slab(
     if porous.is_none() {
         mq = mu;
     }
-    (acc, mq, mu)
+    (acc, mq, mu, sums)
 }
 
 /// The fused projection and check: `u` holds q* on entry and u^{n+1} on return; with
@@ -240,9 +261,11 @@ pub(crate) fn project_and_check(
         divergence_max: 0.0,
         max_flux: [0.0; 3],
         max_velocity: [0.0; 3],
+        plane_sums: Vec::with_capacity(n),
     };
     let mut sum = 0.0;
-    for ((m, s), q, u) in per {
+    for ((m, s), q, u, ps) in per {
+        out.plane_sums.extend(ps);
         out.divergence_max = out.divergence_max.max(m);
         sum += s;
         for d in 0..3 {

@@ -35,6 +35,7 @@ use super::params::FluidParams;
 use super::predictor::{self, Ab2};
 use super::pressure::{self, Poisson};
 use super::projection::{self, Porous};
+use super::reduce;
 use super::state::FluidState;
 use super::stats::{self, FlowStats};
 use super::{Fft3, FluidError};
@@ -131,6 +132,8 @@ pub struct FluidSolver {
     q: [Vec<f64>; 3],
     /// q* of the predictor, swapped into the state.
     next: [Vec<f64>; 3],
+    /// <q>, <u> and sum u.q of the state the last step left, from the projection pass.
+    means: Option<(MeansKey, Means)>,
     af: [Vec<f64>; 3],
     cell: Vec<f64>,
     sums: Vec<[f64; NSUM]>,
@@ -169,6 +172,7 @@ impl FluidSolver {
             rhs: zeros3(c),
             q: zeros3(c),
             next: zeros3(c),
+            means: None,
             af: zeros3(c),
             cell: vec![0.0; c],
             sums: vec![[0.0; NSUM]; grid.n],
@@ -184,6 +188,12 @@ impl FluidSolver {
     /// The parameters.
     pub fn params(&self) -> &FluidParams {
         &self.params
+    }
+
+    /// Drops the means the last step measured for the next one (see `MeansKey`): needed only
+    /// by a caller that writes into the velocity arrays of a state between two steps.
+    pub fn forget_cached_means(&mut self) {
+        self.means = None;
     }
 
     /// Replaces the parameters (e.g. a new forcing target between runs).
@@ -288,24 +298,28 @@ impl FluidSolver {
 
         // 2. Means at t^n that the fused pass needs before it starts (<q^n> for the forcing,
         // <F_inter>) and the other budget sums (<u>, <u.q>, <u.F_inter>).
-        let (q_mean, u_mean, uq_sum) = {
-            let mut qm = [0.0; 3];
-            let mut um = [0.0; 3];
-            let mut uq = 0.0;
-            for d in 0..3 {
-                let uu = state.velocity(d);
-                if var {
-                    let (su, sq, suq) = plane_sums3(uu, &self.q[d], pl);
-                    um[d] = su / nc;
-                    qm[d] = sq / nc;
-                    uq += suq;
-                } else {
-                    // q = u; sum u.q = sum |u|^2 comes with the kernel's sums.
-                    um[d] = plane_sum(uu, pl) / nc;
-                    qm[d] = um[d];
+        let key = MeansKey::of(state, var);
+        let (q_mean, u_mean, uq_sum) = match self.means.take() {
+            Some((k, m)) if k == key => m,
+            _ => {
+                let mut qm = [0.0; 3];
+                let mut um = [0.0; 3];
+                let mut uq = 0.0;
+                for d in 0..3 {
+                    let uu = state.velocity(d);
+                    if var {
+                        let [su, sq, suq] = reduce::grid_sums3(uu, &self.q[d], pl);
+                        um[d] = su / nc;
+                        qm[d] = sq / nc;
+                        uq += suq;
+                    } else {
+                        // q = u; sum u.q = sum |u|^2 comes with the kernel's sums.
+                        um[d] = reduce::grid_sum(uu, pl) / nc;
+                        qm[d] = um[d];
+                    }
                 }
+                (qm, um, var.then_some(uq))
             }
-            (qm, um, if var { Some(uq) } else { None })
         };
         let mut f_mean = [0.0; 3];
         let mut inter_power = 0.0;
@@ -454,9 +468,27 @@ impl FluidSolver {
             )
         };
         let divergence_max = checked.divergence_max;
+        {
+            // The means of the next step, if it steps this state with the same alpha.
+            let tot = reduce::in_plane_order(&checked.plane_sums);
+            let mut qm = [0.0; 3];
+            let mut um = [0.0; 3];
+            let mut uq = 0.0;
+            for d in 0..3 {
+                um[d] = tot[3 * d] / nc;
+                qm[d] = tot[3 * d + 1] / nc;
+                uq += tot[3 * d + 2];
+            }
+            let next = (qm, um, var.then_some(uq));
+            self.means = Some((MeansKey::after(state, var), next));
+        }
         times.projection = t0.elapsed().as_secs_f64();
         state.time += dt;
         state.step += 1;
+        if let Some((k, _)) = &mut self.means {
+            k.step = state.step;
+            k.time = state.time.to_bits();
+        }
         state.dt_prev = dt;
         if !divergence_max.is_finite() || !k.is_finite() || !state.forcing.q_t.is_finite() {
             return Err(FluidError::Diverged(locate_non_finite(state)));
@@ -548,6 +580,69 @@ impl FluidSolver {
         );
     }
 
+    /// [`FluidSolver::stress_divergence`] on the three faces of each cell in `cells` only
+    /// (the lower x, y and z faces, which share the cell's index); `out` elsewhere is left
+    /// as it is. Bit for bit the values of the whole-grid pass: the same sums in the same
+    /// order, evaluated face by face. For the coupling, which needs div(tau) only where the
+    /// particles are.
+    pub fn stress_divergence_at(
+        &self,
+        state: &FluidState,
+        cells: impl Iterator<Item = usize>,
+        out: [&mut [f64]; 3],
+    ) {
+        let n = self.grid.n;
+        let idx = 1.0 / self.grid.dx();
+        let nu = self.params.nu;
+        let lap = nu * idx * idx;
+        let gd = nu * idx / 3.0;
+        let cdiv = 1.0 / self.grid.dx();
+        let cp = (1.0 / self.params.rho) / self.grid.dx();
+        let var = !all_one(&state.alpha);
+        let w = &self.wrap;
+        let at = |i: usize, j: usize, k: usize| i + n * (j + n * k);
+        let f = [&state.u, &state.v, &state.w];
+        let p = &state.p;
+        // div u at a cell, as `momentum::divergence` computes it.
+        let divu = |i: usize, j: usize, k: usize| {
+            let (ip, jp, kp) = (w.plus[i], w.plus[j], w.plus[k]);
+            let c = at(i, j, k);
+            cdiv * (f[0][at(ip, j, k)] - f[0][c] + f[1][at(i, jp, k)] - f[1][c]
+                + f[2][at(i, j, kp)]
+                - f[2][c])
+        };
+        let [ox, oy, oz] = out;
+        for c in cells {
+            let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
+            let (ip, im) = (w.plus[i], w.minus[i]);
+            let (jp, jm) = (w.plus[j], w.minus[j]);
+            let (kp, km) = (w.plus[k], w.minus[k]);
+            let lower = [at(im, j, k), at(i, jm, k), at(i, j, km)];
+            let d0 = if var { divu(i, j, k) } else { 0.0 };
+            let lower_div = |d: usize| match d {
+                0 => divu(im, j, k),
+                1 => divu(i, jm, k),
+                _ => divu(i, j, km),
+            };
+            for (d, o) in [&mut *ox, &mut *oy, &mut *oz].into_iter().enumerate() {
+                let a = f[d];
+                let mut v = lap
+                    * (a[at(ip, j, k)]
+                        + a[at(im, j, k)]
+                        + a[at(i, jp, k)]
+                        + a[at(i, jm, k)]
+                        + a[at(i, j, kp)]
+                        + a[at(i, j, km)]
+                        - 6.0 * a[c]);
+                if var {
+                    v += gd * (d0 - lower_div(d));
+                }
+                v -= cp * (p[c] - p[lower[d]]);
+                o[c] = v;
+            }
+        }
+    }
+
     /// Statistics of `state` (see [`super::stats`]), the integral length from the spectrum.
     pub fn statistics(&self, state: &FluidState) -> FlowStats {
         let var = !all_one(&state.alpha);
@@ -614,58 +709,47 @@ impl FluidSolver {
     }
 }
 
+/// <q> and <u> per component and, where alpha varies, sum u.q.
+type Means = ([f64; 3], [f64; 3], Option<f64>);
+
+/// Which state a cached [`Means`] belongs to: its step count, time, the addresses of its
+/// velocity arrays (a step swaps them for new ones, so a state that was stepped by anyone
+/// else, or replaced, does not match) and whether alpha varied. A caller that writes into
+/// the velocity arrays between steps must call [`FluidSolver::forget_cached_means`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MeansKey {
+    step: u64,
+    time: u64,
+    ptr: [usize; 3],
+    var: bool,
+}
+
+impl MeansKey {
+    fn of(state: &FluidState, var: bool) -> Self {
+        MeansKey {
+            step: state.step,
+            time: state.time.to_bits(),
+            ptr: [
+                state.u.as_ptr() as usize,
+                state.v.as_ptr() as usize,
+                state.w.as_ptr() as usize,
+            ],
+            var,
+        }
+    }
+
+    /// The key before the step counters advance (fixed up at the end of the step). Where
+    /// alpha varies after the step, so does the next step's: alpha = 1 everywhere would need
+    /// the particles to leave the box.
+    fn after(state: &FluidState, var: bool) -> Self {
+        MeansKey::of(state, var)
+    }
+}
+
 /// True if every value is exactly 1 (in blocks without early exit inside, so it vectorises).
 fn all_one(a: &[f64]) -> bool {
     a.chunks(4096)
         .all(|c| c.iter().fold(true, |t, x| t & (*x == 1.0)))
-}
-
-/// Sum of `a` over planes, each plane in four lanes (so that the additions do not wait on
-/// one another), reduced in plane order (thread-count independent).
-fn plane_sum(a: &[f64], pl: usize) -> f64 {
-    let v: Vec<f64> = a
-        .par_chunks(pl)
-        .map(|x| {
-            let mut l = [0.0; 4];
-            let mut it = x.chunks_exact(4);
-            for c in &mut it {
-                for t in 0..4 {
-                    l[t] += c[t];
-                }
-            }
-            (l[0] + l[1]) + (l[2] + l[3]) + it.remainder().iter().sum::<f64>()
-        })
-        .collect();
-    v.iter().sum()
-}
-
-/// Sums of a, of b and of a*b over planes, in lanes as [`plane_sum`].
-fn plane_sums3(a: &[f64], b: &[f64], pl: usize) -> (f64, f64, f64) {
-    let v: Vec<[f64; 3]> = a
-        .par_chunks(pl)
-        .zip(b.par_chunks(pl))
-        .map(|(x, y)| {
-            let mut l = [[0.0; 4]; 3];
-            let mut ix = x.chunks_exact(4);
-            let mut iy = y.chunks_exact(4);
-            for (c, e) in (&mut ix).zip(&mut iy) {
-                for t in 0..4 {
-                    l[0][t] += c[t];
-                    l[1][t] += e[t];
-                    l[2][t] += c[t] * e[t];
-                }
-            }
-            let mut s = l.map(|l| (l[0] + l[1]) + (l[2] + l[3]));
-            for (p, q) in ix.remainder().iter().zip(iy.remainder()) {
-                s[0] += p;
-                s[1] += q;
-                s[2] += p * q;
-            }
-            s
-        })
-        .collect();
-    v.iter()
-        .fold((0.0, 0.0, 0.0), |t, s| (t.0 + s[0], t.1 + s[1], t.2 + s[2]))
 }
 
 /// Sums of a and of a*b over planes, reduced in plane order (thread-count independent).
@@ -706,4 +790,51 @@ fn locate_non_finite(state: &FluidState) -> String {
         "non-finite statistics after step {} (t = {:e} s)",
         state.step, state.time
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The face-by-face div(tau) equals the whole-grid pass bit for bit, with alpha = 1 and
+    /// with a varying alpha (the grad(div u) part).
+    #[test]
+    fn stress_divergence_at_cells_equals_whole_grid() {
+        let n = 10;
+        let grid = Grid::new(n, 1e-3).unwrap();
+        let solver = FluidSolver::new(&grid, &FluidParams::default()).unwrap();
+        let mut state = FluidState::at_rest(grid);
+        let c = grid.cells();
+        let noise = |s: usize, m: usize| ((s * 7919 + m * 104729) % 1000) as f64 / 1000.0 - 0.5;
+        for s in 0..c {
+            state.u[s] = noise(s, 1);
+            state.v[s] = noise(s, 2);
+            state.w[s] = noise(s, 3);
+            state.p[s] = noise(s, 4);
+        }
+        for var in [false, true] {
+            if var {
+                for s in 0..c {
+                    state.alpha[s] = 0.9 + 0.1 * noise(s, 5);
+                }
+            }
+            let mut full = zeros3(c);
+            {
+                let [a, b, e] = &mut full;
+                solver.stress_divergence(&state, [a, b, e]);
+            }
+            let cells: Vec<usize> = (0..c).filter(|s| s % 7 == 0 || s % 11 == 3).collect();
+            let mut part = zeros3(c);
+            {
+                let [a, b, e] = &mut part;
+                solver.stress_divergence_at(&state, cells.iter().copied(), [a, b, e]);
+            }
+            for d in 0..3 {
+                for &s in &cells {
+                    assert_eq!(part[d][s].to_bits(), full[d][s].to_bits(), "d {d} cell {s}");
+                }
+                assert!(full[d].iter().any(|x| *x != 0.0));
+            }
+        }
+    }
 }
