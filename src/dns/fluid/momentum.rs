@@ -571,6 +571,28 @@ pub(crate) mod tests {
             .collect()
     }
 
+    /// A varying alpha (0.8 +- 0.15, seeded), the mass flux q = alpha_face u and div u of `u`.
+    pub fn porous_fixture(
+        n: usize,
+        dx: f64,
+        wrap: &Wrap,
+        u: &[Vec<f64>; 3],
+    ) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let c = n * n * n;
+        let alpha: Vec<f64> = noise(c, 4).iter().map(|x| 0.8 + 0.3 * x).collect();
+        let mut af = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
+        {
+            let [a, b, d] = &mut af;
+            cell_to_faces(n, wrap, &alpha, [a, b, d]);
+        }
+        let q: Vec<Vec<f64>> = (0..3)
+            .map(|a| u[a].iter().zip(&af[a]).map(|(x, y)| x * y).collect())
+            .collect();
+        let mut divu = vec![0.0; c];
+        divergence(n, dx, wrap, [&u[0], &u[1], &u[2]], &mut divu);
+        (q, divu)
+    }
+
     /// Naive reference: explicit flux and stress-tensor arrays, then their differences.
     fn naive(n: usize, dx: f64, nu: f64, q: [&[f64]; 3], u: [&[f64]; 3]) -> [Vec<f64>; 3] {
         let m = |i: i64| ((i % n as i64 + n as i64) % n as i64) as usize;
@@ -666,17 +688,7 @@ pub(crate) mod tests {
         let c = n * n * n;
         let wrap = Wrap::new(n);
         let u = [noise(c, 1), noise(c, 2), noise(c, 3)];
-        let alpha: Vec<f64> = noise(c, 4).iter().map(|x| 0.8 + 0.3 * x).collect();
-        let mut af = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
-        {
-            let [a, b, d] = &mut af;
-            cell_to_faces(n, &wrap, &alpha, [a, b, d]);
-        }
-        let q: Vec<Vec<f64>> = (0..3)
-            .map(|a| u[a].iter().zip(&af[a]).map(|(x, y)| x * y).collect())
-            .collect();
-        let mut divu = vec![0.0; c];
-        divergence(n, dx, &wrap, [&u[0], &u[1], &u[2]], &mut divu);
+        let (q, divu) = porous_fixture(n, dx, &wrap, &u);
         let inp = MomentumInput {
             n,
             dx,

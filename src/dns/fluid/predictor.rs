@@ -179,8 +179,8 @@ pub(crate) fn predict(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dns::fluid::momentum::tests::noise;
-    use crate::dns::fluid::momentum::{cell_to_faces, divergence, divergence_scaled, momentum_rhs};
+    use crate::dns::fluid::momentum::tests::{noise, porous_fixture};
+    use crate::dns::fluid::momentum::{divergence_scaled, momentum_rhs};
 
     /// The fused pass against the separate kernel, update and divergence it replaces, on a
     /// grid whose last slab is partial, with and without alpha and F_inter: equal bit for bit.
@@ -192,17 +192,7 @@ mod tests {
             let wrap = Wrap::new(n);
             let u = [noise(c, 1), noise(c, 2), noise(c, 3)];
             let (q, divu) = if var {
-                let alpha: Vec<f64> = noise(c, 4).iter().map(|x| 0.8 + 0.3 * x).collect();
-                let mut af = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
-                {
-                    let [a, b, d] = &mut af;
-                    cell_to_faces(n, &wrap, &alpha, [a, b, d]);
-                }
-                let q: Vec<Vec<f64>> = (0..3)
-                    .map(|a| u[a].iter().zip(&af[a]).map(|(x, y)| x * y).collect())
-                    .collect();
-                let mut d = vec![0.0; c];
-                divergence(n, dx, &wrap, [&u[0], &u[1], &u[2]], &mut d);
+                let (q, d) = porous_fixture(n, dx, &wrap, &u);
                 (q, Some(d))
             } else {
                 (u.to_vec(), None)

@@ -124,7 +124,7 @@ fn slab(
     } else {
         Vec::new()
     };
-    for kl in 0..planes {
+    for (kl, plane_sums) in sums.iter_mut().enumerate() {
         let k = k0 + kl;
         let r = kl * pl..(kl + 1) * pl;
         subtract_gradient_plane(
@@ -155,14 +155,14 @@ fn slab(
                         *q = a * u;
                     }
                     let [su, sq, suq] = lane_sums3(u, &qnext);
-                    sums[kl][3 * d..3 * d + 3].copy_from_slice(&[su, sq, suq]);
+                    plane_sums[3 * d..3 * d + 3].copy_from_slice(&[su, sq, suq]);
                 }
             }
             None => {
                 for (d, u) in up.into_iter().enumerate() {
                     mu[d] = abs_max(u, mu[d]);
                     let su = lane_sum(u);
-                    sums[kl][3 * d..3 * d + 3].copy_from_slice(&[su, su, 0.0]);
+                    plane_sums[3 * d..3 * d + 3].copy_from_slice(&[su, su, 0.0]);
                 }
             }
         }
