@@ -89,7 +89,7 @@ pub(crate) fn momentum_rhs(inp: &MomentumInput, out: [&mut [f64]; 3], sums: &mut
         .enumerate()
         .for_each(|(k, (((px, py), pz), s))| {
             let mut sink = PlaneOut { n, p: [px, py, pz] };
-            *s = plane_dispatch(inp, k, &mut sink);
+            *s = plane_dispatch(inp, k, &mut sink, None);
         });
 }
 
@@ -99,12 +99,31 @@ pub(crate) fn plane_dispatch<S: RowSink>(
     inp: &MomentumInput,
     k: usize,
     sink: &mut S,
+    carry: Option<&mut ZCarry>,
 ) -> [f64; NSUM] {
     match (inp.convection, inp.divu.is_some()) {
-        (true, false) => plane::<true, false, S>(inp, k, sink),
-        (true, true) => plane::<true, true, S>(inp, k, sink),
-        (false, false) => plane::<false, false, S>(inp, k, sink),
-        (false, true) => plane::<false, true, S>(inp, k, sink),
+        (true, false) => plane::<true, false, S>(inp, k, sink, carry),
+        (true, true) => plane::<true, true, S>(inp, k, sink, carry),
+        (false, false) => plane::<false, false, S>(inp, k, sink, carry),
+        (false, true) => plane::<false, true, S>(inp, k, sink, carry),
+    }
+}
+
+/// The z fluxes on the upper z-edges of every row of a plane, kept for the next plane (whose
+/// lower z-edges they are) when planes run in order: half the z-flux work of a slab.
+pub(crate) struct ZCarry {
+    rows: [Vec<f64>; 3],
+    /// The rows hold the fluxes below plane `next`.
+    next: Option<usize>,
+}
+
+impl ZCarry {
+    /// Empty carry for an n^3 grid.
+    pub(crate) fn new(n: usize) -> Self {
+        ZCarry {
+            rows: [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]],
+            next: None,
+        }
     }
 }
 
@@ -282,11 +301,14 @@ fn convection_row<const X_FIRST: bool>(
     last[0] = at(n - 1, 0);
 }
 
-/// C + V of plane k, row by row into `sink`, and the plane's sums.
+/// C + V of plane k, row by row into `sink`, and the plane's sums. With `carry`, the lower z
+/// fluxes come from the previous plane's upper ones when that was plane k - 1, and this plane's
+/// upper ones are kept (the same values either way).
 fn plane<const CONV: bool, const GRADDIV: bool, S: RowSink>(
     inp: &MomentumInput,
     k: usize,
     sink: &mut S,
+    mut carry: Option<&mut ZCarry>,
 ) -> [f64; NSUM] {
     let n = inp.n;
     let [qx, _, _] = inp.q;
@@ -338,7 +360,14 @@ fn plane<const CONV: bool, const GRADDIV: bool, S: RowSink>(
             flux::<false, true>(fxy, r(qx, jm, k), qx0, v0, v0);
             flux::<false, true>(fxz, r(qx, j, km), qx0, w0, w0);
             y_fluxes(inp, jp, k, &mut yup);
-            z_fluxes(inp, j, k, &mut zlo);
+            match carry.as_deref() {
+                Some(c) if c.next == Some(k) => {
+                    for (z, r) in zlo.iter_mut().zip(&c.rows) {
+                        z.copy_from_slice(&r[j * n..(j + 1) * n]);
+                    }
+                }
+                _ => z_fluxes(inp, j, k, &mut zlo),
+            }
             z_fluxes(inp, j, kp, &mut zup);
         }
         let (d0, dym, dzm) = if GRADDIV {
@@ -383,10 +412,18 @@ fn plane<const CONV: bool, const GRADDIV: bool, S: RowSink>(
         s[S_VISC] += sv;
         s[S_U2] += su2;
         sink.row(j, [ox, oy, oz]);
+        if CONV && let Some(c) = carry.as_deref_mut() {
+            for (r, z) in c.rows.iter_mut().zip(&zup) {
+                r[j * n..(j + 1) * n].copy_from_slice(z);
+            }
+        }
         if CONV {
             // The upper y fluxes of this row are the lower ones of the next.
             std::mem::swap(&mut ylo, &mut yup);
         }
+    }
+    if let Some(c) = carry {
+        c.next = CONV.then_some(kp);
     }
     s
 }

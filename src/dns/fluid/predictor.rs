@@ -140,6 +140,7 @@ pub(crate) fn predict(
         .enumerate()
         .for_each(|(b, (((((((rx, ry), rz), ux), uy), uz), dv), sm))| {
             let k0 = b * SLAB;
+            let mut carry = momentum::ZCarry::new(n);
             for (kl, s) in sm.iter_mut().enumerate() {
                 let k = k0 + kl;
                 {
@@ -152,7 +153,7 @@ pub(crate) fn predict(
                         rp: [&mut *rx, &mut *ry, &mut *rz],
                         us: [&mut *ux, &mut *uy, &mut *uz],
                     };
-                    *s = momentum::plane_dispatch(inp, k, &mut sink);
+                    *s = momentum::plane_dispatch(inp, k, &mut sink, Some(&mut carry));
                 }
                 if kl > 0 {
                     let m = kl - 1;

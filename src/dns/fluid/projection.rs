@@ -2,7 +2,9 @@
 //! the velocity u^{n+1} = q^{n+1} / alpha_face^{n+1} where alpha varies, and the checks of the
 //! result: the constraint residual max |div q^{n+1} + d alpha/dt - <d alpha/dt>|, non-finite
 //! values, and the largest |q| and |u| of each component (the next step's CFL bound, so that
-//! no further pass over the velocity is needed before it).
+//! no further pass over the velocity is needed before it). Where alpha varies the residual is
+//! that of the mass flux the next step will use, q = alpha_face u^{n+1} (it differs from
+//! q^{n+1} by the rounding of u = q / alpha), and the pass also writes that q and div u^{n+1}.
 //!
 //! Slabs of [`SLAB`] planes as in [`super::predictor`]: the residual of cell plane k needs
 //! q^{n+1} on plane k+1, so it runs one plane behind, and the last cell plane of each slab
@@ -10,7 +12,7 @@
 //! does not depend on the number of threads.
 
 use super::grid::Wrap;
-use super::momentum::{divergence_row, plane_of};
+use super::momentum::{divergence_plane, divergence_row, plane_of};
 use super::predictor::SLAB;
 use super::pressure::subtract_gradient_plane;
 use super::reduce::{lane_sum, lane_sums3};
@@ -32,10 +34,14 @@ pub(crate) struct Checked {
     pub plane_sums: Vec<[f64; 9]>,
 }
 
-/// Where alpha varies: the face alpha at t^{n+1} and the fields that receive q^{n+1}.
+/// Where alpha varies: the face alpha at t^{n+1} and the fields that receive the mass flux
+/// q = alpha_face u^{n+1} and div u^{n+1} (what the next step's predictor needs, computed here
+/// while the planes are in cache, with the arithmetic of the separate passes).
 pub(crate) struct Porous<'a> {
     pub alpha_face: [&'a [f64]; 3],
     pub q_out: [&'a mut [f64]; 3],
+    /// Cell-centred div u^{n+1} (1/s).
+    pub divu_out: &'a mut [f64],
 }
 
 /// max(m, |a_i|) over `a`, in four independent lanes (the comparison form `x > m` maps onto
@@ -119,11 +125,6 @@ fn slab(
     let mut acc = (0.0f64, 0.0f64);
     let (mut mq, mut mu) = ([0.0f64; 3], [0.0f64; 3]);
     let mut sums = vec![[0.0; 9]; planes];
-    let mut qnext = if porous.is_some() {
-        vec![0.0; pl]
-    } else {
-        Vec::new()
-    };
     for (kl, plane_sums) in sums.iter_mut().enumerate() {
         let k = k0 + kl;
         let r = kl * pl..(kl + 1) * pl;
@@ -140,21 +141,21 @@ fn slab(
             Some(Porous {
                 alpha_face: af,
                 q_out: q,
+                ..
             }) => {
                 for (d, u) in up.into_iter().enumerate() {
                     let qd = &mut q[d][r.clone()];
-                    qd.copy_from_slice(u);
-                    mq[d] = abs_max(qd, mq[d]);
                     let a = plane_of(af[d], pl, k);
                     for (u, a) in u.iter_mut().zip(a) {
                         *u /= a;
                     }
                     mu[d] = abs_max(u, mu[d]);
-                    // q of the next step's setup: alpha_face u of the new u.
-                    for ((q, u), a) in qnext.iter_mut().zip(u.iter()).zip(a) {
+                    // q of the next step: alpha_face u of the new u.
+                    for ((q, u), a) in qd.iter_mut().zip(u.iter()).zip(a) {
                         *q = a * u;
                     }
-                    let [su, sq, suq] = lane_sums3(u, &qnext);
+                    mq[d] = abs_max(qd, mq[d]);
+                    let [su, sq, suq] = lane_sums3(u, qd);
                     plane_sums[3 * d..3 * d + 3].copy_from_slice(&[su, sq, suq]);
                 }
             }
@@ -168,6 +169,18 @@ fn slab(
         }
         if kl > 0 {
             let m = kl - 1;
+            if let Some(Porous { divu_out, .. }) = &mut porous {
+                divergence_plane(
+                    n,
+                    c_div,
+                    wrap,
+                    plane_of(ux, pl, m),
+                    plane_of(uy, pl, m),
+                    plane_of(uz, pl, m),
+                    plane_of(uz, pl, kl),
+                    &mut divu_out[m * pl..kl * pl],
+                );
+            }
             let f: [&[f64]; 3] = match &porous {
                 Some(Porous { q_out: q, .. }) => [&*q[0], &*q[1], &*q[2]],
                 None => [&*ux, &*uy, &*uz],
@@ -195,7 +208,7 @@ fn slab(
 }
 
 /// The fused projection and check: `u` holds q* on entry and u^{n+1} on return; with
-/// `porous`, q^{n+1} goes to its `q_out` and u = q / alpha_face; `da` is the part
+/// `porous`, u = q / alpha_face and its `q_out`, `divu_out` get alpha_face u and div u; `da` is the part
 /// (alpha^{n+1} - alpha^n)/dt - <.> of the constraint; `coef` = dt/rho.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn project_and_check(
@@ -213,7 +226,11 @@ pub(crate) fn project_and_check(
     let (c_grad, c_div) = (coef / dx, 1.0 / dx);
     let [ux, uy, uz] = u;
     let per: Vec<SlabOut> = match porous {
-        Some(Porous { alpha_face, q_out }) => {
+        Some(Porous {
+            alpha_face,
+            q_out,
+            divu_out,
+        }) => {
             let [qx, qy, qz] = q_out;
             let v = ux
                 .par_chunks_mut(sl)
@@ -222,8 +239,9 @@ pub(crate) fn project_and_check(
                 .zip(qx.par_chunks_mut(sl))
                 .zip(qy.par_chunks_mut(sl))
                 .zip(qz.par_chunks_mut(sl))
+                .zip(divu_out.par_chunks_mut(sl))
                 .enumerate()
-                .map(|(b, (((((ux, uy), uz), qx), qy), qz))| {
+                .map(|(b, ((((((ux, uy), uz), qx), qy), qz), dv))| {
                     slab(
                         n,
                         c_grad,
@@ -235,11 +253,28 @@ pub(crate) fn project_and_check(
                         Some(Porous {
                             alpha_face,
                             q_out: [qx, qy, qz],
+                            divu_out: dv,
                         }),
                         da,
                     )
                 })
                 .collect();
+            let uf = [&*ux, &*uy, &*uz];
+            divu_out.par_chunks_mut(sl).enumerate().for_each(|(b, dv)| {
+                let last = dv.len() / pl - 1;
+                let k = b * SLAB + last;
+                let kp = wrap.plus[k];
+                divergence_plane(
+                    n,
+                    c_div,
+                    wrap,
+                    plane_of(uf[0], pl, k),
+                    plane_of(uf[1], pl, k),
+                    plane_of(uf[2], pl, k),
+                    plane_of(uf[2], pl, kp),
+                    &mut dv[last * pl..],
+                );
+            });
             let f = [&*qx, &*qy, &*qz];
             boundaries(n, c_div, wrap, f, da, v)
         }
@@ -314,8 +349,8 @@ fn boundaries(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::dns::fluid::momentum::divergence_check;
     use crate::dns::fluid::momentum::tests::noise;
+    use crate::dns::fluid::momentum::{divergence, divergence_check};
     use crate::dns::fluid::pressure::subtract_gradient;
 
     /// The fused pass against projection, division and check done separately.
@@ -342,14 +377,17 @@ mod tests {
                 let [a, b, e] = &mut r;
                 subtract_gradient(n, dx, 0.3, &wrap, &p, [a, b, e]);
             }
-            let q_ref = r.clone();
+            let mut q_ref = r.clone();
             if var {
                 for d in 0..3 {
                     for s in 0..c {
                         r[d][s] /= af[d][s];
+                        q_ref[d][s] = af[d][s] * r[d][s];
                     }
                 }
             }
+            let mut divu_ref = vec![0.0; c];
+            divergence(n, dx, &wrap, [&r[0], &r[1], &r[2]], &mut divu_ref);
             let (dm_ref, vq_ref) =
                 divergence_check(n, dx, &wrap, [&q_ref[0], &q_ref[1], &q_ref[2]], Some(&da));
             let vu_ref: Vec<f64> = r
@@ -359,18 +397,21 @@ mod tests {
             // Fused.
             let mut u = u0.clone();
             let mut q = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
+            let mut divu = vec![0.0; c];
             let got = {
                 let [a, b, e] = &mut u;
                 let [x, y, z] = &mut q;
                 let porous = var.then_some(Porous {
                     alpha_face: [&af[0], &af[1], &af[2]],
                     q_out: [x, y, z],
+                    divu_out: &mut divu,
                 });
                 project_and_check(n, dx, 0.3, &wrap, &p, [a, b, e], porous, Some(&da))
             };
             assert_eq!(u, r, "u (n = {n}, var = {var})");
             if var {
                 assert_eq!(q, q_ref);
+                assert_eq!(divu, divu_ref);
             }
             assert_eq!(got.divergence_max, dm_ref, "residual (n = {n})");
             assert_eq!(got.max_flux, vq_ref);

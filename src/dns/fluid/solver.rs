@@ -190,8 +190,9 @@ impl FluidSolver {
         &self.params
     }
 
-    /// Drops the means the last step measured for the next one (see `MeansKey`): needed only
-    /// by a caller that writes into the velocity arrays of a state between two steps.
+    /// Drops what the last step measured for the next one (means, face alpha, mass flux, div u;
+    /// see `MeansKey`): needed only by a caller that writes into the velocity or alpha arrays
+    /// of a state between two steps.
     pub fn forget_cached_means(&mut self) {
         self.means = None;
     }
@@ -275,9 +276,16 @@ impl FluidSolver {
         let mut times = PhaseTimes::default();
         let var = src.alpha_new.is_some() || !all_one(&state.alpha);
 
-        // 1. Mass flux q = alpha_face u and div u where alpha varies.
+        // 1. Mass flux q = alpha_face u and div u where alpha varies, and the means at t^n that
+        // the fused pass needs before it starts (<q^n> for the forcing) with the other budget
+        // sums (<u>, <u.q>): all from the last projection pass when it left this state.
         let t0 = Instant::now();
-        if var {
+        let key = MeansKey::of(state, var);
+        let cached = match self.means.take() {
+            Some((k, m)) if k == key => Some(m),
+            _ => None,
+        };
+        if var && !cached.as_ref().is_some_and(|m| m.porous_fields) {
             momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af));
             for d in 0..3 {
                 let uu = state.velocity(d);
@@ -295,13 +303,9 @@ impl FluidSolver {
                 &mut self.cell,
             );
         }
-
-        // 2. Means at t^n that the fused pass needs before it starts (<q^n> for the forcing,
-        // <F_inter>) and the other budget sums (<u>, <u.q>, <u.F_inter>).
-        let key = MeansKey::of(state, var);
-        let (q_mean, u_mean, uq_sum) = match self.means.take() {
-            Some((k, m)) if k == key => m,
-            _ => {
+        let (q_mean, u_mean, uq_sum) = match &cached {
+            Some(m) => (m.q_mean, m.u_mean, m.uq),
+            None => {
                 let mut qm = [0.0; 3];
                 let mut um = [0.0; 3];
                 let mut uq = 0.0;
@@ -326,7 +330,7 @@ impl FluidSolver {
         if let Some(f) = &src.f_inter {
             for d in 0..3 {
                 let uu = state.velocity(d);
-                let (a, b) = plane_sums2(f[d], uu, pl);
+                let [a, _, b] = reduce::grid_sums3(f[d], uu, pl);
                 f_mean[d] = a / nc;
                 // <u (F - <F>)> = <u F> - <u> <F>
                 inter_power += b / nc - u_mean[d] * f_mean[d];
@@ -413,9 +417,11 @@ impl FluidSolver {
         // for the residual check.
         let t0 = Instant::now();
         let mut alpha_mean_rate = 0.0;
+        let mut alpha_sum = cached.as_ref().and_then(|m| m.alpha_sum);
         if let Some(an) = src.alpha_new {
-            let s_new = plane_sums2(an, an, pl).0;
-            let s_old = plane_sums2(&state.alpha, &state.alpha, pl).0;
+            let s_new = reduce::grid_sum(an, pl);
+            let s_old = alpha_sum.unwrap_or_else(|| reduce::grid_sum(&state.alpha, pl));
+            alpha_sum = Some(s_new);
             alpha_mean_rate = (s_new - s_old) / nc / dt;
             let inv_dt = 1.0 / dt;
             let amr = alpha_mean_rate;
@@ -438,10 +444,9 @@ impl FluidSolver {
         // 7. Projection q^{n+1} = q* - (dt/rho) grad p, u = q / alpha_face^{n+1}, and the
         // checks (constraint residual, non-finite values, velocity maxima) in one pass.
         let t0 = Instant::now();
-        if var {
-            if let Some(an) = src.alpha_new {
-                state.alpha.copy_from_slice(an);
-            }
+        // Without a new alpha, `af` holds the face alpha of the state's alpha already.
+        if let Some(an) = src.alpha_new {
+            state.alpha.copy_from_slice(an);
             momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af));
         }
         let checked = {
@@ -451,6 +456,7 @@ impl FluidSolver {
                 Some(Porous {
                     alpha_face: [a0, a1, a2],
                     q_out: [q0, q1, q2],
+                    divu_out: &mut self.cell,
                 })
             } else {
                 None
@@ -479,7 +485,13 @@ impl FluidSolver {
                 qm[d] = tot[3 * d + 1] / nc;
                 uq += tot[3 * d + 2];
             }
-            let next = (qm, um, var.then_some(uq));
+            let next = Means {
+                q_mean: qm,
+                u_mean: um,
+                uq: var.then_some(uq),
+                alpha_sum,
+                porous_fields: var,
+            };
             self.means = Some((MeansKey::after(state, var), next));
         }
         times.projection = t0.elapsed().as_secs_f64();
@@ -709,13 +721,25 @@ impl FluidSolver {
     }
 }
 
-/// <q> and <u> per component and, where alpha varies, sum u.q.
-type Means = ([f64; 3], [f64; 3], Option<f64>);
+/// What the projection pass of a step measured for the next one.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Means {
+    /// <q> per component (m/s).
+    q_mean: [f64; 3],
+    /// <u> per component (m/s).
+    u_mean: [f64; 3],
+    /// sum u.q over the faces, where alpha varies.
+    uq: Option<f64>,
+    /// sum alpha over the cells, if it was computed.
+    alpha_sum: Option<f64>,
+    /// The solver's face alpha, q = alpha_face u and div u hold those of the state.
+    porous_fields: bool,
+}
 
 /// Which state a cached [`Means`] belongs to: its step count, time, the addresses of its
 /// velocity arrays (a step swaps them for new ones, so a state that was stepped by anyone
 /// else, or replaced, does not match) and whether alpha varied. A caller that writes into
-/// the velocity arrays between steps must call [`FluidSolver::forget_cached_means`].
+/// the velocity or alpha arrays between steps must call [`FluidSolver::forget_cached_means`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct MeansKey {
     step: u64,
@@ -750,23 +774,6 @@ impl MeansKey {
 fn all_one(a: &[f64]) -> bool {
     a.chunks(4096)
         .all(|c| c.iter().fold(true, |t, x| t & (*x == 1.0)))
-}
-
-/// Sums of a and of a*b over planes, reduced in plane order (thread-count independent).
-fn plane_sums2(a: &[f64], b: &[f64], pl: usize) -> (f64, f64) {
-    let v: Vec<(f64, f64)> = a
-        .par_chunks(pl)
-        .zip(b.par_chunks(pl))
-        .map(|(x, y)| {
-            let mut s = (0.0, 0.0);
-            for (p, q) in x.iter().zip(y) {
-                s.0 += p;
-                s.1 += p * q;
-            }
-            s
-        })
-        .collect();
-    v.iter().fold((0.0, 0.0), |t, s| (t.0 + s.0, t.1 + s.1))
 }
 
 /// A message naming the first non-finite value of the state.
