@@ -102,96 +102,181 @@ impl GaussianFilter {
 
     /// Filters `field` (an `n`^3 array in `i + n (j + n k)` order) in place.
     pub fn apply(&mut self, field: &mut [f64]) {
+        let all = AxisMasks::full(self.n);
+        self.apply_within(field, &all);
+    }
+
+    /// The axis masks of the filtered support of data inside `m`: each coordinate within the
+    /// kernel's reach of a member.
+    pub fn reach(&self, m: &AxisMasks) -> AxisMasks {
+        let n = self.n as i64;
+        let r = (self.taps.len() / 2) as i64;
+        let t = self.taps.len() as i64;
+        AxisMasks {
+            m: std::array::from_fn(|d| {
+                (0..n)
+                    .map(|i| (0..t).any(|o| m.m[d][(i - (o - r)).rem_euclid(n) as usize]))
+                    .collect()
+            }),
+        }
+    }
+
+    /// [`GaussianFilter::apply`] for a field that is zero outside the box `m` (per-axis
+    /// masks): only the rows and planes the data and the kernel reach are touched, and the
+    /// result is zero outside [`GaussianFilter::reach`] of `m`. Every output value is the same
+    /// sum over the same taps in the same order as the whole-field pass (up to the sign of
+    /// zero), so the box only saves work.
+    pub fn apply_within(&mut self, field: &mut [f64], m: &AxisMasks) {
         let n = self.n;
         assert_eq!(field.len(), n * n * n, "filter: field of the wrong size");
+        let reach = self.reach(m);
         let taps = &self.taps;
         let r = (taps.len() / 2) as i64;
         let ni = n as i64;
-        // x: along contiguous lanes
-        field.par_chunks_mut(n * n).for_each(|plane| {
-            let mut buf = vec![0.0; n];
-            for lane in plane.chunks_mut(n) {
-                if lane.iter().all(|&x| x == 0.0) {
-                    continue;
+        let [_, my, mz] = &m.m;
+        let ry = &reach.m[1];
+        let rz = &reach.m[2];
+        // x: along contiguous lanes (only the lanes of the box can hold data)
+        field
+            .par_chunks_mut(n * n)
+            .enumerate()
+            .for_each(|(k, plane)| {
+                if !mz[k] {
+                    return;
                 }
-                buf.copy_from_slice(lane);
-                lane.iter_mut().for_each(|x| *x = 0.0);
-                for (m, &x) in buf.iter().enumerate() {
-                    if x == 0.0 {
+                let mut buf = vec![0.0; n];
+                for (j, lane) in plane.chunks_mut(n).enumerate() {
+                    if !my[j] || lane.iter().all(|&x| x == 0.0) {
+                        continue;
+                    }
+                    buf.copy_from_slice(lane);
+                    lane.iter_mut().for_each(|x| *x = 0.0);
+                    for (m, &x) in buf.iter().enumerate() {
+                        if x == 0.0 {
+                            continue;
+                        }
+                        for (t, h) in taps.iter().enumerate() {
+                            let i = (m as i64 + t as i64 - r).rem_euclid(ni) as usize;
+                            lane[i] += h * x;
+                        }
+                    }
+                }
+            });
+        // y: rows within each z-plane of the box (the other rows are zero)
+        field
+            .par_chunks_mut(n * n)
+            .enumerate()
+            .for_each(|(k, plane)| {
+                if !mz[k] {
+                    return;
+                }
+                let rows: Vec<usize> = (0..n).filter(|&j| my[j]).collect();
+                let mut src = Vec::with_capacity(rows.len() * n);
+                for &j in &rows {
+                    let row = &mut plane[n * j..n * (j + 1)];
+                    src.extend_from_slice(row);
+                    row.iter_mut().for_each(|x| *x = 0.0);
+                }
+                for (s, &j) in rows.iter().enumerate() {
+                    let row = &src[n * s..n * (s + 1)];
+                    if row.iter().all(|&x| x == 0.0) {
                         continue;
                     }
                     for (t, h) in taps.iter().enumerate() {
-                        let i = (m as i64 + t as i64 - r).rem_euclid(ni) as usize;
-                        lane[i] += h * x;
+                        let jo = (j as i64 + t as i64 - r).rem_euclid(ni) as usize;
+                        let out = &mut plane[n * jo..n * (jo + 1)];
+                        for (o, x) in out.iter_mut().zip(row) {
+                            *o += h * x;
+                        }
                     }
                 }
-            }
-        });
-        // y: rows within each z-plane (an all-zero plane stays zero: no copy, no pass)
-        field.par_chunks_mut(n * n).for_each(|plane| {
-            if plane.iter().all(|&x| x == 0.0) {
-                return;
-            }
-            let src = plane.to_vec();
-            plane.iter_mut().for_each(|x| *x = 0.0);
-            for j in 0..n {
-                let row = &src[n * j..n * (j + 1)];
-                if row.iter().all(|&x| x == 0.0) {
-                    continue;
-                }
-                for (t, h) in taps.iter().enumerate() {
-                    let jo = (j as i64 + t as i64 - r).rem_euclid(ni) as usize;
-                    let out = &mut plane[n * jo..n * (jo + 1)];
-                    for (o, x) in out.iter_mut().zip(row) {
-                        *o += h * x;
-                    }
-                }
-            }
-        });
-        // z: planes. Only the non-zero input planes are copied (compactly, `slot`), and only the
-        // output planes within the kernel's reach of one are written; the others are zero
-        // already. Per output value the sum runs over the same taps in the same order as a full
-        // pass would.
-        let zero: Vec<bool> = field
-            .par_chunks(n * n)
-            .map(|p| p.iter().all(|&x| x == 0.0))
-            .collect();
+            });
+        // z: planes. Only the input planes of the box are copied (compactly, `slot`), and only
+        // the rows of the reach of the output planes within the kernel's reach are written;
+        // the others are zero already.
         let mut slot = vec![usize::MAX; n];
         let mut src = std::mem::take(&mut self.scratch);
         src.clear();
-        for (k, z) in zero.iter().enumerate() {
-            if !z {
+        for k in 0..n {
+            if mz[k] {
                 slot[k] = src.len() / (n * n);
                 src.extend_from_slice(&field[n * n * k..n * n * (k + 1)]);
             }
         }
-        let reached: Vec<bool> = (0..n)
-            .map(|k| {
-                taps.iter().enumerate().any(|(t, _)| {
-                    let ks = (k as i64 - (t as i64 - r)).rem_euclid(ni) as usize;
-                    !zero[ks]
-                })
-            })
-            .collect();
+        let rows: Vec<usize> = (0..n).filter(|&j| ry[j]).collect();
         field
             .par_chunks_mut(n * n)
             .enumerate()
-            .filter(|(k, _)| reached[*k])
+            .filter(|(k, _)| rz[*k])
             .for_each(|(k, out)| {
-                out.iter_mut().for_each(|x| *x = 0.0);
+                for &j in &rows {
+                    out[n * j..n * (j + 1)].iter_mut().for_each(|x| *x = 0.0);
+                }
                 // output plane k gathers input planes k - (t - r), in tap order
                 for (t, h) in taps.iter().enumerate() {
                     let ks = (k as i64 - (t as i64 - r)).rem_euclid(ni) as usize;
-                    if zero[ks] {
+                    if !mz[ks] {
                         continue;
                     }
                     let inp = &src[n * n * slot[ks]..n * n * (slot[ks] + 1)];
-                    for (o, x) in out.iter_mut().zip(inp) {
-                        *o += h * x;
+                    for &j in &rows {
+                        let o = &mut out[n * j..n * (j + 1)];
+                        for (o, x) in o.iter_mut().zip(&inp[n * j..n * (j + 1)]) {
+                            *o += h * x;
+                        }
                     }
                 }
             });
         self.scratch = src;
+    }
+}
+
+/// A box of the periodic n^3 mesh as one coordinate mask per axis (the cells whose i, j and k
+/// are all members). The support of deposited particle data is such a box, and so is its
+/// filtered support.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AxisMasks {
+    /// Membership of each coordinate, per axis x, y, z.
+    pub m: [Vec<bool>; 3],
+}
+
+impl AxisMasks {
+    /// The whole mesh.
+    pub fn full(n: usize) -> Self {
+        AxisMasks {
+            m: std::array::from_fn(|_| vec![true; n]),
+        }
+    }
+
+    /// Nothing.
+    pub fn empty(n: usize) -> Self {
+        AxisMasks {
+            m: std::array::from_fn(|_| vec![false; n]),
+        }
+    }
+
+    /// Members of either box, per axis (a box containing both).
+    pub fn union(&self, o: &AxisMasks) -> AxisMasks {
+        AxisMasks {
+            m: std::array::from_fn(|d| {
+                self.m[d]
+                    .iter()
+                    .zip(&o.m[d])
+                    .map(|(a, b)| *a || *b)
+                    .collect()
+            }),
+        }
+    }
+
+    /// Calls `f` with the flat offset of the first cell of every x-row (j, k) in the box's
+    /// y and z members (the whole row: rows are the unit of the filter's passes).
+    pub fn for_each_row(&self, mut f: impl FnMut(usize)) {
+        let n = self.m[0].len();
+        for k in (0..n).filter(|&k| self.m[2][k]) {
+            for j in (0..n).filter(|&j| self.m[1][j]) {
+                f(n * (j + n * k));
+            }
+        }
     }
 }
 

@@ -27,6 +27,7 @@ use super::case::{
 use super::diagnostics::{self, clump_members, clusters, gyration_radius, unwrap};
 use super::outcome::{self, Outcome};
 use super::output::{self, RunResult, Sample};
+use super::projection::ProjectedField;
 use super::step::{CoupledStepper, CouplingError, StepTimes};
 use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::packing::{Aggregate, PackParams, pack};
@@ -633,7 +634,7 @@ pub fn run(
     }
     let wall0 = st.record.wall;
     let mut wall = StepTimes::default();
-    let mut diag_alpha = vec![1.0; grid.cells()];
+    let mut diag_alpha = ProjectedField::new(grid.cells(), 1.0);
     let rho = case.flow.rho;
     let end_tau_f = case.protocol.end_tau_f;
     progress.set_total(end_tau_f);
@@ -664,8 +665,8 @@ pub fn run(
         let alpha: &[f64] = if case.coupling.two_way {
             &st.fluid.alpha
         } else {
-            stepper.volume_fraction(&st.particles, &mut diag_alpha);
-            &diag_alpha
+            stepper.volume_fraction_into(&st.particles, &mut diag_alpha);
+            diag_alpha.as_slice()
         };
         let domain_stress = 3.0 * rho * stats.u_rms * stats.u_rms;
         match st.record.phase {

@@ -18,7 +18,7 @@
 use super::balance::LocalBalance;
 use super::case::Case;
 use super::force::{FacePoint, FluidForce};
-use super::projection::Projector;
+use super::projection::{ProjectedField, Projector};
 use super::region::{MARGIN, Region};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
 use crate::dns::fluid::{CouplingSource, FluidSolver, FluidState, StepReport};
@@ -99,8 +99,8 @@ pub struct CoupledStepper {
     div_tau: [Vec<f64>; 3],
     faces: [Vec<FacePoint>; 3],
     balance: LocalBalance,
-    f_inter: [Vec<f64>; 3],
-    alpha_new: Vec<f64>,
+    f_inter: [ProjectedField; 3],
+    alpha_new: ProjectedField,
     impulse: Vec<[f64; 3]>,
     volume: Vec<f64>,
     /// The blocks whose face data `faces` holds (see [`super::region`]).
@@ -144,8 +144,8 @@ impl CoupledStepper {
             div_tau: zeros3(c),
             faces: [Vec::new(), Vec::new(), Vec::new()],
             balance: LocalBalance::default(),
-            f_inter: zeros3(c),
-            alpha_new: vec![1.0; c],
+            f_inter: std::array::from_fn(|_| ProjectedField::new(c, 0.0)),
+            alpha_new: ProjectedField::new(c, 1.0),
             impulse: Vec::new(),
             volume: Vec::new(),
             last_max: None,
@@ -167,7 +167,11 @@ impl CoupledStepper {
 
     /// F_inter (2.18) of the last step on the u, v, w faces (m/s^2); zero in one-way coupling.
     pub fn interphase_source(&self) -> [&[f64]; 3] {
-        [&self.f_inter[0], &self.f_inter[1], &self.f_inter[2]]
+        [
+            self.f_inter[0].as_slice(),
+            self.f_inter[1].as_slice(),
+            self.f_inter[2].as_slice(),
+        ]
     }
 
     /// Each particle's impulse from the fluid over the last step (N s).
@@ -182,13 +186,27 @@ impl CoupledStepper {
 
     /// alpha (2.17) of `particles` into `out`.
     pub fn volume_fraction(&mut self, particles: &ParticleSet, out: &mut [f64]) {
-        self.volume = particles
-            .diameter
-            .iter()
-            .map(|d| std::f64::consts::PI * d * d * d / 6.0)
-            .collect();
+        self.set_volumes(particles);
         self.projector
             .volume_fraction(&particles.pos, &self.volume, out);
+    }
+
+    /// alpha (2.17) of `particles` into a field the projector filled before (only the box of
+    /// the particle data is rewritten).
+    pub fn volume_fraction_into(&mut self, particles: &ParticleSet, out: &mut ProjectedField) {
+        self.set_volumes(particles);
+        self.projector
+            .volume_fraction_into(&particles.pos, &self.volume, out);
+    }
+
+    fn set_volumes(&mut self, particles: &ParticleSet) {
+        self.volume.clear();
+        self.volume.extend(
+            particles
+                .diameter
+                .iter()
+                .map(|d| std::f64::consts::PI * d * d * d / 6.0),
+        );
     }
 
     /// The frozen face data of the step ([`FacePoint`]): u, div(tau) (zero without the
@@ -382,14 +400,17 @@ impl CoupledStepper {
                 .map(|j| [j[0] / dt, j[1] / dt, j[2] / dt])
                 .collect();
             let rho = self.fluid.params().rho;
-            let [fa, fb, fc] = &mut self.f_inter;
             self.projector
-                .interphase_source(&particles.pos, &fav, rho, [fa, fb, fc]);
+                .interphase_source_into(&particles.pos, &fav, rho, &mut self.f_inter);
             src_f = true;
             if released {
-                let mut a = std::mem::take(&mut self.alpha_new);
-                self.volume_fraction(particles, &mut a);
-                if let Some((i, &x)) = a.iter().enumerate().find(|(_, x)| x.is_nan() || **x <= 0.0)
+                let mut a = std::mem::replace(&mut self.alpha_new, ProjectedField::new(0, 1.0));
+                self.volume_fraction_into(particles, &mut a);
+                if let Some((i, &x)) = a
+                    .as_slice()
+                    .iter()
+                    .enumerate()
+                    .find(|(_, x)| x.is_nan() || **x <= 0.0)
                 {
                     return Err(CouplingError::Failure(format!(
                         "fluid volume fraction {x} <= 0 in cell {i} at t = {:e} s: particles overlap too much for the mesh",
@@ -409,12 +430,12 @@ impl CoupledStepper {
 
         let t4 = Instant::now();
         let src = CouplingSource {
-            alpha_new: src_alpha.then_some(&self.alpha_new[..]),
+            alpha_new: src_alpha.then_some(self.alpha_new.as_slice()),
             f_inter: src_f.then(|| {
                 [
-                    &self.f_inter[0][..],
-                    &self.f_inter[1][..],
-                    &self.f_inter[2][..],
+                    self.f_inter[0].as_slice(),
+                    self.f_inter[1].as_slice(),
+                    self.f_inter[2].as_slice(),
                 ]
             }),
         };

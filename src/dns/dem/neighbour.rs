@@ -34,7 +34,19 @@ impl Domain {
         let mut d = [xj[0] - xi[0], xj[1] - xi[1], xj[2] - xi[2]];
         if let Domain::Periodic(l) = *self {
             for c in &mut d {
-                *c -= l * (*c / l).round();
+                // c - l round(c/l), without the libm call `round` is on baseline x86-64 (3 %
+                // of a 128^3 coupled run): round(q) = 0 for |q| < 0.5 and sign(q) for
+                // 0.5 <= |q| < 1.5 (ties away from zero, as `round`), the same bits.
+                let q = *c / l;
+                let a = q.abs();
+                if a < 0.5 {
+                    // c - l (+-0) = c + 0: the same bits, -0 included.
+                    *c += 0.0;
+                } else if a < 1.5 {
+                    *c -= l * q.signum();
+                } else {
+                    *c -= l * q.round();
+                }
             }
         }
         d
@@ -347,6 +359,27 @@ pub fn brute_force_pairs(
 
 #[cfg(test)]
 mod tests {
+    /// The branch form of the minimum image equals c - l round(c/l) bit for bit, ties and
+    /// far images included.
+    #[test]
+    fn separation_equals_the_round_form() {
+        let l = 3.7;
+        let dom = super::Domain::Periodic(l);
+        let mut x = 0.123456789f64;
+        let mut vals: Vec<f64> = vec![0.5 * l, -0.5 * l, 1.5 * l, -1.5 * l, 0.0, -0.0, l, -l];
+        for _ in 0..2000 {
+            x = (x * 7919.0 + 0.31).fract();
+            vals.push((x - 0.5) * 5.0 * l);
+        }
+        for v in vals {
+            let got = dom.separation([0.0; 3], [v, -v, 0.5 * v]);
+            for (g, c) in got.iter().zip([v, -v, 0.5 * v]) {
+                let want = c - l * (c / l).round();
+                assert_eq!(g.to_bits(), want.to_bits(), "c = {c}");
+            }
+        }
+    }
+
     use super::*;
     use rand::{RngExt, SeedableRng};
 
