@@ -74,10 +74,10 @@ impl Projector {
         let n = self.n;
         let mut m = AxisMasks::empty(n);
         for x in pos {
-            for d in 0..3 {
-                let lo = ((x[d] / self.dx) - 0.5).floor() as i64;
+            for (xd, md) in x.iter().zip(m.m.iter_mut()) {
+                let lo = ((xd / self.dx) - 0.5).floor() as i64;
                 for o in 0..3 {
-                    m.m[d][(lo + o).rem_euclid(n as i64) as usize] = true;
+                    md[(lo + o).rem_euclid(n as i64) as usize] = true;
                 }
             }
         }
