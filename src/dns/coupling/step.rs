@@ -406,11 +406,17 @@ impl CoupledStepper {
             if released {
                 let mut a = std::mem::replace(&mut self.alpha_new, ProjectedField::new(0, 1.0));
                 self.volume_fraction_into(particles, &mut a);
-                if let Some((i, &x)) = a
+                // A branch-free pass first (it vectorises); the search only on failure.
+                let positive = a
                     .as_slice()
-                    .iter()
-                    .enumerate()
-                    .find(|(_, x)| x.is_nan() || **x <= 0.0)
+                    .chunks(4096)
+                    .all(|c| c.iter().fold(true, |t, x| t & (*x > 0.0)));
+                if !positive
+                    && let Some((i, &x)) = a
+                        .as_slice()
+                        .iter()
+                        .enumerate()
+                        .find(|(_, x)| x.is_nan() || **x <= 0.0)
                 {
                     return Err(CouplingError::Failure(format!(
                         "fluid volume fraction {x} <= 0 in cell {i} at t = {:e} s: particles overlap too much for the mesh",

@@ -41,6 +41,8 @@ pub(crate) struct Ab2<'a> {
     pub f_inter: Option<[&'a [f64]; 3]>,
     /// <F_inter> per component (m/s^2).
     pub f_mean: [f64; 3],
+    /// Per plane and component: F_inter is zero there (not read; the update uses 0).
+    pub f_zero: &'a [[bool; 3]],
 }
 
 /// Advances each finished row of the kernel: R^n into the history slab, q* into its slab.
@@ -65,6 +67,7 @@ impl RowSink for Ab2Sink<'_> {
         let g = self.plane_start + j * n;
         let o = self.slab_start + j * n;
         let ab = self.ab;
+        let k = self.plane_start / (n * n);
         let (qt, dt, ca, cb) = (ab.q_t, ab.dt, ab.ca, ab.cb);
         for d in 0..3 {
             let q = &self.q[d][g..g + n];
@@ -73,6 +76,15 @@ impl RowSink for Ab2Sink<'_> {
             let r = &r[d][..n];
             let qm = ab.q_mean[d];
             match ab.f_inter {
+                Some(_) if ab.f_zero.get(k).is_some_and(|z| z[d]) => {
+                    // F = 0 here: F - <F> = 0 - <F>, the same bits as reading the zeros.
+                    let f0 = 0.0 - ab.f_mean[d];
+                    for i in 0..n {
+                        let rr = r[i] + qt * (q[i] - qm) + f0;
+                        us[i] = q[i] + dt * (ca * rr - cb * rp[i]);
+                        rp[i] = rr;
+                    }
+                }
                 None => {
                     for i in 0..n {
                         let rr = r[i] + qt * (q[i] - qm);
@@ -208,7 +220,13 @@ mod tests {
                 divu: divu.as_deref(),
                 convection: true,
             };
-            let fi = [noise(c, 7), noise(c, 8), noise(c, 9)];
+            let mut fi = [noise(c, 7), noise(c, 8), noise(c, 9)];
+            // Planes 1 and 2 of the second component are zero, and flagged so.
+            let pl = n * n;
+            fi[1][pl..3 * pl].iter_mut().for_each(|x| *x = 0.0);
+            let mut f_zero = vec![[false; 3]; n];
+            f_zero[1][1] = true;
+            f_zero[2][1] = true;
             let ab = Ab2 {
                 dt: 0.01,
                 ca: 1.3,
@@ -221,6 +239,7 @@ mod tests {
                     None
                 },
                 f_mean: [0.1, 0.2, -0.1],
+                f_zero: &f_zero,
             };
             let rp0 = [noise(c, 11), noise(c, 12), noise(c, 13)];
             // Separate passes.

@@ -250,10 +250,15 @@ impl FluidSolver {
                     a.len()
                 )));
             }
-            if let Some((s, &x)) = a
-                .iter()
-                .enumerate()
-                .find(|(_, x)| !(**x > 0.0 && **x <= 1.0))
+            // A branch-free pass first (it vectorises); the search only on failure.
+            let in_range = a
+                .chunks(4096)
+                .all(|c| c.iter().fold(true, |t, x| t & (*x > 0.0) & (*x <= 1.0)));
+            if !in_range
+                && let Some((s, &x)) = a
+                    .iter()
+                    .enumerate()
+                    .find(|(_, x)| !(**x > 0.0 && **x <= 1.0))
             {
                 return Err(FluidError::invalid_at("alpha_new", s, x, "(0, 1]"));
             }
@@ -327,10 +332,28 @@ impl FluidSolver {
         };
         let mut f_mean = [0.0; 3];
         let mut inter_power = 0.0;
+        // Planes where F_inter is zero (outside the particles' reach): their sums are 0 and the
+        // predictor need not read them.
+        let mut f_zero = vec![[false; 3]; n];
         if let Some(f) = &src.f_inter {
             for d in 0..3 {
                 let uu = state.velocity(d);
-                let [a, _, b] = reduce::grid_sums3(f[d], uu, pl);
+                let per: Vec<([f64; 3], bool)> = f[d]
+                    .par_chunks(pl)
+                    .zip(uu.par_chunks(pl))
+                    .map(|(fp, up)| {
+                        if fp.iter().fold(true, |t, x| t & (*x == 0.0)) {
+                            ([0.0; 3], true)
+                        } else {
+                            (reduce::lane_sums3(fp, up), false)
+                        }
+                    })
+                    .collect();
+                for (z, p) in f_zero.iter_mut().zip(&per) {
+                    z[d] = p.1;
+                }
+                let sums: Vec<[f64; 3]> = per.iter().map(|p| p.0).collect();
+                let [a, _, b] = reduce::in_plane_order(&sums);
                 f_mean[d] = a / nc;
                 // <u (F - <F>)> = <u F> - <u> <F>
                 inter_power += b / nc - u_mean[d] * f_mean[d];
@@ -375,6 +398,7 @@ impl FluidSolver {
                 q_mean,
                 f_inter: src.f_inter,
                 f_mean,
+                f_zero: &f_zero,
             };
             let [r0, r1, r2] = &mut state.rhs_prev;
             let [n0, n1, n2] = &mut self.next;
