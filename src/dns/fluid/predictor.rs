@@ -106,20 +106,34 @@ impl RowSink for Ab2Sink<'_> {
     }
 }
 
-/// One cell plane of `c` div q* from whole fields (the slab-boundary planes).
-fn divergence_at(n: usize, c: f64, wrap: &Wrap, f: [&[f64]; 3], k: usize, out: &mut [f64]) {
+/// The divergence (times `c` = scale/dx) of the last cell plane of every slab of `out` from
+/// the whole face fields `f`: the planes the slab passes leave, whose upper face plane belongs
+/// to the next slab.
+pub(crate) fn slab_boundary_divergence(
+    n: usize,
+    c: f64,
+    wrap: &Wrap,
+    f: [&[f64]; 3],
+    out: &mut [f64],
+) {
     let pl = n * n;
-    let kp = wrap.plus[k];
-    momentum::divergence_plane(
-        n,
-        c,
-        wrap,
-        plane_of(f[0], pl, k),
-        plane_of(f[1], pl, k),
-        plane_of(f[2], pl, k),
-        plane_of(f[2], pl, kp),
-        out,
-    );
+    out.par_chunks_mut(SLAB * pl)
+        .enumerate()
+        .for_each(|(b, dv)| {
+            let last = dv.len() / pl - 1;
+            let k = b * SLAB + last;
+            let kp = wrap.plus[k];
+            momentum::divergence_plane(
+                n,
+                c,
+                wrap,
+                plane_of(f[0], pl, k),
+                plane_of(f[1], pl, k),
+                plane_of(f[2], pl, k),
+                plane_of(f[2], pl, kp),
+                &mut dv[last * pl..],
+            );
+        });
 }
 
 /// The fused predictor: from `inp` (q^n, u^n at t^n) and `ab`, writes q* into `ustar`,
@@ -182,11 +196,7 @@ pub(crate) fn predict(
                 }
             }
         });
-    let f = [&*ux, &*uy, &*uz];
-    div.par_chunks_mut(sl).enumerate().for_each(|(b, dv)| {
-        let last = dv.len() / pl - 1;
-        divergence_at(n, c, wrap, f, b * SLAB + last, &mut dv[last * pl..]);
-    });
+    slab_boundary_divergence(n, c, wrap, [&*ux, &*uy, &*uz], div);
 }
 
 #[cfg(test)]

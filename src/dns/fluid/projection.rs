@@ -13,7 +13,7 @@
 
 use super::grid::Wrap;
 use super::momentum::{divergence_plane, divergence_row, plane_of};
-use super::predictor::SLAB;
+use super::predictor::{SLAB, slab_boundary_divergence};
 use super::pressure::subtract_gradient_plane;
 use super::reduce::{lane_sum, lane_sums3};
 use rayon::prelude::*;
@@ -259,22 +259,7 @@ pub(crate) fn project_and_check(
                     )
                 })
                 .collect();
-            let uf = [&*ux, &*uy, &*uz];
-            divu_out.par_chunks_mut(sl).enumerate().for_each(|(b, dv)| {
-                let last = dv.len() / pl - 1;
-                let k = b * SLAB + last;
-                let kp = wrap.plus[k];
-                divergence_plane(
-                    n,
-                    c_div,
-                    wrap,
-                    plane_of(uf[0], pl, k),
-                    plane_of(uf[1], pl, k),
-                    plane_of(uf[2], pl, k),
-                    plane_of(uf[2], pl, kp),
-                    &mut dv[last * pl..],
-                );
-            });
+            slab_boundary_divergence(n, c_div, wrap, [&*ux, &*uy, &*uz], divu_out);
             let f = [&*qx, &*qy, &*qz];
             boundaries(n, c_div, wrap, f, da, v)
         }
