@@ -125,6 +125,11 @@ impl ZCarry {
             next: None,
         }
     }
+
+    /// Forgets the kept fluxes.
+    pub(crate) fn reset(&mut self) {
+        self.next = None;
+    }
 }
 
 /// One edge or centre flux per position of a row, the product of two face averages:

@@ -138,7 +138,9 @@ pub(crate) fn slab_boundary_divergence(
 
 /// The fused predictor: from `inp` (q^n, u^n at t^n) and `ab`, writes q* into `ustar`,
 /// R^n over R^{n-1} into `rhs_prev`, `scale` div q* into `div` (cell centres) and the
-/// kernel's per-plane sums at t^n into `sums`.
+/// kernel's per-plane sums at t^n into `sums`; `carries` holds one z-flux carry per slab
+/// (made on first use, then reused).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn predict(
     inp: &MomentumInput,
     ab: &Ab2,
@@ -147,6 +149,7 @@ pub(crate) fn predict(
     scale: f64,
     div: &mut [f64],
     sums: &mut [[f64; NSUM]],
+    carries: &mut Vec<momentum::ZCarry>,
 ) {
     let n = inp.n;
     let pl = n * n;
@@ -155,6 +158,10 @@ pub(crate) fn predict(
     let wrap = inp.wrap;
     let [rx, ry, rz] = rhs_prev;
     let [ux, uy, uz] = ustar;
+    let slabs = inp.n.div_ceil(SLAB);
+    if carries.len() != slabs {
+        *carries = (0..slabs).map(|_| momentum::ZCarry::new(n)).collect();
+    }
     rx.par_chunks_mut(sl)
         .zip(ry.par_chunks_mut(sl))
         .zip(rz.par_chunks_mut(sl))
@@ -163,39 +170,44 @@ pub(crate) fn predict(
         .zip(uz.par_chunks_mut(sl))
         .zip(div.par_chunks_mut(sl))
         .zip(sums.par_chunks_mut(SLAB))
+        .zip(carries.par_iter_mut())
         .enumerate()
-        .for_each(|(b, (((((((rx, ry), rz), ux), uy), uz), dv), sm))| {
-            let k0 = b * SLAB;
-            let mut carry = momentum::ZCarry::new(n);
-            for (kl, s) in sm.iter_mut().enumerate() {
-                let k = k0 + kl;
-                {
-                    let mut sink = Ab2Sink {
-                        n,
-                        plane_start: k * pl,
-                        slab_start: kl * pl,
-                        ab,
-                        q: inp.q,
-                        rp: [&mut *rx, &mut *ry, &mut *rz],
-                        us: [&mut *ux, &mut *uy, &mut *uz],
-                    };
-                    *s = momentum::plane_dispatch(inp, k, &mut sink, Some(&mut carry));
+        .for_each(
+            |(b, ((((((((rx, ry), rz), ux), uy), uz), dv), sm), carry))| {
+                let k0 = b * SLAB;
+                // Nothing carries over from the last step (with one slab its last plane's upper
+                // neighbour is its first plane).
+                carry.reset();
+                for (kl, s) in sm.iter_mut().enumerate() {
+                    let k = k0 + kl;
+                    {
+                        let mut sink = Ab2Sink {
+                            n,
+                            plane_start: k * pl,
+                            slab_start: kl * pl,
+                            ab,
+                            q: inp.q,
+                            rp: [&mut *rx, &mut *ry, &mut *rz],
+                            us: [&mut *ux, &mut *uy, &mut *uz],
+                        };
+                        *s = momentum::plane_dispatch(inp, k, &mut sink, Some(&mut *carry));
+                    }
+                    if kl > 0 {
+                        let m = kl - 1;
+                        momentum::divergence_plane(
+                            n,
+                            c,
+                            wrap,
+                            plane_of(ux, pl, m),
+                            plane_of(uy, pl, m),
+                            plane_of(uz, pl, m),
+                            plane_of(uz, pl, kl),
+                            &mut dv[m * pl..kl * pl],
+                        );
+                    }
                 }
-                if kl > 0 {
-                    let m = kl - 1;
-                    momentum::divergence_plane(
-                        n,
-                        c,
-                        wrap,
-                        plane_of(ux, pl, m),
-                        plane_of(uy, pl, m),
-                        plane_of(uz, pl, m),
-                        plane_of(uz, pl, kl),
-                        &mut dv[m * pl..kl * pl],
-                    );
-                }
-            }
-        });
+            },
+        );
     slab_boundary_divergence(n, c, wrap, [&*ux, &*uy, &*uz], div);
 }
 
@@ -209,7 +221,12 @@ mod tests {
     /// grid whose last slab is partial, with and without alpha and F_inter: equal bit for bit.
     #[test]
     fn fused_predictor_equals_separate_passes() {
-        for (n, var, with_f) in [(11usize, false, false), (10, true, true), (9, false, true)] {
+        for (n, var, with_f) in [
+            (11usize, false, false),
+            (10, true, true),
+            (9, false, true),
+            (8, true, false),
+        ] {
             let dx = 0.13;
             let c = n * n * n;
             let wrap = Wrap::new(n);
@@ -288,7 +305,32 @@ mod tests {
             {
                 let [a, b, d] = &mut rp;
                 let [e, f, g] = &mut us;
-                predict(&inp, &ab, [a, b, d], [e, f, g], 2.5, &mut dv, &mut sums);
+                let mut carries = Vec::new();
+                // Twice: the reused carries must not leak into the second pass.
+                for _ in 0..2 {
+                    let mut rp1 = rp0.clone();
+                    let [a1, b1, d1] = &mut rp1;
+                    predict(
+                        &inp,
+                        &ab,
+                        [a1, b1, d1],
+                        [&mut *e, &mut *f, &mut *g],
+                        2.5,
+                        &mut dv,
+                        &mut sums,
+                        &mut carries,
+                    );
+                }
+                predict(
+                    &inp,
+                    &ab,
+                    [a, b, d],
+                    [e, f, g],
+                    2.5,
+                    &mut dv,
+                    &mut sums,
+                    &mut carries,
+                );
             }
             assert_eq!(us, us_ref, "q* (n = {n}, var = {var}, F = {with_f})");
             assert_eq!(rp, rp_ref, "R^n (n = {n})");

@@ -132,6 +132,8 @@ pub struct FluidSolver {
     q: [Vec<f64>; 3],
     /// q* of the predictor, swapped into the state.
     next: [Vec<f64>; 3],
+    /// The predictor's z-flux carries, one per slab.
+    carries: Vec<momentum::ZCarry>,
     /// <q>, <u> and sum u.q of the state the last step left, from the projection pass.
     means: Option<(MeansKey, Means)>,
     af: [Vec<f64>; 3],
@@ -172,6 +174,7 @@ impl FluidSolver {
             rhs: zeros3(c),
             q: zeros3(c),
             next: zeros3(c),
+            carries: Vec::new(),
             means: None,
             af: zeros3(c),
             cell: vec![0.0; c],
@@ -410,6 +413,7 @@ impl FluidSolver {
                 scale,
                 &mut self.rhs[0],
                 &mut self.sums,
+                &mut self.carries,
             );
         }
         std::mem::swap(&mut state.u, &mut self.next[0]);
