@@ -28,7 +28,8 @@
 //!
 //! ## Cost (one evaluation per particle per RK stage)
 //! The frozen face fields are interleaved into one [`FacePoint`] per face (u, Lambda, div(tau)),
-//! so one trilinear gather fetches all three; the six one-dimensional stencils
+//! built only in the blocks the particles can reach ([`super::region`]; NaN elsewhere), so one
+//! trilinear gather fetches all three; the six one-dimensional stencils
 //! (offset 0 and 1/2 along each axis) are computed once per particle and combined into the three
 //! face stencils and the cell stencil of alpha. Small particle sets are evaluated serially (no
 //! rayon dispatch); every particle's force depends on that particle only, so the result does not

@@ -5,8 +5,11 @@
 //! * [`drag`]: F(alpha, Re_p) of (2.20) (Tenneti, Garg & Subramaniam 2011).
 //! * [`transfer`]: trilinear interpolation to particles and its adjoint extrapolation to the mesh.
 //! * [`filter`]: the Gaussian kernel G of (2.17)-(2.18), width delta_f (FWHM).
-//! * [`projection`]: alpha (2.17) and F_inter (2.18) from the particles.
+//! * [`projection`]: alpha (2.17) and F_inter (2.18) from the particles, written only in the box
+//!   that the particle data and the filter reach.
 //! * [`force`]: the fluid force on the particles (2.19)-(2.20) as the DEM's external force.
+//! * [`region`]: the mesh blocks the particles can reach in a step, where the frozen face
+//!   data are built.
 //! * [`balance`]: the local two-phase momentum balance that keeps the two-way drag stable.
 //! * [`step`]: one coupled fluid step with particle sub-steps ([`CoupledStepper`]).
 //! * [`diagnostics`]: V_c, N_c, R_g, D_f, surface stress, clusters (section 3.2).
