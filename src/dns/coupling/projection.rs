@@ -35,6 +35,27 @@ impl ProjectedField {
     pub fn as_slice(&self) -> &[f64] {
         &self.data
     }
+
+    /// The first index whose value fails `ok`, searching only where the projector wrote last
+    /// (outside that box the field holds its background value), or everywhere without a box.
+    pub fn find_bad(&self, ok: impl Fn(f64) -> bool) -> Option<usize> {
+        match &self.written {
+            Some(b) => {
+                let n = b.m[0].len();
+                let mut bad = None;
+                b.for_each_row(|o| {
+                    if bad.is_none() {
+                        bad = self.data[o..o + n]
+                            .iter()
+                            .position(|x| !ok(*x))
+                            .map(|i| o + i);
+                    }
+                });
+                bad
+            }
+            None => self.data.iter().position(|x| !ok(*x)),
+        }
+    }
 }
 
 /// Holds the filter and scratch for projecting particle data to an `n`^3 periodic mesh.

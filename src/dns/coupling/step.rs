@@ -406,18 +406,10 @@ impl CoupledStepper {
             if released {
                 let mut a = std::mem::replace(&mut self.alpha_new, ProjectedField::new(0, 1.0));
                 self.volume_fraction_into(particles, &mut a);
-                // A branch-free pass first (it vectorises); the search only on failure.
-                let positive = a
-                    .as_slice()
-                    .chunks(4096)
-                    .all(|c| c.iter().fold(true, |t, x| t & (*x > 0.0)));
-                if !positive
-                    && let Some((i, &x)) = a
-                        .as_slice()
-                        .iter()
-                        .enumerate()
-                        .find(|(_, x)| x.is_nan() || **x <= 0.0)
-                {
+                // Only the box the projector wrote can hold anything but alpha = 1 (the fluid
+                // step checks the whole field for (0, 1] again).
+                if let Some(i) = a.find_bad(|x| x > 0.0) {
+                    let x = a.as_slice()[i];
                     return Err(CouplingError::Failure(format!(
                         "fluid volume fraction {x} <= 0 in cell {i} at t = {:e} s: particles overlap too much for the mesh",
                         fluid.time

@@ -502,7 +502,7 @@ impl FluidSolver {
             )
         };
         let divergence_max = checked.divergence_max;
-        {
+        let next_means = {
             // The means of the next step, if it steps this state with the same alpha.
             let tot = reduce::in_plane_order(&checked.plane_sums);
             let mut qm = [0.0; 3];
@@ -513,22 +513,20 @@ impl FluidSolver {
                 qm[d] = tot[3 * d + 1] / nc;
                 uq += tot[3 * d + 2];
             }
-            let next = Means {
+            Means {
                 q_mean: qm,
                 u_mean: um,
                 uq: var.then_some(uq),
                 alpha_sum,
                 porous_fields: var,
-            };
-            self.means = Some((MeansKey::after(state, var), next));
-        }
+            }
+        };
         times.projection = t0.elapsed().as_secs_f64();
         state.time += dt;
         state.step += 1;
-        if let Some((k, _)) = &mut self.means {
-            k.step = state.step;
-            k.time = state.time.to_bits();
-        }
+        // Keyed to the state as this step leaves it. Where alpha varies after the step, so
+        // does the next step's (alpha = 1 everywhere would need the particles to leave).
+        self.means = Some((MeansKey::of(state, var), next_means));
         state.dt_prev = dt;
         if !divergence_max.is_finite() || !k.is_finite() || !state.forcing.q_t.is_finite() {
             return Err(FluidError::Diverged(locate_non_finite(state)));
@@ -788,13 +786,6 @@ impl MeansKey {
             ],
             var,
         }
-    }
-
-    /// The key before the step counters advance (fixed up at the end of the step). Where
-    /// alpha varies after the step, so does the next step's: alpha = 1 everywhere would need
-    /// the particles to leave the box.
-    fn after(state: &FluidState, var: bool) -> Self {
-        MeansKey::of(state, var)
     }
 }
 
