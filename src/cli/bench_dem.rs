@@ -39,6 +39,10 @@ pub struct Args {
     /// slide and the neighbour list is rebuilt now and then.
     #[arg(long, default_value_t = 1e-3)]
     pub agitation: f64,
+    /// Listed pairs from which the pair forces use the thread pool (the solver's default when
+    /// absent; 0 always uses it): to compare the serial and the parallel path.
+    #[arg(long)]
+    pub parallel_min_pairs: Option<usize>,
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
@@ -66,6 +70,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         crate::util::threads::with_threads(threads, || -> anyhow::Result<_> {
             let mut set = set;
             let mut solver = DemSolver::new(params, &set, None)?;
+            if let Some(p) = args.parallel_min_pairs {
+                solver.set_parallel_min_pairs(p);
+            }
             let dt = solver.step_bound(&set, &NoExternalForce);
             // Warm-up: first neighbour build and page faults.
             solver.advance(&mut set, 20.0 * dt, &NoExternalForce)?;

@@ -47,6 +47,15 @@ pub struct LocalBalance {
     map: [Vec<u32>; 3],
     /// Per component: the mesh index of each compact point (to reset `map`).
     cells: [Vec<usize>; 3],
+    /// First global point of each component (points numbered component by component) and the
+    /// total: `offset[3]` points in all.
+    offset: [usize; 4],
+    /// For global point g, `contrib[contrib_start[g]..contrib_start[g + 1]]` are the (particle,
+    /// corner) stencil entries that touch it, in particle order: its momentum is summed over
+    /// them in that fixed order, so any split of the points over threads gives the same bits.
+    contrib_start: Vec<u32>,
+    /// See `contrib_start`: particle index and trilinear weight.
+    contrib: Vec<(u32, f64)>,
     /// Reused buffers of [`LocalBalance::with_fluid_response`] (point momenta, per-particle
     /// response): it runs at every RK stage, and fresh buffers of this size would be mapped and
     /// zeroed by the allocator each time.
@@ -102,6 +111,83 @@ impl LocalBalance {
                 *mom = if m > 0.0 { *mom / m } else { 0.0 };
             }
         }
+        // The contributions of each point, in particle order (a counting sort).
+        for c in 0..3 {
+            self.offset[c + 1] = self.offset[c] + self.mass[c].len();
+        }
+        let total = self.offset[3];
+        self.contrib_start.clear();
+        self.contrib_start.resize(total + 1, 0);
+        for c in 0..3 {
+            for stencil in &self.idx[c] {
+                for &p in stencil {
+                    self.contrib_start[self.offset[c] + p as usize + 1] += 1;
+                }
+            }
+        }
+        for g in 0..total {
+            self.contrib_start[g + 1] += self.contrib_start[g];
+        }
+        self.contrib.clear();
+        self.contrib.resize(self.contrib_start[total] as usize, (0, 0.0));
+        let mut fill: Vec<u32> = self.contrib_start[..total].to_vec();
+        for c in 0..3 {
+            for (i, (stencil, w)) in self.idx[c].iter().zip(&self.w[c]).enumerate() {
+                for (&p, &wk) in stencil.iter().zip(w) {
+                    let g = self.offset[c] + p as usize;
+                    self.contrib[fill[g] as usize] = (i as u32, wk);
+                    fill[g] += 1;
+                }
+            }
+        }
+    }
+
+    /// Number of compact points of all three components (the length of the momentum buffer of
+    /// [`Self::moments_into`]).
+    pub fn points(&self) -> usize {
+        self.offset[3]
+    }
+
+    /// For the global points `first..first + out.len()`: Lambda_k (vbar_k(t) - vbar_k(t^n)) at
+    /// the particles' current velocities, vbar_k summed over the point's stencil entries in
+    /// particle order (the same bits however the points are split).
+    pub fn moments_into(&self, particles: &ParticleSet, first: usize, out: &mut [f64]) {
+        let mut c = 0;
+        for (k, o) in out.iter_mut().enumerate() {
+            let g = first + k;
+            while g >= self.offset[c + 1] {
+                c += 1;
+            }
+            let p = g - self.offset[c];
+            let mut mom = 0.0;
+            let entries = &self.contrib
+                [self.contrib_start[g] as usize..self.contrib_start[g + 1] as usize];
+            for &(i, w) in entries {
+                let i = i as usize;
+                mom += w * (particles.mass[i] * particles.vel[i][c]);
+            }
+            let m = self.mass[c][p];
+            *o = if m > 0.0 {
+                self.lambda[c][p] * (mom / m - self.vbar0[c][p])
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// The fluid's velocity change at particle `i` from the point values `moments` of
+    /// [`Self::moments_into`] (all points).
+    #[inline]
+    pub fn response_of(&self, i: usize, moments: &[f64]) -> [f64; 3] {
+        std::array::from_fn(|c| {
+            let (idx, w) = (&self.idx[c][i], &self.w[c][i]);
+            let base = &moments[self.offset[c]..self.offset[c + 1]];
+            let mut s = 0.0;
+            for corner in 0..8 {
+                s += w[corner] * base[idx[corner] as usize];
+            }
+            s
+        })
     }
 
     /// Number of particles the balance was built for.
@@ -130,37 +216,11 @@ impl LocalBalance {
     }
 
     fn response_into(&self, particles: &ParticleSet, mom: &mut Vec<f64>, out: &mut Vec<[f64; 3]>) {
-        let np = particles.len();
+        mom.clear();
+        mom.resize(self.points(), 0.0);
+        self.moments_into(particles, 0, mom);
         out.clear();
-        out.resize(np, [0.0; 3]);
-        for c in 0..3 {
-            mom.clear();
-            mom.resize(self.mass[c].len(), 0.0);
-            for i in 0..np {
-                let q = particles.mass[i] * particles.vel[i][c];
-                let (idx, w) = (&self.idx[c][i], &self.w[c][i]);
-                for corner in 0..8 {
-                    mom[idx[corner] as usize] += w[corner] * q;
-                }
-            }
-            // the change of the local mean, times Lambda, at each compact point
-            for (p, x) in mom.iter_mut().enumerate() {
-                let m = self.mass[c][p];
-                *x = if m > 0.0 {
-                    self.lambda[c][p] * (*x / m - self.vbar0[c][p])
-                } else {
-                    0.0
-                };
-            }
-            for (i, o) in out.iter_mut().enumerate() {
-                let (idx, w) = (&self.idx[c][i], &self.w[c][i]);
-                let mut s = 0.0;
-                for corner in 0..8 {
-                    s += w[corner] * mom[idx[corner] as usize];
-                }
-                o[c] = s;
-            }
-        }
+        out.extend((0..particles.len()).map(|i| self.response_of(i, mom)));
     }
 }
 

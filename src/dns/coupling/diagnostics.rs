@@ -12,19 +12,65 @@
 //! * The particle-based largest cluster: connected components of the graph of pairs closer than
 //!   a link distance (contact or cohesion range), a second measure of N_c that needs no mesh.
 
-/// Labels of the 6-connected periodic components of `{alpha < threshold}` on an `n`^3 grid:
-/// `u32::MAX` for cells outside the set, otherwise 0, 1, ... in order of first cell index.
-pub fn label_regions(alpha: &[f64], n: usize, threshold: f64) -> (Vec<u32>, u32) {
-    let mut label = vec![u32::MAX; alpha.len()];
+/// The 6-connected periodic components of `{alpha < threshold}` on an `n`^3 grid, held only
+/// for the cells in the set (an aggregate covers a few hundred of the grid's millions).
+#[derive(Debug, Clone, Default)]
+pub struct RegionLabels {
+    /// The cells in the set, ascending.
+    cells: Vec<usize>,
+    /// Each cell's component: 0, 1, ... in order of first cell index.
+    labels: Vec<u32>,
+    /// Number of components.
+    pub count: u32,
+}
+
+impl RegionLabels {
+    /// The component of `cell`, or `u32::MAX` outside the set.
+    pub fn get(&self, cell: usize) -> u32 {
+        match self.cells.binary_search(&cell) {
+            Ok(k) => self.labels[k],
+            Err(_) => u32::MAX,
+        }
+    }
+}
+
+/// Labels of the 6-connected periodic components of `{alpha < threshold}` on an `n`^3 grid
+/// ([`RegionLabels`]). The cells of the set are found plane by plane in parallel; the
+/// labelling, a flood fill over them alone, is serial and in cell order.
+pub fn label_regions(alpha: &[f64], n: usize, threshold: f64) -> RegionLabels {
+    use rayon::prelude::*;
+    let pl = (n * n).max(1);
+    let cells: Vec<usize> = alpha
+        .par_chunks(pl)
+        .enumerate()
+        .flat_map_iter(|(k, plane)| {
+            let mut found = Vec::new();
+            for (j, row) in plane.chunks(n.max(1)).enumerate() {
+                // A branch-free test of the row first: most rows hold no cell of the set.
+                if row.iter().fold(true, |t, a| t & (*a >= threshold)) {
+                    continue;
+                }
+                for (i, a) in row.iter().enumerate() {
+                    if *a < threshold {
+                        found.push(k * pl + j * n + i);
+                    }
+                }
+            }
+            found
+        })
+        .collect();
+    let mut labels = vec![u32::MAX; cells.len()];
     let mut count = 0u32;
     let mut stack = Vec::new();
-    for start in 0..alpha.len() {
-        if alpha[start] >= threshold || label[start] != u32::MAX {
+    let find = |c: usize| cells.binary_search(&c).ok();
+    for start in 0..cells.len() {
+        if labels[start] != u32::MAX {
             continue;
         }
-        label[start] = count;
+        labels[start] = count;
         stack.push(start);
-        while let Some(c) = stack.pop() {
+        while let Some(s) = stack.pop() {
+            let c = cells[s];
             let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
             let nb = [
                 ((i + 1) % n, j, k),
@@ -35,16 +81,21 @@ pub fn label_regions(alpha: &[f64], n: usize, threshold: f64) -> (Vec<u32>, u32)
                 (i, j, (k + n - 1) % n),
             ];
             for (a, b, e) in nb {
-                let m = a + n * (b + n * e);
-                if alpha[m] < threshold && label[m] == u32::MAX {
-                    label[m] = count;
+                if let Some(m) = find(a + n * (b + n * e))
+                    && labels[m] == u32::MAX
+                {
+                    labels[m] = count;
                     stack.push(m);
                 }
             }
         }
         count += 1;
     }
-    (label, count)
+    RegionLabels {
+        cells,
+        labels,
+        count,
+    }
 }
 
 /// The cell index containing position `x` on a periodic `n`^3 grid of spacing `dx`.
@@ -62,12 +113,13 @@ pub fn clump_members(
     threshold: f64,
     pos: &[[f64; 3]],
 ) -> Vec<usize> {
-    let (label, count) = label_regions(alpha, n, threshold);
+    let label = label_regions(alpha, n, threshold);
+    let count = label.count;
     if count == 0 {
         return Vec::new();
     }
     let mut tally = vec![0usize; count as usize];
-    let cells: Vec<u32> = pos.iter().map(|x| label[cell_of(*x, n, dx)]).collect();
+    let cells: Vec<u32> = pos.iter().map(|x| label.get(cell_of(*x, n, dx))).collect();
     for &l in &cells {
         if l != u32::MAX {
             tally[l as usize] += 1;
@@ -297,10 +349,11 @@ mod tests {
         a[0] = 0.5; // (0,0,0)
         a[n - 1] = 0.5; // (5,0,0): neighbour of (0,0,0) through the boundary
         a[3 + n * (3 + n * 3)] = 0.1; // isolated
-        let (lab, count) = label_regions(&a, n, 0.75);
-        assert_eq!(count, 2);
-        assert_eq!(lab[0], lab[n - 1]);
-        assert_ne!(lab[0], lab[3 + n * (3 + n * 3)]);
+        let lab = label_regions(&a, n, 0.75);
+        assert_eq!(lab.count, 2);
+        assert_eq!(lab.get(0), lab.get(n - 1));
+        assert_ne!(lab.get(0), lab.get(3 + n * (3 + n * 3)));
+        assert_eq!(lab.get(1), u32::MAX);
         // clump = the region with most particles
         let dx = 1.0;
         let pos = vec![

@@ -38,17 +38,12 @@
 use super::balance::LocalBalance;
 use super::drag::DragLaw;
 use super::transfer::{Axis, Stencil};
+use crate::dns::dem::team::{SharedSlice, Team};
 use crate::dns::dem::{ExternalForce, ParticleSet};
-use rayon::prelude::*;
 
 /// Three face fields (u, v, w staggering).
 pub type FaceFields<'a> = [&'a [f64]; 3];
 
-/// Particle sets smaller than this are evaluated on the calling thread.
-pub const PARALLEL_MIN_PARTICLES: usize = 4096;
-
-/// Particles per parallel work item.
-const PARALLEL_CHUNK: usize = 1024;
 
 /// The frozen fluid data at one face storage point, for the velocity component of that face.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -224,28 +219,61 @@ impl FluidForce<'_> {
 }
 
 impl ExternalForce for FluidForce<'_> {
+    /// On the calling thread; large sets are split over the threads by [`Self::forces_team`]
+    /// (the DEM's team, [`crate::dns::dem::team`]).
     fn forces(&self, particles: &ParticleSet, out: &mut [[f64; 3]]) {
-        let apply = |response: &[[f64; 3]], out: &mut [[f64; 3]]| {
-            if out.len() < PARALLEL_MIN_PARTICLES || rayon::current_num_threads() == 1 {
-                self.forces_from(particles, response, 0, out);
-            } else {
-                out.par_chunks_mut(PARALLEL_CHUNK)
-                    .enumerate()
-                    .for_each(|(c, o)| {
-                        self.forces_from(particles, response, c * PARALLEL_CHUNK, o)
-                    });
-            }
-        };
         match self.balance {
             Some(b) if b.len() == particles.len() => {
-                b.with_fluid_response(particles, |r| apply(r, out))
+                b.with_fluid_response(particles, |r| self.forces_from(particles, r, 0, out))
             }
-            _ => apply(&[], out),
+            _ => self.forces_from(particles, &[], 0, out),
         }
     }
 
     fn response_time(&self) -> Option<f64> {
         self.response
+    }
+
+    fn team_scratch_len(&self) -> usize {
+        self.balance.map_or(0, |b| b.points())
+    }
+
+    /// The balance's point momenta split over the team, a barrier, then each member's
+    /// particles: the same bits as [`Self::forces`].
+    fn forces_team(
+        &self,
+        particles: &ParticleSet,
+        out: &SharedSlice<[f64; 3]>,
+        scratch: &SharedSlice<f64>,
+        team: &Team,
+    ) {
+        let mine = team.range(particles.len());
+        match self.balance {
+            Some(b) if b.len() == particles.len() => {
+                let points = team.range(b.points());
+                // SAFETY: own range of the point momenta; all are read after the barrier.
+                b.moments_into(particles, points.start, unsafe { scratch.part_mut(points) });
+                team.barrier();
+                let moments = unsafe { scratch.all() };
+                // SAFETY: own range of the forces.
+                let o = unsafe { out.part_mut(mine.clone()) };
+                for (k, f) in o.iter_mut().enumerate() {
+                    let i = mine.start + k;
+                    *f = self.force(
+                        particles.pos[i],
+                        particles.vel[i],
+                        particles.mass[i],
+                        particles.diameter[i],
+                        b.response_of(i, moments),
+                    );
+                }
+            }
+            _ => {
+                // SAFETY: own range of the forces.
+                let o = unsafe { out.part_mut(mine.clone()) };
+                self.forces_from(particles, &[], mine.start, o);
+            }
+        }
     }
 }
 

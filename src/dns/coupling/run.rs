@@ -563,7 +563,7 @@ pub fn measure(
     let rg = gyration_radius(&x);
     let d_f = diagnostics::fractal_dimension(members.len(), rg, d_p).unwrap_or(f64::NAN);
     // surface stress: rho |u'|^2 at the members, u' = u - <u>
-    let mean = |a: &[f64]| a.iter().sum::<f64>() / a.len() as f64;
+    let mean = |a: &[f64]| crate::dns::fluid::reduce::grid_sum(a, n * n) / a.len() as f64;
     let umean = [mean(&fluid.u), mean(&fluid.v), mean(&fluid.w)];
     let uvw = [&fluid.u, &fluid.v, &fluid.w];
     let at: Vec<[f64; 3]> = members

@@ -9,6 +9,7 @@
 //! * [`contact`]: the pair force: contact (2.8)-(2.10), friction (2.11), torque (2.6), cohesion.
 //! * [`neighbour`]: cell lists and the half pair list, and the brute-force reference.
 //! * [`solver`]: [`DemSolver`], the RK2 sub-stepper with its step bounds (section 2.5).
+//! * [`team`]: the thread team that steps large sets together (spinning barriers).
 //! * [`morphology`]: gyration radius (3.1), fractal dimension (3.2)-(3.3), clusters.
 //! * [`packing`]: centripetal packing of an aggregate (section 2.1), its JSON and xyz files.
 
@@ -22,6 +23,7 @@ pub mod packing;
 pub mod params;
 pub mod particles;
 pub mod solver;
+pub mod team;
 
 pub use neighbour::Domain;
 pub use params::{Cohesion, DemError, DemParams};

@@ -100,10 +100,16 @@ impl PairList {
         if self.ref_pos.len() != pos.len() {
             return true;
         }
+        let _ = domain;
+        self.moved_too_far(pos, 0)
+    }
+
+    /// True when one of the particles `first..first + pos.len()` (at `pos`) has moved more than
+    /// half the skin since the last build; the list must be built for at least that many.
+    pub fn moved_too_far(&self, pos: &[[f64; 3]], first: usize) -> bool {
         let lim2 = 0.25 * self.skin * self.skin;
-        pos.iter().zip(&self.ref_pos).any(|(x, x0)| {
+        pos.iter().zip(&self.ref_pos[first..]).any(|(x, x0)| {
             // Displacement, not minimum image: positions are never wrapped by the solver.
-            let _ = domain;
             let d = [x[0] - x0[0], x[1] - x0[1], x[2] - x0[2]];
             d[0] * d[0] + d[1] * d[1] + d[2] * d[2] > lim2
         })

@@ -22,7 +22,7 @@ use super::jkr::JkrModel;
 use super::neighbour::{Domain, GapFraction, PairList};
 use super::params::{Cohesion, DemError, DemParams};
 use super::particles::ParticleSet;
-use rayon::prelude::*;
+use super::team::{self, SharedSlice, Team};
 
 /// Forces on the particles from outside the DEM (drag and fluid stress from the coupling).
 pub trait ExternalForce: Sync {
@@ -39,6 +39,32 @@ pub trait ExternalForce: Sync {
     /// The particle response time tau_p (s), if the force has one: dt_p <= fraction * tau_p.
     fn response_time(&self) -> Option<f64> {
         None
+    }
+
+    /// Length of the shared scratch (f64 values) that [`Self::forces_team`] uses.
+    fn team_scratch_len(&self) -> usize {
+        0
+    }
+
+    /// The team form of [`Self::forces`] (see [`super::team`]): every member of `team` calls
+    /// it for the same stage state, and when all have returned (the caller then meets them at
+    /// a barrier) every entry of `out` holds its particle's force, bit for bit what `forces`
+    /// gives. `out` is not zeroed first. An implementation may meet the team at
+    /// `team.barrier()` inside (every member the same number of times) and use `scratch`.
+    /// The default lets the leader do all of it with `forces`.
+    fn forces_team(
+        &self,
+        particles: &ParticleSet,
+        out: &SharedSlice<[f64; 3]>,
+        _scratch: &SharedSlice<f64>,
+        team: &Team,
+    ) {
+        if team.is_leader() {
+            // SAFETY: only the leader touches `out` until the caller's barrier.
+            let o = unsafe { out.part_mut(0..out.len()) };
+            o.fill([0.0; 3]);
+            self.forces(particles, o);
+        }
     }
 }
 
@@ -69,17 +95,12 @@ pub struct SubstepReport {
     pub max_overlap_over_dp: f64,
 }
 
-/// Pair chunk length for the parallel force loop (fixed, so the split never depends on the
-/// thread count; it only affects scheduling, never the arithmetic).
-const PAIR_CHUNK: usize = 2048;
-/// Below this many listed pairs the forces are computed on the calling thread even when more
-/// threads are available: the rayon dispatch of every sub-step and the pair array plus gather of
-/// the parallel path cost more than they spread up to ~10^4 particles (idle machine, BENCHMARKS.md:
-/// the 5484-particle aggregate, ~31 000 pairs, ran 5.8e6 particle sub-steps/s serially and 4.7e6
-/// on two threads; 43 872 particles gained 1.13x from the second thread). Both paths give the
-/// same result bit for bit.
-pub const PARALLEL_MIN_PAIRS: usize = 65536;
-const PARTICLE_CHUNK: usize = 1024;
+/// Below this many listed pairs an advance runs on the calling thread alone even when the pool
+/// has more threads; from it on, a team of all the pool's threads steps the particles together
+/// ([`super::team`]). The team's pair array and per-particle gather cost more than a second
+/// core saves on small sets (BENCHMARKS.md, "Why the particle phase did not scale"). Both
+/// paths give the same result bit for bit.
+pub const PARALLEL_MIN_PAIRS: usize = 8192;
 
 /// The DEM stepper: holds the resolved force law and scratch (neighbour list, force buffers),
 /// and borrows the caller's [`ParticleSet`].
@@ -346,22 +367,123 @@ impl DemSolver {
     /// The largest sub-step allowed now: min(tau_col / collision_steps, fraction tau_p,
     /// fraction d_min / max|v|) over free particles.
     pub fn step_bound(&self, particles: &ParticleSet, ext: &dyn ExternalForce) -> f64 {
-        let mut dt = self.tau_col / self.params.collision_steps;
-        if let Some(tp) = ext.response_time()
-            && tp > 0.0
-        {
-            dt = dt.min(self.params.response_time_fraction * tp);
-        }
         let mut v2 = 0.0f64;
         for (v, &h) in particles.vel.iter().zip(&particles.held) {
             if !h {
                 v2 = v2.max(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
             }
         }
-        if v2 > 0.0 {
-            dt = dt.min(self.params.advection_fraction * self.d_min / v2.sqrt());
+        bound_from(
+            self.fixed_bound(ext),
+            self.params.advection_fraction * self.d_min,
+            v2,
+        )
+    }
+
+    /// The sub-step bound without the advection limit.
+    fn fixed_bound(&self, ext: &dyn ExternalForce) -> f64 {
+        let mut dt = self.tau_col / self.params.collision_steps;
+        if let Some(tp) = ext.response_time()
+            && tp > 0.0
+        {
+            dt = dt.min(self.params.response_time_fraction * tp);
         }
         dt
+    }
+
+    /// [`Self::advance`] by a team of `threads` ([`super::team`]): the same sub-steps and bits
+    /// as the serial loop. The team stops whenever the neighbour list must be rebuilt; the
+    /// rebuild runs here, alone, and the team goes on from where it stopped.
+    fn advance_team(
+        &mut self,
+        particles: &mut ParticleSet,
+        dt_outer: f64,
+        ext: &dyn ExternalForce,
+        threads: usize,
+        report: &mut SubstepReport,
+    ) -> Result<(), DemError> {
+        let n = particles.len();
+        let mut at = Progress {
+            t: 0.0,
+            substeps: 0,
+            dt_min: f64::INFINITY,
+            dt_max: 0.0,
+            resume: Resume::Start,
+            v2: None,
+        };
+        let bound_fixed = self.fixed_bound(ext);
+        let advection = self.params.advection_fraction * self.d_min;
+        let mut scratch = vec![0.0; ext.team_scratch_len()];
+        let mut slots1 = vec![Slot::CLEAR; threads];
+        let mut slots2 = vec![Slot::CLEAR; threads];
+        self.ext_t.resize(n, [0.0; 3]);
+        loop {
+            if self.list.needs_rebuild(&particles.pos, self.domain) {
+                self.rebuild(particles);
+            }
+            self.pair_out.resize(self.list.pairs.len(), [0.0; 6]);
+            let exit = {
+                let pp: *mut ParticleSet = particles;
+                // SAFETY: `pp` comes from the exclusive borrow `particles`, which outlives the
+                // team; the state vectors are shared as SharedSlices, the rest read through
+                // `ParticlesPtr` (see its docs).
+                let (pos, vel, omega, held) = unsafe {
+                    (
+                        SharedSlice::new(&mut (*pp).pos),
+                        SharedSlice::new(&mut (*pp).vel),
+                        SharedSlice::new(&mut (*pp).omega),
+                        (&(*pp).held).as_slice(),
+                    )
+                };
+                let ctx = TeamCtx {
+                    particles: ParticlesPtr(pp),
+                    pos,
+                    vel,
+                    omega,
+                    held,
+                    x0: SharedSlice::new(&mut self.x0),
+                    v0: SharedSlice::new(&mut self.v0),
+                    w0: SharedSlice::new(&mut self.w0),
+                    f0: SharedSlice::new(&mut self.f0),
+                    t0: SharedSlice::new(&mut self.t0),
+                    ext0: SharedSlice::new(&mut self.ext0),
+                    force: SharedSlice::new(&mut self.force),
+                    torque: SharedSlice::new(&mut self.torque),
+                    ext_f: SharedSlice::new(&mut self.ext_f),
+                    ext_t: SharedSlice::new(&mut self.ext_t),
+                    ext_impulse: SharedSlice::new(&mut self.ext_impulse),
+                    pair_out: SharedSlice::new(&mut self.pair_out),
+                    bonded: SharedSlice::new(&mut self.bonded),
+                    scratch: SharedSlice::new(&mut scratch),
+                    slots1: SharedSlice::new(&mut slots1),
+                    slots2: SharedSlice::new(&mut slots2),
+                    list: &self.list,
+                    law: self.law,
+                    domain: self.domain,
+                    mono: self.mono_geometry,
+                    mono_kernel: self.mono_kernel,
+                    inv_mass: &self.inv_mass,
+                    inv_inertia: &self.inv_inertia,
+                    ext,
+                    bound_fixed,
+                    advection,
+                    dt_outer,
+                    torques_written: LeaderCell(std::cell::Cell::new(true)),
+                };
+                team::run(threads, |team| ctx.member(team, at))?
+            };
+            match exit {
+                TeamExit::Done(p) => {
+                    at = p;
+                    break;
+                }
+                TeamExit::Rebuild(p) => at = p,
+            }
+        }
+        report.substeps = at.substeps;
+        report.dt_min = at.dt_min;
+        report.dt_max = at.dt_max;
+        Ok(())
     }
 
     /// Advances `particles` by exactly `dt_outer` seconds in sub-steps no longer than
@@ -398,8 +520,20 @@ impl DemSolver {
             dt_min: f64::INFINITY,
             ..SubstepReport::default()
         };
+        let threads = rayon::current_num_threads();
+        let mut teamed = false;
+        if threads > 1 && dt_outer > 0.0 {
+            // The first force evaluation would rebuild now: doing it first tells the list's size.
+            if self.list.needs_rebuild(&particles.pos, self.domain) {
+                self.rebuild(particles);
+            }
+            if self.list.pairs.len() >= self.parallel_min_pairs {
+                self.advance_team(particles, dt_outer, ext, threads, &mut report)?;
+                teamed = true;
+            }
+        }
         let mut t = 0.0;
-        while dt_outer > 0.0 && t < dt_outer {
+        while !teamed && dt_outer > 0.0 && t < dt_outer {
             let remaining = dt_outer - t;
             let bound = self.step_bound(particles, ext);
             let n_left = (remaining / bound).ceil().max(1.0);
@@ -588,166 +722,72 @@ impl DemSolver {
                 });
             }
         }
-        let law = self.law;
-        let domain = self.domain;
-        let mono = self.mono_geometry;
-        let pos = &particles.pos[..];
-        let vel = &particles.vel[..];
-        let omega = &particles.omega[..];
+        let pk = PairKernel::new(self.law, self.domain, self.mono_geometry, particles);
         let diameter = &particles.diameter[..];
-        let mass = &particles.mass[..];
-        // The scalar kernel (any sizes, JKR).
-        let kernel = |pair: &[u32; 2], bonded: &mut bool| -> PairOutput {
-            let (i, j) = (pair[0] as usize, pair[1] as usize);
-            let dx = domain.separation(pos[i], pos[j]);
-            let g = match &mono {
-                Some(g) => *g,
-                None => law.geometry(0.5 * diameter[i], 0.5 * diameter[j], mass[i], mass[j]),
-            };
-            law.kernel(dx, vel[i], vel[j], omega[i], omega[j], &g, bonded)
-        };
-        // The block kernel (equal spheres, no JKR): bit for bit the scalar one.
-        let block_kernel = self.mono_kernel;
-        let load = |blk: &mut PairBlock, mk: &MonoKernel, pc: &[[u32; 2]]| {
-            for (l, p) in pc.iter().enumerate() {
-                let (i, j) = (p[0] as usize, p[1] as usize);
-                let dx = domain.separation(pos[i], pos[j]);
-                blk.set(l, dx, vel[i], vel[j], omega[i], omega[j]);
-            }
-            blk.clear_from(pc.len());
-            mk.compute(blk);
-        };
         let ext_f = &self.ext_f;
         let ext_t = &self.ext_t;
-        if rayon::current_num_threads() == 1 || self.list.pairs.len() < self.parallel_min_pairs {
-            // Serial: each pair's force is added to its two particles as soon as it is made
-            // (no pair array, no gather). Every particle's sum still runs over its pairs in list
-            // order, starting from the external force, exactly as the parallel gather sums it:
-            // the result is bit for bit the parallel one.
-            // Per particle [force, sum of torque arms g] in one line of memory.
-            self.acc.resize(self.force.len(), [0.0; 6]);
-            let acc = &mut self.acc[..];
-            for (a, f) in acc.iter_mut().zip(ext_f) {
-                *a = [f[0], f[1], f[2], 0.0, 0.0, 0.0];
-            }
-            let mut add = |p: &[u32; 2], o: &PairOutput| {
-                let (i, j) = (p[0] as usize, p[1] as usize);
-                let ai = &mut acc[i];
-                ai[0] += o[0];
-                ai[1] += o[1];
-                ai[2] += o[2];
-                ai[3] += o[3];
-                ai[4] += o[4];
-                ai[5] += o[5];
-                let aj = &mut acc[j];
-                aj[0] -= o[0];
-                aj[1] -= o[1];
-                aj[2] -= o[2];
-                aj[3] += o[3];
-                aj[4] += o[4];
-                aj[5] += o[5];
-            };
-            if let Some(mk) = &block_kernel {
-                let blk = &mut self.block;
-                for pc in self.list.pairs.chunks(BLOCK) {
-                    load(blk, mk, pc);
-                    for (l, p) in pc.iter().enumerate() {
-                        add(p, &blk.output(l));
-                    }
-                }
-            } else {
-                let jkr = matches!(law.cohesion, CohesionLaw::Jkr(_));
-                let mut unused = false;
-                for (k, p) in self.list.pairs.iter().enumerate() {
-                    let b = if jkr {
-                        &mut self.bonded[k]
-                    } else {
-                        &mut unused
-                    };
-                    add(p, &kernel(p, b));
-                }
-            }
-            for (p, ((f, t), a)) in self
-                .force
-                .iter_mut()
-                .zip(self.torque.iter_mut())
-                .zip(&self.acc)
-                .enumerate()
-            {
-                *f = [a[0], a[1], a[2]];
-                let mut ts = if has_torque { ext_t[p] } else { [0.0; 3] };
-                let r = 0.5 * diameter[p];
-                ts[0] += r * a[3];
-                ts[1] += r * a[4];
-                ts[2] += r * a[5];
-                *t = ts;
-            }
-            return Ok(());
+        // Each pair's force is added to its two particles as soon as it is made (no pair array,
+        // no gather). Every particle's sum still runs over its pairs in list order, starting
+        // from the external force, exactly as the team's gather sums it ([`gather_particle`]):
+        // the result is bit for bit the team's.
+        // Per particle [force, sum of torque arms g] in one line of memory.
+        self.acc.resize(self.force.len(), [0.0; 6]);
+        let acc = &mut self.acc[..];
+        for (a, f) in acc.iter_mut().zip(ext_f) {
+            *a = [f[0], f[1], f[2], 0.0, 0.0, 0.0];
         }
-        let np = self.list.pairs.len();
-        self.pair_out.resize(np, [0.0; 6]);
-        if let Some(mk) = &block_kernel {
-            self.list
-                .pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(self.pair_out.par_chunks_mut(PAIR_CHUNK))
-                .for_each(|(pc, oc)| {
-                    let mut blk = Box::<PairBlock>::default();
-                    for (bp, bo) in pc.chunks(BLOCK).zip(oc.chunks_mut(BLOCK)) {
-                        load(&mut blk, mk, bp);
-                        for (l, o) in bo.iter_mut().enumerate() {
-                            *o = blk.output(l);
-                        }
-                    }
-                });
-        } else {
-            self.list
-                .pairs
-                .par_chunks(PAIR_CHUNK)
-                .zip(self.pair_out.par_chunks_mut(PAIR_CHUNK))
-                .zip(self.bonded.par_chunks_mut(PAIR_CHUNK))
-                .for_each(|((pc, oc), bc)| {
-                    for ((p, o), b) in pc.iter().zip(oc.iter_mut()).zip(bc.iter_mut()) {
-                        *o = kernel(p, b);
-                    }
-                });
-        }
-        // Gather in the fixed order of the per-particle index.
-        let pair_out = &self.pair_out;
-        let start = &self.list.start;
-        let entries = &self.list.entries;
-        let gather = |p: usize, f: &mut [f64; 3], t: &mut [f64; 3]| {
-            let mut fs = ext_f[p];
-            let mut ts = if has_torque { ext_t[p] } else { [0.0; 3] };
-            let mut g = [0.0; 3];
-            for &e in &entries[start[p] as usize..start[p + 1] as usize] {
-                let o = &pair_out[(e >> 1) as usize];
-                // +1 for the pair's first particle, -1 for its second (branch-free; exact, so
-                // the sum equals the serial one's adds and subtracts bit for bit).
-                let sign = 1.0 - 2.0 * (e & 1) as f64;
-                fs[0] += sign * o[0];
-                fs[1] += sign * o[1];
-                fs[2] += sign * o[2];
-                g[0] += o[3];
-                g[1] += o[4];
-                g[2] += o[5];
-            }
-            let r = 0.5 * diameter[p];
-            ts[0] += r * g[0];
-            ts[1] += r * g[1];
-            ts[2] += r * g[2];
-            *f = fs;
-            *t = ts;
+        let mut add = |p: &[u32; 2], o: &PairOutput| {
+            let (i, j) = (p[0] as usize, p[1] as usize);
+            let ai = &mut acc[i];
+            ai[0] += o[0];
+            ai[1] += o[1];
+            ai[2] += o[2];
+            ai[3] += o[3];
+            ai[4] += o[4];
+            ai[5] += o[5];
+            let aj = &mut acc[j];
+            aj[0] -= o[0];
+            aj[1] -= o[1];
+            aj[2] -= o[2];
+            aj[3] += o[3];
+            aj[4] += o[4];
+            aj[5] += o[5];
         };
-        self.force
-            .par_chunks_mut(PARTICLE_CHUNK)
-            .zip(self.torque.par_chunks_mut(PARTICLE_CHUNK))
-            .enumerate()
-            .for_each(|(c, (fc, tc))| {
-                for (k, (f, t)) in fc.iter_mut().zip(tc.iter_mut()).enumerate() {
-                    gather(c * PARTICLE_CHUNK + k, f, t);
+        if let Some(mk) = &self.mono_kernel {
+            let blk = &mut self.block;
+            for pc in self.list.pairs.chunks(BLOCK) {
+                pk.block(blk, mk, pc);
+                for (l, p) in pc.iter().enumerate() {
+                    add(p, &blk.output(l));
                 }
-            });
+            }
+        } else {
+            let jkr = matches!(pk.law.cohesion, CohesionLaw::Jkr(_));
+            let mut unused = false;
+            for (k, p) in self.list.pairs.iter().enumerate() {
+                let b = if jkr {
+                    &mut self.bonded[k]
+                } else {
+                    &mut unused
+                };
+                add(p, &pk.scalar(p, b));
+            }
+        }
+        for (p, ((f, t), a)) in self
+            .force
+            .iter_mut()
+            .zip(self.torque.iter_mut())
+            .zip(&self.acc)
+            .enumerate()
+        {
+            *f = [a[0], a[1], a[2]];
+            let mut ts = if has_torque { ext_t[p] } else { [0.0; 3] };
+            let r = 0.5 * diameter[p];
+            ts[0] += r * a[3];
+            ts[1] += r * a[4];
+            ts[2] += r * a[5];
+            *t = ts;
+        }
         Ok(())
     }
 
@@ -770,5 +810,507 @@ impl DemSolver {
                     .is_ok();
             }
         }
+    }
+}
+
+/// The pair force of the list's pairs at one stage state.
+struct PairKernel<'a> {
+    law: PairLaw,
+    domain: Domain,
+    mono: Option<PairGeometry>,
+    pos: &'a [[f64; 3]],
+    vel: &'a [[f64; 3]],
+    omega: &'a [[f64; 3]],
+    diameter: &'a [f64],
+    mass: &'a [f64],
+}
+
+impl<'a> PairKernel<'a> {
+    fn new(law: PairLaw, domain: Domain, mono: Option<PairGeometry>, ps: &'a ParticleSet) -> Self {
+        PairKernel {
+            law,
+            domain,
+            mono,
+            pos: &ps.pos,
+            vel: &ps.vel,
+            omega: &ps.omega,
+            diameter: &ps.diameter,
+            mass: &ps.mass,
+        }
+    }
+
+    /// The scalar kernel (any sizes, JKR).
+    #[inline]
+    fn scalar(&self, pair: &[u32; 2], bonded: &mut bool) -> PairOutput {
+        let (i, j) = (pair[0] as usize, pair[1] as usize);
+        let dx = self.domain.separation(self.pos[i], self.pos[j]);
+        let g = match &self.mono {
+            Some(g) => *g,
+            None => self.law.geometry(
+                0.5 * self.diameter[i],
+                0.5 * self.diameter[j],
+                self.mass[i],
+                self.mass[j],
+            ),
+        };
+        let (vel, omega) = (self.vel, self.omega);
+        self.law
+            .kernel(dx, vel[i], vel[j], omega[i], omega[j], &g, bonded)
+    }
+
+    /// The block kernel (equal spheres, no JKR) over up to [`BLOCK`] pairs into `blk.out`: bit
+    /// for bit the scalar one.
+    #[inline]
+    fn block(&self, blk: &mut PairBlock, mk: &MonoKernel, pairs: &[[u32; 2]]) {
+        let (pos, vel, omega) = (self.pos, self.vel, self.omega);
+        for (l, p) in pairs.iter().enumerate() {
+            let (i, j) = (p[0] as usize, p[1] as usize);
+            let dx = self.domain.separation(pos[i], pos[j]);
+            blk.set(l, dx, vel[i], vel[j], omega[i], omega[j]);
+        }
+        blk.clear_from(pairs.len());
+        mk.compute(blk);
+    }
+}
+
+/// Particle `p`'s force and torque: the external force and torque plus its pairs' outputs in
+/// the order of the list's per-particle index, which is the pair order of the serial scatter,
+/// so both give the same bits.
+#[inline]
+fn gather_particle(
+    list: &PairList,
+    pair_out: &[PairOutput],
+    p: usize,
+    ext_f: [f64; 3],
+    ext_t: [f64; 3],
+    radius: f64,
+) -> ([f64; 3], [f64; 3]) {
+    let mut fs = ext_f;
+    let mut g = [0.0; 3];
+    for &e in &list.entries[list.start[p] as usize..list.start[p + 1] as usize] {
+        let o = &pair_out[(e >> 1) as usize];
+        // +1 for the pair's first particle, -1 for its second: branch-free, and exact, so the
+        // sum equals the serial one's adds and subtracts bit for bit.
+        let sign = 1.0 - 2.0 * (e & 1) as f64;
+        fs[0] += sign * o[0];
+        fs[1] += sign * o[1];
+        fs[2] += sign * o[2];
+        g[0] += o[3];
+        g[1] += o[4];
+        g[2] += o[5];
+    }
+    let mut ts = ext_t;
+    ts[0] += radius * g[0];
+    ts[1] += radius * g[1];
+    ts[2] += radius * g[2];
+    (fs, ts)
+}
+
+/// What a team member found in its particles after a stage update (combined over the team
+/// after the barrier that follows).
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    /// First particle with a non-finite external force (usize::MAX: none).
+    bad_ext: usize,
+    /// First particle with a non-finite state (usize::MAX: none).
+    bad_state: usize,
+    /// Some particle moved more than half the skin.
+    moved: bool,
+    /// Largest |v|^2 of the free particles.
+    v2: f64,
+}
+
+impl Slot {
+    const CLEAR: Slot = Slot {
+        bad_ext: usize::MAX,
+        bad_state: usize::MAX,
+        moved: false,
+        v2: 0.0,
+    };
+
+    fn combine(slots: &[Slot]) -> Slot {
+        slots.iter().fold(Slot::CLEAR, |a, b| Slot {
+            bad_ext: a.bad_ext.min(b.bad_ext),
+            bad_state: a.bad_state.min(b.bad_state),
+            moved: a.moved | b.moved,
+            v2: a.v2.max(b.v2),
+        })
+    }
+}
+
+/// Where a team (re)starts an advance.
+#[derive(Clone, Copy, Debug)]
+enum Resume {
+    /// A new sub-step at the time reached.
+    Start,
+    /// Stage 2 of the sub-step of length `dt` begun at the time reached (the stage-1 buffers
+    /// and the S1 state are in place); `last`: it ends the advance.
+    Stage2 { dt: f64, last: bool },
+}
+
+/// Where an advance stands: time reached within it and sub-step counts.
+#[derive(Clone, Copy, Debug)]
+struct Progress {
+    t: f64,
+    substeps: u64,
+    dt_min: f64,
+    dt_max: f64,
+    resume: Resume,
+    /// The largest |v|^2 of the free particles now, if known.
+    v2: Option<f64>,
+}
+
+/// Why a team stopped.
+enum TeamExit {
+    /// The advance is complete.
+    Done(Progress),
+    /// The neighbour list must be rebuilt (by the caller, alone) before going on.
+    Rebuild(Progress),
+}
+
+/// A raw pointer to the caller's particle set, shared by the team: members read it through
+/// short-lived shared references in read phases and write their own particles' state through
+/// [`SharedSlice`]s in write phases, the phases separated by barriers.
+struct ParticlesPtr(*const ParticleSet);
+// SAFETY: see the type's docs; the pointee outlives the team (borrowed by `advance_team`).
+unsafe impl Sync for ParticlesPtr {}
+unsafe impl Send for ParticlesPtr {}
+
+/// What the members of a particle team share during one run of [`DemSolver::advance_team`].
+struct TeamCtx<'a> {
+    particles: ParticlesPtr,
+    pos: SharedSlice<'a, [f64; 3]>,
+    vel: SharedSlice<'a, [f64; 3]>,
+    omega: SharedSlice<'a, [f64; 3]>,
+    held: &'a [bool],
+    x0: SharedSlice<'a, [f64; 3]>,
+    v0: SharedSlice<'a, [f64; 3]>,
+    w0: SharedSlice<'a, [f64; 3]>,
+    f0: SharedSlice<'a, [f64; 3]>,
+    t0: SharedSlice<'a, [f64; 3]>,
+    ext0: SharedSlice<'a, [f64; 3]>,
+    force: SharedSlice<'a, [f64; 3]>,
+    torque: SharedSlice<'a, [f64; 3]>,
+    ext_f: SharedSlice<'a, [f64; 3]>,
+    ext_t: SharedSlice<'a, [f64; 3]>,
+    ext_impulse: SharedSlice<'a, [f64; 3]>,
+    pair_out: SharedSlice<'a, PairOutput>,
+    bonded: SharedSlice<'a, bool>,
+    scratch: SharedSlice<'a, f64>,
+    slots1: SharedSlice<'a, Slot>,
+    slots2: SharedSlice<'a, Slot>,
+    list: &'a PairList,
+    law: PairLaw,
+    domain: Domain,
+    mono: Option<PairGeometry>,
+    mono_kernel: Option<MonoKernel>,
+    inv_mass: &'a [f64],
+    inv_inertia: &'a [f64],
+    ext: &'a dyn ExternalForce,
+    /// The step bound without the advection limit, and what the advection limit needs.
+    bound_fixed: f64,
+    advection: f64,
+    dt_outer: f64,
+    /// Whether the external torques hold values from the leader's last call (only the leader
+    /// reads or writes it).
+    torques_written: LeaderCell,
+}
+
+/// A flag only the team's leader uses.
+struct LeaderCell(std::cell::Cell<bool>);
+// SAFETY: only the leader (one thread) ever reaches it.
+unsafe impl Sync for LeaderCell {}
+
+impl LeaderCell {
+    fn get(&self) -> bool {
+        self.0.get()
+    }
+    fn set(&self, v: bool) {
+        self.0.set(v)
+    }
+}
+
+impl TeamCtx<'_> {
+    fn read_particles(&self) -> &ParticleSet {
+        // SAFETY: called only in read phases (see `ParticlesPtr`).
+        unsafe { &*self.particles.0 }
+    }
+
+    /// One member's whole run: sub-steps from `at` until the advance ends, a rebuild is
+    /// needed or a non-finite value stops it (every member sees the same and leaves together).
+    fn member(&self, team: &Team, at: Progress) -> Result<TeamExit, DemError> {
+        let n = self.held.len();
+        let mine = team.range(n);
+        let mut at = at;
+        loop {
+            let (dt, last) = match at.resume {
+                Resume::Stage2 { dt, last } => (dt, last),
+                Resume::Start => {
+                    // The bound from the team's largest |v|^2 (a max: the same bits whatever
+                    // the split), carried from the last sub-step's end when there was one.
+                    let v2 = match at.v2 {
+                        Some(v2) => v2,
+                        None => self.team_v2(team, &mine),
+                    };
+                    let bound = bound_from(self.bound_fixed, self.advection, v2);
+                    let remaining = self.dt_outer - at.t;
+                    let n_left = (remaining / bound).ceil().max(1.0);
+                    let dt = if n_left <= 1.0 {
+                        remaining
+                    } else {
+                        remaining / n_left
+                    };
+                    // Stage 1 at S0; its outputs go to f0, t0, ext0.
+                    // SAFETY: own range.
+                    unsafe {
+                        self.x0
+                            .part_mut(mine.clone())
+                            .copy_from_slice(&self.pos.all()[mine.clone()]);
+                        self.v0
+                            .part_mut(mine.clone())
+                            .copy_from_slice(&self.vel.all()[mine.clone()]);
+                        self.w0
+                            .part_mut(mine.clone())
+                            .copy_from_slice(&self.omega.all()[mine.clone()]);
+                    }
+                    let bad_ext = self.evaluate(team, &mine, &self.f0, &self.t0, &self.ext0);
+                    let mut slot = Slot {
+                        bad_ext,
+                        ..Slot::CLEAR
+                    };
+                    // SAFETY: own range of the state and of the stage buffers.
+                    unsafe {
+                        let x = self.pos.part_mut(mine.clone());
+                        let v = self.vel.part_mut(mine.clone());
+                        let w = self.omega.part_mut(mine.clone());
+                        let (x0, v0, w0) = (self.x0.all(), self.v0.all(), self.w0.all());
+                        let (f0, t0) = (self.f0.all(), self.t0.all());
+                        for (k, p) in mine.clone().enumerate() {
+                            if self.held[p] {
+                                continue;
+                            }
+                            let (im, ii) = (self.inv_mass[p], self.inv_inertia[p]);
+                            for c in 0..3 {
+                                x[k][c] = x0[p][c] + dt * v0[p][c];
+                                v[k][c] = v0[p][c] + dt * f0[p][c] * im;
+                                w[k][c] = w0[p][c] + dt * t0[p][c] * ii;
+                            }
+                        }
+                        slot.moved = self.list.moved_too_far(x, mine.start);
+                        self.slots1.part_mut(team.index()..team.index() + 1)[0] = slot;
+                    }
+                    team.barrier();
+                    let s = Slot::combine(unsafe { self.slots1.all() });
+                    if s.bad_ext != usize::MAX {
+                        return Err(DemError::NonFinite {
+                            quantity: "external force",
+                            particle: s.bad_ext,
+                            substep: at.substeps,
+                            time: at.t,
+                        });
+                    }
+                    let last = n_left <= 1.0;
+                    if s.moved {
+                        return Ok(TeamExit::Rebuild(Progress {
+                            resume: Resume::Stage2 { dt, last },
+                            v2: None,
+                            ..at
+                        }));
+                    }
+                    (dt, last)
+                }
+            };
+            // Stage 2 at S1; outputs to force, torque, ext_f; then the step's end state.
+            let bad_ext = self.evaluate(team, &mine, &self.force, &self.torque, &self.ext_f);
+            let mut slot = Slot {
+                bad_ext,
+                ..Slot::CLEAR
+            };
+            let h = 0.5 * dt;
+            // SAFETY: own range of the state, the impulse and the stage buffers.
+            unsafe {
+                let imp = self.ext_impulse.part_mut(mine.clone());
+                let (e0, e1) = (self.ext0.all(), self.ext_f.all());
+                for (k, p) in mine.clone().enumerate() {
+                    for c in 0..3 {
+                        imp[k][c] += h * (e0[p][c] + e1[p][c]);
+                    }
+                }
+                let x = self.pos.part_mut(mine.clone());
+                let v = self.vel.part_mut(mine.clone());
+                let w = self.omega.part_mut(mine.clone());
+                let (x0, v0, w0) = (self.x0.all(), self.v0.all(), self.w0.all());
+                let (f0, t0) = (self.f0.all(), self.t0.all());
+                let (f1, t1) = (self.force.all(), self.torque.all());
+                for (k, p) in mine.clone().enumerate() {
+                    if self.held[p] {
+                        continue;
+                    }
+                    let (im, ii) = (self.inv_mass[p], self.inv_inertia[p]);
+                    let mut sum = 0.0;
+                    for c in 0..3 {
+                        x[k][c] = x0[p][c] + h * (v0[p][c] + v[k][c]);
+                        v[k][c] = v0[p][c] + h * (f0[p][c] + f1[p][c]) * im;
+                        w[k][c] = w0[p][c] + h * (t0[p][c] + t1[p][c]) * ii;
+                        sum += x[k][c] + v[k][c] + w[k][c];
+                    }
+                    if !sum.is_finite() && slot.bad_state == usize::MAX {
+                        slot.bad_state = p;
+                    }
+                    let vk = v[k];
+                    slot.v2 = slot.v2.max(vk[0] * vk[0] + vk[1] * vk[1] + vk[2] * vk[2]);
+                }
+                slot.moved = self.list.moved_too_far(x, mine.start);
+                self.slots2.part_mut(team.index()..team.index() + 1)[0] = slot;
+            }
+            team.barrier();
+            let s = Slot::combine(unsafe { self.slots2.all() });
+            if s.bad_ext != usize::MAX {
+                return Err(DemError::NonFinite {
+                    quantity: "external force",
+                    particle: s.bad_ext,
+                    substep: at.substeps,
+                    time: at.t + dt,
+                });
+            }
+            if s.bad_state != usize::MAX {
+                return Err(DemError::NonFinite {
+                    quantity: "position, velocity or angular velocity",
+                    particle: s.bad_state,
+                    substep: at.substeps,
+                    time: at.t + dt,
+                });
+            }
+            at.substeps += 1;
+            at.dt_min = at.dt_min.min(dt);
+            at.dt_max = at.dt_max.max(dt);
+            at.resume = Resume::Start;
+            at.v2 = Some(s.v2);
+            if last {
+                return Ok(TeamExit::Done(at));
+            }
+            at.t += dt;
+            if s.moved {
+                return Ok(TeamExit::Rebuild(at));
+            }
+        }
+    }
+
+    /// The largest |v|^2 of the free particles over the team (every member gets it).
+    fn team_v2(&self, team: &Team, mine: &std::ops::Range<usize>) -> f64 {
+        // SAFETY: a read phase of the velocities; own slot, read by all after the barrier and
+        // not written again before the next barrier.
+        unsafe {
+            let v = self.vel.all();
+            let mut m = 0.0f64;
+            for p in mine.clone() {
+                if !self.held[p] {
+                    let x = v[p];
+                    m = m.max(x[0] * x[0] + x[1] * x[1] + x[2] * x[2]);
+                }
+            }
+            self.slots2.part_mut(team.index()..team.index() + 1)[0] = Slot {
+                v2: m,
+                ..Slot::CLEAR
+            };
+        }
+        team.barrier();
+        let v2 = Slot::combine(unsafe { self.slots2.all() }).v2;
+        team.barrier();
+        v2
+    }
+
+    /// Forces and torques of the stage state into (`f_out`, `t_out`) for this member's
+    /// particles, the external force into `e_out`; returns the first of its particles with a
+    /// non-finite external force (usize::MAX: none). Ends after a barrier that follows all
+    /// reads of the state, so the caller may then write its own particles.
+    fn evaluate(
+        &self,
+        team: &Team,
+        mine: &std::ops::Range<usize>,
+        f_out: &SharedSlice<[f64; 3]>,
+        t_out: &SharedSlice<[f64; 3]>,
+        e_out: &SharedSlice<[f64; 3]>,
+    ) -> usize {
+        let ps = self.read_particles();
+        self.ext.forces_team(ps, e_out, &self.scratch, team);
+        if team.is_leader() {
+            // SAFETY: only the leader writes the external torques (read after the barrier).
+            let t = unsafe { self.ext_t.part_mut(0..self.ext_t.len()) };
+            // Zero when the last call wrote torques (the team starts with zeros). Without a
+            // torque they stay zero, which the gather adds exactly as the serial path starts
+            // its sum from zero.
+            if self.torques_written.get() {
+                t.fill([0.0; 3]);
+            }
+            self.torques_written.set(self.ext.torques(ps, t));
+        }
+        let pk = PairKernel::new(self.law, self.domain, self.mono, ps);
+        let pairs = &self.list.pairs;
+        match &self.mono_kernel {
+            Some(mk) => {
+                let blocks = team.range(pairs.len().div_ceil(BLOCK));
+                let r = (blocks.start * BLOCK).min(pairs.len())..(blocks.end * BLOCK).min(pairs.len());
+                // SAFETY: own range of the pair outputs.
+                let out = unsafe { self.pair_out.part_mut(r.clone()) };
+                let mut blk = Box::<PairBlock>::default();
+                for (pc, oc) in pairs[r].chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
+                    pk.block(&mut blk, mk, pc);
+                    for (l, o) in oc.iter_mut().enumerate() {
+                        *o = blk.output(l);
+                    }
+                }
+            }
+            None => {
+                let r = team.range(pairs.len());
+                let jkr = matches!(self.law.cohesion, CohesionLaw::Jkr(_));
+                // SAFETY: own range of the pair outputs and contact states.
+                let out = unsafe { self.pair_out.part_mut(r.clone()) };
+                let mut unused = false;
+                let bonded = if jkr {
+                    Some(unsafe { self.bonded.part_mut(r.clone()) })
+                } else {
+                    None
+                };
+                match bonded {
+                    Some(b) => {
+                        for ((p, o), bk) in pairs[r].iter().zip(out).zip(b) {
+                            *o = pk.scalar(p, bk);
+                        }
+                    }
+                    None => {
+                        for (p, o) in pairs[r].iter().zip(out) {
+                            *o = pk.scalar(p, &mut unused);
+                        }
+                    }
+                }
+            }
+        }
+        team.barrier();
+        let mut bad = usize::MAX;
+        // SAFETY: all pair outputs and external forces are written (barrier above); own range
+        // of the stage outputs.
+        unsafe {
+            let (po, ef, et) = (self.pair_out.all(), e_out.all(), self.ext_t.all());
+            let f = f_out.part_mut(mine.clone());
+            let t = t_out.part_mut(mine.clone());
+            for (k, p) in mine.clone().enumerate() {
+                if bad == usize::MAX && !ef[p].iter().all(|c| c.is_finite()) {
+                    bad = p;
+                }
+                (f[k], t[k]) = gather_particle(self.list, po, p, ef[p], et[p], 0.5 * ps.diameter[p]);
+            }
+        }
+        bad
+    }
+}
+
+/// The sub-step bound min(`fixed`, `advection` / |v|max) from the largest |v|^2 (see
+/// [`DemSolver::step_bound`]).
+fn bound_from(fixed: f64, advection: f64, v2: f64) -> f64 {
+    if v2 > 0.0 {
+        fixed.min(advection / v2.sqrt())
+    } else {
+        fixed
     }
 }

@@ -21,7 +21,7 @@ pub mod params;
 mod predictor;
 pub mod pressure;
 mod projection;
-mod reduce;
+pub(crate) mod reduce;
 pub mod solver;
 pub mod spinup;
 pub mod state;
