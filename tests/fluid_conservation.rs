@@ -81,6 +81,7 @@ fn moving_alpha_field_constraint_is_round_off() {
         let src = CouplingSource {
             alpha_new: Some(&a1),
             f_inter: None,
+            porous_planes: None,
         };
         let r = solver.step(&mut s, &src, dt).unwrap();
         assert!(
@@ -137,6 +138,7 @@ fn uniform_interphase_force_does_not_accelerate_the_mean() {
         let src = CouplingSource {
             alpha_new: None,
             f_inter: Some([&fx, &fy, &fz]),
+            porous_planes: None,
         };
         solver.step(&mut s, &src, dt).unwrap();
     }
@@ -184,4 +186,128 @@ fn convective_term_conserves_kinetic_energy() {
     eprintln!("relative energy drift {d1:e} (40 steps), {d2:e} (80 steps)");
     assert!(d1 < 1e-3, "drift {d1}");
     assert!(d2 < d1 / 3.0, "drift {d1} -> {d2}");
+}
+
+/// A step told where alpha varies (`porous_planes`) equals the step that searches the whole
+/// grid, to round-off, while a compact porous blob moves across planes (so planes enter and
+/// leave the flagged set), and still meets the constraint div(alpha_face u) = -d alpha/dt.
+#[test]
+fn porous_planes_hint_gives_the_whole_grid_step() {
+    let p = params(1e-4, ForcingTarget::ReLambda(20.0));
+    let (mut plain, mut s_plain) = field(16, 0.01, &p, 5);
+    let (mut hinted, mut s_hint) = field(16, 0.01, &p, 5);
+    let g = s_plain.grid;
+    let n = g.n;
+    // A blob of solids around z = zc(t), compact in z (|z - zc| < 2.5 dx), moving up.
+    let blob = |t: f64| -> (Vec<f64>, Vec<bool>) {
+        let zc = (4.0 + 2.0e4 * t) * g.dx();
+        let mut a = vec![1.0; g.cells()];
+        let mut planes = vec![false; n];
+        for k in 0..n {
+            let z = (k as f64 + 0.5) * g.dx();
+            let dz = (z - zc) / g.dx();
+            if dz.abs() >= 2.5 {
+                continue;
+            }
+            planes[k] = true;
+            for j in 0..n {
+                for i in 0..n {
+                    let x = (i as f64 + 0.5) * g.dx() / g.l;
+                    a[g.idx(i, j, k)] =
+                        1.0 - 0.2 * (1.0 - (dz / 2.5).powi(2)) * (0.6 + 0.4 * (6.3 * x).sin());
+                }
+            }
+        }
+        (a, planes)
+    };
+    let (a0, mut planes_old) = blob(0.0);
+    s_plain.alpha = a0.clone();
+    s_hint.alpha = a0;
+    let scale = 1.0 / g.dx();
+    let mut seen_planes = vec![false; n];
+    for _ in 0..25 {
+        let dt = plain.stable_dt(&s_plain, None);
+        let (a1, planes_new) = blob(s_plain.time + dt);
+        let h: Vec<bool> = planes_old
+            .iter()
+            .zip(&planes_new)
+            .map(|(a, b)| *a || *b)
+            .collect();
+        for (s, x) in seen_planes.iter_mut().zip(&h) {
+            *s |= *x;
+        }
+        let a_before = s_hint.alpha.clone();
+        let r0 = plain
+            .step(
+                &mut s_plain,
+                &CouplingSource {
+                    alpha_new: Some(&a1),
+                    f_inter: None,
+                    porous_planes: None,
+                },
+                dt,
+            )
+            .unwrap();
+        let r1 = hinted
+            .step(
+                &mut s_hint,
+                &CouplingSource {
+                    alpha_new: Some(&a1),
+                    f_inter: None,
+                    porous_planes: Some(&h),
+                },
+                dt,
+            )
+            .unwrap();
+        assert!(r1.divergence_max < 1e-10 * scale, "{}", r1.divergence_max);
+        assert_eq!(s_hint.alpha, a1);
+        for d in 0..3 {
+            let (a, b) = (s_plain.velocity(d), s_hint.velocity(d));
+            let worst = a
+                .iter()
+                .zip(b)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-11, "component {d}: {worst}");
+        }
+        assert!((r0.tke - r1.tke).abs() < 1e-12 * r0.tke);
+        // The constraint from the state itself, on the hinted run: div(alpha_face u) =
+        // -(d alpha/dt - <d alpha/dt>) (this blob's solid volume is not conserved).
+        let mean_rate =
+            a1.iter().zip(&a_before).map(|(x, y)| x - y).sum::<f64>() / (g.cells() as f64 * dt);
+        assert!((r1.alpha_mean_rate - mean_rate).abs() <= 1e-9 * mean_rate.abs().max(1e-3));
+        let af = |a: &[f64], i: usize, j: usize, k: usize, d: usize| {
+            let (im, jm, km) = match d {
+                0 => ((i + n - 1) % n, j, k),
+                1 => (i, (j + n - 1) % n, k),
+                _ => (i, j, (k + n - 1) % n),
+            };
+            0.5 * (a[g.idx(i, j, k)] + a[g.idx(im, jm, km)])
+        };
+        let mut worst: f64 = 0.0;
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let (ip, jp, kp) = ((i + 1) % n, (j + 1) % n, (k + 1) % n);
+                    let q = |d: usize, i: usize, j: usize, k: usize| {
+                        af(&s_hint.alpha, i, j, k, d) * s_hint.velocity(d)[g.idx(i, j, k)]
+                    };
+                    let div = (q(0, ip, j, k) - q(0, i, j, k) + q(1, i, jp, k) - q(1, i, j, k)
+                        + q(2, i, j, kp)
+                        - q(2, i, j, k))
+                        / g.dx();
+                    let c = g.idx(i, j, k);
+                    worst = worst.max((div + (a1[c] - a_before[c]) / dt - mean_rate).abs());
+                }
+            }
+        }
+        assert!(worst < 1e-10 * scale, "constraint residual {worst}");
+        planes_old = planes_new;
+    }
+    // The blob moved through planes that were flagged and then left behind.
+    assert!(
+        seen_planes.iter().filter(|x| **x).count() >= 8,
+        "{seen_planes:?}"
+    );
+    assert!(!planes_old[4], "the blob left its first planes");
 }

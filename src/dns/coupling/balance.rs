@@ -129,7 +129,8 @@ impl LocalBalance {
             self.contrib_start[g + 1] += self.contrib_start[g];
         }
         self.contrib.clear();
-        self.contrib.resize(self.contrib_start[total] as usize, (0, 0.0));
+        self.contrib
+            .resize(self.contrib_start[total] as usize, (0, 0.0));
         let mut fill: Vec<u32> = self.contrib_start[..total].to_vec();
         for c in 0..3 {
             for (i, (stencil, w)) in self.idx[c].iter().zip(&self.w[c]).enumerate() {
@@ -160,8 +161,8 @@ impl LocalBalance {
             }
             let p = g - self.offset[c];
             let mut mom = 0.0;
-            let entries = &self.contrib
-                [self.contrib_start[g] as usize..self.contrib_start[g + 1] as usize];
+            let entries =
+                &self.contrib[self.contrib_start[g] as usize..self.contrib_start[g + 1] as usize];
             for &(i, w) in entries {
                 let i = i as usize;
                 mom += w * (particles.mass[i] * particles.vel[i][c]);

@@ -44,7 +44,6 @@ use crate::dns::dem::{ExternalForce, ParticleSet};
 /// Three face fields (u, v, w staggering).
 pub type FaceFields<'a> = [&'a [f64]; 3];
 
-
 /// The frozen fluid data at one face storage point, for the velocity component of that face.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[repr(C)]

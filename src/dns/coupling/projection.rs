@@ -36,6 +36,12 @@ impl ProjectedField {
         &self.data
     }
 
+    /// The k-planes of the box the projector wrote last (outside them the field holds its
+    /// background value); None before the first boxed write.
+    pub fn written_planes(&self) -> Option<&[bool]> {
+        self.written.as_ref().map(|b| b.m[2].as_slice())
+    }
+
     /// The first index whose value fails `ok`, searching only where the projector wrote last
     /// (outside that box the field holds its background value), or everywhere without a box.
     pub fn find_bad(&self, ok: impl Fn(f64) -> bool) -> Option<usize> {

@@ -105,6 +105,8 @@ pub struct CoupledStepper {
     volume: Vec<f64>,
     /// The blocks whose face data `faces` holds (see [`super::region`]).
     region: Region,
+    /// The k-planes outside which alpha (old and new) is 1 and F_inter 0, this step.
+    porous_planes: Option<Vec<bool>>,
     /// Velocity maxima the last fluid step measured, with the step count and time of the state
     /// it left: the next CFL bound without a pass over the field when the state is that one.
     last_max: Option<(u64, f64, [f64; 3])>,
@@ -150,6 +152,7 @@ impl CoupledStepper {
             volume: Vec::new(),
             last_max: None,
             region: Region::empty(n),
+            porous_planes: None,
         }
     }
 
@@ -404,6 +407,8 @@ impl CoupledStepper {
                 .interphase_source_into(&particles.pos, &fav, rho, &mut self.f_inter);
             src_f = true;
             if released {
+                // The planes of the state's alpha (the last projection's box) and of the new one.
+                let old_planes = self.alpha_new.written_planes().map(<[bool]>::to_vec);
                 let mut a = std::mem::replace(&mut self.alpha_new, ProjectedField::new(0, 1.0));
                 self.volume_fraction_into(particles, &mut a);
                 // Only the box the projector wrote can hold anything but alpha = 1 (the fluid
@@ -415,6 +420,21 @@ impl CoupledStepper {
                         fluid.time
                     )));
                 }
+                // Where alpha or F_inter can differ from 1 and 0 (every box known), for the
+                // fluid step to skip the rest of the grid.
+                self.porous_planes = match (old_planes, a.written_planes()) {
+                    (Some(old), Some(new)) => {
+                        let mut h: Vec<bool> = old.iter().zip(new).map(|(a, b)| *a || *b).collect();
+                        for f in &self.f_inter {
+                            match f.written_planes() {
+                                Some(p) => h.iter_mut().zip(p).for_each(|(h, p)| *h |= *p),
+                                None => h.iter_mut().for_each(|h| *h = true),
+                            }
+                        }
+                        Some(h)
+                    }
+                    _ => None,
+                };
                 self.alpha_new = a;
                 src_alpha = true;
             } else {
@@ -428,6 +448,11 @@ impl CoupledStepper {
 
         let t4 = Instant::now();
         let src = CouplingSource {
+            porous_planes: if src_alpha {
+                self.porous_planes.as_deref()
+            } else {
+                None
+            },
             alpha_new: src_alpha.then_some(self.alpha_new.as_slice()),
             f_inter: src_f.then(|| {
                 [

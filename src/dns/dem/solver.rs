@@ -1250,7 +1250,8 @@ impl TeamCtx<'_> {
         match &self.mono_kernel {
             Some(mk) => {
                 let blocks = team.range(pairs.len().div_ceil(BLOCK));
-                let r = (blocks.start * BLOCK).min(pairs.len())..(blocks.end * BLOCK).min(pairs.len());
+                let r =
+                    (blocks.start * BLOCK).min(pairs.len())..(blocks.end * BLOCK).min(pairs.len());
                 // SAFETY: own range of the pair outputs.
                 let out = unsafe { self.pair_out.part_mut(r.clone()) };
                 let mut blk = Box::<PairBlock>::default();
@@ -1298,7 +1299,8 @@ impl TeamCtx<'_> {
                 if bad == usize::MAX && !ef[p].iter().all(|c| c.is_finite()) {
                     bad = p;
                 }
-                (f[k], t[k]) = gather_particle(self.list, po, p, ef[p], et[p], 0.5 * ps.diameter[p]);
+                (f[k], t[k]) =
+                    gather_particle(self.list, po, p, ef[p], et[p], 0.5 * ps.diameter[p]);
             }
         }
         bad

@@ -195,7 +195,11 @@ impl<'a, T> SharedSlice<'a, T> {
     /// Until the next barrier no other member may read or write any item of `r`.
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn part_mut(&self, r: Range<usize>) -> &mut [T] {
-        assert!(r.start <= r.end && r.end <= self.len, "range {r:?} of {}", self.len);
+        assert!(
+            r.start <= r.end && r.end <= self.len,
+            "range {r:?} of {}",
+            self.len
+        );
         // SAFETY: in bounds (checked); exclusive by the caller's contract.
         unsafe { std::slice::from_raw_parts_mut(self.ptr.add(r.start), r.end - r.start) }
     }

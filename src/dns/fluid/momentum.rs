@@ -571,7 +571,13 @@ pub(crate) fn divergence_check(
 
 /// Face values of a cell-centred field, averaged from the two cells beside each face:
 /// out[0] on x-faces = (a[i-1] + a[i])/2, and so on.
-pub(crate) fn cell_to_faces(n: usize, wrap: &Wrap, a: &[f64], out: [&mut [f64]; 3]) {
+pub(crate) fn cell_to_faces(
+    n: usize,
+    wrap: &Wrap,
+    a: &[f64],
+    out: [&mut [f64]; 3],
+    planes: Option<&[bool]>,
+) {
     let pl = n * n;
     let [ox, oy, oz] = out;
     ox.par_chunks_mut(pl)
@@ -579,6 +585,9 @@ pub(crate) fn cell_to_faces(n: usize, wrap: &Wrap, a: &[f64], out: [&mut [f64]; 
         .zip(oz.par_chunks_mut(pl))
         .enumerate()
         .for_each(|(k, ((px, py), pz))| {
+            if planes.is_some_and(|p| !p[k]) {
+                return;
+            }
             let k0 = k * pl;
             let km = wrap.minus[k] * pl;
             for j in 0..n {
@@ -625,7 +634,7 @@ pub(crate) mod tests {
         let mut af = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
         {
             let [a, b, d] = &mut af;
-            cell_to_faces(n, wrap, &alpha, [a, b, d]);
+            cell_to_faces(n, wrap, &alpha, [a, b, d], None);
         }
         let q: Vec<Vec<f64>> = (0..3)
             .map(|a| u[a].iter().zip(&af[a]).map(|(x, y)| x * y).collect())

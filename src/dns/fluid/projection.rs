@@ -71,7 +71,7 @@ fn residual_plane(
     c: f64,
     wrap: &Wrap,
     f: [&[f64]; 4],
-    da: Option<&[f64]>,
+    da: Option<(&[f64], f64)>,
     row: &mut [f64],
     acc: &mut (f64, f64),
 ) {
@@ -88,9 +88,9 @@ fn residual_plane(
             &fz0[rj.clone()],
             &fz1[rj.clone()],
         );
-        if let Some(d) = da {
+        if let Some((d, off)) = da {
             for (r, d) in row.iter_mut().zip(&d[rj]) {
-                *r += d;
+                *r += d - off;
             }
         }
         let mut s = 0.0;
@@ -116,7 +116,7 @@ fn slab(
     k0: usize,
     u: [&mut [f64]; 3],
     mut porous: Option<Porous>,
-    da: Option<&[f64]>,
+    da: Option<(&[f64], f64)>,
 ) -> SlabOut {
     let pl = n * n;
     let [ux, uy, uz] = u;
@@ -195,7 +195,7 @@ fn slab(
                     plane_of(f[2], pl, m),
                     plane_of(f[2], pl, kl),
                 ],
-                da.map(|d| plane_of(d, pl, k - 1)),
+                da.map(|(d, off)| (plane_of(d, pl, k - 1), off)),
                 &mut row,
                 &mut acc,
             );
@@ -208,8 +208,9 @@ fn slab(
 }
 
 /// The fused projection and check: `u` holds q* on entry and u^{n+1} on return; with
-/// `porous`, u = q / alpha_face and its `q_out`, `divu_out` get alpha_face u and div u; `da` is the part
-/// (alpha^{n+1} - alpha^n)/dt - <.> of the constraint; `coef` = dt/rho.
+/// `porous`, u = q / alpha_face and its `q_out`, `divu_out` get alpha_face u and div u; `da` =
+/// (rate, offset): the part (alpha^{n+1} - alpha^n)/dt - <.> of the constraint is rate - offset
+/// (the offset is the mean rate where the rate is stored without it, else 0); `coef` = dt/rho.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn project_and_check(
     n: usize,
@@ -219,7 +220,7 @@ pub(crate) fn project_and_check(
     p: &[f64],
     u: [&mut [f64]; 3],
     porous: Option<Porous>,
-    da: Option<&[f64]>,
+    da: Option<(&[f64], f64)>,
 ) -> Checked {
     let pl = n * n;
     let sl = SLAB * pl;
@@ -305,7 +306,7 @@ fn boundaries(
     c: f64,
     wrap: &Wrap,
     f: [&[f64]; 3],
-    da: Option<&[f64]>,
+    da: Option<(&[f64], f64)>,
     mut per: Vec<SlabOut>,
 ) -> Vec<SlabOut> {
     let pl = n * n;
@@ -323,7 +324,7 @@ fn boundaries(
                 plane_of(f[2], pl, k),
                 plane_of(f[2], pl, kp),
             ],
-            da.map(|d| plane_of(d, pl, k)),
+            da.map(|(d, off)| (plane_of(d, pl, k), off)),
             &mut row,
             &mut out.0,
         );
@@ -391,7 +392,7 @@ mod tests {
                     q_out: [x, y, z],
                     divu_out: &mut divu,
                 });
-                project_and_check(n, dx, 0.3, &wrap, &p, [a, b, e], porous, Some(&da))
+                project_and_check(n, dx, 0.3, &wrap, &p, [a, b, e], porous, Some((&da, 0.0)))
             };
             assert_eq!(u, r, "u (n = {n}, var = {var})");
             if var {

@@ -51,6 +51,12 @@ pub struct CouplingSource<'a> {
     pub alpha_new: Option<&'a [f64]>,
     /// F_inter of (2.18) on the u/v/w faces (m/s^2); None = zero.
     pub f_inter: Option<[&'a [f64]; 3]>,
+    /// Optional, one flag per k-plane (n of them): outside the flagged planes the state's
+    /// alpha and `alpha_new` are exactly 1 and F_inter is exactly 0. With it the step reads and
+    /// writes those fields only on the flagged planes (the particles' planes, a few of the
+    /// grid's); without it, everywhere. The caller guarantees it (the coupling knows the box
+    /// its projector wrote); builds with debug assertions check it.
+    pub porous_planes: Option<&'a [bool]>,
 }
 
 impl CouplingSource<'_> {
@@ -136,6 +142,9 @@ pub struct FluidSolver {
     carries: Vec<momentum::ZCarry>,
     /// <q>, <u> and sum u.q of the state the last step left, from the projection pass.
     means: Option<(MeansKey, Means)>,
+    /// Planes where the last hinted step wrote d alpha/dt into `rhs[1]` (elsewhere it is zero);
+    /// None: unknown (after a step without `porous_planes`).
+    da_planes: Option<Vec<bool>>,
     af: [Vec<f64>; 3],
     cell: Vec<f64>,
     sums: Vec<[f64; NSUM]>,
@@ -176,6 +185,7 @@ impl FluidSolver {
             next: zeros3(c),
             carries: Vec::new(),
             means: None,
+            da_planes: None,
             af: zeros3(c),
             cell: vec![0.0; c],
             sums: vec![[0.0; NSUM]; grid.n],
@@ -253,10 +263,13 @@ impl FluidSolver {
                     a.len()
                 )));
             }
-            // A branch-free pass first (it vectorises); the search only on failure.
-            let in_range = a
-                .chunks(4096)
-                .all(|c| c.iter().fold(true, |t, x| t & (*x > 0.0) & (*x <= 1.0)));
+            // A branch-free pass first (it vectorises); the search only on failure. Outside the
+            // porous planes alpha is 1.
+            let pl = self.grid.n * self.grid.n;
+            let in_range = a.chunks(pl).enumerate().all(|(k, c)| {
+                src.porous_planes.is_some_and(|h| !h[k])
+                    || c.iter().fold(true, |t, x| t & (*x > 0.0) & (*x <= 1.0))
+            });
             if !in_range
                 && let Some((s, &x)) = a
                     .iter()
@@ -276,6 +289,17 @@ impl FluidSolver {
                 }
             }
         }
+        if let Some(h) = src.porous_planes {
+            if h.len() != self.grid.n {
+                return Err(FluidError::Shape(format!(
+                    "porous_planes has {} flags, the grid has {} planes",
+                    h.len(),
+                    self.grid.n
+                )));
+            }
+            #[cfg(debug_assertions)]
+            check_porous_planes(self.grid.n, h, src.alpha_new, &state.alpha, src.f_inter);
+        }
         let n = self.grid.n;
         let dx = self.grid.dx();
         let pl = n * n;
@@ -294,7 +318,7 @@ impl FluidSolver {
             _ => None,
         };
         if var && !cached.as_ref().is_some_and(|m| m.porous_fields) {
-            momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af));
+            momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af), None);
             for d in 0..3 {
                 let uu = state.velocity(d);
                 self.q[d]
@@ -344,8 +368,11 @@ impl FluidSolver {
                 let per: Vec<([f64; 3], bool)> = f[d]
                     .par_chunks(pl)
                     .zip(uu.par_chunks(pl))
-                    .map(|(fp, up)| {
-                        if fp.iter().fold(true, |t, x| t & (*x == 0.0)) {
+                    .enumerate()
+                    .map(|(k, (fp, up))| {
+                        if src.porous_planes.is_some_and(|h| !h[k])
+                            || fp.iter().fold(true, |t, x| t & (*x == 0.0))
+                        {
                             ([0.0; 3], true)
                         } else {
                             (reduce::lane_sums3(fp, up), false)
@@ -447,20 +474,51 @@ impl FluidSolver {
         let mut alpha_mean_rate = 0.0;
         let mut alpha_sum = cached.as_ref().and_then(|m| m.alpha_sum);
         if let Some(an) = src.alpha_new {
-            let s_new = reduce::grid_sum(an, pl);
-            let s_old = alpha_sum.unwrap_or_else(|| reduce::grid_sum(&state.alpha, pl));
+            let hint = src.porous_planes;
+            let s_new = alpha_grid_sum(an, pl, hint);
+            let s_old = alpha_sum.unwrap_or_else(|| alpha_grid_sum(&state.alpha, pl, hint));
             alpha_sum = Some(s_new);
             alpha_mean_rate = (s_new - s_old) / nc / dt;
             let inv_dt = 1.0 / dt;
-            let amr = alpha_mean_rate;
             let [r0, r1, _] = &mut self.rhs;
-            r0.par_iter_mut()
-                .zip(r1.par_iter_mut())
-                .zip(an.par_iter().zip(state.alpha.par_iter()))
-                .for_each(|((d, da), (a1, a0))| {
-                    *da = (a1 - a0) * inv_dt - amr;
-                    *d += scale * *da;
-                });
+            match hint {
+                None => {
+                    let amr = alpha_mean_rate;
+                    r0.par_iter_mut()
+                        .zip(r1.par_iter_mut())
+                        .zip(an.par_iter().zip(state.alpha.par_iter()))
+                        .for_each(|((d, da), (a1, a0))| {
+                            *da = (a1 - a0) * inv_dt - amr;
+                            *d += scale * *da;
+                        });
+                    self.da_planes = None;
+                }
+                Some(h) => {
+                    // Only on the porous planes, and without the mean rate: elsewhere
+                    // alpha^{n+1} - alpha^n is exactly 0, and the Poisson solver drops the mean
+                    // of its right-hand side itself (a uniform shift); the residual check takes
+                    // the mean rate off as an offset. Planes that held a rate last step are
+                    // zeroed.
+                    let last = self.da_planes.take();
+                    r0.par_chunks_mut(pl)
+                        .zip(r1.par_chunks_mut(pl))
+                        .zip(an.par_chunks(pl).zip(state.alpha.par_chunks(pl)))
+                        .enumerate()
+                        .for_each(|(k, ((d, da), (a1, a0)))| {
+                            if h[k] {
+                                for (((d, da), a1), a0) in
+                                    d.iter_mut().zip(da.iter_mut()).zip(a1).zip(a0)
+                                {
+                                    *da = (a1 - a0) * inv_dt;
+                                    *d += scale * *da;
+                                }
+                            } else if last.as_ref().is_none_or(|l| l[k]) {
+                                da.fill(0.0);
+                            }
+                        });
+                    self.da_planes = Some(h.to_vec());
+                }
+            }
         }
         times.poisson_rhs = t0.elapsed().as_secs_f64();
 
@@ -474,8 +532,40 @@ impl FluidSolver {
         let t0 = Instant::now();
         // Without a new alpha, `af` holds the face alpha of the state's alpha already.
         if let Some(an) = src.alpha_new {
-            state.alpha.copy_from_slice(an);
-            momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af));
+            match src.porous_planes {
+                None => {
+                    state.alpha.copy_from_slice(an);
+                    momentum::cell_to_faces(
+                        n,
+                        &self.wrap,
+                        &state.alpha,
+                        split3(&mut self.af),
+                        None,
+                    );
+                }
+                Some(h) => {
+                    // Elsewhere both are 1, and so is the face alpha, which on plane k also
+                    // depends on cell plane k - 1.
+                    state
+                        .alpha
+                        .par_chunks_mut(pl)
+                        .zip(an.par_chunks(pl))
+                        .enumerate()
+                        .for_each(|(k, (a, b))| {
+                            if h[k] {
+                                a.copy_from_slice(b);
+                            }
+                        });
+                    let faces: Vec<bool> = (0..n).map(|k| h[k] || h[self.wrap.minus[k]]).collect();
+                    momentum::cell_to_faces(
+                        n,
+                        &self.wrap,
+                        &state.alpha,
+                        split3(&mut self.af),
+                        Some(&faces),
+                    );
+                }
+            }
         }
         let checked = {
             let porous = if var {
@@ -489,7 +579,13 @@ impl FluidSolver {
             } else {
                 None
             };
-            let da: Option<&[f64]> = src.alpha_new.map(|_| self.rhs[1].as_slice());
+            // Hinted, the stored rate lacks the mean rate (see step 5).
+            let off = if src.porous_planes.is_some() {
+                alpha_mean_rate
+            } else {
+                0.0
+            };
+            let da: Option<(&[f64], f64)> = src.alpha_new.map(|_| (self.rhs[1].as_slice(), off));
             projection::project_and_check(
                 n,
                 dx,
@@ -689,7 +785,7 @@ impl FluidSolver {
         let q: [&[f64]; 3] = if var {
             let c = self.grid.cells();
             let mut af = zeros3(c);
-            momentum::cell_to_faces(self.grid.n, &self.wrap, &state.alpha, split3(&mut af));
+            momentum::cell_to_faces(self.grid.n, &self.wrap, &state.alpha, split3(&mut af), None);
             qstore = (0..3)
                 .map(|d| {
                     uvw[d]
@@ -785,6 +881,48 @@ impl MeansKey {
                 state.w.as_ptr() as usize,
             ],
             var,
+        }
+    }
+}
+
+/// Sum of alpha over the grid, bit for bit [`reduce::grid_sum`]: planes outside `porous` (all
+/// ones) are not read, their lane sums are exactly their number of cells.
+fn alpha_grid_sum(a: &[f64], pl: usize, porous: Option<&[bool]>) -> f64 {
+    match porous {
+        None => reduce::grid_sum(a, pl),
+        Some(h) => {
+            let v: Vec<[f64; 1]> = a
+                .par_chunks(pl)
+                .enumerate()
+                .map(|(k, x)| [if h[k] { reduce::lane_sum(x) } else { pl as f64 }])
+                .collect();
+            reduce::in_plane_order(&v)[0]
+        }
+    }
+}
+
+/// Debug builds: the caller's porous planes do hold every alpha != 1 and F_inter != 0.
+#[cfg(debug_assertions)]
+fn check_porous_planes(
+    n: usize,
+    h: &[bool],
+    alpha_new: Option<&[f64]>,
+    alpha: &[f64],
+    f: Option<[&[f64]; 3]>,
+) {
+    let pl = n * n;
+    for k in (0..n).filter(|&k| !h[k]) {
+        let r = k * pl..(k + 1) * pl;
+        assert!(
+            alpha_new.is_none_or(|a| a[r.clone()].iter().all(|&x| x == 1.0))
+                && alpha[r.clone()].iter().all(|&x| x == 1.0),
+            "porous_planes: plane {k} is not flagged but alpha != 1 there"
+        );
+        if let Some(f) = f {
+            assert!(
+                f.iter().all(|c| c[r.clone()].iter().all(|&x| x == 0.0)),
+                "porous_planes: plane {k} is not flagged but F_inter != 0 there"
+            );
         }
     }
 }
