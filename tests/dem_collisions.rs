@@ -273,13 +273,21 @@ fn non_finite_external_force_stops_the_run_with_its_place() {
             out[1] = [f64::NAN, 0.0, 0.0];
         }
     }
-    let mut s = pair(0.1 * D, [0.0; 3]);
-    let mut solver = DemSolver::new(no_cohesion(), &s, None).unwrap();
-    let err = solver.advance(&mut s, 1e-7, &Bad).unwrap_err();
-    assert!(err.is_run_failure());
-    let msg = err.to_string();
-    assert!(
-        msg.contains("external force") && msg.contains("particle 1"),
-        "{msg}"
-    );
+    // On the calling thread, and on a team of two (which must leave together, not hang).
+    for threads in [1, 2] {
+        let msg = gtab::util::threads::with_threads(threads, || {
+            let mut s = pair(0.1 * D, [0.0; 3]);
+            let mut solver = DemSolver::new(no_cohesion(), &s, None).unwrap();
+            solver.set_parallel_min_pairs(0);
+            let err = solver.advance(&mut s, 1e-7, &Bad).unwrap_err();
+            assert!(err.is_run_failure());
+            err.to_string()
+        });
+        assert!(
+            msg.contains("external force")
+                && msg.contains("particle 1")
+                && msg.contains("sub-step 0"),
+            "{threads} threads: {msg}"
+        );
+    }
 }

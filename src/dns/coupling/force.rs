@@ -469,4 +469,66 @@ mod tests {
             max_relative = 1e-9
         );
     }
+
+    /// The team form, split over 1, 2 and 3 threads, equals the serial force bit for bit, with
+    /// the local balance (point momenta split over the team) and without it.
+    #[test]
+    fn team_forces_equal_the_serial_forces() {
+        use crate::dns::dem::team::{self, SharedSlice};
+        let (n, dx) = (8, 1e-4);
+        let c = n * n * n;
+        let field = |s: u64| -> Vec<f64> {
+            (0..c)
+                .map(|i| ((i as u64 * 2654435761 + s * 97) % 1000) as f64 * 1e-3 - 0.5)
+                .collect()
+        };
+        let (ux, uy, uz) = (field(1), field(2), field(3));
+        let lam: Vec<f64> = field(4).iter().map(|x| 200.0 * (x + 0.6)).collect();
+        let tau = field(5);
+        let mut faces: [Vec<FacePoint>; 3] = Default::default();
+        FacePoint::interleave(
+            [&ux, &uy, &uz],
+            Some([&lam, &lam, &lam]),
+            Some([&tau, &tau, &tau]),
+            &mut faces,
+        );
+        let alpha: Vec<f64> = field(6).iter().map(|x| 0.7 + 0.2 * x).collect();
+        let mut p = ParticleSet::default();
+        for k in 0..300u64 {
+            let r = |m: u64| ((k * 7919 + m * 104729) % 10007) as f64 / 10007.0;
+            p.push_sphere([r(1) * 8e-4, r(2) * 8e-4, r(3) * 8e-4], 20e-6, 2650.0);
+            p.vel[k as usize] = [r(4) - 0.5, r(5) - 0.5, r(6) - 0.5];
+        }
+        let mut balance = LocalBalance::default();
+        balance.build(n, dx, &p, |_, k| lam[k]);
+        for with_balance in [true, false] {
+            let force = FluidForce {
+                n,
+                dx,
+                faces: [&faces[0], &faces[1], &faces[2]],
+                alpha: Some(&alpha),
+                law: DragLaw::Tenneti,
+                rho: 1.2,
+                nu: 1.5e-5,
+                response: None,
+                balance: with_balance.then_some(&balance),
+            };
+            let mut serial = vec![[0.0; 3]; p.len()];
+            force.forces(&p, &mut serial);
+            assert!(serial.iter().flatten().all(|x| x.is_finite() && *x != 0.0));
+            for threads in 1..=3 {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                let mut out = vec![[f64::NAN; 3]; p.len()];
+                let mut scratch = vec![0.0; force.team_scratch_len()];
+                pool.install(|| {
+                    let (o, s) = (SharedSlice::new(&mut out), SharedSlice::new(&mut scratch));
+                    team::run(threads, |t| force.forces_team(&p, &o, &s, t));
+                });
+                assert_eq!(out, serial, "{threads} threads, balance {with_balance}");
+            }
+        }
+    }
 }

@@ -468,8 +468,8 @@ impl FluidSolver {
         forcing::update(&self.params.forcing, nu, &mut state.forcing, &budget, dt);
         times.update = t0.elapsed().as_secs_f64();
 
-        // 5. The d alpha/dt - <d alpha/dt> part of the Poisson right-hand side, kept in rhs[1]
-        // for the residual check.
+        // 5. The d alpha/dt part of the Poisson right-hand side, kept in rhs[1] for the residual
+        // check (which subtracts its mean <d alpha/dt>).
         let t0 = Instant::now();
         let mut alpha_mean_rate = 0.0;
         let mut alpha_sum = cached.as_ref().and_then(|m| m.alpha_sum);
@@ -482,22 +482,23 @@ impl FluidSolver {
             let inv_dt = 1.0 / dt;
             let [r0, r1, _] = &mut self.rhs;
             match hint {
+                // The rate is stored without its mean: the Poisson solver drops the mean of its
+                // right-hand side itself (a uniform shift), and the residual check takes the
+                // mean rate off as an offset.
                 None => {
-                    let amr = alpha_mean_rate;
                     r0.par_iter_mut()
                         .zip(r1.par_iter_mut())
                         .zip(an.par_iter().zip(state.alpha.par_iter()))
                         .for_each(|((d, da), (a1, a0))| {
-                            *da = (a1 - a0) * inv_dt - amr;
+                            *da = (a1 - a0) * inv_dt;
                             *d += scale * *da;
                         });
                     self.da_planes = None;
                 }
                 Some(h) => {
-                    // Only on the porous planes, and without the mean rate: elsewhere
-                    // alpha^{n+1} - alpha^n is exactly 0, and the Poisson solver drops the mean
-                    // of its right-hand side itself (a uniform shift); the residual check takes
-                    // the mean rate off as an offset. Planes that held a rate last step are
+                    // Only on the porous planes: elsewhere alpha^{n+1} - alpha^n is exactly 0,
+                    // so the result is the same bits as the whole-grid pass (which a restarted
+                    // run takes on its first step). Planes that held a rate last step are
                     // zeroed.
                     let last = self.da_planes.take();
                     r0.par_chunks_mut(pl)
@@ -579,13 +580,10 @@ impl FluidSolver {
             } else {
                 None
             };
-            // Hinted, the stored rate lacks the mean rate (see step 5).
-            let off = if src.porous_planes.is_some() {
-                alpha_mean_rate
-            } else {
-                0.0
-            };
-            let da: Option<(&[f64], f64)> = src.alpha_new.map(|_| (self.rhs[1].as_slice(), off));
+            // The stored rate lacks the mean rate (see step 5).
+            let da: Option<(&[f64], f64)> = src
+                .alpha_new
+                .map(|_| (self.rhs[1].as_slice(), alpha_mean_rate));
             projection::project_and_check(
                 n,
                 dx,
