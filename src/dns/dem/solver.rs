@@ -427,12 +427,12 @@ impl DemSolver {
                 // SAFETY: `pp` comes from the exclusive borrow `particles`, which outlives the
                 // team; the state vectors are shared as SharedSlices, the rest read through
                 // `ParticlesPtr` (see its docs).
-                let (pos, vel, omega, held) = unsafe {
+                let (pos, vel, omega, held): (_, _, _, &[bool]) = unsafe {
                     (
                         SharedSlice::new(&mut (*pp).pos),
                         SharedSlice::new(&mut (*pp).vel),
                         SharedSlice::new(&mut (*pp).omega),
-                        (&(*pp).held).as_slice(),
+                        &(*pp).held,
                     )
                 };
                 let ctx = TeamCtx {
