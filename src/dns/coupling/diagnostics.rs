@@ -244,10 +244,37 @@ pub fn clusters(pos: &[[f64; 3]], link: f64, l: Option<f64>) -> (Vec<usize>, usi
         .collect();
     order.sort_unstable();
     let link2 = link * link;
-    for i in 0..np {
-        let c = cells[i];
-        let mut seen = [u64::MAX; 27];
-        let mut ns = 0;
+    let mut linked = |i: usize, j: usize| {
+        let mut r2 = 0.0;
+        for (a, b) in pos[j].iter().zip(&pos[i]) {
+            let mut s = a - b;
+            if let Some(l) = l {
+                s = min_image(s, l);
+            }
+            r2 += s * s;
+        }
+        if r2 < link2 {
+            let (a, b) = (find(&mut parent, i), find(&mut parent, j));
+            if a != b {
+                // the root is the smallest index, whatever the order of the unions
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+    };
+    // Occupied cells in key order, each a run of `order`; every pair of neighbouring cells is
+    // visited once, from the cell with the smaller key (with fewer than 3 cells per axis the
+    // same neighbour recurs among the 27 offsets: the keys are deduplicated first).
+    let mut runs: Vec<(u64, usize, usize)> = Vec::new();
+    for (idx, &(k, _)) in order.iter().enumerate() {
+        match runs.last_mut() {
+            Some(r) if r.0 == k => r.2 = idx + 1,
+            _ => runs.push((k, idx, idx + 1)),
+        }
+    }
+    let mut nb = Vec::with_capacity(27);
+    for &(ka, a0, a1) in &runs {
+        let c = cells[order[a0].1];
+        nb.clear();
         for dz in -1i64..=1 {
             for dy in -1i64..=1 {
                 for dx in -1i64..=1 {
@@ -258,35 +285,30 @@ pub fn clusters(pos: &[[f64; 3]], link: f64, l: Option<f64>) -> (Vec<usize>, usi
                         }
                     }
                     let k = key(q);
-                    // with fewer than 3 cells per axis the same cell recurs: visit it once
-                    if seen[..ns].contains(&k) {
-                        continue;
+                    if k >= ka {
+                        nb.push(k);
                     }
-                    seen[ns] = k;
-                    ns += 1;
-                    let start = order.partition_point(|e| e.0 < k);
-                    for &(kk, j) in &order[start..] {
-                        if kk != k {
-                            break;
-                        }
-                        if j <= i {
-                            continue;
-                        }
-                        let mut r2 = 0.0;
-                        for (a, b) in pos[j].iter().zip(&pos[i]) {
-                            let mut s = a - b;
-                            if let Some(l) = l {
-                                s = min_image(s, l);
-                            }
-                            r2 += s * s;
-                        }
-                        if r2 < link2 {
-                            let (a, b) = (find(&mut parent, i), find(&mut parent, j));
-                            if a != b {
-                                parent[a.max(b)] = a.min(b);
-                            }
-                        }
+                }
+            }
+        }
+        nb.sort_unstable();
+        nb.dedup();
+        for &kb in &nb {
+            if kb == ka {
+                for x in a0..a1 {
+                    for y in x + 1..a1 {
+                        linked(order[x].1, order[y].1);
                     }
+                }
+                continue;
+            }
+            let Ok(r) = runs.binary_search_by_key(&kb, |r| r.0) else {
+                continue;
+            };
+            let (b0, b1) = (runs[r].1, runs[r].2);
+            for x in a0..a1 {
+                for y in b0..b1 {
+                    linked(order[x].1, order[y].1);
                 }
             }
         }

@@ -31,9 +31,10 @@
 //! built only in the blocks the particles can reach ([`super::region`]; NaN elsewhere), so one
 //! trilinear gather fetches all three; the six one-dimensional stencils
 //! (offset 0 and 1/2 along each axis) are computed once per particle and combined into the three
-//! face stencils and the cell stencil of alpha. Small particle sets are evaluated serially (no
-//! rayon dispatch); every particle's force depends on that particle only, so the result does not
-//! depend on the number of threads.
+//! face stencils and the cell stencil of alpha. Large sets are split over the DEM's thread team
+//! (`forces_team`: the balance's point momenta first, then each member's particles); every
+//! particle's force depends on that particle and the point momenta only, each summed in a fixed
+//! order, so the result does not depend on the number of threads.
 
 use super::balance::LocalBalance;
 use super::drag::DragLaw;

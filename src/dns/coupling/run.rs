@@ -180,9 +180,15 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> CouplingError {
 impl CoupledState {
     /// Writes the checkpoint pair into `dir` (see the module docs).
     pub fn save_checkpoint(&self, dir: &Path) -> Result<(), CouplingError> {
+        write_files(self.checkpoint_files(dir))
+    }
+
+    /// The files of [`Self::save_checkpoint`] and their bytes, in the order to write them (the
+    /// fluid state of this parity, then the record that names it).
+    pub fn checkpoint_files(&self, dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
         let parity = self.record.checkpoints % 2;
         let fluid_path = dir.join(format!("checkpoint_fluid_{parity}.bin"));
-        self.fluid.save(&fluid_path)?;
+        let fluid = self.fluid.checkpoint_bytes();
         let r = &self.record;
         let mut w = Writer(Vec::new());
         w.0.extend_from_slice(MAGIC);
@@ -238,8 +244,7 @@ impl CoupledState {
             w.u(s.n_c as u64);
             w.u(s.largest_cluster as u64);
         }
-        let path = dir.join("checkpoint.bin");
-        write_atomic(&path, &w.0).map_err(|e| io_err(&path, e))
+        vec![(fluid_path, fluid), (dir.join("checkpoint.bin"), w.0)]
     }
 
     /// Reads the checkpoint pair from `dir`.
@@ -639,6 +644,7 @@ pub fn run(
     let end_tau_f = case.protocol.end_tau_f;
     progress.set_total(end_tau_f);
     let mut steps_this_call = 0u64;
+    let mut writer = CheckpointWriter::default();
     while st.record.phase != Phase::Done {
         if let Some(m) = opts.max_steps
             && steps_this_call >= m
@@ -761,11 +767,12 @@ pub fn run(
         ];
         if st.record.steps % case.output.checkpoint_every == 0 || st.record.phase == Phase::Done {
             stepper.reset_particles();
-            st.save_checkpoint(&opts.out)?;
+            writer.submit(st.checkpoint_files(&opts.out))?;
             st.record.checkpoints += 1;
         }
     }
     progress.finish();
+    writer.wait()?;
     if st.record.phase != Phase::Done {
         if st.record.steps % case.output.checkpoint_every != 0 {
             stepper.reset_particles();
@@ -780,6 +787,49 @@ pub fn run(
     let rj = opts.out.join("result.json");
     output::write_result(&rj, &result).map_err(|e| io_err(&rj, e))?;
     Ok(Some(result))
+}
+
+/// Writes each file atomically, in order.
+fn write_files(files: Vec<(PathBuf, Vec<u8>)>) -> Result<(), CouplingError> {
+    for (path, bytes) in files {
+        write_atomic(&path, &bytes).map_err(|e| io_err(&path, e))?;
+    }
+    Ok(())
+}
+
+/// Writes checkpoints on a thread of its own while the run goes on: a 128^3 checkpoint is
+/// 134 MB, and its write and fsync took ~0.5-0.8 s of the run's thread. One write at a time:
+/// the next checkpoint (the other parity) waits for the last, so the pair on disk is always
+/// whole, as with a write in place; a failed write stops the run at the next checkpoint or at
+/// its end. Dropped, it waits for the write in flight.
+#[derive(Default)]
+struct CheckpointWriter {
+    pending: Option<std::thread::JoinHandle<Result<(), CouplingError>>>,
+}
+
+impl CheckpointWriter {
+    /// Waits for the write in flight, if any.
+    fn wait(&mut self) -> Result<(), CouplingError> {
+        match self.pending.take() {
+            Some(h) => h.join().unwrap_or_else(|_| {
+                Err(CouplingError::Failure("checkpoint writer panicked".into()))
+            }),
+            None => Ok(()),
+        }
+    }
+
+    /// Starts writing `files` once the last write is done.
+    fn submit(&mut self, files: Vec<(PathBuf, Vec<u8>)>) -> Result<(), CouplingError> {
+        self.wait()?;
+        self.pending = Some(std::thread::spawn(move || write_files(files)));
+        Ok(())
+    }
+}
+
+impl Drop for CheckpointWriter {
+    fn drop(&mut self) {
+        let _ = self.wait();
+    }
 }
 
 fn sample(

@@ -2,9 +2,12 @@
 //! by the collision, response and advection times (section 2.5), reaching a given outer step
 //! (the fluid step) exactly.
 //!
-//! Forces are computed per pair of a half neighbour list into a pair array (in parallel), then
-//! gathered per particle in the fixed order of the list's per-particle index: the result does
-//! not depend on the number of threads.
+//! Forces are computed per pair of a half neighbour list. On one thread (or below
+//! [`PARALLEL_MIN_PAIRS`] listed pairs) each pair's force is added to its two particles at once;
+//! on more, a team of the pool's threads ([`super::team`]) steps the particles together: pair
+//! forces into a pair array split over the team, then gathered per particle in the fixed order of
+//! the list's per-particle index, which is the order of the serial sums. Both give the same bits,
+//! so the result does not depend on the number of threads.
 //!
 //! One sub-step of length dt from state S0 = (x0, v0, w0):
 //! 1. forces F0 at S0; S1 = (x0 + dt v0, v0 + dt F0/m, w0 + dt T0/I);

@@ -122,6 +122,15 @@ impl FluidState {
     /// Writes the whole state to `path` atomically (temporary file, fsync, rename): a versioned
     /// little-endian binary file (magic `GTABFLUI`, version, grid, scalars, then the arrays).
     pub fn save(&self, path: &Path) -> Result<(), FluidError> {
+        let b = self.checkpoint_bytes();
+        crate::util::atomic::write_atomic(path, &b).map_err(|e| FluidError::Checkpoint {
+            path: path.display().to_string(),
+            msg: e.to_string(),
+        })
+    }
+
+    /// The bytes [`FluidState::save`] writes.
+    pub fn checkpoint_bytes(&self) -> Vec<u8> {
         let c = self.grid.cells();
         let mut b = Vec::with_capacity(128 + 8 * 8 * c);
         b.extend_from_slice(MAGIC);
@@ -152,10 +161,7 @@ impl FluidState {
                 b.extend_from_slice(&x.to_le_bytes());
             }
         }
-        crate::util::atomic::write_atomic(path, &b).map_err(|e| FluidError::Checkpoint {
-            path: path.display().to_string(),
-            msg: e.to_string(),
-        })
+        b
     }
 
     /// Reads a checkpoint written by [`FluidState::save`], checking magic, version and size.
