@@ -216,10 +216,30 @@ impl LocalBalance {
         f(out)
     }
 
+    /// The serial form: each particle's momentum is scattered to its stencil points in particle
+    /// order, which adds into every point in the order of its contribution list, so the point
+    /// values are those of [`Self::moments_into`] bit for bit (a scatter reads each particle
+    /// once, cheaper on one thread than the per-point gather a team needs).
     fn response_into(&self, particles: &ParticleSet, mom: &mut Vec<f64>, out: &mut Vec<[f64; 3]>) {
         mom.clear();
         mom.resize(self.points(), 0.0);
-        self.moments_into(particles, 0, mom);
+        for c in 0..3 {
+            let base = &mut mom[self.offset[c]..self.offset[c + 1]];
+            for (i, (idx, w)) in self.idx[c].iter().zip(&self.w[c]).enumerate() {
+                let q = particles.mass[i] * particles.vel[i][c];
+                for corner in 0..8 {
+                    base[idx[corner] as usize] += w[corner] * q;
+                }
+            }
+            for (p, x) in base.iter_mut().enumerate() {
+                let m = self.mass[c][p];
+                *x = if m > 0.0 {
+                    self.lambda[c][p] * (*x / m - self.vbar0[c][p])
+                } else {
+                    0.0
+                };
+            }
+        }
         out.clear();
         out.extend((0..particles.len()).map(|i| self.response_of(i, mom)));
     }

@@ -843,7 +843,7 @@ impl<'a> PairKernel<'a> {
     }
 
     /// The scalar kernel (any sizes, JKR).
-    #[inline]
+    #[inline(always)]
     fn scalar(&self, pair: &[u32; 2], bonded: &mut bool) -> PairOutput {
         let (i, j) = (pair[0] as usize, pair[1] as usize);
         let dx = self.domain.separation(self.pos[i], self.pos[j]);
@@ -863,7 +863,7 @@ impl<'a> PairKernel<'a> {
 
     /// The block kernel (equal spheres, no JKR) over up to [`BLOCK`] pairs into `blk.out`: bit
     /// for bit the scalar one.
-    #[inline]
+    #[inline(always)]
     fn block(&self, blk: &mut PairBlock, mk: &MonoKernel, pairs: &[[u32; 2]]) {
         let (pos, vel, omega) = (self.pos, self.vel, self.omega);
         for (l, p) in pairs.iter().enumerate() {
