@@ -96,31 +96,7 @@ fn moving_alpha_field_constraint_is_round_off() {
             r.divergence_max
         );
         // Independent check: div(alpha_face u) + (alpha1 - alpha0)/dt from the state itself.
-        let n = g.n;
-        let af = |a: &[f64], i: usize, j: usize, k: usize, d: usize| {
-            let (im, jm, km) = match d {
-                0 => ((i + n - 1) % n, j, k),
-                1 => (i, (j + n - 1) % n, k),
-                _ => (i, j, (k + n - 1) % n),
-            };
-            0.5 * (a[g.idx(i, j, k)] + a[g.idx(im, jm, km)])
-        };
-        for k in 0..n {
-            for j in 0..n {
-                for i in 0..n {
-                    let (ip, jp, kp) = ((i + 1) % n, (j + 1) % n, (k + 1) % n);
-                    let q = |d: usize, i: usize, j: usize, k: usize| {
-                        af(&s.alpha, i, j, k, d) * s.velocity(d)[g.idx(i, j, k)]
-                    };
-                    let div = (q(0, ip, j, k) - q(0, i, j, k) + q(1, i, jp, k) - q(1, i, j, k)
-                        + q(2, i, j, kp)
-                        - q(2, i, j, k))
-                        / g.dx();
-                    let c = g.idx(i, j, k);
-                    worst = worst.max((div + (a1[c] - a0[c]) / dt).abs());
-                }
-            }
-        }
+        worst = worst.max(constraint_residual(&s, &a0, &a1, dt, 0.0));
     }
     assert!(worst < 1e-10 * scale, "constraint residual {worst}");
 }
@@ -276,31 +252,7 @@ fn porous_planes_hint_gives_the_whole_grid_step() {
         let mean_rate =
             a1.iter().zip(&a_before).map(|(x, y)| x - y).sum::<f64>() / (g.cells() as f64 * dt);
         assert!((r1.alpha_mean_rate - mean_rate).abs() <= 1e-9 * mean_rate.abs().max(1e-3));
-        let af = |a: &[f64], i: usize, j: usize, k: usize, d: usize| {
-            let (im, jm, km) = match d {
-                0 => ((i + n - 1) % n, j, k),
-                1 => (i, (j + n - 1) % n, k),
-                _ => (i, j, (k + n - 1) % n),
-            };
-            0.5 * (a[g.idx(i, j, k)] + a[g.idx(im, jm, km)])
-        };
-        let mut worst: f64 = 0.0;
-        for k in 0..n {
-            for j in 0..n {
-                for i in 0..n {
-                    let (ip, jp, kp) = ((i + 1) % n, (j + 1) % n, (k + 1) % n);
-                    let q = |d: usize, i: usize, j: usize, k: usize| {
-                        af(&s_hint.alpha, i, j, k, d) * s_hint.velocity(d)[g.idx(i, j, k)]
-                    };
-                    let div = (q(0, ip, j, k) - q(0, i, j, k) + q(1, i, jp, k) - q(1, i, j, k)
-                        + q(2, i, j, kp)
-                        - q(2, i, j, k))
-                        / g.dx();
-                    let c = g.idx(i, j, k);
-                    worst = worst.max((div + (a1[c] - a_before[c]) / dt - mean_rate).abs());
-                }
-            }
-        }
+        let worst = constraint_residual(&s_hint, &a_before, &a1, dt, mean_rate);
         assert!(worst < 1e-10 * scale, "constraint residual {worst}");
         planes_old = planes_new;
     }
@@ -310,4 +262,37 @@ fn porous_planes_hint_gives_the_whole_grid_step() {
         "{seen_planes:?}"
     );
     assert!(!planes_old[4], "the blob left its first planes");
+}
+
+/// max |div(alpha_face u) + (alpha1 - alpha0)/dt - mean_rate| over the cells of `s` (whose alpha
+/// is alpha1), from the state alone.
+fn constraint_residual(s: &FluidState, a0: &[f64], a1: &[f64], dt: f64, mean_rate: f64) -> f64 {
+    let g = s.grid;
+    let n = g.n;
+    let af = |a: &[f64], i: usize, j: usize, k: usize, d: usize| {
+        let (im, jm, km) = match d {
+            0 => ((i + n - 1) % n, j, k),
+            1 => (i, (j + n - 1) % n, k),
+            _ => (i, j, (k + n - 1) % n),
+        };
+        0.5 * (a[g.idx(i, j, k)] + a[g.idx(im, jm, km)])
+    };
+    let mut worst: f64 = 0.0;
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                let (ip, jp, kp) = ((i + 1) % n, (j + 1) % n, (k + 1) % n);
+                let q = |d: usize, i: usize, j: usize, k: usize| {
+                    af(&s.alpha, i, j, k, d) * s.velocity(d)[g.idx(i, j, k)]
+                };
+                let div = (q(0, ip, j, k) - q(0, i, j, k) + q(1, i, jp, k) - q(1, i, j, k)
+                    + q(2, i, j, kp)
+                    - q(2, i, j, k))
+                    / g.dx();
+                let c = g.idx(i, j, k);
+                worst = worst.max((div + (a1[c] - a0[c]) / dt - mean_rate).abs());
+            }
+        }
+    }
+    worst
 }
