@@ -128,9 +128,14 @@ impl SpinBarrier {
 ///
 /// `size` must not exceed the pool's thread count (members wait for each other: more members
 /// than threads would never meet); it is clamped to it.
+///
+/// One team at a time in the process: members spin while they wait, so two teams sharing a pool
+/// could each hold a thread the other waits for. A call made while another team runs (several
+/// solvers stepped from several threads) runs on its calling thread alone, with the same bits.
 pub fn run<R: Send>(size: usize, work: impl Fn(&Team) -> R + Sync) -> R {
     let size = size.clamp(1, rayon::current_num_threads());
-    if size == 1 {
+    let _active = if size > 1 { TeamActive::take() } else { None };
+    if size == 1 || _active.is_none() {
         let b = SpinBarrier::new(1);
         return work(&Team::solo(&b));
     }
@@ -154,6 +159,27 @@ pub fn run<R: Send>(size: usize, work: impl Fn(&Team) -> R + Sync) -> R {
         }
     });
     results.swap_remove(0).expect("member 0 always runs")
+}
+
+/// Whether a team is running in this process.
+static TEAM_RUNNING: AtomicBool = AtomicBool::new(false);
+
+/// The right to run a team, released on drop.
+struct TeamActive;
+
+impl TeamActive {
+    fn take() -> Option<TeamActive> {
+        TEAM_RUNNING
+            .compare_exchange(false, true, Ordering::Acquire, Ordering::Relaxed)
+            .ok()
+            .map(|_| TeamActive)
+    }
+}
+
+impl Drop for TeamActive {
+    fn drop(&mut self) {
+        TEAM_RUNNING.store(false, Ordering::Release);
+    }
 }
 
 /// A slice shared by the members of a team, each writing its own part between barriers.
@@ -271,5 +297,41 @@ mod tests {
         let expect: u64 = (0..n as u64).map(|x| x + 49).sum();
         assert_eq!(total, expect);
         assert_eq!(b[0], (n - 1) as u64 + 49);
+    }
+
+    #[test]
+    fn concurrent_teams_do_not_deadlock_and_agree() {
+        // Four threads each run teams of 2 on the one global-size pool at once: all finish,
+        // with the sums a team of one gives.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        let n = 4096;
+        let one = |team: &Team, v: &SharedSlice<u64>| {
+            let r = team.range(n);
+            for (k, x) in unsafe { v.part_mut(r.clone()) }.iter_mut().enumerate() {
+                *x = ((r.start + k) as u64).wrapping_mul(2654435761) % 1000;
+            }
+            team.barrier();
+            unsafe { v.all() }.iter().sum::<u64>()
+        };
+        let expect = {
+            let mut v = vec![0u64; n];
+            let s = SharedSlice::new(&mut v);
+            run(1, |t| one(t, &s))
+        };
+        std::thread::scope(|sc| {
+            for _ in 0..4 {
+                sc.spawn(|| {
+                    for _ in 0..50 {
+                        let mut v = vec![0u64; n];
+                        let s = SharedSlice::new(&mut v);
+                        let got = pool.install(|| run(2, |t| one(t, &s)));
+                        assert_eq!(got, expect);
+                    }
+                });
+            }
+        });
     }
 }
