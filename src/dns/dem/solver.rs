@@ -272,9 +272,9 @@ impl DemSolver {
         })
     }
 
-    /// Sets the number of listed pairs below which forces are computed serially
-    /// ([`PARALLEL_MIN_PAIRS`] by default; 0 always uses the thread pool, as tests of thread
-    /// independence on small sets do).
+    /// Sets the number of listed pairs below which an advance runs on the calling thread alone
+    /// ([`PARALLEL_MIN_PAIRS`] by default; 0 always uses the thread team when the pool has more
+    /// than one thread, as tests of thread independence on small sets do).
     pub fn set_parallel_min_pairs(&mut self, pairs: usize) {
         self.parallel_min_pairs = pairs;
     }
