@@ -167,12 +167,19 @@ impl LocalBalance {
                 let i = i as usize;
                 mom += w * (particles.mass[i] * particles.vel[i][c]);
             }
-            let m = self.mass[c][p];
-            *o = if m > 0.0 {
-                self.lambda[c][p] * (mom / m - self.vbar0[c][p])
-            } else {
-                0.0
-            };
+            *o = self.point_response(c, p, mom);
+        }
+    }
+
+    /// Lambda_k (vbar_k - vbar_k(t^n)) at compact point `p` of component `c` from its summed
+    /// momentum `mom` = sum w m v.
+    #[inline]
+    fn point_response(&self, c: usize, p: usize, mom: f64) -> f64 {
+        let m = self.mass[c][p];
+        if m > 0.0 {
+            self.lambda[c][p] * (mom / m - self.vbar0[c][p])
+        } else {
+            0.0
         }
     }
 
@@ -232,12 +239,7 @@ impl LocalBalance {
                 }
             }
             for (p, x) in base.iter_mut().enumerate() {
-                let m = self.mass[c][p];
-                *x = if m > 0.0 {
-                    self.lambda[c][p] * (*x / m - self.vbar0[c][p])
-                } else {
-                    0.0
-                };
+                *x = self.point_response(c, p, *x);
             }
         }
         out.clear();

@@ -420,10 +420,9 @@ impl DemSolver {
         let mut slots1 = vec![Slot::CLEAR; threads];
         let mut slots2 = vec![Slot::CLEAR; threads];
         self.ext_t.resize(n, [0.0; 3]);
+        // `advance` made the list current before calling; after that it is rebuilt whenever
+        // the team stops for it.
         loop {
-            if self.list.needs_rebuild(&particles.pos, self.domain) {
-                self.rebuild(particles);
-            }
             self.pair_out.resize(self.list.pairs.len(), [0.0; 6]);
             let exit = {
                 let pp: *mut ParticleSet = particles;
@@ -480,7 +479,10 @@ impl DemSolver {
                     at = p;
                     break;
                 }
-                TeamExit::Rebuild(p) => at = p,
+                TeamExit::Rebuild(p) => {
+                    at = p;
+                    self.rebuild(particles);
+                }
             }
         }
         report.substeps = at.substeps;
@@ -1043,6 +1045,8 @@ impl TeamCtx<'_> {
     /// needed or a non-finite value stops it (every member sees the same and leaves together).
     fn member(&self, team: &Team, at: Progress) -> Result<TeamExit, DemError> {
         let n = self.held.len();
+        // The member's block of the pair kernel, made once per team run (not per stage).
+        let mut blk = Box::<PairBlock>::default();
         let mine = team.range(n);
         let mut at = at;
         loop {
@@ -1076,7 +1080,8 @@ impl TeamCtx<'_> {
                             .part_mut(mine.clone())
                             .copy_from_slice(&self.omega.all()[mine.clone()]);
                     }
-                    let bad_ext = self.evaluate(team, &mine, &self.f0, &self.t0, &self.ext0);
+                    let bad_ext =
+                        self.evaluate(team, &mine, &mut blk, &self.f0, &self.t0, &self.ext0);
                     let mut slot = Slot {
                         bad_ext,
                         ..Slot::CLEAR
@@ -1124,7 +1129,14 @@ impl TeamCtx<'_> {
                 }
             };
             // Stage 2 at S1; outputs to force, torque, ext_f; then the step's end state.
-            let bad_ext = self.evaluate(team, &mine, &self.force, &self.torque, &self.ext_f);
+            let bad_ext = self.evaluate(
+                team,
+                &mine,
+                &mut blk,
+                &self.force,
+                &self.torque,
+                &self.ext_f,
+            );
             let mut slot = Slot {
                 bad_ext,
                 ..Slot::CLEAR
@@ -1227,10 +1239,12 @@ impl TeamCtx<'_> {
     /// particles, the external force into `e_out`; returns the first of its particles with a
     /// non-finite external force (usize::MAX: none). Ends after a barrier that follows all
     /// reads of the state, so the caller may then write its own particles.
+    #[allow(clippy::too_many_arguments)]
     fn evaluate(
         &self,
         team: &Team,
         mine: &std::ops::Range<usize>,
+        blk: &mut PairBlock,
         f_out: &SharedSlice<[f64; 3]>,
         t_out: &SharedSlice<[f64; 3]>,
         e_out: &SharedSlice<[f64; 3]>,
@@ -1257,9 +1271,8 @@ impl TeamCtx<'_> {
                     (blocks.start * BLOCK).min(pairs.len())..(blocks.end * BLOCK).min(pairs.len());
                 // SAFETY: own range of the pair outputs.
                 let out = unsafe { self.pair_out.part_mut(r.clone()) };
-                let mut blk = Box::<PairBlock>::default();
                 for (pc, oc) in pairs[r].chunks(BLOCK).zip(out.chunks_mut(BLOCK)) {
-                    pk.block(&mut blk, mk, pc);
+                    pk.block(blk, mk, pc);
                     for (l, o) in oc.iter_mut().enumerate() {
                         *o = blk.output(l);
                     }
