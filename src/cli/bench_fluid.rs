@@ -35,7 +35,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut dt = solver.stable_dt(&state, None);
         for _ in 0..3 {
             let r = solver.step(&mut state, &src, dt)?;
-            dt = solver.stable_dt_from_max(r.max_fluid_velocity, None);
+            dt = solver.stable_dt_from_speeds(r.speeds(), None);
         }
         let mut phases = PhaseTimes::default();
         let cpu0 = process_cpu_seconds();
@@ -43,7 +43,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         for _ in 0..args.steps {
             let r = solver.step(&mut state, &src, dt)?;
             // The CFL bound from the maxima the step measured (no extra pass over the field).
-            dt = solver.stable_dt_from_max(r.max_fluid_velocity, None);
+            dt = solver.stable_dt_from_speeds(r.speeds(), None);
             let p = r.times;
             phases.setup += p.setup;
             phases.momentum += p.momentum;

@@ -4,7 +4,8 @@
 use crate::cli::progress::Bar;
 use crate::dns::fluid::spinup::{self, HistoryRow};
 use crate::dns::fluid::{
-    FluidError, FluidParams, FluidSolver, FluidState, ForcingTarget, Grid, Preset, SpinUpOptions,
+    CflMeasure, FluidError, FluidParams, FluidSolver, FluidState, ForcingTarget, Grid, Preset,
+    SpinUpOptions,
 };
 use anyhow::Context;
 use std::path::PathBuf;
@@ -54,6 +55,10 @@ pub struct Options {
     /// Convective CFL number.
     #[arg(long)]
     pub cfl: Option<f64>,
+    /// How the CFL number measures the flow speed: pointwise (the largest cell speed) or
+    /// component-maxima (max|u| + max|v| + max|w|).
+    #[arg(long, value_enum, default_value_t = CflMeasureArg::Pointwise)]
+    pub cfl_measure: CflMeasureArg,
     /// Continue from OUT.partial, the checkpoint an interrupted run left.
     #[arg(long)]
     pub resume: bool,
@@ -124,6 +129,10 @@ fn run_inner(args: Options) -> anyhow::Result<()> {
     if let Some(c) = args.cfl {
         params.cfl = c;
     }
+    params.cfl_measure = match args.cfl_measure {
+        CflMeasureArg::Pointwise => CflMeasure::Pointwise,
+        CflMeasureArg::ComponentMaxima => CflMeasure::ComponentMaxima,
+    };
     params.validate()?;
     if args.checkpoint_interval.is_nan() || args.checkpoint_interval <= 0.0 {
         anyhow::bail!(
@@ -315,4 +324,13 @@ fn spectrum_png(
         .draw()?;
     root.present()?;
     Ok(())
+}
+
+/// `--cfl-measure` values ([`CflMeasure`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CflMeasureArg {
+    /// The largest cell speed (default).
+    Pointwise,
+    /// max|u| + max|v| + max|w|.
+    ComponentMaxima,
 }

@@ -16,6 +16,7 @@
 
 use super::drag::DragLaw;
 use super::outcome::OutcomeRules;
+use crate::dns::fluid::CflMeasure;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -89,6 +90,10 @@ pub struct FlowSection {
     pub rho: f64,
     /// Convective CFL number (0.5).
     pub cfl: f64,
+    /// How the CFL number measures the flow speed: "pointwise" (default; the largest cell
+    /// speed) or "component_maxima" (max|u| + max|v| + max|w|, sessions 1-5). See
+    /// [`crate::dns::fluid::CflMeasure`].
+    pub cfl_measure: CflMeasure,
     /// Seed of the initial random field (1).
     pub seed: u64,
     /// A saved turbulence field (`gtab turbulence --out`) to start from instead of spinning up.
@@ -104,6 +109,7 @@ impl Default for FlowSection {
             nu: 1.5e-5,
             rho: 1.2,
             cfl: 0.5,
+            cfl_measure: CflMeasure::Pointwise,
             seed: 1,
             turbulence: None,
         }
@@ -245,6 +251,15 @@ pub struct CouplingSection {
     pub resolved_stress: bool,
     /// Fluid step bound dt <= `particle_cfl` dx / max|v_p| (section 2.5: 1).
     pub particle_cfl: f64,
+    /// Particle sub-step bound of the two-way drag: z = dt_p max_i gamma_i (1 + Lambda_i) / m_i
+    /// <= this (1), with gamma (1 + Lambda) / m the coupled relaxation rate of a dense region's
+    /// mean motion ([`super::force`]). Heun's method multiplies such a mode by 1 - z + z^2/2
+    /// per sub-step: stable for z < 2, and falling with z up to z = 1, so up to 1 a faster mode
+    /// never decays more slowly than a slower one. (Sessions 1-5 used 0.5; on the 128^3 case
+    /// 0.25, 0.5, 1 and 1.5 give the same N_c, R_g and surface stress over 3 tau_f to 0.2 %,
+    /// VALIDATION "Session 6".) In a packed aggregate on the 128^3 grid this, not tau_col / 20,
+    /// sets the sub-step.
+    pub coupled_rate_step: f64,
 }
 
 impl Default for CouplingSection {
@@ -255,6 +270,7 @@ impl Default for CouplingSection {
             drag: DragLaw::Tenneti,
             resolved_stress: true,
             particle_cfl: 1.0,
+            coupled_rate_step: 1.0,
         }
     }
 }
@@ -603,6 +619,12 @@ impl Case {
             c.particle_cfl > 0.0 && c.particle_cfl <= 1.0,
             "(0, 1]",
         )?;
+        check(
+            "coupling.coupled_rate_step",
+            c.coupled_rate_step,
+            c.coupled_rate_step > 0.0 && c.coupled_rate_step < 2.0,
+            "(0, 2): Heun's method is unstable beyond 2",
+        )?;
         let r = &self.protocol;
         check(
             "protocol.hold_eddy_times",
@@ -737,6 +759,32 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("re99"), "{e}");
+        let e = Case::from_toml(
+            "[particles]\nhamaker = 1e-20\n[coupling]\ncoupled_rate_step = 2.5\n",
+            "x.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("coupling.coupled_rate_step") && e.contains("2.5") && e.contains("(0, 2)"),
+            "{e}"
+        );
+        let e = Case::from_toml(
+            "[particles]\nhamaker = 1e-20\n[flow]\ncfl_measure = \"max\"\n",
+            "x.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("cfl_measure") && e.contains("pointwise") && e.contains("component_maxima"),
+            "{e}"
+        );
+        let c = Case::from_toml(
+            "[particles]\nhamaker = 1e-20\n[flow]\ncfl_measure = \"component_maxima\"\n",
+            "x.toml",
+        )
+        .unwrap();
+        assert_eq!(c.flow.cfl_measure, CflMeasure::ComponentMaxima);
     }
 
     #[test]

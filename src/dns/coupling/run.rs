@@ -366,6 +366,7 @@ pub fn fluid_params(case: &Case) -> FluidParams {
         nu: case.flow.nu,
         rho: case.flow.rho,
         cfl: case.flow.cfl,
+        cfl_measure: case.flow.cfl_measure,
         forcing: ForcingParams {
             target: ForcingTarget::ReLambda(case.re_lambda()),
             ..ForcingParams::default()

@@ -21,7 +21,7 @@ use super::force::{FacePoint, FluidForce};
 use super::projection::{ProjectedField, Projector};
 use super::region::{MARGIN, Region};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
-use crate::dns::fluid::{CouplingSource, FluidSolver, FluidState, StepReport};
+use crate::dns::fluid::{CouplingSource, FlowSpeeds, FluidSolver, FluidState, StepReport};
 use std::time::Instant;
 
 /// Errors of a coupled run.
@@ -109,7 +109,7 @@ pub struct CoupledStepper {
     porous_planes: Option<Vec<bool>>,
     /// Velocity maxima the last fluid step measured, with the step count and time of the state
     /// it left: the next CFL bound without a pass over the field when the state is that one.
-    last_max: Option<(u64, f64, [f64; 3])>,
+    last_max: Option<(u64, f64, FlowSpeeds)>,
 }
 
 impl std::fmt::Debug for CoupledStepper {
@@ -313,14 +313,14 @@ impl CoupledStepper {
         let bound = (vmax > 0.0).then(|| self.case.coupling.particle_cfl * self.dx / vmax);
         let dt = match self.last_max {
             Some((step, time, m)) if step == fluid.step && time == fluid.time => {
-                self.fluid.stable_dt_from_max(m, bound)
+                self.fluid.stable_dt_from_speeds(m, bound)
             }
             _ => self.fluid.stable_dt(fluid, bound),
         };
         self.frozen_faces(fluid, particles);
         let np = particles.len();
-        // response-time hint: resolve the coupled drag rate gamma (1 + Lambda) / m at r dt_p <= 0.5
-        // (the DEM takes dt_p <= response_time_fraction x this; 0.1 by default)
+        // response-time hint: resolve the coupled drag rate gamma (1 + Lambda) / m at r dt_p <=
+        // coupling.coupled_rate_step (the DEM takes dt_p <= response_time_fraction x the hint)
         let mut force = FluidForce {
             n: self.n,
             dx: self.dx,
@@ -347,8 +347,14 @@ impl CoupledStepper {
             let rho_p = particles.mass[i] / (std::f64::consts::PI * d * d * d / 6.0);
             tau_min = tau_min.min(rho_p * d * d / (18.0 * force.rho * force.nu));
         }
+        let fraction = self
+            .dem_params
+            .as_ref()
+            .map_or(DemParams::default().response_time_fraction, |p| {
+                p.response_time_fraction
+            });
         let response = if rate_max > 0.0 {
-            tau_min.min(5.0 / rate_max)
+            tau_min.min(self.case.coupling.coupled_rate_step / (fraction * rate_max))
         } else {
             tau_min
         };
@@ -463,7 +469,7 @@ impl CoupledStepper {
             }),
         };
         let rep = self.fluid.step(fluid, &src, dt)?;
-        self.last_max = Some((fluid.step, fluid.time, rep.max_fluid_velocity));
+        self.last_max = Some((fluid.step, fluid.time, rep.speeds()));
         times.fluid += t4.elapsed().as_secs_f64();
         Ok(CoupledStepReport {
             fluid: rep,

@@ -46,6 +46,23 @@ impl Default for ForcingParams {
     }
 }
 
+/// How the convective CFL number measures the flow speed (a choice of this crate: the paper
+/// names only "the CFL number").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CflMeasure {
+    /// dt max over cells of (sum over d of the larger |u_d| of the cell's two d-faces) / dx:
+    /// the local advective rate of the cell, the bound of the local central-difference
+    /// eigenvalue (|lambda dt| <= cfl at every point), as CaNS measures it (with face maxima in
+    /// place of its averages). In forced HIT it allows a 1.5-1.6x longer step than
+    /// `component_maxima` (measured on the 32^3 and 128^3 fields; VALIDATION "Session 6").
+    #[default]
+    Pointwise,
+    /// dt (max|u| + max|v| + max|w|) / dx: the maxima of the three components, wherever they
+    /// are, added (sessions 1-5). Never smaller than `pointwise`, so always the shorter step.
+    ComponentMaxima,
+}
+
 /// Parameters of the fluid solver. Defaults: air of the paper's table 1 (nu = 1.5e-5 m^2/s,
 /// rho = 1.2 kg/m^3), Re_lambda = 30 (the paper's 32^3 case).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -55,8 +72,10 @@ pub struct FluidParams {
     pub nu: f64,
     /// Fluid density rho (kg/m^3).
     pub rho: f64,
-    /// Convective CFL number dt (max|u| + max|v| + max|w|) / dx.
+    /// Convective CFL number: dt times the advective rate that `cfl_measure` defines.
     pub cfl: f64,
+    /// How the advective rate of the CFL bound is measured.
+    pub cfl_measure: CflMeasure,
     /// Viscous stability number dt 12 nu / dx^2 (the explicit AB2 limit is 1).
     pub viscous_cfl: f64,
     /// The forcing (2.3) and its controller.
@@ -69,6 +88,7 @@ impl Default for FluidParams {
             nu: 1.5e-5,
             rho: 1.2,
             cfl: 0.5,
+            cfl_measure: CflMeasure::Pointwise,
             viscous_cfl: 0.5,
             forcing: ForcingParams::default(),
         }

@@ -27,6 +27,8 @@ pub(crate) struct Checked {
     pub max_flux: [f64; 3],
     /// max |u| per component (m/s).
     pub max_velocity: [f64; 3],
+    /// max over cells of the cell speed ([`cell_speed_plane`]) of u (m/s).
+    pub max_cell_speed: f64,
     /// Per plane and component d: [sum u_d, sum q_d, sum u_d q_d] at index 3 d, with
     /// q = alpha_face u recomputed from the new u as the next step's setup computes it (sum q
     /// = sum u without `porous`; the third is then not computed): the means the next step needs,
@@ -61,6 +63,44 @@ fn abs_max(a: &[f64], m: f64) -> f64 {
         m = m.max(x.abs());
     }
     m
+}
+
+/// max(m, largest cell speed of one cell plane): per cell, the sum over d of the larger |u_d| of
+/// its two d-faces (the faces i and i+1, j and j+1, k and k+1 of cell (i, j, k)); `u`, `v`,
+/// `w0` on the cell plane and `w1` on the plane above. The CFL measure
+/// [`super::params::CflMeasure::Pointwise`]. NaN are skipped (the residual sum catches them).
+pub(crate) fn cell_speed_plane(n: usize, wrap: &Wrap, f: [&[f64]; 4], m: f64) -> f64 {
+    let [u, v, w0, w1] = f;
+    let mut l = [m; 4];
+    let mut m = m;
+    for j in 0..n {
+        let jp = wrap.plus[j];
+        let r = j * n..(j + 1) * n;
+        let (ur, v0, v1) = (&u[r.clone()], &v[r.clone()], &v[jp * n..(jp + 1) * n]);
+        let (a, b) = (&w0[r.clone()], &w1[r]);
+        let at = |i: usize, ip: usize| {
+            ur[i].abs().max(ur[ip].abs())
+                + v0[i].abs().max(v1[i].abs())
+                + a[i].abs().max(b[i].abs())
+        };
+        // four lanes over i < n - 1 (vectorises), then the periodic last cell
+        let mut i = 0;
+        while i + 4 < n {
+            for (t, lt) in l.iter_mut().enumerate() {
+                let x = at(i + t, i + t + 1);
+                *lt = if x > *lt { x } else { *lt };
+            }
+            i += 4;
+        }
+        while i + 1 < n {
+            let x = at(i, i + 1);
+            m = if x > m { x } else { m };
+            i += 1;
+        }
+        let x = at(n - 1, 0);
+        m = if x > m { x } else { m };
+    }
+    l[0].max(l[1]).max(l[2].max(l[3])).max(m)
 }
 
 /// Residual of one cell plane: (max, sum) of |c div f + da| with `fx`, `fy`, `fz0` on the
@@ -102,8 +142,8 @@ fn residual_plane(
     }
 }
 
-/// Per-slab result: residual (max, sum), max |q|, max |u|, per-plane sums.
-type SlabOut = ((f64, f64), [f64; 3], [f64; 3], Vec<[f64; 9]>);
+/// Per-slab result: residual (max, sum), max |q|, max |u|, max cell speed, per-plane sums.
+type SlabOut = ((f64, f64), [f64; 3], [f64; 3], f64, Vec<[f64; 9]>);
 
 /// The slab starting at plane `k0`: projection, u = q/alpha, maxima, interior residuals.
 #[allow(clippy::too_many_arguments)]
@@ -124,6 +164,7 @@ fn slab(
     let mut row = vec![0.0; n];
     let mut acc = (0.0f64, 0.0f64);
     let (mut mq, mut mu) = ([0.0f64; 3], [0.0f64; 3]);
+    let mut speed = 0.0f64;
     let mut sums = vec![[0.0; 9]; planes];
     for (kl, plane_sums) in sums.iter_mut().enumerate() {
         let k = k0 + kl;
@@ -169,6 +210,17 @@ fn slab(
         }
         if kl > 0 {
             let m = kl - 1;
+            speed = cell_speed_plane(
+                n,
+                wrap,
+                [
+                    plane_of(ux, pl, m),
+                    plane_of(uy, pl, m),
+                    plane_of(uz, pl, m),
+                    plane_of(uz, pl, kl),
+                ],
+                speed,
+            );
             if let Some(Porous { divu_out, .. }) = &mut porous {
                 divergence_plane(
                     n,
@@ -204,7 +256,7 @@ fn slab(
     if porous.is_none() {
         mq = mu;
     }
-    (acc, mq, mu, sums)
+    (acc, mq, mu, speed, sums)
 }
 
 /// The fused projection and check: `u` holds q* on entry and u^{n+1} on return; with
@@ -262,7 +314,7 @@ pub(crate) fn project_and_check(
                 .collect();
             slab_boundary_divergence(n, c_div, wrap, [&*ux, &*uy, &*uz], divu_out);
             let f = [&*qx, &*qy, &*qz];
-            boundaries(n, c_div, wrap, f, da, v)
+            boundaries(n, c_div, wrap, f, [&*ux, &*uy, &*uz], da, v)
         }
         None => {
             let v = ux
@@ -275,19 +327,21 @@ pub(crate) fn project_and_check(
                 })
                 .collect();
             let f = [&*ux, &*uy, &*uz];
-            boundaries(n, c_div, wrap, f, da, v)
+            boundaries(n, c_div, wrap, f, f, da, v)
         }
     };
     let mut out = Checked {
         divergence_max: 0.0,
         max_flux: [0.0; 3],
         max_velocity: [0.0; 3],
+        max_cell_speed: 0.0,
         plane_sums: Vec::with_capacity(n),
     };
     let mut sum = 0.0;
-    for ((m, s), q, u, ps) in per {
+    for ((m, s), q, u, c, ps) in per {
         out.plane_sums.extend(ps);
         out.divergence_max = out.divergence_max.max(m);
+        out.max_cell_speed = out.max_cell_speed.max(c);
         sum += s;
         for d in 0..3 {
             out.max_flux[d] = out.max_flux[d].max(q[d]);
@@ -300,12 +354,14 @@ pub(crate) fn project_and_check(
     out
 }
 
-/// Adds the residual of each slab's last cell plane (its upper face plane is the next slab's).
+/// Adds the residual (of the flux `f`) and the cell speed (of the velocity `u`) of each slab's
+/// last cell plane (its upper face plane is the next slab's).
 fn boundaries(
     n: usize,
     c: f64,
     wrap: &Wrap,
     f: [&[f64]; 3],
+    u: [&[f64]; 3],
     da: Option<(&[f64], f64)>,
     mut per: Vec<SlabOut>,
 ) -> Vec<SlabOut> {
@@ -328,8 +384,41 @@ fn boundaries(
             &mut row,
             &mut out.0,
         );
+        out.3 = cell_speed_plane(
+            n,
+            wrap,
+            [
+                plane_of(u[0], pl, k),
+                plane_of(u[1], pl, k),
+                plane_of(u[2], pl, k),
+                plane_of(u[2], pl, kp),
+            ],
+            out.3,
+        );
     });
     per
+}
+
+/// max over cells of the cell speed of (`u`, `v`, `w`) ([`cell_speed_plane`]), in a pass of its
+/// own: the same value, bit for bit, as the fused pass's `max_cell_speed`.
+pub(crate) fn max_cell_speed(n: usize, wrap: &Wrap, u: [&[f64]; 3]) -> f64 {
+    let pl = n * n;
+    (0..n)
+        .into_par_iter()
+        .map(|k| {
+            cell_speed_plane(
+                n,
+                wrap,
+                [
+                    plane_of(u[0], pl, k),
+                    plane_of(u[1], pl, k),
+                    plane_of(u[2], pl, k),
+                    plane_of(u[2], pl, wrap.plus[k]),
+                ],
+                0.0,
+            )
+        })
+        .reduce(|| 0.0, f64::max)
 }
 
 #[cfg(test)]
@@ -402,6 +491,26 @@ mod tests {
             assert_eq!(got.divergence_max, dm_ref, "residual (n = {n})");
             assert_eq!(got.max_flux, vq_ref);
             assert_eq!(got.max_velocity.to_vec(), vu_ref);
+            // The cell speed against a naive loop over cells and their six faces.
+            let id = |i: usize, j: usize, k: usize| i % n + n * (j % n + n * (k % n));
+            let mut speed_ref = 0.0f64;
+            for k in 0..n {
+                for j in 0..n {
+                    for i in 0..n {
+                        let f = |d: usize, a: usize| r[d][a].abs();
+                        let s = f(0, id(i, j, k)).max(f(0, id(i + 1, j, k)))
+                            + f(1, id(i, j, k)).max(f(1, id(i, j + 1, k)))
+                            + f(2, id(i, j, k)).max(f(2, id(i, j, k + 1)));
+                        speed_ref = speed_ref.max(s);
+                    }
+                }
+            }
+            assert_eq!(got.max_cell_speed, speed_ref, "cell speed (n = {n})");
+            assert_eq!(
+                max_cell_speed(n, &wrap, [&r[0], &r[1], &r[2]]),
+                speed_ref,
+                "separate pass (n = {n})"
+            );
             // A NaN anywhere is reported.
             let mut bad = u0.clone();
             bad[1][c / 2] = f64::NAN;

@@ -16,13 +16,24 @@
 //! step ([`super::forcing`], "When"). The predictor (everything up to the Poisson right-hand
 //! side) is one fused pass over memory ([`super::predictor`]), and so are the projection and
 //! its checks ([`super::projection`]); the step is bound by memory traffic at 128^3. Why explicit: the issue allows it and on the paper's grids
-//! the explicit viscous limit dt < dx^2/(12 nu) is about ten times the convective CFL step,
+//! the explicit viscous limit dt < dx^2/(12 nu) is about seven times the convective CFL step,
 //! so the implicit viscous treatment of the paper's Crank-Nicolson scheme buys nothing, while
 //! one projection per step keeps the cost at one forward and one inverse FFT. For periodic
 //! boxes the projection commutes with the time integration, so q^{n+1} is the AB2 solution of
 //! the projected equations: second order in time (measured by the Taylor-Green test). AB2 is
 //! weakly unstable for purely convective modes (growth (w dt)^4/4 per step); at the default
 //! CFL 0.5 the viscous damping of the resolved scales outweighs it.
+//!
+//! The CFL number measures the flow speed cell by cell ([`CflMeasure::Pointwise`]: per cell
+//! the sum over directions of the larger face speed, |lambda dt| <= cfl for the local
+//! central-difference eigenvalue everywhere), not as max|u| + max|v| + max|w| of maxima taken at
+//! different places, which sessions 1-5 used and which gives a 1.5-1.6x shorter step in forced
+//! HIT. Frozen-coefficient check at the fastest cell, CFL 0.5 (Re_lambda 64, 128^3): the AB2
+//! growth (0.5 sin theta)^4/4 of a mode with wavenumber theta/dx along every axis stays below
+//! its viscous decay 6 (1 - cos theta) nu dt/dx^2 for all theta (a mode along one axis sees
+//! one component, whose max |u_d| dt/dx is 0.25 there, and is damped too). Measured: the same epsilon,
+//! k and Re_lambda over two eddy turnovers and the same spectrum to its last shell within the
+//! snapshot's noise (VALIDATION "Session 6").
 //!
 //! The mean of (alpha^{n+1} - alpha^n)/dt cannot be balanced by a divergence in a periodic
 //! box; it is removed from the Poisson right-hand side and reported as `alpha_mean_rate`
@@ -31,7 +42,7 @@
 use super::forcing::{self, Budget};
 use super::grid::{Grid, Wrap};
 use super::momentum::{self, MomentumInput, NSUM, S_U2, S_VISC, S_WORK};
-use super::params::FluidParams;
+use super::params::{CflMeasure, FluidParams};
 use super::predictor::{self, Ab2};
 use super::pressure::{self, Poisson};
 use super::projection::{self, Porous};
@@ -120,12 +131,34 @@ pub struct StepReport {
     pub alpha_mean_rate: f64,
     /// max |alpha u|, |alpha v|, |alpha w| after the step (m/s; the velocity when alpha = 1).
     pub max_velocity: [f64; 3],
-    /// max |u|, |v|, |w| after the step (m/s): what [`FluidSolver::stable_dt_from_max`] needs
-    /// for the next step.
+    /// max |u|, |v|, |w| after the step (m/s): with `max_cell_speed`, what
+    /// [`FluidSolver::stable_dt_from_speeds`] needs for the next step.
     #[serde(default)]
     pub max_fluid_velocity: [f64; 3],
+    /// max over cells of the cell speed of u after the step (m/s; [`CflMeasure::Pointwise`]).
+    #[serde(default)]
+    pub max_cell_speed: f64,
     /// Wall time per phase.
     pub times: PhaseTimes,
+}
+
+/// The flow speeds that the CFL bound reads (m/s).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlowSpeeds {
+    /// max |u|, |v|, |w| over the faces.
+    pub component_max: [f64; 3],
+    /// max over cells of the sum over d of the larger |u_d| of the cell's two d-faces.
+    pub cell_max: f64,
+}
+
+impl StepReport {
+    /// The speeds of the state the step left, for [`FluidSolver::stable_dt_from_speeds`].
+    pub fn speeds(&self) -> FlowSpeeds {
+        FlowSpeeds {
+            component_max: self.max_fluid_velocity,
+            cell_max: self.max_cell_speed,
+        }
+    }
 }
 
 /// The fluid stepper: FFT plans and buffers, no physical state.
@@ -639,27 +672,46 @@ impl FluidSolver {
             alpha_mean_rate,
             max_velocity: checked.max_flux,
             max_fluid_velocity: checked.max_velocity,
+            max_cell_speed: checked.max_cell_speed,
             times,
         })
     }
 
-    /// The largest stable time step: min(cfl dx / (max|u| + max|v| + max|w|),
-    /// viscous_cfl dx^2 / (12 nu), `extra_bound`) (s). `extra_bound` is any caller bound,
-    /// e.g. dx / max|v_p| for the particles.
+    /// The largest stable time step: min(cfl dx / U, viscous_cfl dx^2 / (12 nu), `extra_bound`)
+    /// (s), with U the advective speed that the `cfl_measure` of the parameters defines.
+    /// `extra_bound` is any caller bound, e.g. dx / max|v_p| for the particles.
     pub fn stable_dt(&self, state: &FluidState, extra_bound: Option<f64>) -> f64 {
+        self.stable_dt_from_speeds(self.speeds(state), extra_bound)
+    }
+
+    /// The flow speeds of `state` that the CFL bound reads (a pass over the velocity).
+    pub fn speeds(&self, state: &FluidState) -> FlowSpeeds {
         let m = |a: &[f64]| {
             a.par_iter()
                 .fold(|| 0.0f64, |m, x| m.max(x.abs()))
                 .reduce(|| 0.0, f64::max)
         };
-        self.stable_dt_from_max([m(&state.u), m(&state.v), m(&state.w)], extra_bound)
+        FlowSpeeds {
+            component_max: [m(&state.u), m(&state.v), m(&state.w)],
+            cell_max: projection::max_cell_speed(
+                self.grid.n,
+                &self.wrap,
+                [&state.u, &state.v, &state.w],
+            ),
+        }
     }
 
-    /// [`FluidSolver::stable_dt`] from the velocity maxima max |u|, |v|, |w| (m/s), e.g. the
-    /// `max_fluid_velocity` of the last [`StepReport`], which saves a pass over the field;
-    /// the same value as `stable_dt` of the state that step left.
-    pub fn stable_dt_from_max(&self, max_abs: [f64; 3], extra_bound: Option<f64>) -> f64 {
-        let vsum = max_abs[0] + max_abs[1] + max_abs[2];
+    /// [`FluidSolver::stable_dt`] from speeds already measured, e.g. [`StepReport::speeds`] of
+    /// the last step, which saves a pass over the field; the same value as `stable_dt` of the
+    /// state that step left.
+    pub fn stable_dt_from_speeds(&self, speeds: FlowSpeeds, extra_bound: Option<f64>) -> f64 {
+        let vsum = match self.params.cfl_measure {
+            CflMeasure::Pointwise => speeds.cell_max,
+            CflMeasure::ComponentMaxima => {
+                let m = speeds.component_max;
+                m[0] + m[1] + m[2]
+            }
+        };
         let dx = self.grid.dx();
         let mut dt = self.params.viscous_cfl * dx * dx / (12.0 * self.params.nu);
         if vsum > 0.0 {
@@ -997,6 +1049,63 @@ mod tests {
                 }
                 assert!(full[d].iter().any(|x| *x != 0.0));
             }
+        }
+    }
+
+    /// The CFL bound of each measure against its definition, and the step's speeds against
+    /// the separate pass over the state it left (the same bits, so a restarted run, whose first
+    /// step measures the state, takes the same steps).
+    #[test]
+    fn cfl_measures_follow_their_definitions() {
+        let n = 12;
+        let grid = Grid::new(n, 1e-3).unwrap();
+        let dx = grid.dx();
+        let mut state = super::super::init::taylor_green(&grid, 0.7, true);
+        // A jet along x in one cell row: the pointwise speed sees it where v and w are too.
+        let pl = n * n;
+        for i in 0..n {
+            state.u[i + 3 * n + 5 * pl] += 2.0;
+        }
+        for measure in [CflMeasure::Pointwise, CflMeasure::ComponentMaxima] {
+            let params = FluidParams {
+                cfl_measure: measure,
+                ..FluidParams::default()
+            };
+            let mut solver = FluidSolver::new(&grid, &params).unwrap();
+            let sp = solver.speeds(&state);
+            let m = |a: &[f64]| a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            assert_eq!(sp.component_max, [m(&state.u), m(&state.v), m(&state.w)]);
+            let id = |i: usize, j: usize, k: usize| i % n + n * (j % n + n * (k % n));
+            let mut cell = 0.0f64;
+            for k in 0..n {
+                for j in 0..n {
+                    for i in 0..n {
+                        let (u, v, w) = (&state.u, &state.v, &state.w);
+                        cell = cell.max(
+                            u[id(i, j, k)].abs().max(u[id(i + 1, j, k)].abs())
+                                + v[id(i, j, k)].abs().max(v[id(i, j + 1, k)].abs())
+                                + w[id(i, j, k)].abs().max(w[id(i, j, k + 1)].abs()),
+                        );
+                    }
+                }
+            }
+            assert_eq!(sp.cell_max, cell);
+            let c = sp.component_max;
+            assert!(cell <= c[0] + c[1] + c[2]);
+            let speed = match measure {
+                CflMeasure::Pointwise => cell,
+                CflMeasure::ComponentMaxima => c[0] + c[1] + c[2],
+            };
+            let dt = solver.stable_dt(&state, None);
+            assert_eq!(dt, params.cfl * dx / speed);
+            assert_eq!(solver.stable_dt(&state, Some(0.5 * dt)), 0.5 * dt);
+            let mut s = state.clone();
+            let r = solver.step(&mut s, &CouplingSource::none(), dt).unwrap();
+            assert_eq!(r.speeds(), solver.speeds(&s));
+            assert_eq!(
+                solver.stable_dt_from_speeds(r.speeds(), None),
+                solver.stable_dt(&s, None)
+            );
         }
     }
 }

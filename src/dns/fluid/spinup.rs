@@ -3,8 +3,8 @@
 
 use super::params::ForcingTarget;
 use super::{
-    CouplingSource, FluidError, FluidParams, FluidSolver, FluidState, Grid, InitialSpectrum,
-    random_solenoidal,
+    CouplingSource, FlowSpeeds, FluidError, FluidParams, FluidSolver, FluidState, Grid,
+    InitialSpectrum, random_solenoidal,
 };
 use crate::util::progress::Progress;
 use serde::{Deserialize, Serialize};
@@ -195,7 +195,7 @@ pub fn spin_up(
     progress.set_total((opts.end_time - t0).max(0.0));
     let nu = solver.params().nu;
     // Velocity maxima of the last step: the next CFL bound without a pass over the field.
-    let mut last_max: Option<[f64; 3]> = None;
+    let mut last_max: Option<FlowSpeeds> = None;
     while state.time < opts.end_time * (1.0 - 1e-12) {
         if let Some(m) = opts.max_steps
             && rep.steps >= m
@@ -203,7 +203,7 @@ pub fn spin_up(
             break;
         }
         let mut dt = match last_max {
-            Some(m) => solver.stable_dt_from_max(m, opts.extra_dt_bound),
+            Some(m) => solver.stable_dt_from_speeds(m, opts.extra_dt_bound),
             None => solver.stable_dt(state, opts.extra_dt_bound),
         };
         let left = opts.end_time - state.time;
@@ -215,7 +215,7 @@ pub fn spin_up(
         }
         let t = state.time;
         let r = solver.step(state, &CouplingSource::none(), dt)?;
-        last_max = Some(r.max_fluid_velocity);
+        last_max = Some(r.speeds());
         let re = (2.0 * r.tke / 3.0) * (15.0 / (nu * r.epsilon)).sqrt();
         rep.history.push(HistoryRow {
             time: t,
