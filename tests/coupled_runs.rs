@@ -126,6 +126,66 @@ fn restarted_run_ends_with_the_same_result() {
 }
 
 #[test]
+fn finished_run_restarted_with_a_later_end_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let long = tiny_case(dir.path(), "adhesion_number = 20.0", 6.0);
+    let a = dir.path().join("a");
+    let ra = run(
+        &long,
+        &RunOptions {
+            out: a.clone(),
+            ..Default::default()
+        },
+        &mut NoProgress,
+    )
+    .unwrap()
+    .unwrap();
+    let short = tiny_case(dir.path(), "adhesion_number = 20.0", 3.0);
+    let b = dir.path().join("b");
+    let rs = run(
+        &short,
+        &RunOptions {
+            out: b.clone(),
+            ..Default::default()
+        },
+        &mut NoProgress,
+    )
+    .unwrap()
+    .unwrap();
+    assert!(rs.fluid_steps < ra.fluid_steps);
+    // Restarted with its own end, a finished run only reports again.
+    let again = run(
+        &short,
+        &RunOptions {
+            out: b.clone(),
+            restart: true,
+            max_steps: None,
+        },
+        &mut NoProgress,
+    )
+    .unwrap()
+    .unwrap();
+    assert_eq!(strip_wall(&again), strip_wall(&rs));
+    // With the later end it goes on, to the result of the run made to that end at once.
+    let rb = run(
+        &long,
+        &RunOptions {
+            out: b.clone(),
+            restart: true,
+            max_steps: None,
+        },
+        &mut NoProgress,
+    )
+    .unwrap()
+    .unwrap();
+    assert_eq!(strip_wall(&ra), strip_wall(&rb));
+    assert_eq!(
+        std::fs::read_to_string(a.join("timeseries.csv")).unwrap(),
+        std::fs::read_to_string(b.join("timeseries.csv")).unwrap()
+    );
+}
+
+#[test]
 fn one_and_two_threads_give_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
     let case = tiny_case(dir.path(), "adhesion_number = 20.0", 4.0);

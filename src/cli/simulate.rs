@@ -14,7 +14,8 @@ pub struct Args {
     /// Output folder (timeseries.csv, result.json, VTK files, checkpoints).
     #[arg(long, default_value = "simulate-out")]
     pub out: PathBuf,
-    /// Continue from the last checkpoint in --out.
+    /// Continue from the last checkpoint in --out (a finished run whose case now has a later
+    /// protocol.end_tau_f goes on to it).
     #[arg(long)]
     pub restart: bool,
     /// Worker threads (0 = auto: one on grids of 32^3 or less, where spreading the work costs

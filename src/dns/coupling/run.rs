@@ -631,7 +631,9 @@ pub fn run(
     let fluid_solver = FluidSolver::new(&grid, &fluid_params(case))?;
     let mut stepper = CoupledStepper::new(case, fluid_solver);
     let mut st = if opts.restart && opts.out.join("checkpoint.bin").exists() {
-        CoupledState::load_checkpoint(&opts.out)?
+        let mut st = CoupledState::load_checkpoint(&opts.out)?;
+        reopen_if_extended(case, &mut st);
+        st
     } else {
         initial_state(case, &mut stepper, progress)?
     };
@@ -788,6 +790,24 @@ pub fn run(
     let rj = opts.out.join("result.json");
     output::write_result(&rj, &result).map_err(|e| io_err(&rj, e))?;
     Ok(Some(result))
+}
+
+/// A finished run restarted with a later `protocol.end_tau_f` (or a lower `stop_fraction`)
+/// goes on from its last state: the phase is judged again by the case's rules, exactly as the
+/// step loop judges it, so the extended run ends as one run to the later end would (its last
+/// checkpoint is the state after its last step).
+fn reopen_if_extended(case: &Case, st: &mut CoupledState) {
+    if st.record.phase != Phase::Done {
+        return;
+    }
+    let (Some(first), Some(last)) = (st.record.samples.first(), st.record.samples.last()) else {
+        return;
+    };
+    let gone = case.protocol.stop_fraction > 0.0
+        && (last.n_c as f64) <= case.protocol.stop_fraction * first.n_c as f64;
+    if last.t_over_tau_f < case.protocol.end_tau_f && !gone {
+        st.record.phase = Phase::Released;
+    }
 }
 
 /// Writes each file atomically, in order.
