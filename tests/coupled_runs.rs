@@ -125,59 +125,29 @@ fn restarted_run_ends_with_the_same_result() {
     );
 }
 
+/// Runs `case` into `out` to its end (continuing its checkpoint if `restart`).
+fn run_to_end(case: &Case, out: &Path, restart: bool) -> RunResult {
+    let opts = RunOptions {
+        out: out.to_path_buf(),
+        restart,
+        max_steps: None,
+    };
+    run(case, &opts, &mut NoProgress).unwrap().unwrap()
+}
+
 #[test]
 fn finished_run_restarted_with_a_later_end_goes_on() {
     let dir = tempfile::tempdir().unwrap();
     let long = tiny_case(dir.path(), "adhesion_number = 20.0", 6.0);
-    let a = dir.path().join("a");
-    let ra = run(
-        &long,
-        &RunOptions {
-            out: a.clone(),
-            ..Default::default()
-        },
-        &mut NoProgress,
-    )
-    .unwrap()
-    .unwrap();
     let short = tiny_case(dir.path(), "adhesion_number = 20.0", 3.0);
-    let b = dir.path().join("b");
-    let rs = run(
-        &short,
-        &RunOptions {
-            out: b.clone(),
-            ..Default::default()
-        },
-        &mut NoProgress,
-    )
-    .unwrap()
-    .unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let ra = run_to_end(&long, &a, false);
+    let rs = run_to_end(&short, &b, false);
     assert!(rs.fluid_steps < ra.fluid_steps);
     // Restarted with its own end, a finished run only reports again.
-    let again = run(
-        &short,
-        &RunOptions {
-            out: b.clone(),
-            restart: true,
-            max_steps: None,
-        },
-        &mut NoProgress,
-    )
-    .unwrap()
-    .unwrap();
-    assert_eq!(strip_wall(&again), strip_wall(&rs));
+    assert_eq!(strip_wall(&run_to_end(&short, &b, true)), strip_wall(&rs));
     // With the later end it goes on, to the result of the run made to that end at once.
-    let rb = run(
-        &long,
-        &RunOptions {
-            out: b.clone(),
-            restart: true,
-            max_steps: None,
-        },
-        &mut NoProgress,
-    )
-    .unwrap()
-    .unwrap();
+    let rb = run_to_end(&long, &b, true);
     assert_eq!(strip_wall(&ra), strip_wall(&rb));
     assert_eq!(
         std::fs::read_to_string(a.join("timeseries.csv")).unwrap(),
