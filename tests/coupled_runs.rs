@@ -13,12 +13,17 @@ use gtab::util::progress::NoProgress;
 use std::path::Path;
 
 fn tiny_case(dir: &Path, cohesion: &str, end_tau_f: f64) -> Case {
+    tiny_case_with(dir, cohesion, end_tau_f, "")
+}
+
+/// [`tiny_case`] with more `[protocol]` lines.
+fn tiny_case_with(dir: &Path, cohesion: &str, end_tau_f: f64, protocol: &str) -> Case {
     let cube = write_cube(dir);
     let text = format!(
         "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\nseed = 3\n\
          [particles]\n{cohesion}\n\
          [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
-         [protocol]\nhold_eddy_times = 0.05\nend_tau_f = {end_tau_f}\nstop_fraction = 0.5\n\
+         [protocol]\nhold_eddy_times = 0.05\nend_tau_f = {end_tau_f}\nstop_fraction = 0.5\n{protocol}\n\
          [diagnostics]\nclump_measure = \"cluster\"\n\
          [output]\ncheckpoint_every = 10\n",
         cube.display()
@@ -152,6 +157,39 @@ fn finished_run_restarted_with_a_later_end_goes_on() {
     assert_eq!(
         std::fs::read_to_string(a.join("timeseries.csv")).unwrap(),
         std::fs::read_to_string(b.join("timeseries.csv")).unwrap()
+    );
+}
+
+#[test]
+fn surface_stress_release_waits_for_its_stress() {
+    let dir = tempfile::tempdir().unwrap();
+    let cohesion = "adhesion_number = 20.0";
+    let plain = tiny_case(dir.path(), cohesion, 2.0);
+    let r0 = run_to_end(&plain, &dir.path().join("plain"), false);
+    // The shell stress lies within 99 % of the domain stress: released at the end of the hold,
+    // the same run as the plain one.
+    let shell = tiny_case_with(
+        dir.path(),
+        cohesion,
+        2.0,
+        "release = \"surface_stress\"\nrelease_tolerance = 0.99",
+    );
+    let r1 = run_to_end(&shell, &dir.path().join("shell"), false);
+    assert_eq!(strip_wall(&r0), strip_wall(&r1));
+    // A tolerance no stress meets: the hold goes on for release_max_eddy_times more.
+    let wait = tiny_case_with(
+        dir.path(),
+        cohesion,
+        2.0,
+        "release = \"surface_stress\"\nrelease_stress = \"particles\"\n\
+         release_tolerance = 1e-9\nrelease_max_eddy_times = 0.1",
+    );
+    let r2 = run_to_end(&wait, &dir.path().join("wait"), false);
+    assert!(
+        r2.fluid_steps > r0.fluid_steps,
+        "{} vs {}",
+        r2.fluid_steps,
+        r0.fluid_steps
     );
 }
 

@@ -287,6 +287,19 @@ pub enum ReleaseRule {
     SurfaceStress,
 }
 
+/// Which stress the surface-stress release rule compares with the domain stress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ReleaseStress {
+    /// The shell of cells around the aggregate (timeseries `shell_stress`).
+    #[default]
+    Shell,
+    /// The fluid at the particles, section 3.2's formula (timeseries `surface_stress`): inside a
+    /// held, packed aggregate two-way coupling brings it to rest, 0.1-0.6 % of the domain stress
+    /// on the 128^3 grid, so the rule then waits `release_max_eddy_times`.
+    Particles,
+}
+
 /// `[protocol]`: hold, release and end of the run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -297,6 +310,8 @@ pub struct ProtocolSection {
     pub hold_eddy_times_from_field: f64,
     /// Release rule (after_hold).
     pub release: ReleaseRule,
+    /// The stress the surface-stress rule compares ("shell", default, or "particles").
+    pub release_stress: ReleaseStress,
     /// Relative tolerance of the surface-stress release rule (0.1).
     pub release_tolerance: f64,
     /// Longest extra wait for the surface-stress rule, in eddy times; then release anyway (2).
@@ -313,6 +328,7 @@ impl Default for ProtocolSection {
             hold_eddy_times: 3.0,
             hold_eddy_times_from_field: 0.5,
             release: ReleaseRule::AfterHold,
+            release_stress: ReleaseStress::Shell,
             release_tolerance: 0.1,
             release_max_eddy_times: 2.0,
             end_tau_f: 1000.0,
@@ -345,6 +361,9 @@ pub struct DiagnosticsSection {
     pub clump_measure: ClumpMeasure,
     /// Cluster link distance, centre to centre, over d_p: contact or cohesion range (1.25).
     pub link_over_dp: f64,
+    /// Width of the shell of the shell stress, over d_p (8, the filter width delta_f); at
+    /// least two cells are taken.
+    pub shell_width_over_dp: f64,
     /// Outcome thresholds.
     pub outcome: OutcomeRules,
 }
@@ -355,6 +374,7 @@ impl Default for DiagnosticsSection {
             alpha_threshold: 0.75,
             clump_measure: ClumpMeasure::Auto,
             link_over_dp: 1.25,
+            shell_width_over_dp: 8.0,
             outcome: OutcomeRules::default(),
         }
     }
@@ -669,6 +689,12 @@ impl Case {
             d.link_over_dp,
             d.link_over_dp >= 1.0 && d.link_over_dp <= 3.0,
             "[1, 3]",
+        )?;
+        check(
+            "diagnostics.shell_width_over_dp",
+            d.shell_width_over_dp,
+            d.shell_width_over_dp > 0.0 && d.shell_width_over_dp <= 100.0,
+            "(0, 100]",
         )?;
         let o = &d.outcome;
         check(

@@ -9,6 +9,14 @@
 //! * The surface stress rho <|u'|^2>_c: the mean of rho |u'[x_p]|^2 over the clump's particles,
 //!   with u' the fluid velocity less its domain mean (section 3.2 defines it over all N_p
 //!   particles while they are held, when both definitions coincide).
+//! * The shell stress rho <|u'|^2>_shell: the same stress over the cells whose centres lie in a
+//!   shell around the clump, R_s <= r < R_s + w about its centre of mass, with R_s = sqrt(5/3) R_g
+//!   (the radius of a uniform sphere of that R_g) and u the cell-centred fluid velocity. The
+//!   particle definition of section 3.2 samples the fluid *inside* the aggregate, which two-way
+//!   coupling brings to rest with the particles: around the packed 128^3 aggregate it is
+//!   0.1-0.6 % of the domain stress 3 rho u_rms^2, held or free, so it cannot tell a calm moment
+//!   from a violent one; the shell samples the turbulence that meets the surface (this crate's
+//!   reading of "the fluid stress at the aggregate surface" for the release rule).
 //! * The particle-based largest cluster: connected components of the graph of pairs closer than
 //!   a link distance (contact or cohesion range), a second measure of N_c that needs no mesh.
 
@@ -341,6 +349,76 @@ pub fn surface_stress(rho: f64, u_at_particles: &[[f64; 3]], mean: [f64; 3]) -> 
     rho * s / u_at_particles.len() as f64
 }
 
+/// The shell stress rho <|u - `mean`|^2> over the cells of an `n`^3 periodic grid of spacing
+/// `dx` whose centres lie at a minimum-image distance r from `centre` with `r_in` <= r <
+/// `r_in` + `width`; `uvw` are the face velocities (cell (i, j, k) has its faces at indices i and
+/// i + 1, ...), averaged to the cell centre. NaN when no cell centre lies in the shell.
+#[allow(clippy::too_many_arguments)]
+pub fn shell_stress(
+    rho: f64,
+    n: usize,
+    dx: f64,
+    uvw: [&[f64]; 3],
+    mean: [f64; 3],
+    centre: [f64; 3],
+    r_in: f64,
+    width: f64,
+) -> f64 {
+    let l = n as f64 * dx;
+    let r_out = r_in + width;
+    // cell indices around the centre per axis: each cell once, the whole axis if the shell
+    // reaches that far
+    let reach = (r_out / dx).ceil() as i64 + 1;
+    let axis = |d: usize| -> Vec<i64> {
+        if 2 * reach + 1 >= n as i64 {
+            (0..n as i64).collect()
+        } else {
+            let c = (centre[d] / dx - 0.5).round() as i64;
+            (c - reach..=c + reach).collect()
+        }
+    };
+    let (ax, ay, az) = (axis(0), axis(1), axis(2));
+    let wrap = |i: i64| i.rem_euclid(n as i64) as usize;
+    let id = |i: usize, j: usize, k: usize| i + n * (j + n * k);
+    let (mut sum, mut cells) = (0.0, 0usize);
+    for &ck in &az {
+        for &cj in &ay {
+            for &ci in &ax {
+                let ijk = [ci, cj, ck];
+                let mut r2 = 0.0;
+                for d in 0..3 {
+                    let mut s = (ijk[d] as f64 + 0.5) * dx - centre[d];
+                    s -= l * (s / l).round();
+                    r2 += s * s;
+                }
+                let r = r2.sqrt();
+                if r < r_in || r >= r_out {
+                    continue;
+                }
+                let (i, j, k) = (wrap(ci), wrap(cj), wrap(ck));
+                let up = [
+                    id(wrap(ci + 1), j, k),
+                    id(i, wrap(cj + 1), k),
+                    id(i, j, wrap(ck + 1)),
+                ];
+                let here = id(i, j, k);
+                let mut e = 0.0;
+                for d in 0..3 {
+                    let u = 0.5 * (uvw[d][here] + uvw[d][up[d]]) - mean[d];
+                    e += u * u;
+                }
+                sum += e;
+                cells += 1;
+            }
+        }
+    }
+    if cells == 0 {
+        f64::NAN
+    } else {
+        rho * sum / cells as f64
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -447,6 +525,48 @@ mod tests {
             assert_eq!(largest, *sizes.values().max().unwrap());
             assert!(largest > 1 && largest < np);
         }
+    }
+
+    /// Faces of the shell cells carry (1, 2, 2), all others 0: the shell stress is exactly
+    /// rho |(1, 2, 2) - mean|^2, so any cell counted inside or outside the shell (whose centre
+    /// value is 0 or half a face value) would lower it; the shell wraps the periodic corner.
+    #[test]
+    fn shell_stress_counts_the_shell_only() {
+        let (n, dx) = (24usize, 1.0);
+        let centre = [0.3, 23.6, 12.0];
+        let (r_in, width) = (4.0, 3.0);
+        let id = |i: usize, j: usize, k: usize| i % n + n * (j % n + n * (k % n));
+        let mut f = [
+            vec![0.0; n * n * n],
+            vec![0.0; n * n * n],
+            vec![0.0; n * n * n],
+        ];
+        let mut in_shell = 0;
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let mut r2 = 0.0;
+                    for (x, c) in [i, j, k].into_iter().zip(centre) {
+                        let mut s = x as f64 + 0.5 - c;
+                        s -= n as f64 * (s / n as f64).round();
+                        r2 += s * s;
+                    }
+                    if (r_in..r_in + width).contains(&r2.sqrt()) {
+                        in_shell += 1;
+                        let up = [id(i + 1, j, k), id(i, j + 1, k), id(i, j, k + 1)];
+                        for (d, v) in [1.0, 2.0, 2.0].into_iter().enumerate() {
+                            f[d][id(i, j, k)] = v;
+                            f[d][up[d]] = v;
+                        }
+                    }
+                }
+            }
+        }
+        assert!(in_shell > 100);
+        let uvw = [&f[0][..], &f[1][..], &f[2][..]];
+        let got = shell_stress(1.2, n, dx, uvw, [0.5, 0.0, 0.0], centre, r_in, width);
+        assert_relative_eq!(got, 1.2 * 8.25, max_relative = 1e-13);
+        assert!(shell_stress(1.2, n, dx, uvw, [0.0; 3], centre, 30.0, 1.0).is_nan());
     }
 
     #[test]

@@ -36,10 +36,13 @@ pub struct Sample {
     pub domain_stress: f64,
     /// Granular temperature of the clump's particles (velocity about the clump mean), m^2/s^2.
     pub granular_temperature: f64,
+    /// rho <|u'|^2> over the shell of cells around the clump, Pa
+    /// ([`super::diagnostics::shell_stress`]); NaN where the clump is empty.
+    pub shell_stress: f64,
 }
 
 /// The CSV header of timeseries.csv (the first eight columns are the interface).
-pub const TIMESERIES_HEADER: &str = "t,t_over_tau_f,n_c,r_g_over_dp,d_f,surface_stress,largest_cluster,re_lambda,u_rms,epsilon,domain_stress,granular_temperature";
+pub const TIMESERIES_HEADER: &str = "t,t_over_tau_f,n_c,r_g_over_dp,d_f,surface_stress,largest_cluster,re_lambda,u_rms,epsilon,domain_stress,granular_temperature,shell_stress";
 
 /// timeseries.csv text for `samples`.
 pub fn timeseries_csv(samples: &[Sample]) -> String {
@@ -48,7 +51,7 @@ pub fn timeseries_csv(samples: &[Sample]) -> String {
     s.push('\n');
     for r in samples {
         s.push_str(&format!(
-            "{:e},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e}\n",
+            "{:e},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e}\n",
             r.t,
             r.t_over_tau_f,
             r.n_c,
@@ -60,7 +63,8 @@ pub fn timeseries_csv(samples: &[Sample]) -> String {
             r.u_rms,
             r.epsilon,
             r.domain_stress,
-            r.granular_temperature
+            r.granular_temperature,
+            r.shell_stress
         ));
     }
     s

@@ -21,8 +21,8 @@
 //! and names the fluid file it goes with, so a crash at any point leaves a consistent pair.
 
 use super::case::{
-    Case, ClumpMeasure, CohesionChoice, ReleaseRule, adhesion_number, hamaker_from_adhesion,
-    surface_energy,
+    Case, ClumpMeasure, CohesionChoice, ReleaseRule, ReleaseStress, adhesion_number,
+    hamaker_from_adhesion, surface_energy,
 };
 use super::diagnostics::{self, clump_members, clusters, gyration_radius, unwrap};
 use super::outcome::{self, Outcome};
@@ -102,7 +102,7 @@ pub struct CoupledState {
 
 const MAGIC: &[u8; 8] = b"GTABCPL\0";
 /// Version of checkpoint.bin.
-pub const CHECKPOINT_VERSION: u32 = 1;
+pub const CHECKPOINT_VERSION: u32 = 2;
 
 struct Writer(Vec<u8>);
 impl Writer {
@@ -238,6 +238,7 @@ impl CoupledState {
                 s.epsilon,
                 s.domain_stress,
                 s.granular_temperature,
+                s.shell_stress,
             ] {
                 w.f(x);
             }
@@ -260,12 +261,14 @@ impl CoupledState {
             return Err(io_err(&path, "not a gtab coupled checkpoint (bad magic)"));
         }
         let version = u32::from_le_bytes(b[8..12].try_into().expect("4 bytes"));
-        if version != CHECKPOINT_VERSION {
+        // Version 1 (sessions 1-5) lacks the shell stress of each sample.
+        if version != CHECKPOINT_VERSION && version != 1 {
             return Err(io_err(
                 &path,
-                format!("version {version}, this build reads {CHECKPOINT_VERSION}"),
+                format!("version {version}, this build reads 1 and {CHECKPOINT_VERSION}"),
             ));
         }
+        let per_sample = if version == 1 { 10 } else { 11 };
         rd.pos = 12;
         let parity = rd.u()?;
         let fluid_step = rd.u()?;
@@ -300,7 +303,7 @@ impl CoupledState {
         let ns = rd.len()?;
         let mut samples = Vec::with_capacity(ns);
         for _ in 0..ns {
-            let v: Vec<f64> = (0..10).map(|_| rd.f()).collect::<Result<_, _>>()?;
+            let v: Vec<f64> = (0..per_sample).map(|_| rd.f()).collect::<Result<_, _>>()?;
             let n_c = rd.u()? as usize;
             let largest_cluster = rd.u()? as usize;
             samples.push(Sample {
@@ -316,6 +319,7 @@ impl CoupledState {
                 epsilon: v[7],
                 domain_stress: v[8],
                 granular_temperature: v[9],
+                shell_stress: v.get(10).copied().unwrap_or(f64::NAN),
             });
         }
         let fluid_path = dir.join(format!("checkpoint_fluid_{parity}.bin"));
@@ -533,14 +537,33 @@ pub fn release_hamaker(case: &Case, u_rms: f64) -> f64 {
     }
 }
 
-/// Diagnostics of one instant: N_c, R_g, D_f, surface stress, largest cluster, Theta.
+/// The clump diagnostics of one instant ([`measure`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClumpStats {
+    /// The clump's particles.
+    pub members: Vec<usize>,
+    /// Size of the largest particle cluster.
+    pub largest_cluster: usize,
+    /// R_g / d_p (3.1).
+    pub r_g_over_dp: f64,
+    /// D_f (3.2)-(3.3); NaN where undefined.
+    pub d_f: f64,
+    /// rho <|u'|^2> over the clump's particles (section 3.2), Pa.
+    pub surface_stress: f64,
+    /// rho <|u'|^2> over the shell of cells around the clump ([`diagnostics::shell_stress`]), Pa.
+    pub shell_stress: f64,
+    /// Granular temperature about the clump's mean velocity, m^2/s^2.
+    pub granular_temperature: f64,
+}
+
+/// Diagnostics of one instant: N_c, R_g, D_f, surface and shell stress, largest cluster, Theta.
 pub fn measure(
     case: &Case,
     fluid: &FluidState,
     alpha: &[f64],
     particles: &ParticleSet,
     which: MeasureUsed,
-) -> (Vec<usize>, usize, f64, f64, f64, f64) {
+) -> ClumpStats {
     let grid = fluid.grid;
     let (n, dx, l) = (grid.n, grid.dx(), grid.l);
     let d_p = case.particles.diameter;
@@ -583,6 +606,24 @@ pub fn measure(
         })
         .collect();
     let stress = diagnostics::surface_stress(case.flow.rho, &at, umean);
+    // shell stress about the clump's centre of mass (the unwrapped positions' mean, back in the box)
+    let shell = if x.is_empty() || !rg.is_finite() {
+        f64::NAN
+    } else {
+        let m = x.len() as f64;
+        let centre: [f64; 3] =
+            std::array::from_fn(|d| (x.iter().map(|p| p[d]).sum::<f64>() / m).rem_euclid(l));
+        diagnostics::shell_stress(
+            case.flow.rho,
+            n,
+            dx,
+            [&fluid.u, &fluid.v, &fluid.w],
+            umean,
+            centre,
+            (5.0f64 / 3.0).sqrt() * rg,
+            (case.diagnostics.shell_width_over_dp * d_p).max(2.0 * dx),
+        )
+    };
     // granular temperature about the members' mean velocity
     let theta = if members.is_empty() {
         0.0
@@ -604,7 +645,15 @@ pub fn measure(
             .sum::<f64>()
             / (3.0 * m)
     };
-    (members, largest, rg / d_p, d_f, stress, theta)
+    ClumpStats {
+        members,
+        largest_cluster: largest,
+        r_g_over_dp: rg / d_p,
+        d_f,
+        surface_stress: stress,
+        shell_stress: shell,
+        granular_temperature: theta,
+    }
 }
 
 /// Options of [`run`].
@@ -692,13 +741,17 @@ pub fn run(
                     release = match case.protocol.release {
                         ReleaseRule::AfterHold => true,
                         ReleaseRule::SurfaceStress => {
-                            let (_, _, _, _, s, _) = measure(
+                            let c = measure(
                                 case,
                                 &st.fluid,
                                 alpha,
                                 &st.particles,
                                 MeasureUsed::Cluster,
                             );
+                            let s = match case.protocol.release_stress {
+                                ReleaseStress::Shell => c.shell_stress,
+                                ReleaseStress::Particles => c.surface_stress,
+                            };
                             (s / domain_stress - 1.0).abs() <= case.protocol.release_tolerance
                                 || held_for >= hold + case.protocol.release_max_eddy_times * eddy
                         }
@@ -721,8 +774,8 @@ pub fn run(
                     st.record.tau_f0 = stats.tau_f;
                     st.record.phase = Phase::Released;
                     // resolve the N_c measure
-                    let (m_alpha, ..) =
-                        measure(case, &st.fluid, alpha, &st.particles, MeasureUsed::Alpha);
+                    let m_alpha =
+                        measure(case, &st.fluid, alpha, &st.particles, MeasureUsed::Alpha).members;
                     st.record.measure = match case.diagnostics.clump_measure {
                         ClumpMeasure::Alpha => MeasureUsed::Alpha,
                         ClumpMeasure::Cluster => MeasureUsed::Cluster,
@@ -860,22 +913,22 @@ fn sample(
     stats: &FlowStats,
     domain_stress: f64,
 ) -> Sample {
-    let (members, largest, rg, d_f, stress, theta) =
-        measure(case, &st.fluid, alpha, &st.particles, st.record.measure);
+    let c = measure(case, &st.fluid, alpha, &st.particles, st.record.measure);
     let t = st.fluid.time - st.record.release_time;
     Sample {
         t,
         t_over_tau_f: t / st.record.tau_f0,
-        n_c: members.len(),
-        r_g_over_dp: rg,
-        d_f,
-        surface_stress: stress,
-        largest_cluster: largest,
+        n_c: c.members.len(),
+        r_g_over_dp: c.r_g_over_dp,
+        d_f: c.d_f,
+        surface_stress: c.surface_stress,
+        largest_cluster: c.largest_cluster,
         re_lambda: stats.re_lambda,
         u_rms: stats.u_rms,
         epsilon: stats.epsilon,
         domain_stress,
-        granular_temperature: theta,
+        granular_temperature: c.granular_temperature,
+        shell_stress: c.shell_stress,
     }
 }
 
