@@ -22,6 +22,7 @@ use super::projection::{ProjectedField, Projector};
 use super::region::{MARGIN, Region};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
 use crate::dns::fluid::{CouplingSource, FlowSpeeds, FluidSolver, FluidState, StepReport};
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Errors of a coupled run.
@@ -267,27 +268,27 @@ impl CoupledStepper {
             lambda: f64::NAN,
             div_tau: f64::NAN,
         };
-        for face in &mut self.faces {
+        // The three components are written independently (one task each: after breakup the
+        // region spans much of the grid); each element is written once, so the bits do not
+        // depend on the threads.
+        let (old, div_tau) = (&self.region, &self.div_tau);
+        self.faces.par_iter_mut().enumerate().for_each(|(d, face)| {
             face.resize(c, nan);
-        }
-        for &b in self.region.blocks() {
-            if !region.contains_block(b) {
-                for idx in self.region.block_cells(b) {
-                    for face in &mut self.faces {
+            for &b in old.blocks() {
+                if !region.contains_block(b) {
+                    for idx in old.block_cells(b) {
                         face[idx] = nan;
                     }
                 }
             }
-        }
-        for idx in region.cells() {
-            for (d, face) in self.faces.iter_mut().enumerate() {
+            for idx in region.cells() {
                 face[idx] = FacePoint {
                     u: uvw[d][idx],
                     lambda: if two_way { lambda(d, idx) } else { 0.0 },
-                    div_tau: if stress { self.div_tau[d][idx] } else { 0.0 },
+                    div_tau: if stress { div_tau[d][idx] } else { 0.0 },
                 };
             }
-        }
+        });
         self.region = region;
     }
 
