@@ -105,8 +105,10 @@ pub struct FluidForce<'a> {
     pub rho: f64,
     /// Kinematic viscosity, m^2/s.
     pub nu: f64,
-    /// Response-time hint for the DEM step bound, s.
+    /// Response-time hint for the DEM step bound (the smallest tau_p), s.
     pub response: Option<f64>,
+    /// Sub-step bound of the coupled drag, coupled_rate_step / max gamma (1 + Lambda) / m, s.
+    pub substep_bound: Option<f64>,
     /// The local momentum balance of the two-way drag (None = the fluid velocity stays frozen).
     pub balance: Option<&'a LocalBalance>,
 }
@@ -234,6 +236,10 @@ impl ExternalForce for FluidForce<'_> {
         self.response
     }
 
+    fn substep_bound(&self) -> Option<f64> {
+        self.substep_bound
+    }
+
     fn team_scratch_len(&self) -> usize {
         self.balance.map_or(0, |b| b.points())
     }
@@ -298,6 +304,7 @@ mod tests {
             rho: 1.2,
             nu: 1.5e-5,
             response: None,
+            substep_bound: None,
             balance: None,
         };
         let d: f64 = 20e-6;
@@ -349,6 +356,7 @@ mod tests {
             rho: 1.2,
             nu: 1.5e-5,
             response: None,
+            substep_bound: None,
             balance: None,
         };
         let (d, m) = (20e-6, 1.1e-11);
@@ -410,6 +418,7 @@ mod tests {
             rho: 1.2,
             nu: 1.5e-5,
             response: None,
+            substep_bound: None,
             balance: Some(&balance),
         };
         let m = p.mass[0];
@@ -457,6 +466,7 @@ mod tests {
             rho: 1.2,
             nu: 1.5e-5,
             response: None,
+            substep_bound: None,
             balance: None,
         };
         let (d, m) = (20e-6, 1e-11);
@@ -512,6 +522,7 @@ mod tests {
                 rho: 1.2,
                 nu: 1.5e-5,
                 response: None,
+                substep_bound: None,
                 balance: with_balance.then_some(&balance),
             };
             let mut serial = vec![[0.0; 3]; p.len()];

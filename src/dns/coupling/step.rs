@@ -320,8 +320,8 @@ impl CoupledStepper {
         };
         self.frozen_faces(fluid, particles);
         let np = particles.len();
-        // response-time hint: resolve the coupled drag rate gamma (1 + Lambda) / m at r dt_p <=
-        // coupling.coupled_rate_step (the DEM takes dt_p <= response_time_fraction x the hint)
+        // the DEM's step hints: the smallest tau_p (it takes a fraction of it), and the coupled
+        // drag rate gamma (1 + Lambda) / m resolved at rate dt_p <= coupling.coupled_rate_step
         let mut force = FluidForce {
             n: self.n,
             dx: self.dx,
@@ -331,6 +331,7 @@ impl CoupledStepper {
             rho: self.fluid.params().rho,
             nu: self.fluid.params().nu,
             response: None,
+            substep_bound: None,
             balance: two_way.then_some(&self.balance),
         };
         let mut rate_max = 0.0f64;
@@ -348,18 +349,9 @@ impl CoupledStepper {
             let rho_p = particles.mass[i] / (std::f64::consts::PI * d * d * d / 6.0);
             tau_min = tau_min.min(rho_p * d * d / (18.0 * force.rho * force.nu));
         }
-        let fraction = self
-            .dem_params
-            .as_ref()
-            .map_or(DemParams::default().response_time_fraction, |p| {
-                p.response_time_fraction
-            });
-        let response = if rate_max > 0.0 {
-            tau_min.min(self.case.coupling.coupled_rate_step / (fraction * rate_max))
-        } else {
-            tau_min
-        };
-        force.response = response.is_finite().then_some(response);
+        force.response = tau_min.is_finite().then_some(tau_min);
+        force.substep_bound =
+            (rate_max > 0.0).then(|| self.case.coupling.coupled_rate_step / rate_max);
         times.coupling += t1.elapsed().as_secs_f64();
 
         let t2 = Instant::now();

@@ -44,6 +44,12 @@ pub trait ExternalForce: Sync {
         None
     }
 
+    /// A bound on the sub-step itself (s) that the force's own stiffness sets, if any (e.g.
+    /// the coupled drag of a dense region): dt_p <= this, as given.
+    fn substep_bound(&self) -> Option<f64> {
+        None
+    }
+
     /// Length of the shared scratch (f64 values) that [`Self::forces_team`] uses.
     fn team_scratch_len(&self) -> usize {
         0
@@ -367,8 +373,8 @@ impl DemSolver {
         self.list.invalidate();
     }
 
-    /// The largest sub-step allowed now: min(tau_col / collision_steps, fraction tau_p,
-    /// fraction d_min / max|v|) over free particles.
+    /// The largest sub-step allowed now: min(tau_col / collision_steps, fraction tau_p, the
+    /// force's own sub-step bound, fraction d_min / max|v|) over free particles.
     pub fn step_bound(&self, particles: &ParticleSet, ext: &dyn ExternalForce) -> f64 {
         let mut v2 = 0.0f64;
         for (v, &h) in particles.vel.iter().zip(&particles.held) {
@@ -390,6 +396,11 @@ impl DemSolver {
             && tp > 0.0
         {
             dt = dt.min(self.params.response_time_fraction * tp);
+        }
+        if let Some(b) = ext.substep_bound()
+            && b > 0.0
+        {
+            dt = dt.min(b);
         }
         dt
     }
