@@ -795,9 +795,7 @@ pub fn run(
                 let s = sample(case, &st, alpha, &stats, domain_stress);
                 let n0 = st.record.samples.first().map_or(0, |s| s.n_c);
                 st.record.samples.push(s);
-                let gone = case.protocol.stop_fraction > 0.0
-                    && (s.n_c as f64) <= case.protocol.stop_fraction * n0 as f64;
-                if s.t_over_tau_f >= end_tau_f || gone {
+                if finished(case, n0, &s) {
                     st.record.phase = Phase::Done;
                 }
                 progress.update(
@@ -856,11 +854,17 @@ fn reopen_if_extended(case: &Case, st: &mut CoupledState) {
     let (Some(first), Some(last)) = (st.record.samples.first(), st.record.samples.last()) else {
         return;
     };
-    let gone = case.protocol.stop_fraction > 0.0
-        && (last.n_c as f64) <= case.protocol.stop_fraction * first.n_c as f64;
-    if last.t_over_tau_f < case.protocol.end_tau_f && !gone {
+    if !finished(case, first.n_c, last) {
         st.record.phase = Phase::Released;
     }
+}
+
+/// Whether the run ends at sample `s`: the end time is reached, or N_c has fallen to
+/// `stop_fraction` of `n0`, the N_c at release.
+fn finished(case: &Case, n0: usize, s: &Sample) -> bool {
+    let gone = case.protocol.stop_fraction > 0.0
+        && (s.n_c as f64) <= case.protocol.stop_fraction * n0 as f64;
+    s.t_over_tau_f >= case.protocol.end_tau_f || gone
 }
 
 /// Writes each file atomically, in order.
