@@ -15,6 +15,7 @@
 //! outcome of the forcing, not an input.
 
 use super::drag::DragLaw;
+use super::filter::FilterKernel;
 use super::outcome::OutcomeRules;
 use crate::dns::fluid::CflMeasure;
 use serde::{Deserialize, Serialize};
@@ -245,10 +246,17 @@ pub struct CouplingSection {
     pub two_way: bool,
     /// Filter width delta_f / d_p, as a FWHM (8).
     pub filter_width_over_dp: f64,
+    /// Shape of the filter kernel: "gaussian" (default) or "implicit_diffusion" (NGA2's one
+    /// backward-Euler step, exponential tails), both of variance sigma^2 = (delta_f/2.3548)^2
+    /// ([`super::filter::FilterKernel`]).
+    pub filter_kernel: FilterKernel,
     /// Drag law F(alpha, Re_p) (tenneti).
     pub drag: DragLaw,
     /// Include the resolved-stress force rho V_p div(tau) of (2.19) (true).
     pub resolved_stress: bool,
+    /// Apply the fluid torque (A1) to the particles (false, as in the paper's runs; appendix A
+    /// varies it).
+    pub fluid_torque: bool,
     /// Fluid step bound dt <= `particle_cfl` dx / max|v_p| (section 2.5: 1).
     pub particle_cfl: f64,
     /// Particle sub-step bound of the two-way drag: z = dt_p max_i gamma_i (1 + Lambda_i) / m_i
@@ -267,8 +275,10 @@ impl Default for CouplingSection {
         CouplingSection {
             two_way: true,
             filter_width_over_dp: 8.0,
+            filter_kernel: FilterKernel::Gaussian,
             drag: DragLaw::Tenneti,
             resolved_stress: true,
+            fluid_torque: false,
             particle_cfl: 1.0,
             coupled_rate_step: 1.0,
         }
@@ -316,6 +326,13 @@ pub struct ProtocolSection {
     pub release_tolerance: f64,
     /// Longest extra wait for the surface-stress rule, in eddy times; then release anyway (2).
     pub release_max_eddy_times: f64,
+    /// During the hold, the held particles exchange momentum with the fluid (true, default: the
+    /// fluid inside the held aggregate comes to rest) or only displace it through alpha
+    /// (false). The paper does not say. Its release criterion, rho u'^2|_c at the particles
+    /// "approximately equal to the global fluid stress at t = 0" (section 3.2), can only be met
+    /// when the fluid at the held particles keeps its turbulent fluctuations, which is what
+    /// `false` gives (in NGA2 a fixed particle is not advanced and sends no momentum).
+    pub hold_exchange: bool,
     /// End time after release in tau_f (paper: 1000).
     pub end_tau_f: f64,
     /// Stop early once N_c falls to this fraction of N_c0 (0.1; 0 = never).
@@ -331,6 +348,7 @@ impl Default for ProtocolSection {
             release_stress: ReleaseStress::Shell,
             release_tolerance: 0.1,
             release_max_eddy_times: 2.0,
+            hold_exchange: true,
             end_tau_f: 1000.0,
             stop_fraction: 0.1,
         }
@@ -364,6 +382,9 @@ pub struct DiagnosticsSection {
     /// Width of the shell of the shell stress, over d_p (8, the filter width delta_f); at
     /// least two cells are taken.
     pub shell_width_over_dp: f64,
+    /// Depth of the surface layer of the slip diagnostic, over d_p (2: the outer two particle
+    /// layers; interior is deeper than twice this).
+    pub surface_depth_over_dp: f64,
     /// Outcome thresholds.
     pub outcome: OutcomeRules,
 }
@@ -375,6 +396,7 @@ impl Default for DiagnosticsSection {
             clump_measure: ClumpMeasure::Auto,
             link_over_dp: 1.25,
             shell_width_over_dp: 8.0,
+            surface_depth_over_dp: 2.0,
             outcome: OutcomeRules::default(),
         }
     }
@@ -694,6 +716,12 @@ impl Case {
             "diagnostics.shell_width_over_dp",
             d.shell_width_over_dp,
             d.shell_width_over_dp > 0.0 && d.shell_width_over_dp <= 100.0,
+            "(0, 100]",
+        )?;
+        check(
+            "diagnostics.surface_depth_over_dp",
+            d.surface_depth_over_dp,
+            d.surface_depth_over_dp > 0.0 && d.surface_depth_over_dp <= 100.0,
             "(0, 100]",
         )?;
         let o = &d.outcome;

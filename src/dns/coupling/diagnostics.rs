@@ -349,6 +349,43 @@ pub fn surface_stress(rho: f64, u_at_particles: &[[f64; 3]], mean: [f64; 3]) -> 
     rho * s / u_at_particles.len() as f64
 }
 
+/// Mean slip |u - v| of a clump's particles by depth below its surface: (surface, interior).
+///
+/// `x` are the members' unwrapped positions, `u` the fluid velocity interpolated to them and `v`
+/// their velocities. The clump is taken as the sphere of radius R_s = sqrt(5/3) R_g about its
+/// centre of mass (a uniform sphere's radius from its gyration radius); a particle whose centre
+/// lies within `depth` of that surface (r > R_s - depth) is a surface particle, one deeper than
+/// 2 `depth` (r < R_s - 2 depth) is interior; the layer between is in neither, so the two
+/// means do not blur into each other. This measures the shielding of section 3 and figure 13:
+/// with two-way coupling "null drag for all of the particles except those near the surface".
+/// NaN for a class with no particle.
+pub fn slip_by_depth(x: &[[f64; 3]], u: &[[f64; 3]], v: &[[f64; 3]], depth: f64) -> (f64, f64) {
+    let m = x.len();
+    if m == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let c: [f64; 3] = std::array::from_fn(|d| x.iter().map(|p| p[d]).sum::<f64>() / m as f64);
+    let r2 = |p: &[f64; 3]| (0..3).map(|d| (p[d] - c[d]).powi(2)).sum::<f64>();
+    let r_s = ((5.0 / 3.0) * x.iter().map(r2).sum::<f64>() / m as f64).sqrt();
+    let (mut surf, mut ns, mut inner, mut ni) = (0.0, 0usize, 0.0, 0usize);
+    for i in 0..m {
+        let r = r2(&x[i]).sqrt();
+        let slip = (0..3)
+            .map(|d| (u[i][d] - v[i][d]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if r > r_s - depth {
+            surf += slip;
+            ns += 1;
+        } else if r < r_s - 2.0 * depth {
+            inner += slip;
+            ni += 1;
+        }
+    }
+    let mean = |s: f64, k: usize| if k == 0 { f64::NAN } else { s / k as f64 };
+    (mean(surf, ns), mean(inner, ni))
+}
+
 /// The shell stress rho <|u - `mean`|^2> over the cells of an `n`^3 periodic grid of spacing
 /// `dx` whose centres lie at a minimum-image distance r from `centre` with `r_in` <= r <
 /// `r_in` + `width`; `uvw` are the face velocities (cell (i, j, k) has its faces at indices i and
@@ -567,6 +604,48 @@ mod tests {
         let got = shell_stress(1.2, n, dx, uvw, [0.5, 0.0, 0.0], centre, r_in, width);
         assert_relative_eq!(got, 1.2 * 8.25, max_relative = 1e-13);
         assert!(shell_stress(1.2, n, dx, uvw, [0.0; 3], centre, 30.0, 1.0).is_nan());
+    }
+
+    #[test]
+    fn slip_by_depth_separates_the_surface_from_the_interior() {
+        // a packed sphere of radius 10 on a unit lattice: fluid at rest outside, the particles
+        // moving at 1 near the surface and 0.1 inside
+        let mut x = Vec::new();
+        for i in -10i32..=10 {
+            for j in -10i32..=10 {
+                for k in -10i32..=10 {
+                    if i * i + j * j + k * k <= 100 {
+                        x.push([i as f64, j as f64, k as f64]);
+                    }
+                }
+            }
+        }
+        let r_s = {
+            let m = x.len() as f64;
+            ((5.0 / 3.0)
+                * x.iter()
+                    .map(|p| p[0] * p[0] + p[1] * p[1] + p[2] * p[2])
+                    .sum::<f64>()
+                / m)
+                .sqrt()
+        };
+        let u = vec![[0.0; 3]; x.len()];
+        let v: Vec<[f64; 3]> = x
+            .iter()
+            .map(|p| {
+                let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
+                if r > r_s - 2.0 {
+                    [0.0, 1.0, 0.0]
+                } else {
+                    [0.0, 0.0, 0.1]
+                }
+            })
+            .collect();
+        let (s, i) = slip_by_depth(&x, &u, &v, 2.0);
+        assert!((s - 1.0).abs() < 1e-12, "surface {s}");
+        assert!((i - 0.1).abs() < 1e-12, "interior {i}");
+        let (s, i) = slip_by_depth(&[], &[], &[], 2.0);
+        assert!(s.is_nan() && i.is_nan());
     }
 
     #[test]

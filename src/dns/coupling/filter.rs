@@ -26,6 +26,39 @@
 //! value is a fixed-order sum: parallel with rayon and independent of the thread count.
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// The shape of the filter kernel. Both have the variance sigma^2 per direction of a Gaussian
+/// whose FWHM is delta_f; they differ in their tails.
+///
+/// The paper says only that the diffused projection "resembles a Gaussian" and is computed
+/// implicitly by approximate factorisation (ADI). NGA2, the open successor of the paper's code,
+/// takes one backward-Euler step of the whole diffusion "time" sigma^2/2,
+/// (1 - (sigma^2/2) d^2/dx^2)(1 - (sigma^2/2) d^2/dy^2)(1 - (sigma^2/2) d^2/dz^2) A* = A, whose
+/// per-axis gain 1/(1 + (sigma^2/2) kt^2) has exponential (Laplace-like) tails rather than
+/// Gaussian ones: more of the momentum exchange and of the solid volume reaches the cells
+/// around a dense aggregate. Which of the two the paper used is not stated, so it is a case
+/// parameter (`coupling.filter_kernel`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FilterKernel {
+    /// The exact lattice Gaussian (diffusion to time sigma^2/2 solved exactly), the default.
+    #[default]
+    Gaussian,
+    /// One backward-Euler step of the same diffusion by approximate factorisation (NGA2).
+    ImplicitDiffusion,
+}
+
+impl FilterKernel {
+    /// Gain of one axis at the modified wavenumber squared `kt2` (1/m^2) for `sigma` (m).
+    fn gain(self, sigma: f64, kt2: f64) -> f64 {
+        let a = sigma * sigma / 2.0;
+        match self {
+            FilterKernel::Gaussian => (-a * kt2).exp(),
+            FilterKernel::ImplicitDiffusion => 1.0 / (1.0 + a * kt2),
+        }
+    }
+}
 
 /// The Gaussian standard deviation of a kernel whose full width at half maximum is `fwhm`.
 pub fn sigma_from_fwhm(fwhm: f64) -> f64 {
@@ -45,12 +78,18 @@ pub struct GaussianFilter {
 impl GaussianFilter {
     /// A filter of full width at half maximum `fwhm` (m) on an `n`^3 grid of spacing `dx` (m).
     pub fn new(n: usize, dx: f64, fwhm: f64) -> Self {
+        Self::with_kernel(n, dx, fwhm, FilterKernel::Gaussian)
+    }
+
+    /// A filter of the given kernel shape whose variance per direction is that of a Gaussian of
+    /// full width at half maximum `fwhm` (m), on an `n`^3 grid of spacing `dx` (m).
+    pub fn with_kernel(n: usize, dx: f64, fwhm: f64, kernel: FilterKernel) -> Self {
         let sigma = sigma_from_fwhm(fwhm);
         let gain: Vec<f64> = (0..n)
             .map(|m| {
                 let kdx = 2.0 * std::f64::consts::PI * m as f64 / n as f64;
                 let kt2 = 2.0 * (1.0 - kdx.cos()) / (dx * dx);
-                (-(sigma * sigma / 2.0) * kt2).exp()
+                kernel.gain(sigma, kt2)
             })
             .collect();
         // h_j = (1/n) sum_m g_m cos(2 pi m j / n) (g is real and even)
@@ -358,6 +397,56 @@ mod tests {
             assert_relative_eq!(v.sqrt(), sigma_from_fwhm(fwhm), max_relative = 1e-9);
         }
         assert!(f.iter().all(|&x| x > -1e-15));
+    }
+
+    #[test]
+    fn implicit_diffusion_kernel_is_one_backward_euler_step() {
+        // (1 - a Dxx)(1 - a Dyy)(1 - a Dzz) applied to the filtered impulse gives the impulse
+        // back (a = sigma^2/2, D the mesh's 3-point second difference); the variance per axis is
+        // still sigma^2 and the kernel is positive with heavier tails than the Gaussian's.
+        let (n, dx, fwhm) = (32usize, 62.5e-6, 160e-6);
+        let c = n / 2;
+        let id = |i: usize, j: usize, k: usize| i + n * (j + n * k);
+        let mut f = vec![0.0; n * n * n];
+        f[id(c, c, c)] = 1.0;
+        let mut filt = GaussianFilter::with_kernel(n, dx, fwhm, FilterKernel::ImplicitDiffusion);
+        filt.apply(&mut f);
+        let sigma = sigma_from_fwhm(fwhm);
+        let a = sigma * sigma / 2.0 / (dx * dx);
+        let mut g = f.clone();
+        for axis in 0..3 {
+            let src = g.clone();
+            for k in 0..n {
+                for j in 0..n {
+                    for i in 0..n {
+                        let mut p = [i, j, k];
+                        let here = src[id(i, j, k)];
+                        p[axis] = (p[axis] + 1) % n;
+                        let up = src[id(p[0], p[1], p[2])];
+                        p[axis] = (p[axis] + n - 2) % n;
+                        let down = src[id(p[0], p[1], p[2])];
+                        g[id(i, j, k)] = here - a * (up - 2.0 * here + down);
+                    }
+                }
+            }
+        }
+        for (m, &v) in g.iter().enumerate() {
+            let want = if m == id(c, c, c) { 1.0 } else { 0.0 };
+            assert!((v - want).abs() < 1e-12, "cell {m}: {v}");
+        }
+        let mut var = 0.0;
+        for i in 0..n {
+            let s: f64 = (0..n * n).map(|jk| f[i + n * jk]).sum();
+            var += s * ((i as f64 - c as f64) * dx).powi(2);
+        }
+        // the exponential tails wrap around the 32-cell box: 1e-7 of the variance
+        assert_relative_eq!(var.sqrt(), sigma, max_relative = 1e-6);
+        assert!(f.iter().all(|&x| x > -1e-15));
+        let (gauss, _, _) = impulse_moments(n, dx, fwhm);
+        for off in [4, 6] {
+            let (a, b) = (f[id(c + off, c, c)], gauss[id(c + off, c, c)]);
+            assert!(a > 3.0 * b, "exponential tails at {off} cells: {a} vs {b}");
+        }
     }
 
     #[test]

@@ -111,6 +111,9 @@ pub struct FluidForce<'a> {
     pub substep_bound: Option<f64>,
     /// The local momentum balance of the two-way drag (None = the fluid velocity stays frozen).
     pub balance: Option<&'a LocalBalance>,
+    /// Apply the fluid torque (A1), M_f = -pi mu d_p^3 (omega_p - omega), omega = curl(u)/2
+    /// of the frozen face velocities at the particle (appendix A; off in the paper's runs).
+    pub fluid_torque: bool,
 }
 
 /// What [`FluidForce::particle`] returns for one particle.
@@ -200,6 +203,43 @@ impl FluidForce<'_> {
         })
     }
 
+    /// The fluid rotation rate omega = curl(u)/2 at `x` (1/s): each velocity gradient as the
+    /// central difference over one cell of the trilinear interpolant of the frozen face
+    /// velocities, at x +- dx/2 along the derivative's axis (second order, the mesh's own scale).
+    pub fn rotation_rate(&self, x: [f64; 3]) -> [f64; 3] {
+        let n = self.n;
+        let gather = |c: usize, y: [f64; 3]| -> f64 {
+            let ax: [Axis; 3] = std::array::from_fn(|k| {
+                let s = y[k] / self.dx;
+                Axis::new(if k == c { s } else { s - 0.5 }, n)
+            });
+            let st = Stencil::from_axes(n, ax[0], ax[1], ax[2]);
+            st.idx
+                .iter()
+                .zip(&st.w)
+                .map(|(&i, &w)| w * self.faces[c][i].u)
+                .sum()
+        };
+        let grad = |c: usize, j: usize| -> f64 {
+            let (mut a, mut b) = (x, x);
+            a[j] += 0.5 * self.dx;
+            b[j] -= 0.5 * self.dx;
+            (gather(c, a) - gather(c, b)) / self.dx
+        };
+        [
+            0.5 * (grad(2, 1) - grad(1, 2)),
+            0.5 * (grad(0, 2) - grad(2, 0)),
+            0.5 * (grad(1, 0) - grad(0, 1)),
+        ]
+    }
+
+    /// The fluid torque (A1) on a particle at `x` spinning at `omega_p`, of diameter `d` (N m).
+    pub fn torque(&self, x: [f64; 3], omega_p: [f64; 3], d: f64) -> [f64; 3] {
+        let w = self.rotation_rate(x);
+        let c = -std::f64::consts::PI * self.rho * self.nu * d * d * d;
+        std::array::from_fn(|k| c * (omega_p[k] - w[k]))
+    }
+
     fn forces_from(
         &self,
         particles: &ParticleSet,
@@ -230,6 +270,16 @@ impl ExternalForce for FluidForce<'_> {
             }
             _ => self.forces_from(particles, &[], 0, out),
         }
+    }
+
+    fn torques(&self, particles: &ParticleSet, out: &mut [[f64; 3]]) -> bool {
+        if !self.fluid_torque {
+            return false;
+        }
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = self.torque(particles.pos[i], particles.omega[i], particles.diameter[i]);
+        }
+        true
     }
 
     fn response_time(&self) -> Option<f64> {
@@ -306,6 +356,7 @@ mod tests {
             response: None,
             substep_bound: None,
             balance: None,
+            fluid_torque: false,
         };
         let d: f64 = 20e-6;
         let m = 2650.0 * std::f64::consts::PI * d.powi(3) / 6.0;
@@ -358,6 +409,7 @@ mod tests {
             response: None,
             substep_bound: None,
             balance: None,
+            fluid_torque: false,
         };
         let (d, m) = (20e-6, 1.1e-11);
         let vol = std::f64::consts::PI * d * d * d / 6.0;
@@ -420,6 +472,7 @@ mod tests {
             response: None,
             substep_bound: None,
             balance: Some(&balance),
+            fluid_torque: false,
         };
         let m = p.mass[0];
         let rate = force.particle(x, [0.0; 3], m, 20e-6).gamma / m;
@@ -454,6 +507,71 @@ mod tests {
     }
 
     #[test]
+    fn fluid_torque_follows_a1_with_the_shear_flows_rotation() {
+        // u = U sin(2 pi y / L) on the x faces: omega_z = -(U pi / L) cos(2 pi y / L); the
+        // one-cell central difference of the trilinear interpolant is second order, so on 32
+        // cells it is within (pi/32)^2/6 of the exact value.
+        let (n, l, u0) = (32usize, 1e-3, 0.7);
+        let dx = l / n as f64;
+        let k = 2.0 * std::f64::consts::PI / l;
+        let mut ux = vec![0.0; n * n * n];
+        for kk in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    // the x face of cell (i, j, k) sits at y = (j + 1/2) dx
+                    ux[i + n * (j + n * kk)] = u0 * (k * (j as f64 + 0.5) * dx).sin();
+                }
+            }
+        }
+        let z = vec![0.0; n * n * n];
+        let mut faces: [Vec<FacePoint>; 3] = Default::default();
+        FacePoint::interleave([&ux, &z, &z], None, None, &mut faces);
+        let f = FluidForce {
+            n,
+            dx,
+            faces: [&faces[0], &faces[1], &faces[2]],
+            alpha: None,
+            law: DragLaw::Stokes,
+            rho: 1.2,
+            nu: 1.5e-5,
+            response: None,
+            substep_bound: None,
+            balance: None,
+            fluid_torque: true,
+        };
+        let d = 20e-6;
+        for y in [0.1 * l, 0.37 * l, 0.8 * l] {
+            let x = [0.3 * l, y, 0.6 * l];
+            let w = f.rotation_rate(x);
+            let exact = -0.5 * u0 * k * (k * y).cos();
+            assert!(
+                (w[2] - exact).abs() < 0.01 * u0 * k,
+                "y {y}: {} vs {exact}",
+                w[2]
+            );
+            assert!(w[0].abs() < 1e-9 && w[1].abs() < 1e-9);
+            let omega_p = [0.0, 0.0, 3.0 * exact];
+            let t = f.torque(x, omega_p, d);
+            let mu = 1.2 * 1.5e-5;
+            assert_relative_eq!(
+                t[2],
+                -std::f64::consts::PI * mu * d.powi(3) * (omega_p[2] - w[2]),
+                max_relative = 1e-12
+            );
+        }
+        // the switch: off gives no torque
+        let mut p = ParticleSet::default();
+        p.push_sphere([0.5 * l; 3], d, 2650.0);
+        let mut out = vec![[0.0; 3]; 1];
+        assert!(f.torques(&p, &mut out) && out[0][2] != 0.0);
+        let off = FluidForce {
+            fluid_torque: false,
+            ..f
+        };
+        assert!(!off.torques(&p, &mut out));
+    }
+
+    #[test]
     fn held_impulse_saturates_at_the_fluid_momentum() {
         let (n, u0, lam) = (4, 0.5, 300.0);
         let (faces, a) = uniform_dense_region(n, u0, lam);
@@ -468,6 +586,7 @@ mod tests {
             response: None,
             substep_bound: None,
             balance: None,
+            fluid_torque: false,
         };
         let (d, m) = (20e-6, 1e-11);
         let x = [1.3e-4, 2.2e-4, 0.7e-4];
@@ -524,6 +643,7 @@ mod tests {
                 response: None,
                 substep_bound: None,
                 balance: with_balance.then_some(&balance),
+                fluid_torque: false,
             };
             let mut serial = vec![[0.0; 3]; p.len()];
             force.forces(&p, &mut serial);

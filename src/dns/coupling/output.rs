@@ -39,10 +39,15 @@ pub struct Sample {
     /// rho <|u'|^2> over the shell of cells around the clump, Pa
     /// ([`super::diagnostics::shell_stress`]); NaN where the clump is empty.
     pub shell_stress: f64,
+    /// Mean slip |u[x_p] - v_p| of the clump's surface particles (outermost layers), m/s
+    /// ([`super::diagnostics::slip_by_depth`]); NaN where none.
+    pub slip_surface: f64,
+    /// Mean slip |u[x_p] - v_p| of the clump's interior particles, m/s; NaN where none.
+    pub slip_interior: f64,
 }
 
 /// The CSV header of timeseries.csv (the first eight columns are the interface).
-pub const TIMESERIES_HEADER: &str = "t,t_over_tau_f,n_c,r_g_over_dp,d_f,surface_stress,largest_cluster,re_lambda,u_rms,epsilon,domain_stress,granular_temperature,shell_stress";
+pub const TIMESERIES_HEADER: &str = "t,t_over_tau_f,n_c,r_g_over_dp,d_f,surface_stress,largest_cluster,re_lambda,u_rms,epsilon,domain_stress,granular_temperature,shell_stress,slip_surface,slip_interior";
 
 /// timeseries.csv text for `samples`.
 pub fn timeseries_csv(samples: &[Sample]) -> String {
@@ -51,7 +56,7 @@ pub fn timeseries_csv(samples: &[Sample]) -> String {
     s.push('\n');
     for r in samples {
         s.push_str(&format!(
-            "{:e},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e}\n",
+            "{:e},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{:e}\n",
             r.t,
             r.t_over_tau_f,
             r.n_c,
@@ -64,7 +69,9 @@ pub fn timeseries_csv(samples: &[Sample]) -> String {
             r.epsilon,
             r.domain_stress,
             r.granular_temperature,
-            r.shell_stress
+            r.shell_stress,
+            r.slip_surface,
+            r.slip_interior
         ));
     }
     s

@@ -8,7 +8,7 @@
 //! `sum_cells (1 - alpha) dx^3 = sum_i V_i` and `rho dx^3 sum_faces F_inter = -sum_i f_inter,i`:
 //! what the particles gain the fluid loses.
 
-use super::filter::{AxisMasks, GaussianFilter};
+use super::filter::{AxisMasks, FilterKernel, GaussianFilter};
 use super::transfer::{Staggering, Stencil};
 
 /// A mesh field that the [`Projector`] fills step after step, with the box it wrote last
@@ -81,10 +81,15 @@ pub struct Projector {
 impl Projector {
     /// A projector for `n`^3 cells of side `dx` (m) with filter width `delta_f` (FWHM, m).
     pub fn new(n: usize, dx: f64, delta_f: f64) -> Self {
+        Self::with_kernel(n, dx, delta_f, FilterKernel::Gaussian)
+    }
+
+    /// A projector whose filter has the given kernel shape ([`FilterKernel`]).
+    pub fn with_kernel(n: usize, dx: f64, delta_f: f64, kernel: FilterKernel) -> Self {
         Projector {
             n,
             dx,
-            filter: GaussianFilter::new(n, dx, delta_f),
+            filter: GaussianFilter::with_kernel(n, dx, delta_f, kernel),
             solid: ProjectedField::new(n * n * n, 0.0),
         }
     }

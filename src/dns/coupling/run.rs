@@ -102,7 +102,7 @@ pub struct CoupledState {
 
 const MAGIC: &[u8; 8] = b"GTABCPL\0";
 /// Version of checkpoint.bin.
-pub const CHECKPOINT_VERSION: u32 = 2;
+pub const CHECKPOINT_VERSION: u32 = 3;
 
 struct Writer(Vec<u8>);
 impl Writer {
@@ -239,6 +239,8 @@ impl CoupledState {
                 s.domain_stress,
                 s.granular_temperature,
                 s.shell_stress,
+                s.slip_surface,
+                s.slip_interior,
             ] {
                 w.f(x);
             }
@@ -261,14 +263,18 @@ impl CoupledState {
             return Err(io_err(&path, "not a gtab coupled checkpoint (bad magic)"));
         }
         let version = u32::from_le_bytes(b[8..12].try_into().expect("4 bytes"));
-        // Version 1 (sessions 1-5) lacks the shell stress of each sample.
-        if version != CHECKPOINT_VERSION && version != 1 {
-            return Err(io_err(
-                &path,
-                format!("version {version}, this build reads 1 and {CHECKPOINT_VERSION}"),
-            ));
-        }
-        let per_sample = if version == 1 { 10 } else { 11 };
+        // Version 1 lacks the shell stress of each sample, version 2 the slip by depth.
+        let per_sample = match version {
+            1 => 10,
+            2 => 11,
+            CHECKPOINT_VERSION => 13,
+            _ => {
+                return Err(io_err(
+                    &path,
+                    format!("version {version}, this build reads 1 to {CHECKPOINT_VERSION}"),
+                ));
+            }
+        };
         rd.pos = 12;
         let parity = rd.u()?;
         let fluid_step = rd.u()?;
@@ -320,6 +326,8 @@ impl CoupledState {
                 domain_stress: v[8],
                 granular_temperature: v[9],
                 shell_stress: v.get(10).copied().unwrap_or(f64::NAN),
+                slip_surface: v.get(11).copied().unwrap_or(f64::NAN),
+                slip_interior: v.get(12).copied().unwrap_or(f64::NAN),
             });
         }
         let fluid_path = dir.join(format!("checkpoint_fluid_{parity}.bin"));
@@ -554,6 +562,8 @@ pub struct ClumpStats {
     pub shell_stress: f64,
     /// Granular temperature about the clump's mean velocity, m^2/s^2.
     pub granular_temperature: f64,
+    /// Mean slip of the surface and interior particles ([`diagnostics::slip_by_depth`]), m/s.
+    pub slip: (f64, f64),
 }
 
 /// Diagnostics of one instant: N_c, R_g, D_f, surface and shell stress, largest cluster, Theta.
@@ -606,6 +616,9 @@ pub fn measure(
         })
         .collect();
     let stress = diagnostics::surface_stress(case.flow.rho, &at, umean);
+    let vel: Vec<[f64; 3]> = members.iter().map(|&i| particles.vel[i]).collect();
+    let slip =
+        diagnostics::slip_by_depth(&x, &at, &vel, case.diagnostics.surface_depth_over_dp * d_p);
     // shell stress about the clump's centre of mass (the unwrapped positions' mean, back in the box)
     let shell = if x.is_empty() || !rg.is_finite() {
         f64::NAN
@@ -653,6 +666,7 @@ pub fn measure(
         surface_stress: stress,
         shell_stress: shell,
         granular_temperature: theta,
+        slip,
     }
 }
 
@@ -933,6 +947,8 @@ fn sample(
         domain_stress,
         granular_temperature: c.granular_temperature,
         shell_stress: c.shell_stress,
+        slip_surface: c.slip.0,
+        slip_interior: c.slip.1,
     }
 }
 

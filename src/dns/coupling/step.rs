@@ -134,10 +134,11 @@ impl CoupledStepper {
         let c = grid.cells();
         CoupledStepper {
             case: case.clone(),
-            projector: Projector::new(
+            projector: Projector::with_kernel(
                 n,
                 dx,
                 case.coupling.filter_width_over_dp * case.particles.diameter,
+                case.coupling.filter_kernel,
             ),
             fluid,
             dem: None,
@@ -333,6 +334,7 @@ impl CoupledStepper {
             response: None,
             substep_bound: None,
             balance: two_way.then_some(&self.balance),
+            fluid_torque: self.case.coupling.fluid_torque,
         };
         let mut rate_max = 0.0f64;
         let mut tau_min = f64::INFINITY;
@@ -368,7 +370,7 @@ impl CoupledStepper {
             let rep = dem.advance(particles, dt, &force)?;
             substeps = rep.substeps;
             self.impulse.copy_from_slice(dem.ext_impulse());
-        } else {
+        } else if self.case.protocol.hold_exchange {
             for i in 0..np {
                 self.impulse[i] = force.held_impulse(
                     particles.pos[i],
@@ -377,6 +379,9 @@ impl CoupledStepper {
                     dt,
                 );
             }
+        } else {
+            // held particles that only displace the fluid (alpha), exchanging no momentum
+            self.impulse.fill([0.0; 3]);
         }
         times.particles += t2.elapsed().as_secs_f64();
 
