@@ -160,8 +160,13 @@ fn single_particle_relaxes_with_the_stokes_time_constant() {
 /// Slip and (2.20) drag magnitude at the inner (r < R/2) and outer (r > 0.85 R) particles of a held
 /// aggregate in a uniform stream after `steps` coupled steps.
 fn shielding(two_way: bool, steps: usize) -> (f64, f64, f64, f64) {
+    shielding_with(two_way, steps, "")
+}
+
+/// [`shielding`] with extra case-file text (tables after `[coupling]`).
+fn shielding_with(two_way: bool, steps: usize, extra: &str) -> (f64, f64, f64, f64) {
     let text = format!(
-        "[flow]\ngrid = 32\nbox_over_dp = 80\n[particles]\ncohesion = \"none\"\n[coupling]\ntwo_way = {two_way}\n"
+        "[flow]\ngrid = 32\nbox_over_dp = 80\n[particles]\ncohesion = \"none\"\n[coupling]\ntwo_way = {two_way}\n{extra}"
     );
     let c = case(&text);
     let mut st = stepper(&c, Some(ForcingTarget::None));
@@ -250,4 +255,21 @@ fn two_way_coupling_shields_the_inside_of_a_held_aggregate() {
         si < 0.1 * si1 && di < 0.1 * di1,
         "two-way inside vs one-way"
     );
+}
+
+#[test]
+fn a_hold_without_exchange_leaves_the_stream_through_the_aggregate() {
+    // protocol.hold_exchange = false: the held particles only displace the fluid (alpha), so
+    // no impulse is exchanged and the fluid at the particles keeps most of the free stream
+    // (0.2 m/s; alpha < 1 speeds it up where it must pass the solid).
+    let (si, so, di, d_o) = shielding_with(true, 30, "[protocol]\nhold_exchange = false\n");
+    eprintln!("no exchange: slip inner {si:e} outer {so:e}; drag inner {di:e} outer {d_o:e}");
+    assert_eq!(di, 0.0);
+    assert_eq!(d_o, 0.0);
+    assert!(
+        si > 0.5 * 0.2 && so > 0.5 * 0.2,
+        "slip inner {si:e} outer {so:e}"
+    );
+    let (si2, _, _, _) = shielding(true, 30);
+    assert!(si2 < 0.1 * si, "with exchange {si2:e} vs without {si:e}");
 }
