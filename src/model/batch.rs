@@ -5,7 +5,7 @@
 use super::coefficients::Coefficients;
 use super::error::ModelError;
 use super::inputs::{Case, Turbulence};
-use super::predict::{Prediction, predict};
+use super::predict::{Prediction, predict, try_predict};
 
 /// Predicts every case into `out` (same length; panics otherwise, as slices of different
 /// lengths are a programming error).
@@ -29,13 +29,16 @@ pub fn predict_batch(cases: &[Case], c: &Coefficients, out: &mut [Prediction]) {
 
 /// Predicts one material in many cells, as a RANS code has it: `base` gives the material,
 /// aggregate and fluid, `turbulence[i]` the local turbulence of cell i. A cell with invalid
-/// turbulence gets its error.
+/// turbulence, or whose outputs overflow ([`Prediction::check`]), gets its error.
 pub fn predict_cells(
     base: &Case,
     turbulence: &[Turbulence],
     c: &Coefficients,
 ) -> Vec<Result<Prediction, ModelError>> {
-    let one = |t: &Turbulence| base.with_turbulence(*t).map(|case| predict(&case, c));
+    let one = |t: &Turbulence| {
+        base.with_turbulence(*t)
+            .and_then(|case| try_predict(&case, c))
+    };
     #[cfg(feature = "parallel")]
     {
         use rayon::prelude::*;
@@ -43,6 +46,20 @@ pub fn predict_cells(
     }
     #[cfg(not(feature = "parallel"))]
     turbulence.iter().map(one).collect()
+}
+
+/// [`predict_batch`], then [`Prediction::check`] on every cell: the first cell whose outputs
+/// are not finite, with its error.
+pub fn try_predict_batch(
+    cases: &[Case],
+    c: &Coefficients,
+    out: &mut [Prediction],
+) -> Result<(), (usize, ModelError)> {
+    predict_batch(cases, c, out);
+    for (i, (p, case)) in out.iter().zip(cases).enumerate() {
+        p.check(case, c).map_err(|e| (i, e))?;
+    }
+    Ok(())
 }
 
 /// The serial reference of [`predict_batch`].

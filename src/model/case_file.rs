@@ -50,10 +50,28 @@ impl TurbulenceTable {
             (Some(u), Some(eta), None, None, None) => Turbulence::from_urms_eta(u, eta, nu),
             (None, None, Some(k), Some(eps), None) => Turbulence::from_k_epsilon(k, eps, nu),
             (None, Some(eta), None, None, Some(re)) => Turbulence::from_re_lambda_eta(re, eta, nu),
-            _ => Err(ModelError::Parse(
-                "[turbulence] needs exactly one of: u_rms and eta; k and epsilon; re_lambda and eta"
-                    .into(),
-            )),
+            _ => {
+                let given: Vec<&str> = [
+                    ("u_rms", self.u_rms),
+                    ("eta", self.eta),
+                    ("k", self.k),
+                    ("epsilon", self.epsilon),
+                    ("re_lambda", self.re_lambda),
+                ]
+                .iter()
+                .filter(|(_, v)| v.is_some())
+                .map(|(n, _)| *n)
+                .collect();
+                Err(ModelError::Parse(format!(
+                    "turbulence needs exactly one of: u_rms and eta; k and epsilon; re_lambda \
+                     and eta (given: {})",
+                    if given.is_empty() {
+                        "none".to_string()
+                    } else {
+                        given.join(", ")
+                    }
+                )))
+            }
         }
     }
 }
@@ -77,12 +95,38 @@ pub struct CaseFile {
     /// `[options]`: closure options (default: [`ModelOptions::default`]).
     #[serde(default)]
     pub options: Option<ModelOptions>,
+    /// The file's name and text, kept by [`CaseFile::from_toml_str`] so that an error of a value
+    /// gives its line and column.
+    #[serde(skip)]
+    pub source: Option<std::sync::Arc<(String, String)>>,
 }
 
 impl CaseFile {
     /// Parses TOML text; `name` (the file's path) prefixes every error.
     pub fn from_toml_str(text: &str, name: &str) -> Result<Self, ModelError> {
-        toml::from_str(text).map_err(|e| ModelError::Parse(format!("{name}: {e}")))
+        let mut f: CaseFile = toml::from_str(text)
+            .map_err(|e| ModelError::Parse(format!("{name}: {}", e.to_string().trim_end())))?;
+        f.source = Some(std::sync::Arc::new((name.to_string(), text.to_string())));
+        Ok(f)
+    }
+
+    /// `e` at the line and column of its field's value in the file, when the file has it.
+    pub fn locate_error(&self, e: ModelError) -> ModelError {
+        let (Some(src), Some(field)) = (&self.source, e.field()) else {
+            return e;
+        };
+        if matches!(e, ModelError::At { .. }) {
+            return e;
+        }
+        match super::ranges::locate(&src.1, field) {
+            Some((line, column)) => ModelError::At {
+                file: src.0.clone(),
+                line,
+                column,
+                inner: Box::new(e),
+            },
+            None => e,
+        }
     }
 
     /// Reads a case file.
@@ -92,8 +136,15 @@ impl CaseFile {
         Self::from_toml_str(&text, &path.display().to_string())
     }
 
-    /// The validated case and its coefficients (validated too).
+    /// The validated case and its coefficients (validated too); an error of a value written in
+    /// the file gives the file, line and column.
     pub fn resolve(&self) -> Result<(Case, Coefficients), ModelError> {
+        self.resolve_unlocated().map_err(|e| self.locate_error(e))
+    }
+
+    /// [`CaseFile::resolve`] without the location (for callers that changed values after
+    /// reading the file, and locate the errors of the file's own values themselves).
+    pub fn resolve_unlocated(&self) -> Result<(Case, Coefficients), ModelError> {
         let t = self.turbulence.resolve(self.fluid.kinematic_viscosity)?;
         let case = Case::with_options(
             self.particle,
@@ -138,5 +189,10 @@ mod tests {
             .resolve()
             .unwrap_err();
         assert_eq!(e.field(), Some("particle.density"));
+        assert!(e.to_string().starts_with("c.toml:3:11: "), "{e}");
+        assert!(e.to_string().contains("[1, 1e5] kg/m^3"), "{e}");
+        let e = CaseFile::from_toml_str(&format!("{GOOD}[coefficients]\nc_kk = 1\n"), "d.toml")
+            .unwrap_err();
+        assert!(e.to_string().contains("c_kk"), "{e}");
     }
 }

@@ -1,16 +1,17 @@
 //! The G-TAB coefficients (paper section 4) in one serde type, read and written as TOML.
 
-use super::error::{ModelError, positive};
+use super::error::ModelError;
 use serde::{Deserialize, Serialize};
 
 /// Model coefficients. Defaults are the paper's: C_F = 0.8, C_k = 2e-4, C_d = 0.3, C_b = 1
 /// (figure 10), C_Theta = 0.2 (4.6), the rate constant 28 (4.15), Ad_eta,crit = 1.8 (figure 8)
 /// and the instantaneous-breakup threshold Ad_eta = 0.5 (section 4).
 ///
-/// A calibrated set written by `gtab calibrate` loads directly: unknown tables (such as the
-/// uncertainties a fit adds under `[fit]`) are ignored.
+/// A calibrated set written by `gtab calibrate` loads directly: other tables (such as the
+/// uncertainties a fit adds under `[fit]`) are ignored, but an unknown key among the
+/// coefficients (a misspelt `c_kk`) is an error, as a silently ignored coefficient would be.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default)]
+#[serde(default, deny_unknown_fields)]
 pub struct Coefficients {
     /// C_F of (4.2): turbulent forcing.
     pub c_f: f64,
@@ -45,24 +46,22 @@ impl Default for Coefficients {
     }
 }
 
-/// A coefficient file: either the coefficients at the top level, or under `[coefficients]`.
-#[derive(Deserialize)]
-struct Wrapped {
-    coefficients: Coefficients,
-}
-
 impl Coefficients {
     /// Checks every coefficient: all finite and > 0 (C_d >= 0), and
     /// `0 <= ad_eta_instant < ad_eta_crit`.
     pub fn validate(&self) -> Result<(), ModelError> {
-        positive("coefficients.c_f", self.c_f)?;
-        positive("coefficients.c_k", self.c_k)?;
-        super::error::non_negative("coefficients.c_d", self.c_d)?;
-        positive("coefficients.c_b", self.c_b)?;
-        positive("coefficients.c_theta", self.c_theta)?;
-        super::error::non_negative("coefficients.rate_constant", self.rate_constant)?;
-        positive("coefficients.ad_eta_crit", self.ad_eta_crit)?;
-        super::error::non_negative("coefficients.ad_eta_instant", self.ad_eta_instant)?;
+        for (key, v) in [
+            ("coefficients.c_f", self.c_f),
+            ("coefficients.c_k", self.c_k),
+            ("coefficients.c_d", self.c_d),
+            ("coefficients.c_b", self.c_b),
+            ("coefficients.c_theta", self.c_theta),
+            ("coefficients.rate_constant", self.rate_constant),
+            ("coefficients.ad_eta_crit", self.ad_eta_crit),
+            ("coefficients.ad_eta_instant", self.ad_eta_instant),
+        ] {
+            super::ranges::check(key, v)?;
+        }
         if self.ad_eta_instant >= self.ad_eta_crit {
             return Err(ModelError::Inconsistent {
                 field: "coefficients.ad_eta_instant",
@@ -79,16 +78,18 @@ impl Coefficients {
     /// Parses TOML with the keys at the top level or in a `[coefficients]` table; missing keys
     /// take the paper's defaults. The result is validated.
     pub fn from_toml_str(text: &str) -> Result<Self, ModelError> {
-        let value: toml::Table = text
+        let mut value: toml::Table = text
             .parse()
             .map_err(|e: toml::de::Error| ModelError::Parse(e.to_string()))?;
-        let c: Coefficients = if value.contains_key("coefficients") {
-            toml::from_str::<Wrapped>(text)
-                .map_err(|e| ModelError::Parse(e.to_string()))?
-                .coefficients
-        } else {
-            toml::from_str(text).map_err(|e| ModelError::Parse(e.to_string()))?
+        let table = match value.remove("coefficients") {
+            Some(toml::Value::Table(t)) => t,
+            Some(_) => return Err(ModelError::Parse("`coefficients` must be a table".into())),
+            // At the top level the other tables (`[fit]`) are not coefficients.
+            None => value.into_iter().filter(|(_, v)| !v.is_table()).collect(),
         };
+        let c: Coefficients = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| ModelError::Parse(e.to_string().trim().to_string()))?;
         c.validate()?;
         Ok(c)
     }
@@ -128,6 +129,19 @@ mod tests {
         assert_eq!(partial.c_f, 0.8);
         let fit = "[coefficients]\nc_f = 0.7\n[fit]\nloss = 0.1\n";
         assert_eq!(Coefficients::from_toml_str(fit).unwrap().c_f, 0.7);
+        let top = "c_f = 0.7\n[fit]\nloss = 0.1\n";
+        assert_eq!(Coefficients::from_toml_str(top).unwrap().c_f, 0.7);
+    }
+
+    #[test]
+    fn unknown_coefficient_keys_are_refused() {
+        for text in ["c_kk = 1\n", "[coefficients]\nc_kk = 1\n"] {
+            let e = Coefficients::from_toml_str(text).unwrap_err().to_string();
+            assert!(e.contains("c_kk") && e.contains("c_k"), "{e}");
+        }
+        let e = Coefficients::from_toml_str("c_f = 1e300\n").unwrap_err();
+        assert_eq!(e.field(), Some("coefficients.c_f"));
+        assert!(e.to_string().contains("1e6"), "{e}");
     }
 
     #[test]

@@ -24,6 +24,34 @@ pub enum ModelError {
         /// Why it conflicts with the other inputs.
         reason: String,
     },
+    /// A prediction whose outputs overflow although every input is in range: blamed on the
+    /// input farthest from its typical value.
+    #[error(
+        "{output} = {value} is not finite: the inputs overflow the model; the most extreme \
+         input is {field} = {input:e}"
+    )]
+    NonFinite {
+        /// The output that is not finite (e.g. `closures.bond`).
+        output: &'static str,
+        /// Its value.
+        value: f64,
+        /// The input blamed.
+        field: &'static str,
+        /// The blamed input's value.
+        input: f64,
+    },
+    /// An error of a value written in a file, at the value's line and column.
+    #[error("{file}:{line}:{column}: {inner}")]
+    At {
+        /// The file.
+        file: String,
+        /// 1-based line of the value.
+        line: usize,
+        /// 1-based column of the value.
+        column: usize,
+        /// The error of the value (not a `source`: the message holds it, once).
+        inner: Box<ModelError>,
+    },
     /// A coefficient file that cannot be read.
     #[error("{0}")]
     Parse(String),
@@ -33,57 +61,24 @@ impl ModelError {
     /// The name of the offending field, if there is one.
     pub fn field(&self) -> Option<&'static str> {
         match self {
-            ModelError::OutOfRange { field, .. } | ModelError::Inconsistent { field, .. } => {
-                Some(field)
-            }
+            ModelError::OutOfRange { field, .. }
+            | ModelError::Inconsistent { field, .. }
+            | ModelError::NonFinite { field, .. } => Some(field),
+            ModelError::At { inner, .. } => inner.field(),
             ModelError::Parse(_) => None,
         }
     }
 }
 
-/// Checks that `value` is finite and strictly positive.
-pub(crate) fn positive(field: &'static str, value: f64) -> Result<f64, ModelError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(value)
-    } else {
-        Err(ModelError::OutOfRange {
-            field,
-            value,
-            allowed: "a finite number > 0".into(),
-        })
+/// `s` cut to at most `max` bytes (at a character boundary), saying how much was cut: a value
+/// echoed into a message (a 100 MB line) must not make the message as long.
+pub fn clip(s: &str, max: usize) -> std::borrow::Cow<'_, str> {
+    if s.len() <= max {
+        return s.into();
     }
-}
-
-/// Checks that `value` is finite and `>= 0`.
-pub(crate) fn non_negative(field: &'static str, value: f64) -> Result<f64, ModelError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(value)
-    } else {
-        Err(ModelError::OutOfRange {
-            field,
-            value,
-            allowed: "a finite number >= 0".into(),
-        })
+    let mut end = max;
+    while !s.is_char_boundary(end) {
+        end -= 1;
     }
-}
-
-/// Checks that `lo < value <= hi` (`lo_open`) or `lo <= value <= hi`.
-pub(crate) fn in_range(
-    field: &'static str,
-    value: f64,
-    lo: f64,
-    hi: f64,
-    lo_open: bool,
-) -> Result<f64, ModelError> {
-    let ok = value.is_finite() && value <= hi && if lo_open { value > lo } else { value >= lo };
-    if ok {
-        Ok(value)
-    } else {
-        let l = if lo_open { "(" } else { "[" };
-        Err(ModelError::OutOfRange {
-            field,
-            value,
-            allowed: format!("a number in {l}{lo}, {hi}]"),
-        })
-    }
+    format!("{}... ({} more bytes)", &s[..end], s.len() - end).into()
 }

@@ -3,7 +3,8 @@
 //! [`Case::new`] validates everything once; [`super::predict()`] on a [`Case`] is then
 //! infallible, and [`Case::with_turbulence`] swaps the local turbulence of a cell cheaply.
 
-use super::error::{ModelError, in_range, non_negative, positive};
+use super::error::ModelError;
+use super::ranges::check;
 use serde::{Deserialize, Serialize};
 
 /// The primary particles.
@@ -121,9 +122,9 @@ pub struct Turbulence {
 impl Turbulence {
     /// From u_rms (m/s) and eta (m).
     pub fn from_urms_eta(u_rms: f64, eta: f64, nu: f64) -> Result<Self, ModelError> {
-        let u_rms = positive("turbulence.u_rms", u_rms)?;
-        let eta = positive("turbulence.eta", eta)?;
-        let nu = positive("fluid.kinematic_viscosity", nu)?;
+        let u_rms = check("turbulence.u_rms", u_rms)?;
+        let eta = check("turbulence.eta", eta)?;
+        let nu = check("fluid.kinematic_viscosity", nu)?;
         Ok(Turbulence {
             u_rms,
             eta,
@@ -133,12 +134,25 @@ impl Turbulence {
 
     /// From RANS k and epsilon: u_rms = sqrt(2k/3), eta = (nu^3/epsilon)^(1/4).
     pub fn from_k_epsilon(k: f64, epsilon: f64, nu: f64) -> Result<Self, ModelError> {
-        let k = positive("turbulence.k", k)?;
-        let epsilon = positive("turbulence.epsilon", epsilon)?;
-        let nu = positive("fluid.kinematic_viscosity", nu)?;
+        let k = check("turbulence.k", k)?;
+        let epsilon = check("turbulence.epsilon", epsilon)?;
+        let nu = check("fluid.kinematic_viscosity", nu)?;
+        let eta = (nu.powi(3) / epsilon).powf(0.25);
+        // The Kolmogorov length they imply must be in eta's range too.
+        if !super::ranges::range("turbulence.eta").contains(eta) {
+            return Err(ModelError::Inconsistent {
+                field: "turbulence.epsilon",
+                value: epsilon,
+                reason: format!(
+                    "with fluid.kinematic_viscosity = {nu:e} gives eta = (nu^3/epsilon)^(1/4) = \
+                     {eta:e} m, outside turbulence.eta's range, {}",
+                    super::ranges::range("turbulence.eta").describe()
+                ),
+            });
+        }
         Ok(Turbulence {
             u_rms: (2.0 * k / 3.0).sqrt(),
-            eta: (nu.powi(3) / epsilon).powf(0.25),
+            eta,
             epsilon,
         })
     }
@@ -146,9 +160,9 @@ impl Turbulence {
     /// From Re_lambda and eta: with lambda = sqrt(15 nu/epsilon) u_rms (section 2.1),
     /// Re_lambda = sqrt(15) u_rms^2 eta^2 / nu^2, so u_rms = (nu/eta) (Re_lambda/sqrt(15))^(1/2).
     pub fn from_re_lambda_eta(re_lambda: f64, eta: f64, nu: f64) -> Result<Self, ModelError> {
-        let re_lambda = positive("turbulence.re_lambda", re_lambda)?;
-        let eta = positive("turbulence.eta", eta)?;
-        let nu = positive("fluid.kinematic_viscosity", nu)?;
+        let re_lambda = check("turbulence.re_lambda", re_lambda)?;
+        let eta = check("turbulence.eta", eta)?;
+        let nu = check("fluid.kinematic_viscosity", nu)?;
         let u_rms = nu / eta * (re_lambda / 15f64.sqrt()).sqrt();
         Turbulence::from_urms_eta(u_rms, eta, nu)
     }
@@ -190,27 +204,22 @@ impl Default for ModelOptions {
 impl ModelOptions {
     /// Checks every option.
     pub fn validate(&self) -> Result<(), ModelError> {
-        positive(
-            "options.surface_energy_distance",
-            self.surface_energy_distance,
-        )?;
-        positive("options.saturation_distance", self.saturation_distance)?;
-        non_negative("options.viscosity_exponent", self.viscosity_exponent)?;
-        non_negative("options.bond_factor", self.bond_factor)?;
-        in_range(
-            "options.max_solid_fraction",
-            self.max_solid_fraction,
-            0.0,
-            1.0,
-            true,
-        )?;
-        in_range(
-            "options.default_solid_fraction",
-            self.default_solid_fraction,
-            0.0,
-            1.0,
-            true,
-        )?;
+        for (key, v) in [
+            (
+                "options.surface_energy_distance",
+                self.surface_energy_distance,
+            ),
+            ("options.saturation_distance", self.saturation_distance),
+            ("options.viscosity_exponent", self.viscosity_exponent),
+            ("options.bond_factor", self.bond_factor),
+            ("options.max_solid_fraction", self.max_solid_fraction),
+            (
+                "options.default_solid_fraction",
+                self.default_solid_fraction,
+            ),
+        ] {
+            check(key, v)?;
+        }
         Ok(())
     }
 }
@@ -255,14 +264,14 @@ impl Case {
         options: ModelOptions,
     ) -> Result<Self, ModelError> {
         options.validate()?;
-        let d_p = positive("particle.diameter", particle.diameter)?;
-        positive("particle.density", particle.density)?;
-        non_negative("particle.hamaker", particle.hamaker)?;
-        in_range("particle.restitution", particle.restitution, 0.0, 1.0, true)?;
+        let d_p = check("particle.diameter", particle.diameter)?;
+        check("particle.density", particle.density)?;
+        check("particle.hamaker", particle.hamaker)?;
+        check("particle.restitution", particle.restitution)?;
         if let Some(e) = particle.youngs_modulus {
-            positive("particle.youngs_modulus", e)?;
+            check("particle.youngs_modulus", e)?;
         }
-        let d = positive("aggregate.diameter", aggregate.diameter)?;
+        let d = check("aggregate.diameter", aggregate.diameter)?;
         if d < d_p {
             return Err(ModelError::Inconsistent {
                 field: "aggregate.diameter",
@@ -271,15 +280,15 @@ impl Case {
             });
         }
         let phi_c = match aggregate.max_solid_fraction {
-            Some(v) => in_range("aggregate.max_solid_fraction", v, 0.0, 1.0, true)?,
+            Some(v) => check("aggregate.max_solid_fraction", v)?,
             None => options.max_solid_fraction,
         };
         if let Some(n) = aggregate.particles {
-            in_range("aggregate.particles", n, 1.0, f64::MAX, false)?;
+            check("aggregate.particles", n)?;
         }
         let (phi, phi_field) = match (aggregate.solid_fraction, aggregate.particles) {
             (Some(phi), _) => (
-                in_range("aggregate.solid_fraction", phi, 0.0, 1.0, true)?,
+                check("aggregate.solid_fraction", phi)?,
                 "aggregate.solid_fraction",
             ),
             (None, Some(n)) => (n * (d_p / d).powi(3), "aggregate.particles"),
@@ -289,6 +298,11 @@ impl Case {
             ),
         };
         if phi >= phi_c {
+            let hint = if phi_field == "aggregate.solid_fraction" {
+                "lower aggregate.solid_fraction or raise aggregate.max_solid_fraction"
+            } else {
+                "give aggregate.solid_fraction explicitly"
+            };
             return Err(ModelError::Inconsistent {
                 field: phi_field,
                 value: if phi_field == "aggregate.particles" {
@@ -298,8 +312,7 @@ impl Case {
                 },
                 reason: format!(
                     "gives solid fraction {phi:.4}, not below the maximum packing {phi_c} \
-                     (g0 = (1 - phi/phi_c)^-1 of (4.5) would be infinite or negative); \
-                     give aggregate.solid_fraction explicitly"
+                     (g0 = (1 - phi/phi_c)^-1 of (4.5) would be infinite or negative); {hint}"
                 ),
             });
         }
@@ -307,8 +320,8 @@ impl Case {
             .particles
             .unwrap_or(phi * (d / d_p).powi(3))
             .max(1.0);
-        positive("fluid.density", fluid.density)?;
-        let nu = positive("fluid.kinematic_viscosity", fluid.kinematic_viscosity)?;
+        check("fluid.density", fluid.density)?;
+        let nu = check("fluid.kinematic_viscosity", fluid.kinematic_viscosity)?;
         let turbulence = Turbulence::from_urms_eta(turbulence.u_rms, turbulence.eta, nu)?;
         Ok(Case {
             particle,

@@ -33,10 +33,11 @@ pub mod groups;
 pub mod inputs;
 pub mod parcel;
 pub mod predict;
+pub mod ranges;
 pub mod rate;
 pub mod response;
 
-pub use batch::{predict_batch, predict_cells};
+pub use batch::{predict_batch, predict_cells, try_predict_batch};
 pub use coefficients::Coefficients;
 pub use error::ModelError;
 pub use groups::Groups;
@@ -44,7 +45,7 @@ pub use inputs::{
     Aggregate, Case, Fluid, ModelOptions, Particle, Turbulence, TurbulenceSpec, paper_case,
 };
 pub use parcel::{ParcelState, ParcelStep};
-pub use predict::{Prediction, Regime, predict};
+pub use predict::{Prediction, Regime, predict, try_predict};
 pub use rate::Fragmentation;
 pub use response::{Damping, Oscillator};
 

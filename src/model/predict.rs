@@ -3,6 +3,7 @@
 
 use super::closures::Closures;
 use super::coefficients::Coefficients;
+use super::error::ModelError;
 use super::groups::Groups;
 use super::inputs::Case;
 use super::rate::{Fragmentation, breakup_rate};
@@ -90,6 +91,66 @@ pub struct Prediction {
 }
 
 impl Prediction {
+    /// Checks that every output is finite (the documented infinities aside: Ad_c and max y
+    /// without cohesion, t_d without damping), so that a caller never reads a NaN or an
+    /// infinity as an answer. An overflow is blamed on the input of `case` and `c` farthest from
+    /// its typical value ([`super::ranges::most_extreme`]).
+    pub fn check(&self, case: &Case, c: &Coefficients) -> Result<(), ModelError> {
+        let g = &self.groups;
+        let cl = &self.closures;
+        let o = &self.oscillator;
+        let cohesive = o.omega0_sq() > 0.0;
+        let mut outputs: Vec<(&'static str, f64)> = vec![
+            ("gamma", g.gamma),
+            ("ad", g.ad),
+            ("ad_eta", g.ad_eta),
+            ("re_d", g.re_d),
+            ("re_lambda", g.re_lambda),
+            ("lambda", g.lambda),
+            ("tau_p", g.tau_p),
+            ("tau_f", g.tau_f),
+            ("dp_over_eta", g.dp_over_eta),
+            ("d_over_eta", g.d_over_eta),
+            ("granular_temperature", cl.granular_temperature),
+            ("radial_distribution", cl.radial_distribution),
+            ("solids_pressure", cl.solids_pressure),
+            ("vdw_force", cl.vdw_force),
+            ("bond", cl.bond),
+            ("solids_viscosity", cl.solids_viscosity),
+            ("forcing", o.forcing()),
+            ("omega0_sq", o.omega0_sq()),
+            ("sigma", o.sigma()),
+            ("omega_sq", self.response.omega_sq),
+            ("breakup_rate", self.breakup_rate),
+        ];
+        outputs.extend(g.tabor.map(|t| ("tabor", t)));
+        outputs.extend(self.t_br.map(|t| ("t_br", t)));
+        outputs.extend(self.t_br_over_tau_f.map(|t| ("t_br_over_tau_f", t)));
+        outputs.extend(self.response.t_br.map(|t| ("model_t_br", t)));
+        outputs.extend(
+            self.full_fragmentation_time
+                .map(|t| ("full_fragmentation_time", t)),
+        );
+        if cohesive {
+            outputs.push(("ad_c", self.response.ad_c));
+            outputs.push(("max_y", self.response.max_y));
+        }
+        if o.sigma() > 0.0 {
+            outputs.push(("damping_time", self.response.damping_time));
+        }
+        let Some(&(output, value)) = outputs.iter().find(|(_, v)| !v.is_finite()) else {
+            return Ok(());
+        };
+        let (field, input) = super::ranges::most_extreme(&inputs_of(case, c))
+            .unwrap_or(("particle.diameter", case.particle().diameter));
+        Err(ModelError::NonFinite {
+            output,
+            value,
+            field,
+            input,
+        })
+    }
+
     /// The deagglomeration history N_c(t) under constant turbulence.
     pub fn fragmentation(&self, n0: f64) -> Fragmentation {
         Fragmentation {
@@ -102,6 +163,48 @@ impl Prediction {
             rate: self.breakup_rate,
         }
     }
+}
+
+/// Every input of a prediction by its key, the yardstick of [`Prediction::check`].
+fn inputs_of(case: &Case, c: &Coefficients) -> Vec<(&'static str, f64)> {
+    let p = case.particle();
+    let t = case.turbulence();
+    let o = case.options();
+    let mut v = vec![
+        ("particle.diameter", p.diameter),
+        ("particle.density", p.density),
+        ("particle.hamaker", p.hamaker),
+        ("particle.restitution", p.restitution),
+        ("aggregate.diameter", case.aggregate_diameter()),
+        ("aggregate.solid_fraction", case.solid_fraction()),
+        ("aggregate.max_solid_fraction", case.max_solid_fraction()),
+        ("aggregate.particles", case.particles()),
+        ("fluid.density", case.fluid().density),
+        (
+            "fluid.kinematic_viscosity",
+            case.fluid().kinematic_viscosity,
+        ),
+        ("turbulence.u_rms", t.u_rms),
+        ("turbulence.eta", t.eta),
+        ("options.surface_energy_distance", o.surface_energy_distance),
+        ("options.saturation_distance", o.saturation_distance),
+        ("coefficients.c_f", c.c_f),
+        ("coefficients.c_k", c.c_k),
+        ("coefficients.c_d", c.c_d),
+        ("coefficients.c_b", c.c_b),
+        ("coefficients.c_theta", c.c_theta),
+        ("coefficients.rate_constant", c.rate_constant),
+    ];
+    v.extend(p.youngs_modulus.map(|e| ("particle.youngs_modulus", e)));
+    v
+}
+
+/// [`predict`] with its outputs checked ([`Prediction::check`]): the call for answers that
+/// leave the program (files, the CLI, the C ABI).
+pub fn try_predict(case: &Case, c: &Coefficients) -> Result<Prediction, ModelError> {
+    let p = predict(case, c);
+    p.check(case, c)?;
+    Ok(p)
 }
 
 /// The oscillator (4.8) of a case: forcing (4.2)/(C_b eta), stiffness (4.3), damping (4.4),
