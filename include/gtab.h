@@ -180,7 +180,9 @@ const char *gtab_version(void);
 const char *gtab_error_message(int32_t code);
 
 // Copies the message of the last error on the calling thread (NUL-terminated, truncated to
-// fit) into `buf` of `len` bytes. Returns GTAB_OK, GTAB_ERR_NULL or GTAB_ERR_BUFFER (truncated).
+// fit) into `buf` of `len` bytes. Returns GTAB_OK, GTAB_ERR_NULL (`buf` is null) or
+// GTAB_ERR_BUFFER (`len` is 0, or the message was truncated). It is the one function whose
+// errors leave the last error as it was: it is the message being asked for.
 //
 // # Safety
 // `buf` is null or points to `len` writable bytes.

@@ -179,8 +179,19 @@ thread_local! {
     static LAST_ERROR: RefCell<String> = const { RefCell::new(String::new()) };
 }
 
+/// Messages are cut to this many bytes: a value echoed from a host's input must not make an
+/// unbounded message.
+const MAX_MESSAGE: usize = 1000;
+
 fn set_error(msg: String) {
+    let msg = crate::model::error::clip(&msg, MAX_MESSAGE).into_owned();
     LAST_ERROR.with(|e| *e.borrow_mut() = msg);
+}
+
+/// GTAB_ERR_NULL, with the last error naming the function and the null argument.
+fn null(function: &str, argument: &str) -> i32 {
+    set_error(format!("{function}: `{argument}` is a null pointer"));
+    GTAB_ERR_NULL
 }
 
 fn guard(f: impl FnOnce() -> i32) -> i32 {
@@ -353,15 +364,20 @@ pub extern "C" fn gtab_error_message(code: i32) -> *const c_char {
 }
 
 /// Copies the message of the last error on the calling thread (NUL-terminated, truncated to
-/// fit) into `buf` of `len` bytes. Returns GTAB_OK, GTAB_ERR_NULL or GTAB_ERR_BUFFER (truncated).
+/// fit) into `buf` of `len` bytes. Returns GTAB_OK, GTAB_ERR_NULL (`buf` is null) or
+/// GTAB_ERR_BUFFER (`len` is 0, or the message was truncated). It is the one function whose
+/// errors leave the last error as it was: it is the message being asked for.
 ///
 /// # Safety
 /// `buf` is null or points to `len` writable bytes.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn gtab_last_error(buf: *mut c_char, len: usize) -> i32 {
     guard(|| {
-        if buf.is_null() || len == 0 {
+        if buf.is_null() {
             return GTAB_ERR_NULL;
+        }
+        if len == 0 {
+            return GTAB_ERR_BUFFER;
         }
         LAST_ERROR.with(|e| {
             let msg = e.borrow();
@@ -389,7 +405,7 @@ pub unsafe extern "C" fn gtab_last_error(buf: *mut c_char, len: usize) -> i32 {
 pub unsafe extern "C" fn gtab_coefficients_default(out: *mut GtabCoefficients) -> i32 {
     guard(|| {
         if out.is_null() {
-            return GTAB_ERR_NULL;
+            return null("gtab_coefficients_default", "out");
         }
         // SAFETY: non-null and writable by the caller's contract.
         unsafe { *out = Coefficients::default().into() };
@@ -407,8 +423,11 @@ pub unsafe extern "C" fn gtab_coefficients_load(
     out: *mut GtabCoefficients,
 ) -> i32 {
     guard(|| {
-        if path.is_null() || out.is_null() {
-            return GTAB_ERR_NULL;
+        if path.is_null() {
+            return null("gtab_coefficients_load", "path");
+        }
+        if out.is_null() {
+            return null("gtab_coefficients_load", "out");
         }
         // SAFETY: NUL-terminated by the caller's contract.
         let p = unsafe { std::ffi::CStr::from_ptr(path) }
@@ -436,8 +455,11 @@ pub unsafe extern "C" fn gtab_predict(
     out: *mut GtabPrediction,
 ) -> i32 {
     guard(|| {
-        if case.is_null() || out.is_null() {
-            return GTAB_ERR_NULL;
+        if case.is_null() {
+            return null("gtab_predict", "case");
+        }
+        if out.is_null() {
+            return null("gtab_predict", "out");
         }
         // SAFETY: valid by the caller's contract.
         let c = match unsafe { coefficients_or_default(coefficients) } {
@@ -449,7 +471,10 @@ pub unsafe extern "C" fn gtab_predict(
             Ok(k) => k,
             Err(code) => return code,
         };
-        let p = model::predict(&case, &c);
+        let p = match model::try_predict(&case, &c) {
+            Ok(p) => p,
+            Err(e) => return invalid(e),
+        };
         // SAFETY: writable by the caller's contract.
         unsafe { *out = GtabPrediction::from(&p) };
         GTAB_OK
@@ -476,8 +501,11 @@ pub unsafe extern "C" fn gtab_predict_batch(
         if n == 0 {
             return GTAB_OK;
         }
-        if cases.is_null() || out.is_null() {
-            return GTAB_ERR_NULL;
+        if cases.is_null() {
+            return null("gtab_predict_batch", "cases");
+        }
+        if out.is_null() {
+            return null("gtab_predict_batch", "out");
         }
         // SAFETY: valid by the caller's contract.
         let c = match unsafe { coefficients_or_default(coefficients) } {
@@ -488,9 +516,12 @@ pub unsafe extern "C" fn gtab_predict_batch(
         let cases = unsafe { std::slice::from_raw_parts(cases, n) };
         let out = unsafe { std::slice::from_raw_parts_mut(out, n) };
         let one = |(k, o): (&GtabCase, &mut GtabPrediction)| -> i32 {
-            match k.to_case() {
-                Ok(case) => {
-                    *o = GtabPrediction::from(&model::predict(&case, &c));
+            match k
+                .to_case()
+                .and_then(|case| model::try_predict(&case, &c).map_err(invalid))
+            {
+                Ok(p) => {
+                    *o = GtabPrediction::from(&p);
                     GTAB_OK
                 }
                 Err(code) => {
@@ -519,7 +550,11 @@ pub unsafe extern "C" fn gtab_predict_batch(
             None => GTAB_OK,
             Some(i) => {
                 // Rerun the first failure on this thread so gtab_last_error describes it.
-                let _ = cases[i].to_case();
+                let _ = cases[i]
+                    .to_case()
+                    .and_then(|case| model::try_predict(&case, &c).map_err(invalid));
+                let msg = LAST_ERROR.with(|e| e.borrow().clone());
+                set_error(format!("case {i}: {msg}"));
                 codes[i]
             }
         }
@@ -533,8 +568,11 @@ pub unsafe extern "C" fn gtab_predict_batch(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn gtab_parcel_init(case: *const GtabCase, parcel: *mut GtabParcel) -> i32 {
     guard(|| {
-        if case.is_null() || parcel.is_null() {
-            return GTAB_ERR_NULL;
+        if case.is_null() {
+            return null("gtab_parcel_init", "case");
+        }
+        if parcel.is_null() {
+            return null("gtab_parcel_init", "parcel");
         }
         // SAFETY: valid by the caller's contract.
         let case = match unsafe { *case }.to_case() {
@@ -546,6 +584,41 @@ pub unsafe extern "C" fn gtab_parcel_init(case: *const GtabCase, parcel: *mut Gt
         unsafe { *parcel = to_c_parcel(&s) };
         GTAB_OK
     })
+}
+
+fn finite(name: &str, v: f64) -> Result<(), String> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("{name} = {v} is not finite"))
+    }
+}
+
+/// A parcel state as the host stored it: finite y and dy/dt, finite n_c >= 0 and age >= 0, and
+/// a breakup age that is NaN (not broken) or a finite time >= 0.
+fn check_parcel(p: &GtabParcel) -> Result<(), String> {
+    finite("parcel.y", p.y)?;
+    finite("parcel.dydt", p.dydt)?;
+    if !(p.n_c.is_finite() && p.n_c >= 0.0) {
+        return Err(format!(
+            "parcel.n_c = {} is out of range: a finite number >= 0",
+            p.n_c
+        ));
+    }
+    if !(p.age.is_finite() && p.age >= 0.0) {
+        return Err(format!(
+            "parcel.age = {} is out of range: a finite number >= 0 s",
+            p.age
+        ));
+    }
+    if !(p.breakup_age.is_nan() || (p.breakup_age.is_finite() && p.breakup_age >= 0.0)) {
+        return Err(format!(
+            "parcel.breakup_age = {} is out of range: NaN before breakup, else a finite \
+             number >= 0 s",
+            p.breakup_age
+        ));
+    }
+    Ok(())
 }
 
 fn to_c_parcel(s: &ParcelState) -> GtabParcel {
@@ -574,8 +647,11 @@ pub unsafe extern "C" fn gtab_parcel_advance(
     step: *mut GtabParcelStep,
 ) -> i32 {
     guard(|| {
-        if parcel.is_null() || case.is_null() {
-            return GTAB_ERR_NULL;
+        if parcel.is_null() {
+            return null("gtab_parcel_advance", "parcel");
+        }
+        if case.is_null() {
+            return null("gtab_parcel_advance", "case");
         }
         if !(dt.is_finite() && dt >= 0.0) {
             set_error(format!("dt = {dt:e} is out of range: a finite number >= 0"));
@@ -593,6 +669,10 @@ pub unsafe extern "C" fn gtab_parcel_advance(
         };
         // SAFETY: valid by the caller's contract.
         let p = unsafe { &mut *parcel };
+        if let Err(msg) = check_parcel(p) {
+            set_error(format!("gtab_parcel_advance: {msg}"));
+            return GTAB_ERR_INVALID;
+        }
         let mut s = ParcelState {
             y: p.y,
             dydt: p.dydt,
@@ -602,7 +682,19 @@ pub unsafe extern "C" fn gtab_parcel_advance(
             breakup_age: p.breakup_age,
         };
         let r = s.advance(&case, &c, dt);
-        *p = to_c_parcel(&s);
+        let after = to_c_parcel(&s);
+        if let Err(msg) = check_parcel(&after)
+            .and_then(|()| finite("released", r.released))
+            .and_then(|()| finite("breakup_rate", r.breakup_rate))
+        {
+            set_error(format!(
+                "gtab_parcel_advance: the step of dt = {dt:e} s from age = {:e} s overflows: \
+                 {msg}; the parcel is left as it was",
+                p.age
+            ));
+            return GTAB_ERR_INVALID;
+        }
+        *p = after;
         if !step.is_null() {
             // SAFETY: writable by the caller's contract.
             unsafe {
