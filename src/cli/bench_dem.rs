@@ -27,8 +27,8 @@ pub struct Args {
     /// Number of sub-steps to time.
     #[arg(long, default_value_t = 2000)]
     pub steps: u64,
-    /// Threads (0 = all cores).
-    #[arg(long, default_value_t = 0)]
+    /// Threads (0 = all cores; at most 4 x the cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads: usize,
     /// Copies of the aggregate on a cubic lattice, side by side without touching (for the
     /// scaling in N_p): 1, 8, 27...; the copies' particles are interleaved in memory order

@@ -13,8 +13,8 @@ pub struct Args {
     /// Timed steps (after 3 warm-up steps).
     #[arg(long, default_value_t = 10)]
     pub steps: usize,
-    /// Worker threads (0 = all cores).
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads (0 = all cores; at most 4 x the cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads: usize,
     /// Print JSON.
     #[arg(long)]

@@ -30,8 +30,8 @@ pub struct Args {
     /// Centripetal force over the van der Waals friction limit at a contact.
     #[arg(long)]
     pub force_factor: Option<f64>,
-    /// Threads (0 = all cores).
-    #[arg(long, default_value_t = 0)]
+    /// Threads (0 = all cores; at most 4 x the cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads: usize,
     /// Print the aggregate's morphology as JSON on stdout (and hide the progress bar).
     #[arg(long)]

@@ -74,8 +74,8 @@ pub struct Options {
     /// Draw the final energy spectrum with the k^(-5/3) reference as a PNG.
     #[arg(long)]
     pub spectrum_png: Option<PathBuf>,
-    /// Worker threads (0 = all cores).
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads (0 = all cores; at most 4 x the cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads: usize,
     /// Print a JSON summary on stdout (no progress bar).
     #[arg(long)]
