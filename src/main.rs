@@ -70,7 +70,7 @@ fn main() {
         Command::Pipeline(a) => cli::pipeline::run(a),
     };
     if let Err(err) = result {
-        eprintln!("error: {err:#}");
+        eprintln!("error: {}", cli::error_text(&err));
         std::process::exit(cli::exit_code(&err));
     }
 }

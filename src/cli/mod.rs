@@ -26,3 +26,28 @@ pub fn exit_code(err: &anyhow::Error) -> i32 {
         2
     }
 }
+
+/// The longest line of an error message: a value echoed from the input (a 100 MB line of a
+/// file) is cut, saying how much was cut.
+pub const MAX_MESSAGE_LINE: usize = 1000;
+
+/// The text of an error and its causes, each message once: a cause whose message its context
+/// already holds (`X: msg` over `msg`) is not repeated, and every line is cut at
+/// [`MAX_MESSAGE_LINE`] bytes.
+pub fn error_text(err: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in err.chain() {
+        let msg = cause.to_string();
+        if text.contains(&msg) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&msg);
+    }
+    text.lines()
+        .map(|l| crate::model::error::clip(l, MAX_MESSAGE_LINE).into_owned())
+        .collect::<Vec<_>>()
+        .join("\n")
+}

@@ -10,14 +10,27 @@ use crate::model::case_file::{CaseFile, TurbulenceTable};
 use crate::model::groups::surface_energy;
 use crate::model::{
     Aggregate, Case, Coefficients, ModelError, ModelOptions, Particle, Prediction,
-    paper_turbulence, predict, predict_batch,
+    paper_turbulence, predict, try_predict, try_predict_batch,
 };
 use anyhow::{Context, Result, bail};
 use serde_json::{Value, json};
 use std::path::PathBuf;
 
-/// Arguments of `gtab predict`.
+/// Arguments of `gtab predict`. The turbulence flags form one specification: `--u-rms` with
+/// `--eta`, `--k` with `--epsilon`, or `--re-lambda` with `--eta`; flags of two forms are a
+/// usage error (exit 2), as two forms in a case file or a cells CSV are.
 #[derive(clap::Args, Debug, Default)]
+#[command(group(
+    clap::ArgGroup::new("k_epsilon")
+        .args(["k", "epsilon"])
+        .multiple(true)
+        .conflicts_with_all(["u_rms", "eta", "re_lambda"])
+))]
+#[command(group(
+    clap::ArgGroup::new("u_rms_eta")
+        .args(["u_rms"])
+        .conflicts_with_all(["re_lambda"])
+))]
 pub struct Args {
     /// Case file (TOML: `[particle]`, `[aggregate]`, `[fluid]`, `[turbulence]`, optional `[coefficients]`).
     #[arg(long, value_name = "CASE.toml")]
@@ -35,56 +48,56 @@ pub struct Args {
     /// Batch mode: where to write the predictions (CSV).
     #[arg(long, value_name = "OUT.csv", requires = "cells")]
     pub output: Option<PathBuf>,
-    /// Worker threads for batch mode (0: all cores).
-    #[arg(long, default_value_t = 0)]
+    /// Worker threads for batch mode (0 = all cores; at most 4 x the cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads: usize,
     /// Particle diameter d_p (m).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub particle_diameter: Option<f64>,
     /// Particle density rho_p (kg/m^3).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub particle_density: Option<f64>,
     /// Hamaker constant A (J).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub hamaker: Option<f64>,
     /// Restitution coefficient e.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub restitution: Option<f64>,
     /// Young's modulus (Pa), for the Tabor number.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub youngs_modulus: Option<f64>,
     /// Aggregate diameter D (m).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub aggregate_diameter: Option<f64>,
     /// Solid fraction phi of the aggregate.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub solid_fraction: Option<f64>,
     /// Maximum solid fraction phi_c.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub max_solid_fraction: Option<f64>,
     /// Number of particles N_p.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub particles: Option<f64>,
     /// Fluid density rho (kg/m^3).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub fluid_density: Option<f64>,
     /// Fluid kinematic viscosity nu (m^2/s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub kinematic_viscosity: Option<f64>,
     /// u_rms (m/s), with --eta.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub u_rms: Option<f64>,
     /// Kolmogorov length eta (m), with --u-rms or --re-lambda.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub eta: Option<f64>,
     /// RANS k (m^2/s^2), with --epsilon.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub k: Option<f64>,
     /// RANS epsilon (m^2/s^3), with --k.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub epsilon: Option<f64>,
     /// Re_lambda, with --eta.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub re_lambda: Option<f64>,
 }
 
@@ -108,10 +121,70 @@ const FIELDS: [&str; 16] = [
     "re_lambda",
 ];
 
+/// The case-file key of each of [`FIELDS`].
+fn key_of(field: &str) -> &'static str {
+    match field {
+        "particle_diameter" => "particle.diameter",
+        "particle_density" => "particle.density",
+        "hamaker" => "particle.hamaker",
+        "restitution" => "particle.restitution",
+        "youngs_modulus" => "particle.youngs_modulus",
+        "aggregate_diameter" => "aggregate.diameter",
+        "solid_fraction" => "aggregate.solid_fraction",
+        "max_solid_fraction" => "aggregate.max_solid_fraction",
+        "particles" => "aggregate.particles",
+        "fluid_density" => "fluid.density",
+        "kinematic_viscosity" => "fluid.kinematic_viscosity",
+        "u_rms" => "turbulence.u_rms",
+        "eta" => "turbulence.eta",
+        "k" => "turbulence.k",
+        "epsilon" => "turbulence.epsilon",
+        "re_lambda" => "turbulence.re_lambda",
+        _ => "",
+    }
+}
+
+/// The turbulence forms (u_rms + eta, k + epsilon, re_lambda + eta) a turbulence field can
+/// belong to, as bits; 0b111 for the other fields.
+fn forms_of(field: &str) -> u8 {
+    match field {
+        "u_rms" => 0b001,
+        "k" | "epsilon" => 0b010,
+        "re_lambda" => 0b100,
+        "eta" => 0b101,
+        _ => 0b111,
+    }
+}
+
+/// Refuses turbulence fields of two forms among `fields` (`what` names where they come from).
+fn one_turbulence_form<'a>(
+    fields: impl IntoIterator<Item = &'a str> + Clone,
+    what: &str,
+) -> Result<()> {
+    let forms = fields
+        .clone()
+        .into_iter()
+        .fold(0b111, |f, n| f & forms_of(n));
+    if forms == 0 {
+        let given: Vec<&str> = fields
+            .into_iter()
+            .filter(|n| forms_of(n) != 0b111)
+            .collect();
+        bail!(
+            "{what}: turbulence given in two forms ({}): give one of u_rms and eta; k and \
+             epsilon; re_lambda and eta",
+            given.join(", ")
+        );
+    }
+    Ok(())
+}
+
 /// A case under construction: the file (or the paper's conditions) with overrides applied.
 #[derive(Clone)]
 struct Draft {
     file: CaseFile,
+    /// The case-file keys that flags or columns set (their errors are not the file's).
+    overridden: Vec<&'static str>,
 }
 
 impl Draft {
@@ -141,11 +214,17 @@ impl Draft {
                 },
                 coefficients: None,
                 options: None,
+                source: None,
             },
+            overridden: Vec::new(),
         }
     }
 
     fn set(&mut self, name: &str, v: f64) {
+        let key = key_of(name);
+        if !self.overridden.contains(&key) {
+            self.overridden.push(key);
+        }
         let f = &mut self.file;
         let turb = &mut f.turbulence;
         match name {
@@ -200,8 +279,12 @@ impl Draft {
         }
     }
 
+    /// The case; an error of a value from the file gives its line and column.
     fn resolve(&self) -> Result<(Case, Coefficients), ModelError> {
-        self.file.resolve()
+        self.file.resolve_unlocated().map_err(|e| match e.field() {
+            Some(f) if self.overridden.contains(&f) => e,
+            _ => self.file.locate_error(e),
+        })
     }
 }
 
@@ -237,6 +320,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut draft = match &args.input {
         Some(path) => Draft {
             file: CaseFile::load(path)?,
+            overridden: Vec::new(),
         },
         None => Draft::paper(),
     };
@@ -258,11 +342,12 @@ pub fn run(args: Args) -> Result<()> {
         .as_ref()
         .map(|p| p.display().to_string())
         .unwrap_or_else(|| "command-line flags".into());
-    let (case, c) = draft
-        .resolve()
-        .with_context(|| format!("invalid case ({source})"))?;
+    let (case, c) = draft.resolve().map_err(|e| match e {
+        ModelError::At { .. } => anyhow::Error::new(e),
+        e => anyhow::anyhow!("invalid case ({source}): {e}"),
+    })?;
     let c = coeff_override.unwrap_or(c);
-    let p = predict(&case, &c);
+    let p = try_predict(&case, &c).map_err(|e| anyhow::anyhow!("invalid case ({source}): {e}"))?;
     if args.json {
         println!(
             "{}",
@@ -381,7 +466,7 @@ fn sweep_table(c: Coefficients, json_out: bool) -> Result<()> {
         let mut d = base.clone();
         d.set("hamaker", hamaker);
         let (case, _) = d.resolve()?;
-        rows.push((ad, hamaker, case, predict(&case, &c)));
+        rows.push((ad, hamaker, case, try_predict(&case, &c)?));
     }
     if json_out {
         let v: Vec<Value> = rows
@@ -442,13 +527,26 @@ fn run_cells(
         .iter()
         .map(|h| h.to_ascii_lowercase())
         .collect();
+    for (j, h) in headers.iter().enumerate() {
+        if headers[..j].contains(h) {
+            bail!(
+                "{name}: column `{}` appears twice in the header (columns {} and {})",
+                crate::model::error::clip(h, 200),
+                headers[..j].iter().position(|x| x == h).unwrap_or(0) + 1,
+                j + 1
+            );
+        }
+    }
     let id_col = headers.iter().position(|h| h == "id" || h == "cell");
     let mut cols = Vec::new();
     for (j, h) in headers.iter().enumerate() {
         if let Some(f) = FIELDS.iter().find(|f| **f == h.as_str()) {
             cols.push((j, *f));
         } else if Some(j) != id_col && !args.json {
-            eprintln!("warning: {name}: column `{h}` is not a case field; ignored");
+            eprintln!(
+                "warning: {name}: column `{}` is not a case field; ignored",
+                crate::model::error::clip(h, 200)
+            );
         }
     }
     if cols.is_empty() {
@@ -457,10 +555,21 @@ fn run_cells(
             FIELDS.join(", ")
         );
     }
+    one_turbulence_form(cols.iter().map(|(_, f)| *f), &name)?;
+    let flag_fields: Vec<&str> = flag_values(args).iter().map(|(n, _)| *n).collect();
+    if flag_fields.iter().any(|f| forms_of(f) != 0b111) {
+        one_turbulence_form(
+            cols.iter()
+                .map(|(_, f)| *f)
+                .chain(flag_fields.iter().copied()),
+            &format!("{name} and the flags"),
+        )?;
+    }
     let base_coeffs = base.file.coefficients.unwrap_or_default();
     let c = coeff_override.unwrap_or(base_coeffs);
     let mut ids = Vec::new();
     let mut cases = Vec::new();
+    let mut lines = Vec::new();
     for (i, rec) in rdr.records().enumerate() {
         // Line numbers: the header is line 1.
         let line = rec
@@ -474,8 +583,9 @@ fn run_cells(
             let raw = rec.get(j).unwrap_or("");
             let v: f64 = raw.parse().map_err(|_| {
                 anyhow::anyhow!(
-                    "{name}: line {line}, row {}, column `{field}`: `{raw}` is not a number",
-                    i + 1
+                    "{name}: line {line}, row {}, column `{field}`: `{}` is not a number",
+                    i + 1,
+                    crate::model::error::clip(raw, 200)
                 )
             })?;
             d.set(field, v);
@@ -489,16 +599,18 @@ fn run_cells(
                 .unwrap_or_else(|| i.to_string()),
         );
         cases.push(case);
+        lines.push(line);
     }
     if cases.is_empty() {
         bail!("{name}: no rows");
     }
     let mut out = vec![predict(&cases[0], &c); cases.len()];
     let start = std::time::Instant::now();
-    crate::util::threads::with_threads(args.threads, || predict_batch(&cases, &c, &mut out));
+    crate::util::threads::with_threads(args.threads, || try_predict_batch(&cases, &c, &mut out))
+        .map_err(|(i, e)| anyhow::anyhow!("{name}: line {}, row {}: {e}", lines[i], i + 1))?;
     let seconds = start.elapsed().as_secs_f64();
-    let mut w = csv::Writer::from_path(output)
-        .with_context(|| format!("{}: cannot write", output.display()))?;
+    let oname = output.display().to_string();
+    let mut w = csv::Writer::from_path(output).with_context(|| format!("{oname}: cannot write"))?;
     w.write_record([
         "cell",
         "regime",
@@ -514,7 +626,8 @@ fn run_cells(
         "solids_viscosity",
         "tau_p",
         "tau_f",
-    ])?;
+    ])
+    .with_context(|| format!("{oname}: cannot write"))?;
     for (id, p) in ids.iter().zip(&out) {
         let g = &p.groups;
         w.write_record([
@@ -532,9 +645,11 @@ fn run_cells(
             format!("{:e}", p.closures.solids_viscosity),
             format!("{:e}", g.tau_p),
             format!("{:e}", g.tau_f),
-        ])?;
+        ])
+        .with_context(|| format!("{oname}: cannot write"))?;
     }
-    w.flush()?;
+    w.flush()
+        .with_context(|| format!("{oname}: cannot write"))?;
     let counts = |r: crate::model::Regime| out.iter().filter(|p| p.regime == r).count();
     if args.json {
         println!(
