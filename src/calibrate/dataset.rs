@@ -8,7 +8,12 @@
 //! `breakup_rate` (dN_c/dt, 1/s), `granular_temperature` (m^2/s^2), `re_lambda`, `end_time` (s observed after release; a
 //! no-breakup row with it is censored, t_br > end_time), `label`.
 //! Columns may come in any order; unknown columns are ignored (so a file can carry notes),
-//! a missing required column or a bad cell is an error naming the file, the line and the column.
+//! a missing required column, a column given twice or a bad cell is an error naming the file, the
+//! line and the column.
+//!
+//! A delayed t_br (0 < t_br < inf) must be at most [`MAX_TBR_OVER_TAU_F`] Kolmogorov times
+//! tau_f = eta^2/nu of its row (no DNS runs longer: the paper's run 1000 tau_f), and at most the
+//! row's `end_time` when it has one (a run cannot see breakup after it stopped).
 
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -157,6 +162,10 @@ pub const OPTIONAL_COLUMNS: [&str; 8] = [
     "label",
 ];
 
+/// The largest delayed t_br accepted, in Kolmogorov times tau_f = eta^2/nu of the row: 100 times
+/// the paper's longest runs (1000 tau_f), so that only a mistyped value (1e10 s) is refused.
+pub const MAX_TBR_OVER_TAU_F: f64 = 1e5;
+
 /// Allowed range of a numeric column.
 #[derive(Clone, Copy)]
 enum Range {
@@ -225,6 +234,21 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<DataRow>, DatasetError> 
         message: e.to_string(),
     };
     let headers = reader.headers().map_err(csv_err)?.clone();
+    for (j, h) in headers.iter().enumerate() {
+        if let Some(first) = headers.iter().take(j).position(|x| x == h) {
+            return Err(DatasetError::BadValue {
+                path: path.to_path_buf(),
+                line: 1,
+                column: crate::model::error::clip(h, 200).into_owned(),
+                value: h.chars().take(200).collect(),
+                reason: format!(
+                    "appears twice in the header (columns {} and {}): which one holds the data?",
+                    first + 1,
+                    j + 1
+                ),
+            });
+        }
+    }
     let col = |name: &str| headers.iter().position(|h| h == name);
     let mut required = [0usize; 9];
     for (slot, name) in required.iter_mut().zip(REQUIRED_COLUMNS) {
@@ -243,7 +267,7 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<DataRow>, DatasetError> 
             path: path.to_path_buf(),
             line,
             column: column.to_string(),
-            value: value.to_string(),
+            value: crate::model::error::clip(value, 200).into_owned(),
             reason,
         };
         let mut req = [0.0f64; 9];
@@ -271,6 +295,33 @@ pub fn parse_csv(text: &str, path: &Path) -> Result<Vec<DataRow>, DatasetError> 
                 "solid_fraction",
                 &phi.to_string(),
                 format!("is out of range: must be below max_solid_fraction = {phi_c}"),
+            ));
+        }
+        let (t_br, eta, nu) = (req[8], req[7], req[5]);
+        let tau_f = eta * eta / nu;
+        if t_br > 0.0 && t_br.is_finite() && t_br > MAX_TBR_OVER_TAU_F * tau_f {
+            return Err(bad(
+                "t_br",
+                &t_br.to_string(),
+                format!(
+                    "is out of range: {:.3e} tau_f with tau_f = eta^2/nu = {tau_f:.3e} s; a \
+                     delayed t_br is at most {MAX_TBR_OVER_TAU_F:e} tau_f (0 = instantaneous, \
+                     inf = no breakup)",
+                    t_br / tau_f
+                ),
+            ));
+        }
+        if let Some(end) = opt[6]
+            && t_br.is_finite()
+            && t_br > end
+        {
+            return Err(bad(
+                "t_br",
+                &t_br.to_string(),
+                format!(
+                    "is after the row's end_time = {end:e} s: a run cannot see breakup after it \
+                     stopped (inf = no breakup seen)"
+                ),
             ));
         }
         let label = optional[7]
@@ -427,6 +478,38 @@ mod tests {
         assert!(rows[0].t_br.is_infinite());
         assert_eq!(rows[0].hamaker, 1e-19);
         assert_eq!(rows[0].restitution, None);
+    }
+
+    #[test]
+    fn outliers_late_breakup_and_duplicate_columns_are_refused_with_the_line() {
+        // tau_f = eta^2/nu = 4.2e-5 s here: 1e10 s and 1e100 s are typing errors.
+        for t in ["1e10", "1e100"] {
+            let text = format!(
+                "{HEADER}\n2e-5,2650,1e-20,4e-4,1.2,1.5e-5,0.3,2.5e-5,1e-3\n\
+                 2e-5,2650,1e-20,4e-4,1.2,1.5e-5,0.3,2.5e-5,{t}\n"
+            );
+            let e = parse_csv(&text, Path::new("d.csv"))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("line 3, column `t_br`") && e.contains("tau_f"),
+                "{e}"
+            );
+        }
+        let text =
+            format!("{HEADER},end_time\n2e-5,2650,1e-20,4e-4,1.2,1.5e-5,0.3,2.5e-5,2e-3,1e-3\n");
+        let e = parse_csv(&text, Path::new("d.csv"))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("line 2, column `t_br`") && e.contains("end_time"),
+            "{e}"
+        );
+        let text = format!("{HEADER},u_rms\n2e-5,2650,1e-20,4e-4,1.2,1.5e-5,0.3,2.5e-5,1e-3,0.4\n");
+        let e = parse_csv(&text, Path::new("d.csv"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`u_rms`") && e.contains("twice"), "{e}");
     }
 
     #[test]

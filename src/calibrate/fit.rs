@@ -265,6 +265,34 @@ pub enum FitError {
     Solver(String),
 }
 
+/// Refuses a dataset without a delayed row (0 < t_br < inf) when C_F, C_k, C_d or C_b is free:
+/// instantaneous rows only bound Ad_eta,instant and no-breakup (or censored) rows only
+/// Ad_eta,crit, so the oscillator's coefficients would drift to any value (an all-instantaneous
+/// set gave C_F = 8e5 +- 7e8).
+fn require_delayed_rows(rows: &[DataRow], opts: &FitOptions) -> Result<(), FitError> {
+    use super::dataset::Outcome;
+    let count = |o: Outcome| rows.iter().filter(|r| r.outcome() == o).count();
+    let free = Param::ALL
+        .into_iter()
+        .any(|p| !opts.fixed.iter().any(|(q, _)| *q == p));
+    if count(Outcome::Delayed) > 0 || !free {
+        return Ok(());
+    }
+    let censored = rows
+        .iter()
+        .filter(|r| r.outcome() == Outcome::None && r.end_time.is_some())
+        .count();
+    Err(FitError::Uninformative(format!(
+        "the dataset has no delayed row (0 < t_br < inf): {} instantaneous, {} no-breakup \
+         ({censored} of them censored by end_time) of {} rows; these bound the regime \
+         thresholds only, and C_F, C_k, C_d, C_b need cases that break after a delay: add \
+         delayed cases, or fix the coefficients (--fix)",
+        count(Outcome::Instantaneous),
+        count(Outcome::None),
+        rows.len()
+    )))
+}
+
 /// Relative singular value below which a direction is reported as weakly determined.
 const WEAK: f64 = 1e-2;
 
@@ -690,6 +718,7 @@ pub fn fit_theta(rows: &[DataRow]) -> Option<ThetaFit> {
 
 /// Calibrates the coefficients against a dataset (see the module docs for the method).
 pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
+    require_delayed_rows(rows, opts)?;
     let mut base = opts.start;
     for (p, v) in &opts.fixed {
         p.set(&mut base, *v);
