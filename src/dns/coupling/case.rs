@@ -40,7 +40,7 @@ pub enum CaseError {
         msg: String,
     },
     /// A value outside its allowed range.
-    #[error("case file: `{key}` = {value} is invalid: allowed {allowed}")]
+    #[error("`{key}` = {value} is invalid: allowed {allowed}")]
     Invalid {
         /// Dotted key.
         key: &'static str,
@@ -48,6 +48,17 @@ pub enum CaseError {
         value: String,
         /// The allowed range.
         allowed: &'static str,
+    },
+    /// An invalid value of a file, with the file and the value's line and column (none when
+    /// the key is not written in the file, as for a default that conflicts with a given value).
+    #[error("case file {path}{}: {inner}", at.map_or(String::new(), |(l, c)| format!(", line {l}, column {c}")))]
+    At {
+        /// The file.
+        path: String,
+        /// 1-based line and column of the value.
+        at: Option<(usize, usize)>,
+        /// The error (not a `source`: the message holds it, once).
+        inner: Box<CaseError>,
     },
 }
 
@@ -190,6 +201,10 @@ pub struct AggregateSection {
     pub builtin: Option<String>,
     /// Packing seed (1).
     pub seed: u64,
+    /// A loaded aggregate must be one cluster, every particle joined to the others by centre
+    /// distances of at most `diagnostics.link_over_dp` d_p (true); false runs a file of
+    /// several clusters.
+    pub require_connected: bool,
 }
 
 impl Default for AggregateSection {
@@ -200,6 +215,7 @@ impl Default for AggregateSection {
             file: None,
             builtin: None,
             seed: 1,
+            require_connected: true,
         }
     }
 }
@@ -441,9 +457,16 @@ impl Case {
     pub fn from_toml(text: &str, origin: &str) -> Result<Case, CaseError> {
         let case: Case = toml::from_str(text).map_err(|e| CaseError::Parse {
             path: origin.to_string(),
-            msg: e.to_string(),
+            msg: crate::model::error::clip(e.to_string().trim_end(), 2000).into_owned(),
         })?;
-        case.validate()?;
+        case.validate().map_err(|e| match e {
+            CaseError::Invalid { key, .. } => CaseError::At {
+                path: origin.to_string(),
+                at: crate::model::ranges::locate(text, key),
+                inner: Box::new(e),
+            },
+            e => e,
+        })?;
         Ok(case)
     }
 
@@ -505,7 +528,7 @@ impl Case {
             } else {
                 Err(CaseError::Invalid {
                     key,
-                    value: v.to_string(),
+                    value: crate::model::ranges::fmt_bound(v),
                     allowed,
                 })
             }
@@ -622,7 +645,7 @@ impl Case {
         {
             return Err(CaseError::Invalid {
                 key: "aggregate.builtin",
-                value: b.clone(),
+                value: crate::model::error::clip(b, 200).into_owned(),
                 allowed: "\"d10_n682\", \"d20_n5484\" or \"auto\"",
             });
         }
@@ -777,6 +800,7 @@ mod tests {
             e.contains("particles.restitution") && e.contains("1.5") && e.contains("(0, 1]"),
             "{e}"
         );
+        assert!(e.contains("x.toml, line 4, column 15"), "{e}");
         let e = Case::from_toml("[particles]\n", "x.toml")
             .unwrap_err()
             .to_string();

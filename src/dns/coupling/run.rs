@@ -19,6 +19,9 @@
 //! module's versioned binary: the run record, the particles, the samples) and the fluid state in
 //! DIR/checkpoint_fluid_{0,1}.bin alternately (`FluidState::save`); checkpoint.bin is written last
 //! and names the fluid file it goes with, so a crash at any point leaves a consistent pair.
+//! From version 3 checkpoint.bin ends with the CRC-32 of the fluid file it names and the CRC-32
+//! of its own bytes before it, both checked on load: a damaged byte in either file is an error,
+//! not a silently different run. Versions 1 and 2 (no checksums) are still read.
 
 use super::case::{
     Case, ClumpMeasure, CohesionChoice, ReleaseRule, ReleaseStress, adhesion_number,
@@ -102,7 +105,7 @@ pub struct CoupledState {
 
 const MAGIC: &[u8; 8] = b"GTABCPL\0";
 /// Version of checkpoint.bin.
-pub const CHECKPOINT_VERSION: u32 = 2;
+pub const CHECKPOINT_VERSION: u32 = 3;
 
 struct Writer(Vec<u8>);
 impl Writer {
@@ -245,6 +248,9 @@ impl CoupledState {
             w.u(s.n_c as u64);
             w.u(s.largest_cluster as u64);
         }
+        w.0.extend_from_slice(&crc32fast::hash(&fluid).to_le_bytes());
+        let own = crc32fast::hash(&w.0);
+        w.0.extend_from_slice(&own.to_le_bytes());
         vec![(fluid_path, fluid), (dir.join("checkpoint.bin"), w.0)]
     }
 
@@ -252,22 +258,41 @@ impl CoupledState {
     pub fn load_checkpoint(dir: &Path) -> Result<CoupledState, CouplingError> {
         let path = dir.join("checkpoint.bin");
         let b = std::fs::read(&path).map_err(|e| io_err(&path, e))?;
-        let mut rd = Reader {
-            b: &b,
-            pos: 0,
-            path: path.display().to_string(),
-        };
         if b.len() < 12 || &b[..8] != MAGIC {
             return Err(io_err(&path, "not a gtab coupled checkpoint (bad magic)"));
         }
         let version = u32::from_le_bytes(b[8..12].try_into().expect("4 bytes"));
-        // Version 1 (sessions 1-5) lacks the shell stress of each sample.
-        if version != CHECKPOINT_VERSION && version != 1 {
+        // Version 1 lacks the shell stress of each sample, versions 1 and 2 the checksums.
+        if !(1..=CHECKPOINT_VERSION).contains(&version) {
             return Err(io_err(
                 &path,
-                format!("version {version}, this build reads 1 and {CHECKPOINT_VERSION}"),
+                format!("version {version}, this build reads 1 to {CHECKPOINT_VERSION}"),
             ));
         }
+        let mut fluid_crc = None;
+        let payload: &[u8] = if version >= 3 {
+            if b.len() < 20 {
+                return Err(io_err(&path, "damaged checkpoint: truncated"));
+            }
+            let (body, tail) = b.split_at(b.len() - 4);
+            let own = u32::from_le_bytes(tail.try_into().expect("4 bytes"));
+            if crc32fast::hash(body) != own {
+                return Err(io_err(
+                    &path,
+                    "damaged checkpoint: its checksum does not match its contents",
+                ));
+            }
+            let (body, f) = body.split_at(body.len() - 4);
+            fluid_crc = Some(u32::from_le_bytes(f.try_into().expect("4 bytes")));
+            body
+        } else {
+            &b
+        };
+        let mut rd = Reader {
+            b: payload,
+            pos: 0,
+            path: path.display().to_string(),
+        };
         let per_sample = if version == 1 { 10 } else { 11 };
         rd.pos = 12;
         let parity = rd.u()?;
@@ -323,6 +348,16 @@ impl CoupledState {
             });
         }
         let fluid_path = dir.join(format!("checkpoint_fluid_{parity}.bin"));
+        if let Some(expected) = fluid_crc {
+            let bytes = std::fs::read(&fluid_path).map_err(|e| io_err(&fluid_path, e))?;
+            if crc32fast::hash(&bytes) != expected {
+                return Err(io_err(
+                    &fluid_path,
+                    "damaged checkpoint: its checksum does not match the one checkpoint.bin \
+                     holds for it",
+                ));
+            }
+        }
         let fluid = FluidState::load(&fluid_path)?;
         if fluid.step != fluid_step {
             return Err(io_err(
@@ -404,6 +439,59 @@ pub fn particle_params(case: &Case, hamaker: f64) -> Result<DemParams, CouplingE
     Ok(params)
 }
 
+/// The aggregate a case loads (its file or a built-in one), checked ([`Aggregate::check`]) and
+/// against the case: `aggregate.n_p`, when given, must be its number of particles and
+/// `particles.diameter` its d_p (an error names both). None when the case packs one (a
+/// built-in "auto" of another d_p is packed too).
+pub fn load_aggregate(case: &Case) -> Result<Option<Aggregate>, CouplingError> {
+    let p = &case.particles;
+    let a = &case.aggregate;
+    let (agg, name) = match (&a.file, a.builtin_text()) {
+        (Some(path), _) => (
+            Aggregate::load(path, p.diameter, p.density)?,
+            path.display().to_string(),
+        ),
+        (None, Some(text)) => {
+            let name = format!(
+                "built-in aggregate {}",
+                a.builtin.as_deref().unwrap_or_default()
+            );
+            let agg = serde_json::from_str::<Aggregate>(text).map_err(|e| CouplingError::Io {
+                path: name.clone(),
+                msg: e.to_string(),
+            })?;
+            if a.builtin.as_deref() == Some("auto") && (agg.d_p / p.diameter - 1.0).abs() > 1e-9 {
+                return Ok(None);
+            }
+            (agg, name)
+        }
+        (None, None) => return Ok(None),
+    };
+    let mismatch = |msg: String| CouplingError::Io {
+        path: name.clone(),
+        msg,
+    };
+    if (agg.d_p / p.diameter - 1.0).abs() > 1e-9 {
+        return Err(mismatch(format!(
+            "its particles have d_p = {:e} m but the case has particles.diameter = {:e} m",
+            agg.d_p, p.diameter
+        )));
+    }
+    if let Some(n) = a.n_p
+        && n != agg.len()
+    {
+        return Err(mismatch(format!(
+            "it holds {} particles but the case has aggregate.n_p = {n}",
+            agg.len()
+        )));
+    }
+    agg.check(
+        &name,
+        a.require_connected.then_some(case.diagnostics.link_over_dp),
+    )?;
+    Ok(Some(agg))
+}
+
 /// The aggregate of a case: loaded or packed (cohesion `pack_hamaker` while packing), with its
 /// centre of mass moved to the box centre and all particles held.
 pub fn make_aggregate(
@@ -412,16 +500,9 @@ pub fn make_aggregate(
     progress: &mut dyn Progress,
 ) -> Result<ParticleSet, CouplingError> {
     let p = &case.particles;
-    let builtin = case.aggregate.builtin_text();
-    let agg = match (&case.aggregate.file, builtin) {
-        (Some(path), _) => Aggregate::load(path, p.diameter, p.density)?,
-        (None, Some(text)) => {
-            serde_json::from_str::<Aggregate>(text).map_err(|e| CouplingError::Io {
-                path: "builtin aggregate".into(),
-                msg: e.to_string(),
-            })?
-        }
-        (None, None) => pack(
+    let agg = match load_aggregate(case)? {
+        Some(agg) => agg,
+        None => pack(
             &PackParams {
                 n_p: case.aggregate.particles(),
                 d_p: p.diameter,
@@ -675,11 +756,23 @@ pub fn run(
     progress: &mut dyn Progress,
 ) -> Result<Option<RunResult>, CouplingError> {
     let start = Instant::now();
-    std::fs::create_dir_all(&opts.out).map_err(|e| io_err(&opts.out, e))?;
+    // Every input is checked before the first write.
     let grid = Grid::new(case.grid(), case.box_length())?;
     let fluid_solver = FluidSolver::new(&grid, &fluid_params(case))?;
+    let checkpoint = opts.out.join("checkpoint.bin");
+    if opts.restart && !checkpoint.exists() {
+        return Err(io_err(
+            &checkpoint,
+            "restart asked for, but there is no checkpoint to continue from (run without \
+             restart to start afresh)",
+        ));
+    }
+    if !opts.restart {
+        load_aggregate(case)?;
+    }
+    std::fs::create_dir_all(&opts.out).map_err(|e| io_err(&opts.out, e))?;
     let mut stepper = CoupledStepper::new(case, fluid_solver);
-    let mut st = if opts.restart && opts.out.join("checkpoint.bin").exists() {
+    let mut st = if opts.restart {
         let mut st = CoupledState::load_checkpoint(&opts.out)?;
         reopen_if_extended(case, &mut st);
         st

@@ -178,6 +178,11 @@ pub struct Aggregate {
 
 const FORMAT: &str = "gtab-aggregate-1";
 
+/// The closest two centres of an aggregate may be, over d_p: a packed aggregate's contacts
+/// overlap by a fraction of a percent of d_p, so 0.9 d_p (a 10 % overlap) only refuses files in
+/// the wrong units or with stacked particles.
+pub const MIN_CENTRE_DISTANCE_OVER_DP: f64 = 0.9;
+
 impl Aggregate {
     /// An aggregate from positions only.
     pub fn from_positions(positions: Vec<[f64; 3]>, d_p: f64, rho_p: f64) -> Self {
@@ -280,10 +285,106 @@ impl Aggregate {
             }
             positions.push(x);
         }
-        if positions.is_empty() {
-            return Err(file_err("no positions".into()));
+        if positions.len() < 2 {
+            return Err(file_err(format!(
+                "{} position(s): an aggregate needs at least 2",
+                positions.len()
+            )));
         }
         Ok(Aggregate::from_positions(positions, d_p, rho_p))
+    }
+
+    /// Checks that the aggregate can be run: at least 2 particles, finite centres, no two
+    /// centres closer than [`MIN_CENTRE_DISTANCE_OVER_DP`] d_p (a file scaled by mistake, or
+    /// particles stacked at one point where the contact force vanishes), and, with
+    /// `link_over_dp`, one cluster: every particle joined to the others by centre distances of
+    /// at most `link_over_dp` d_p. `name` names the source in the error.
+    pub fn check(&self, name: &str, link_over_dp: Option<f64>) -> Result<(), DemError> {
+        let err = |message: String| DemError::File {
+            path: name.to_string(),
+            message,
+        };
+        let n = self.positions.len();
+        if n < 2 {
+            return Err(err(format!(
+                "{n} particle(s): an aggregate needs at least 2"
+            )));
+        }
+        if !(self.d_p.is_finite() && self.d_p > 0.0) {
+            return Err(err(format!(
+                "d_p = {:e} m must be finite and > 0",
+                self.d_p
+            )));
+        }
+        if let Some(i) = self
+            .positions
+            .iter()
+            .position(|x| x.iter().any(|c| !c.is_finite()))
+        {
+            return Err(err(format!(
+                "particle {i} has a non-finite centre {:?}",
+                self.positions[i]
+            )));
+        }
+        let d_p = self.d_p;
+        let link = link_over_dp.unwrap_or(1.0).max(1.0) * d_p;
+        // Cells of side `link`: every pair within `link` is in neighbouring cells.
+        let key = |x: &[f64; 3]| x.map(|c| (c / link).floor() as i64);
+        let mut cells: std::collections::HashMap<[i64; 3], Vec<usize>> = Default::default();
+        for (i, x) in self.positions.iter().enumerate() {
+            cells.entry(key(x)).or_default().push(i);
+        }
+        let mut parent: Vec<usize> = (0..n).collect();
+        fn root(parent: &mut [usize], mut i: usize) -> usize {
+            while parent[i] != i {
+                parent[i] = parent[parent[i]];
+                i = parent[i];
+            }
+            i
+        }
+        let min_dist = MIN_CENTRE_DISTANCE_OVER_DP * d_p;
+        for (i, x) in self.positions.iter().enumerate() {
+            let k = key(x);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        let Some(list) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) else {
+                            continue;
+                        };
+                        for &j in list.iter().filter(|&&j| j > i) {
+                            let r = sub(self.positions[j], *x);
+                            let dist = (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt();
+                            if dist < min_dist {
+                                return Err(err(format!(
+                                    "particles {i} and {j} are {:.3} d_p apart (centres): \
+                                     closer than {MIN_CENTRE_DISTANCE_OVER_DP} d_p, an overlap \
+                                     of {:.0} % of d_p (is the file in other units, or d_p = \
+                                     {d_p:e} m wrong?)",
+                                    dist / d_p,
+                                    100.0 * (1.0 - dist / d_p)
+                                )));
+                            }
+                            if dist <= link {
+                                let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+                                parent[a] = b;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(l) = link_over_dp {
+            let r0 = root(&mut parent, 0);
+            let apart = (0..n).filter(|&i| root(&mut parent, i) != r0).count();
+            if apart > 0 {
+                return Err(err(format!(
+                    "not one cluster: {apart} of {n} particles are not joined to particle 0 by \
+                     centre distances of at most {l} d_p (diagnostics.link_over_dp); set \
+                     aggregate.require_connected = false to run it anyway"
+                )));
+            }
+        }
+        Ok(())
     }
 
     /// The morphology of the aggregate (open space, cohesion range s_max = d_p/4 for clusters).
