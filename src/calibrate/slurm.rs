@@ -121,7 +121,7 @@ pub fn render_script(
         if campaign.restart_flag {
             let _ = writeln!(
                 s,
-                "    RESTART=\"\"; if [ -e \"$DIR/.started\" ]; then RESTART=--restart; fi"
+                "    RESTART=\"\"; if [ -e \"$DIR/checkpoint.bin\" ]; then RESTART=--restart; fi"
             );
         }
         let _ = writeln!(s, "    touch \"$DIR/.started\"");

@@ -254,7 +254,9 @@ fn run_one(
 ) -> Result<(), String> {
     let log_path = case.dir.join("log.txt");
     let started = case.dir.join(".started");
-    let resuming = started.exists();
+    // A case resumes from its checkpoint; one that stopped before its first checkpoint starts
+    // again (the runner refuses --restart without a checkpoint).
+    let resuming = started.exists() && case.dir.join("checkpoint.bin").exists();
     let argv = case_command(campaign, case, exe, resuming);
     let log = std::fs::OpenOptions::new()
         .create(true)

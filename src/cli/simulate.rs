@@ -1,6 +1,11 @@
-//! `gtab simulate [CASE.toml] --out DIR [--restart] [--threads T] [--json]`: a coupled
+//! `gtab simulate [CASE.toml] --out DIR [--restart | --force] [--threads T] [--json]`: a coupled
 //! Euler-Lagrange deagglomeration run (see `dns::coupling::run`). Without a case file it runs
 //! the embedded default small case (32^3, D = 10 d_p, delayed breakup).
+//!
+//! The results in DIR are always those of one run: a folder holding an earlier run's outputs
+//! is refused unless `--restart` (continue its checkpoint) or `--force` (replace it) is given,
+//! and either removes the earlier result.json and timeseries.csv first, so a run that then
+//! fails leaves none behind. DIR/.gtab.lock keeps a second run out while one writes there.
 
 use crate::dns::coupling::{Case, CouplingError, RunOptions};
 use crate::util::RunFailure;
@@ -16,11 +21,14 @@ pub struct Args {
     pub out: PathBuf,
     /// Continue from the last checkpoint in --out (a finished run whose case now has a later
     /// protocol.end_tau_f goes on to it).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "force")]
     pub restart: bool,
+    /// Replace the outputs of an earlier run in --out (removed before the run starts).
+    #[arg(long)]
+    pub force: bool,
     /// Worker threads (0 = auto: one on grids of 32^3 or less, where spreading the work costs
-    /// more than it saves, all cores otherwise).
-    #[arg(long, default_value_t = 0)]
+    /// more than it saves, all cores otherwise; at most 4 x the cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads: usize,
     /// Print result.json on stdout and no progress bar.
     #[arg(long)]
@@ -41,6 +49,53 @@ fn wrap(e: CouplingError) -> anyhow::Error {
     }
 }
 
+/// Whether a file of `dir` is an output of `gtab simulate` (results, checkpoints, VTK).
+fn is_output(name: &str) -> bool {
+    matches!(name, "result.json" | "timeseries.csv")
+        || (name.starts_with("checkpoint") && name.ends_with(".bin"))
+        || ((name.starts_with("particles_") || name.starts_with("fields_"))
+            && name.ends_with(".vtk"))
+}
+
+/// The output policy of the module docs: a folder holding an earlier run's outputs is refused
+/// without `--restart` or `--force`; `--force` removes every output, `--restart` the result.
+fn clear_outputs(dir: &std::path::Path, restart: bool, force: bool) -> anyhow::Result<()> {
+    let read = std::fs::read_dir(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
+    let mut outputs: Vec<String> = read
+        .filter_map(|e| e.ok())
+        .filter_map(|e| e.file_name().into_string().ok())
+        .filter(|n| is_output(n))
+        .collect();
+    outputs.sort();
+    if outputs.is_empty() {
+        return Ok(());
+    }
+    if !restart && !force {
+        let mut shown = outputs
+            .iter()
+            .take(4)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join(", ");
+        if outputs.len() > 4 {
+            shown.push_str(&format!(" and {} more", outputs.len() - 4));
+        }
+        anyhow::bail!(
+            "{} holds the outputs of an earlier run ({shown}): give --restart to continue it, \
+             --force to replace it, or another --out",
+            dir.display()
+        );
+    }
+    for name in outputs {
+        let keep = restart && !matches!(name.as_str(), "result.json" | "timeseries.csv");
+        if !keep {
+            let p = dir.join(&name);
+            std::fs::remove_file(&p).map_err(|e| anyhow::anyhow!("{}: {e}", p.display()))?;
+        }
+    }
+    Ok(())
+}
+
 /// Runs `gtab simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.print_default_case {
@@ -51,6 +106,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(p) => Case::load(p)?,
         None => Case::default_small(),
     };
+    // Everything is checked before the first write.
+    let checkpoint = args.out.join("checkpoint.bin");
+    if args.restart && !checkpoint.exists() {
+        anyhow::bail!(
+            "--restart: {} does not exist, so there is no run to continue (leave out --restart \
+             to start one)",
+            checkpoint.display()
+        );
+    }
+    if !args.restart {
+        crate::dns::coupling::run::load_aggregate(&case).map_err(wrap)?;
+    }
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", args.out.display()))?;
+    let _lock = crate::util::lock::DirLock::acquire(&args.out).map_err(anyhow::Error::msg)?;
+    clear_outputs(&args.out, args.restart, args.force)?;
     let opts = RunOptions {
         out: args.out.clone(),
         restart: args.restart,

@@ -30,8 +30,8 @@ pub struct Args {
     /// Cases run at once on this machine.
     #[arg(long, default_value_t = 1)]
     pub jobs: usize,
-    /// Threads per case (RAYON_NUM_THREADS; 0 = cores / jobs).
-    #[arg(long, default_value_t = 0)]
+    /// Threads per case (RAYON_NUM_THREADS; 0 = cores / jobs; at most 4 x the cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads_per_case: usize,
     /// Write a scheduler script instead of running.
     #[arg(long, value_enum)]
@@ -83,6 +83,8 @@ pub fn sweep_local_text(
         bail!("--jobs 0: must be at least 1");
     }
     let campaign = Campaign::from_toml_str(text, path)?;
+    std::fs::create_dir_all(out).with_context(|| format!("{}", out.display()))?;
+    let _lock = crate::util::lock::DirLock::acquire(out).map_err(anyhow::Error::msg)?;
     let cases = prepare(text, &campaign, out)?;
     let exe = std::env::current_exe().context("locating the gtab executable")?;
     let mut bar = Bar::new(quiet, "cases");
@@ -124,6 +126,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .with_context(|| format!("reading {}", cpath.display()))?;
         let campaign = Campaign::from_toml_str(&text, cpath)?;
         std::fs::create_dir_all(&args.out).with_context(|| format!("{}", args.out.display()))?;
+        let _lock = crate::util::lock::DirLock::acquire(&args.out).map_err(anyhow::Error::msg)?;
         let out = args
             .out
             .canonicalize()
