@@ -1,0 +1,243 @@
+//! Fuzzing every input format: mutated model case files, DNS case files, cell CSVs and
+//! datasets, and C ABI calls with random structs. The properties: no panic; an accepted input
+//! gives only finite, consistent outputs; a refused one names the input it refuses.
+
+use gtab::capi::*;
+use gtab::model::case_file::CaseFile;
+use proptest::prelude::*;
+use std::ffi::CStr;
+
+const MODEL_CASE: &str = "[particle]\ndiameter = 20e-6\ndensity = 2650.0\nhamaker = 8e-19\n\
+restitution = 0.9\n[aggregate]\ndiameter = 400e-6\nsolid_fraction = 0.6\nparticles = 5484\n\
+[fluid]\ndensity = 1.2\nkinematic_viscosity = 1.5e-5\n[turbulence]\nu_rms = 2.4\neta = 25e-6\n\
+[coefficients]\nc_k = 2e-4\nc_f = 0.8\n";
+
+const DNS_CASE: &str = "preset = \"re30\"\n[flow]\nbox_over_dp = 400\nnu = 1.5e-5\nrho = 1.2\n\
+cfl = 0.5\n[particles]\ndiameter = 20e-6\ndensity = 2650\nadhesion_number = 3.0\n\
+restitution = 0.9\nfriction = 0.1\n[aggregate]\ndiameter_over_dp = 10\n[coupling]\n\
+filter_width_over_dp = 8\nparticle_cfl = 1.0\n[protocol]\nend_tau_f = 100\nstop_fraction = 0.1\n\
+[diagnostics]\nlink_over_dp = 1.25\n[output]\ncheckpoint_every = 100\n";
+
+/// Values a hostile user types: extremes, signs, specials, garbage.
+fn hostile() -> impl Strategy<Value = String> {
+    prop_oneof![
+        (-320i32..320).prop_map(|e| format!("1e{e}")),
+        (-320i32..320).prop_map(|e| format!("-1e{e}")),
+        any::<f64>().prop_map(|x| format!("{x:e}")),
+        Just("0".to_string()),
+        Just("0.0".to_string()),
+        Just("nan".to_string()),
+        Just("inf".to_string()),
+        Just("-inf".to_string()),
+        Just("\"text\"".to_string()),
+        Just("true".to_string()),
+        Just("[1, 2]".to_string()),
+        Just("".to_string()),
+    ]
+}
+
+/// `text` with the value of its `line`-th `key = value` line (modulo their number) replaced.
+fn mutate(text: &str, line: usize, value: &str) -> (String, String) {
+    let lines: Vec<&str> = text.lines().collect();
+    let kv: Vec<usize> = (0..lines.len())
+        .filter(|&i| lines[i].contains(" = "))
+        .collect();
+    let i = kv[line % kv.len()];
+    let key = lines[i].split(" = ").next().unwrap().trim().to_string();
+    let mut out: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    out[i] = format!("{key} = {value}");
+    (out.join("\n") + "\n", key)
+}
+
+fn prediction_is_finite(p: &gtab::model::Prediction) {
+    let g = &p.groups;
+    for v in [
+        g.ad,
+        g.ad_eta,
+        g.re_d,
+        g.tau_p,
+        g.tau_f,
+        p.breakup_rate,
+        p.closures.bond,
+        p.closures.solids_viscosity,
+        p.closures.granular_temperature,
+    ] {
+        assert!(v.is_finite(), "{p:?}");
+    }
+    for t in [p.t_br, p.t_br_over_tau_f, p.full_fragmentation_time]
+        .into_iter()
+        .flatten()
+    {
+        assert!(t.is_finite() && t >= 0.0, "{p:?}");
+    }
+    // Consistent: the regime and t_br agree.
+    match p.regime {
+        gtab::model::Regime::Instantaneous => assert_eq!(p.t_br, Some(0.0)),
+        gtab::model::Regime::None => assert_eq!(p.t_br, None),
+        gtab::model::Regime::Delayed => {}
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1500, failure_persistence: None, ..ProptestConfig::default() })]
+
+    #[test]
+    fn mutated_model_case_files(line in 0usize..64, value in hostile(), twice in any::<bool>()) {
+        let (text, key) = mutate(MODEL_CASE, line, &value);
+        let text = if twice { mutate(&text, line * 7 + 3, &value).0 } else { text };
+        match CaseFile::from_toml_str(&text, "fuzz.toml").and_then(|f| f.resolve()) {
+            Ok((case, c)) => match gtab::model::try_predict(&case, &c) {
+                Ok(p) => prediction_is_finite(&p),
+                Err(e) => prop_assert!(e.field().is_some(), "{e}"),
+            },
+            Err(e) => {
+                let m = e.to_string();
+                prop_assert!(
+                    m.contains(&key) || m.contains("fuzz.toml") || m.contains("turbulence"),
+                    "{key} = {value}: {m}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn mutated_dns_case_files(line in 0usize..64, value in hostile()) {
+        let (text, key) = mutate(DNS_CASE, line, &value);
+        if let Err(e) = gtab::dns::coupling::case::Case::from_toml(&text, "fuzz.toml") {
+            let m = e.to_string();
+            prop_assert!(m.contains("fuzz.toml"), "{m}");
+            prop_assert!(m.contains(&key) || m.contains("line"), "{key} = {value}: {m}");
+            prop_assert!(m.len() < 3000);
+        }
+    }
+
+    #[test]
+    fn mutated_datasets(col in 0usize..10, value in hostile()) {
+        let head = "particle_diameter,particle_density,hamaker,aggregate_diameter,fluid_density,\
+                    kinematic_viscosity,u_rms,eta,t_br,end_time";
+        let mut cells: Vec<String> =
+            "2e-5,2650,1e-20,4e-4,1.2,1.5e-5,0.3,2.5e-5,1e-3,1e-2".split(',').map(String::from).collect();
+        cells[col] = value.replace(',', ";");
+        let text = format!("{head}\n{}\n", cells.join(","));
+        match gtab::calibrate::dataset::parse_csv(&text, std::path::Path::new("d.csv")) {
+            Ok(rows) => {
+                let r = &rows[0];
+                prop_assert!(r.t_br >= 0.0 && !r.t_br.is_nan());
+                prop_assert!(r.end_time.is_none_or(|e| r.t_br.is_infinite() || r.t_br <= e));
+            }
+            Err(e) => {
+                let m = e.to_string();
+                let name = head.split(',').nth(col).unwrap().trim();
+                prop_assert!(m.contains("d.csv") && (m.contains(name) || m.contains("t_br")), "{m}");
+            }
+        }
+    }
+
+    #[test]
+    fn c_abi_random_cases(fields in prop::collection::vec(prop_oneof![
+        any::<f64>(),
+        (-320i32..320).prop_map(|e| 10f64.powi(e)),
+        Just(0.0),
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+    ], 13), kind in -1i32..4, mutate_mask in any::<u16>()) {
+        let base = [20e-6, 2650.0, 8e-19, 0.9, 0.0, 400e-6, 0.6, 0.0, 5484.0, 1.2, 1.5e-5, 2.4, 25e-6];
+        let v: Vec<f64> = (0..13).map(|i| if mutate_mask >> i & 1 == 1 { fields[i] } else { base[i] }).collect();
+        let case = GtabCase {
+            particle_diameter: v[0], particle_density: v[1], hamaker: v[2], restitution: v[3],
+            youngs_modulus: v[4], aggregate_diameter: v[5], solid_fraction: v[6],
+            max_solid_fraction: v[7], particles: v[8], fluid_density: v[9],
+            kinematic_viscosity: v[10], turbulence_kind: kind, turbulence_a: v[11], turbulence_b: v[12],
+        };
+        let mut p = GtabPrediction::default();
+        let code = unsafe { gtab_predict(&case, std::ptr::null(), &mut p) };
+        if code == GTAB_OK {
+            for x in [p.ad, p.ad_eta, p.re_d, p.re_lambda, p.bond, p.granular_temperature,
+                      p.solids_viscosity, p.tau_p, p.tau_f, p.omega_sq, p.breakup_rate] {
+                prop_assert!(x.is_finite(), "{case:?} -> {p:?}");
+            }
+            prop_assert!(p.t_br.is_finite() || p.regime == GTAB_REGIME_NONE || p.criterion_agrees == 0);
+        } else {
+            let mut buf = [0 as std::ffi::c_char; 512];
+            unsafe { gtab_last_error(buf.as_mut_ptr(), buf.len()) };
+            let m = unsafe { CStr::from_ptr(buf.as_ptr()) }.to_string_lossy().into_owned();
+            prop_assert!(m.contains('=') || m.contains("turbulence_kind"), "{m}");
+        }
+        let mut parcel = GtabParcel { y: v[0] * 1e5, dydt: v[1], age: v[2] * 1e18, n_c: v[8], breakup_age: f64::NAN, broken: 0 };
+        let code = unsafe { gtab_parcel_advance(&mut parcel, &case, std::ptr::null(), v[3].abs(), std::ptr::null_mut()) };
+        if code == GTAB_OK {
+            for x in [parcel.y, parcel.dydt, parcel.age, parcel.n_c] {
+                prop_assert!(x.is_finite(), "{parcel:?}");
+            }
+        }
+    }
+}
+
+/// Cell CSVs through the program: fewer cases, as each one starts a process.
+#[test]
+fn mutated_cell_csvs_through_the_cli() {
+    use proptest::test_runner::{Config, TestRunner};
+    let dir = tempfile::tempdir().unwrap();
+    let mut runner = TestRunner::new(Config {
+        cases: 60,
+        failure_persistence: None,
+        ..Config::default()
+    });
+    let cols = [
+        "u_rms",
+        "eta",
+        "k",
+        "epsilon",
+        "hamaker",
+        "aggregate_diameter",
+        "particles",
+        "k",
+    ];
+    runner
+        .run(
+            &(prop::sample::subsequence(cols.to_vec(), 1..4), hostile()),
+            |(chosen, value)| {
+                let cells = dir.path().join("c.csv");
+                let out = dir.path().join("o.csv");
+                let _ = std::fs::remove_file(&out);
+                let row: Vec<String> = chosen
+                    .iter()
+                    .enumerate()
+                    .map(|(i, _)| {
+                        if i == 0 {
+                            value.replace(',', ";")
+                        } else {
+                            "1e-5".into()
+                        }
+                    })
+                    .collect();
+                std::fs::write(&cells, format!("{}\n{}\n", chosen.join(","), row.join(",")))
+                    .unwrap();
+                let o = std::process::Command::new(env!("CARGO_BIN_EXE_gtab"))
+                    .arg("predict")
+                    .arg("--cells")
+                    .arg(&cells)
+                    .arg("--output")
+                    .arg(&out)
+                    .output()
+                    .unwrap();
+                let err = String::from_utf8_lossy(&o.stderr);
+                match o.status.code() {
+                    Some(0) => {
+                        let text = std::fs::read_to_string(&out).unwrap();
+                        for field in text.lines().nth(1).unwrap().split(',').skip(2) {
+                            let x: f64 = field.parse().unwrap();
+                            prop_assert!(x.is_finite() || field == "inf", "{text}");
+                        }
+                    }
+                    Some(2) => {
+                        prop_assert!(err.contains("c.csv"), "{err}");
+                        prop_assert!(!out.exists(), "an output after an error");
+                    }
+                    c => prop_assert!(false, "exit {c:?}: {err}"),
+                }
+                Ok(())
+            },
+        )
+        .unwrap();
+}
