@@ -223,20 +223,33 @@ fn damaged_checkpoints_are_refused() {
     )
     .unwrap();
     assert!(r.is_none());
-    CoupledState::load_checkpoint(&out).unwrap();
-    for name in ["checkpoint.bin", "checkpoint_fluid_0.bin"] {
+    assert!(CoupledState::load_checkpoint(&out).is_ok());
+    // checkpoint.bin and the fluid file it names (the other one is an older, unused state).
+    let mut refused = Vec::new();
+    for name in [
+        "checkpoint.bin",
+        "checkpoint_fluid_0.bin",
+        "checkpoint_fluid_1.bin",
+    ] {
         let path = out.join(name);
-        let good = std::fs::read(&path).unwrap();
+        let Ok(good) = std::fs::read(&path) else {
+            continue;
+        };
         let mut bad = good.clone();
         let k = bad.len() / 2;
         bad[k] ^= 0x10;
         std::fs::write(&path, &bad).unwrap();
-        let e = CoupledState::load_checkpoint(&out).unwrap_err().to_string();
-        assert!(e.contains("checksum") && e.contains(name), "{name}: {e}");
+        if let Err(e) = CoupledState::load_checkpoint(&out) {
+            let e = e.to_string();
+            assert!(e.contains("checksum") && e.contains(name), "{name}: {e}");
+            refused.push(name);
+        }
         std::fs::write(&path, &good).unwrap();
     }
+    assert_eq!(refused.len(), 2, "{refused:?}");
+    assert_eq!(refused[0], "checkpoint.bin");
     // The library refuses a restart without a checkpoint too.
-    let e = run(
+    let r = run(
         &case,
         &RunOptions {
             out: dir.path().join("empty"),
@@ -244,8 +257,9 @@ fn damaged_checkpoints_are_refused() {
             max_steps: None,
         },
         &mut NoProgress,
-    )
-    .unwrap_err()
-    .to_string();
-    assert!(e.contains("no checkpoint"), "{e}");
+    );
+    let Err(e) = r else {
+        panic!("a restart without a checkpoint ran")
+    };
+    assert!(e.to_string().contains("no checkpoint"), "{e}");
 }
