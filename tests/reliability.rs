@@ -23,16 +23,6 @@ fn fails(cmd: &mut Command) -> String {
     err
 }
 
-fn ok(cmd: &mut Command) -> String {
-    let out = cmd.output().unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
 const CASE: &str = "[particle]\ndiameter = 20e-6\ndensity = 2650.0\nhamaker = 8e-19\n\
 [aggregate]\ndiameter = 400e-6\nsolid_fraction = 0.6\n[turbulence]\nu_rms = 2.4\neta = 25e-6\n";
 
