@@ -32,6 +32,8 @@ enum Command {
     Collect(cli::collect::Args),
     /// Make the figures from data files.
     Plot(cli::plot::Args),
+    /// Total-effect Sobol indices of breakup time and rate (appendix A, figure 12).
+    Sensitivity(Box<cli::sensitivity::Args>),
     /// The end-to-end main job: a small DNS campaign, the calibration and the plots.
     Pipeline(cli::pipeline::Args),
     /// Measure the speed of the solver's kernels.
@@ -66,6 +68,7 @@ fn main() {
         Command::Sweep(a) => cli::sweep::run(a),
         Command::Collect(a) => cli::collect::run(a),
         Command::Plot(a) => cli::plot::run(a),
+        Command::Sensitivity(a) => cli::sensitivity::run(*a),
         Command::Bench(a) => cli::bench::run(a),
         Command::Pipeline(a) => cli::pipeline::run(a),
     };

@@ -10,6 +10,7 @@ pub mod pipeline;
 pub mod plot;
 pub mod predict;
 pub mod progress;
+pub mod sensitivity;
 pub mod simulate;
 pub mod sweep;
 pub mod turbulence;
