@@ -168,7 +168,10 @@ mod tests {
             let x: Vec<f64> = u.iter().map(|v| PI * (2.0 * v - 1.0)).collect();
             x[0].sin() + 7.0 * x[1].sin().powi(2) + 0.1 * x[2].powi(4) * x[0].sin()
         };
-        let r = monte_carlo_total_indices(3, 1 << 14, 7, ishigami).unwrap();
+        // N = 2^16: one standard error of S_T1 is about 0.004, so 0.02 is 5 of them (at N = 2^14
+        // some seeds miss S_T1 by 0.021); a wrong estimator (first-order instead of total, a
+        // missing 1/2) misses by 0.1 or more.
+        let r = monte_carlo_total_indices(3, 1 << 16, 7, ishigami).unwrap();
         // The analytic values: V = a^2/8 + b pi^4/5 + b^2 pi^8/18 + 1/2.
         let (a, b) = (7.0f64, 0.1f64);
         let v = a * a / 8.0 + b * PI.powi(4) / 5.0 + b * b * PI.powi(8) / 18.0 + 0.5;
@@ -185,7 +188,7 @@ mod tests {
                 r.total[i],
                 exact[i]
             );
-            assert!(r.standard_error[i] < 0.01);
+            assert!(r.standard_error[i] < 0.006);
         }
     }
 
