@@ -214,6 +214,7 @@ fn bad_datasets_name_the_file_line_and_column() {
         )),
         "{e}"
     );
+    let data = write_data(tmp.path(), HEADER, ROWS);
     let e = fails(gtab().args(["sensitivity", &data, "--qoi", "regime"]));
     assert!(e.contains("--qoi regime needs --model"), "{e}");
     let e = fails(gtab().args(["sensitivity", "--json"]));
