@@ -180,13 +180,12 @@ mod tests {
         let exact = [(v1 + v13) / v, a * a / 8.0 / v, v13 / v];
         assert!((exact[0] - 0.5576).abs() < 1e-4 && (exact[2] - 0.2437).abs() < 1e-4);
         assert!((r.variance / v - 1.0).abs() < 0.03, "{}", r.variance);
-        for i in 0..3 {
+        for (i, &want) in exact.iter().enumerate() {
             assert!(
-                (r.total[i] - exact[i]).abs() < 0.02,
-                "S_T{} = {} vs {}",
+                (r.total[i] - want).abs() < 0.02,
+                "S_T{} = {} vs {want}",
                 i + 1,
-                r.total[i],
-                exact[i]
+                r.total[i]
             );
             assert!(r.standard_error[i] < 0.006);
         }
