@@ -103,7 +103,7 @@ pub struct FlowSection {
     /// Convective CFL number (0.5).
     pub cfl: f64,
     /// How the CFL number measures the flow speed: "pointwise" (default; the largest cell
-    /// speed) or "component_maxima" (max|u| + max|v| + max|w|, sessions 1-5). See
+    /// speed) or "component_maxima" (max|u| + max|v| + max|w|, the earlier default). See
     /// [`crate::dns::fluid::CflMeasure`].
     pub cfl_measure: CflMeasure,
     /// Seed of the initial random field (1).
@@ -279,9 +279,9 @@ pub struct CouplingSection {
     /// <= this (1), with gamma (1 + Lambda) / m the coupled relaxation rate of a dense region's
     /// mean motion ([`super::force`]). Heun's method multiplies such a mode by 1 - z + z^2/2
     /// per sub-step: stable for z < 2, and falling with z up to z = 1, so up to 1 a faster mode
-    /// never decays more slowly than a slower one. (Sessions 1-5 used 0.5; on the 128^3 case
+    /// never decays more slowly than a slower one. (The earlier default was 0.5; on the 128^3 case
     /// 0.25, 0.5, 1 and 1.5 give the same N_c, R_g and surface stress over 3 tau_f to 0.2 %,
-    /// VALIDATION "Session 6".) In a packed aggregate on the 128^3 grid this, not tau_col / 20,
+    /// VALIDATION, coupled runs.) In a packed aggregate on the 128^3 grid this, not tau_col / 20,
     /// sets the sub-step.
     pub coupled_rate_step: f64,
 }

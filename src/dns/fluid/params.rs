@@ -55,11 +55,11 @@ pub enum CflMeasure {
     /// the local advective rate of the cell, the bound of the local central-difference
     /// eigenvalue (|lambda dt| <= cfl at every point), as CaNS measures it (with face maxima in
     /// place of its averages). In forced HIT it allows a 1.5-1.6x longer step than
-    /// `component_maxima` (measured on the 32^3 and 128^3 fields; VALIDATION "Session 6").
+    /// `component_maxima` (measured on the 32^3 and 128^3 fields; VALIDATION, coupled runs).
     #[default]
     Pointwise,
     /// dt (max|u| + max|v| + max|w|) / dx: the maxima of the three components, wherever they
-    /// are, added (sessions 1-5). Never smaller than `pointwise`, so always the shorter step.
+    /// are, added (the earlier default). Never smaller than `pointwise`, so always the shorter step.
     ComponentMaxima,
 }
 

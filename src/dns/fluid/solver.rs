@@ -27,13 +27,13 @@
 //! The CFL number measures the flow speed cell by cell ([`CflMeasure::Pointwise`]: per cell
 //! the sum over directions of the larger face speed, |lambda dt| <= cfl for the local
 //! central-difference eigenvalue everywhere), not as max|u| + max|v| + max|w| of maxima taken at
-//! different places, which sessions 1-5 used and which gives a 1.5-1.6x shorter step in forced
+//! different places, the earlier default, which gives a 1.5-1.6x shorter step in forced
 //! HIT. Frozen-coefficient check at the fastest cell, CFL 0.5 (Re_lambda 64, 128^3): the AB2
 //! growth (0.5 sin theta)^4/4 of a mode with wavenumber theta/dx along every axis stays below
 //! its viscous decay 6 (1 - cos theta) nu dt/dx^2 for all theta (a mode along one axis sees
 //! one component, whose max |u_d| dt/dx is 0.25 there, and is damped too). Measured: the same epsilon,
 //! k and Re_lambda over two eddy turnovers and the same spectrum to its last shell within the
-//! snapshot's noise (VALIDATION "Session 6").
+//! snapshot's noise (VALIDATION, coupled runs).
 //!
 //! The mean of (alpha^{n+1} - alpha^n)/dt cannot be balanced by a divergence in a periodic
 //! box; it is removed from the Poisson right-hand side and reported as `alpha_mean_rate`
