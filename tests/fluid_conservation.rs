@@ -79,6 +79,7 @@ fn moving_alpha_field_constraint_is_round_off() {
         let a1 = alpha_at(s.time + dt);
         let a0 = s.alpha.clone();
         let src = CouplingSource {
+            scheme: Default::default(),
             alpha_new: Some(&a1),
             f_inter: None,
             porous_planes: None,
@@ -112,6 +113,7 @@ fn uniform_interphase_force_does_not_accelerate_the_mean() {
     for _ in 0..10 {
         let dt = solver.stable_dt(&s, None);
         let src = CouplingSource {
+            scheme: Default::default(),
             alpha_new: None,
             f_inter: Some([&fx, &fy, &fz]),
             porous_planes: None,
@@ -217,6 +219,7 @@ fn porous_planes_hint_gives_the_whole_grid_step() {
             .step(
                 &mut s_plain,
                 &CouplingSource {
+                    scheme: Default::default(),
                     alpha_new: Some(&a1),
                     f_inter: None,
                     porous_planes: None,
@@ -228,6 +231,7 @@ fn porous_planes_hint_gives_the_whole_grid_step() {
             .step(
                 &mut s_hint,
                 &CouplingSource {
+                    scheme: Default::default(),
                     alpha_new: Some(&a1),
                     f_inter: None,
                     porous_planes: Some(&h),

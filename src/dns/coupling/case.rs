@@ -17,7 +17,7 @@
 use super::drag::DragLaw;
 use super::filter::FilterKernel;
 use super::outcome::OutcomeRules;
-use crate::dns::fluid::CflMeasure;
+use crate::dns::fluid::{CflMeasure, InterphaseScheme};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -266,6 +266,11 @@ pub struct CouplingSection {
     /// backward-Euler step, exponential tails), both of variance sigma^2 = (delta_f/2.3548)^2
     /// ([`super::filter::FilterKernel`]).
     pub filter_kernel: FilterKernel,
+    /// How F_inter enters the fluid's step: "step_impulse" (default: the particles' impulse
+    /// of the step, once, so the two phases exchange exactly the same momentum in each step) or
+    /// "ab2" (extrapolated with convection, which leaves an undamped period-2 slip in dense
+    /// regions; [`crate::dns::fluid::InterphaseScheme`]).
+    pub interphase_scheme: InterphaseScheme,
     /// Drag law F(alpha, Re_p) (tenneti).
     pub drag: DragLaw,
     /// Include the resolved-stress force rho V_p div(tau) of (2.19) (true).
@@ -292,6 +297,7 @@ impl Default for CouplingSection {
             two_way: true,
             filter_width_over_dp: 8.0,
             filter_kernel: FilterKernel::Gaussian,
+            interphase_scheme: InterphaseScheme::StepImpulse,
             drag: DragLaw::Tenneti,
             resolved_stress: true,
             fluid_torque: false,

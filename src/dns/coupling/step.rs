@@ -452,6 +452,7 @@ impl CoupledStepper {
 
         let t4 = Instant::now();
         let src = CouplingSource {
+            scheme: self.case.coupling.interphase_scheme,
             porous_planes: if src_alpha {
                 self.porous_planes.as_deref()
             } else {

@@ -31,7 +31,9 @@ pub use fft::Fft3;
 pub use grid::Grid;
 pub use init::{InitialSpectrum, random_solenoidal, taylor_green};
 pub use params::{CflMeasure, FluidParams, ForcingParams, ForcingTarget};
-pub use solver::{CouplingSource, FlowSpeeds, FluidSolver, PhaseTimes, StepReport};
+pub use solver::{
+    CouplingSource, FlowSpeeds, FluidSolver, InterphaseScheme, PhaseTimes, StepReport,
+};
 pub use spinup::{Preset, SpinUpOptions, SpinUpReport, spin_up};
 pub use state::{FluidState, ForcingState};
 pub use stats::FlowStats;

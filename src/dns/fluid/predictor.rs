@@ -24,8 +24,9 @@ use rayon::prelude::*;
 pub(crate) const SLAB: usize = 8;
 
 /// The scalars and sources of the AB2 update
-/// `R^n = (C + V)^n + Q_t (q^n - <q^n>) + F_inter - <F_inter>`,
-/// `q* = q^n + dt (ca R^n - cb R^{n-1})`.
+/// `R^n = (C + V)^n + Q_t (q^n - <q^n>)`,
+/// `q* = q^n + dt (ca R^n - cb R^{n-1}) + dt (F_inter - <F_inter>)`
+/// (or, with `f_in_history`, F_inter - <F_inter> inside R^n).
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Ab2<'a> {
     pub dt: f64,
@@ -43,6 +44,9 @@ pub(crate) struct Ab2<'a> {
     pub f_mean: [f64; 3],
     /// Per plane and component: F_inter is zero there (not read; the update uses 0).
     pub f_zero: &'a [[bool; 3]],
+    /// F_inter is part of R (AB2-extrapolated, [`super::solver::InterphaseScheme::Ab2`]);
+    /// false adds dt (F - <F>) to q* outside the history.
+    pub f_in_history: bool,
 }
 
 /// Advances each finished row of the kernel: R^n into the history slab, q* into its slab.
@@ -79,10 +83,18 @@ impl RowSink for Ab2Sink<'_> {
                 Some(_) if ab.f_zero.get(k).is_some_and(|z| z[d]) => {
                     // F = 0 here: F - <F> = 0 - <F>, the same bits as reading the zeros.
                     let f0 = 0.0 - ab.f_mean[d];
-                    for i in 0..n {
-                        let rr = r[i] + qt * (q[i] - qm) + f0;
-                        us[i] = q[i] + dt * (ca * rr - cb * rp[i]);
-                        rp[i] = rr;
+                    if ab.f_in_history {
+                        for i in 0..n {
+                            let rr = r[i] + qt * (q[i] - qm) + f0;
+                            us[i] = q[i] + dt * (ca * rr - cb * rp[i]);
+                            rp[i] = rr;
+                        }
+                    } else {
+                        for i in 0..n {
+                            let rr = r[i] + qt * (q[i] - qm);
+                            us[i] = q[i] + dt * (ca * rr - cb * rp[i]) + dt * f0;
+                            rp[i] = rr;
+                        }
                     }
                 }
                 None => {
@@ -95,10 +107,18 @@ impl RowSink for Ab2Sink<'_> {
                 Some(f) => {
                     let f = &f[d][g..g + n];
                     let fs = ab.f_mean[d];
-                    for i in 0..n {
-                        let rr = r[i] + qt * (q[i] - qm) + (f[i] - fs);
-                        us[i] = q[i] + dt * (ca * rr - cb * rp[i]);
-                        rp[i] = rr;
+                    if ab.f_in_history {
+                        for i in 0..n {
+                            let rr = r[i] + qt * (q[i] - qm) + (f[i] - fs);
+                            us[i] = q[i] + dt * (ca * rr - cb * rp[i]);
+                            rp[i] = rr;
+                        }
+                    } else {
+                        for i in 0..n {
+                            let rr = r[i] + qt * (q[i] - qm);
+                            us[i] = q[i] + dt * (ca * rr - cb * rp[i]) + dt * (f[i] - fs);
+                            rp[i] = rr;
+                        }
                     }
                 }
             }
@@ -221,11 +241,13 @@ mod tests {
     /// grid whose last slab is partial, with and without alpha and F_inter: equal bit for bit.
     #[test]
     fn fused_predictor_equals_separate_passes() {
-        for (n, var, with_f) in [
-            (11usize, false, false),
-            (10, true, true),
-            (9, false, true),
-            (8, true, false),
+        for (n, var, with_f, in_history) in [
+            (11usize, false, false, false),
+            (10, true, true, false),
+            (10, true, true, true),
+            (9, false, true, true),
+            (9, false, true, false),
+            (8, true, false, true),
         ] {
             let dx = 0.13;
             let c = n * n * n;
@@ -267,6 +289,7 @@ mod tests {
                 },
                 f_mean: [0.1, 0.2, -0.1],
                 f_zero: &f_zero,
+                f_in_history: in_history,
             };
             let rp0 = [noise(c, 11), noise(c, 12), noise(c, 13)];
             // Separate passes.
@@ -281,10 +304,14 @@ mod tests {
             for d in 0..3 {
                 for s in 0..c {
                     let mut rr = r[d][s] + ab.q_t * (q[d][s] - ab.q_mean[d]);
-                    if with_f {
-                        rr += fi[d][s] - ab.f_mean[d];
+                    let f = if with_f { fi[d][s] - ab.f_mean[d] } else { 0.0 };
+                    if in_history {
+                        rr += f;
                     }
                     us_ref[d][s] = q[d][s] + ab.dt * (ab.ca * rr - ab.cb * rp_ref[d][s]);
+                    if with_f && !in_history {
+                        us_ref[d][s] += ab.dt * f;
+                    }
                     rp_ref[d][s] = rr;
                 }
             }

@@ -6,13 +6,15 @@
 //! interphase force and forcing, followed by one exact projection per step:
 //!
 //! ```text
-//! R^n  = C(q^n, u^n) + V(u^n) + F_inter - <F_inter> + Q_t (q^n - <q^n>)      (2.2), (2.3)
-//! q*   = q^n + dt [ (1 + w/2) R^n - (w/2) R^{n-1} ],   w = dt / dt_prev   (Euler on step 1)
+//! R^n  = C(q^n, u^n) + V(u^n) + Q_t (q^n - <q^n>)                              (2.2), (2.3)
+//! q*   = q^n + dt [ (1 + w/2) R^n - (w/2) R^{n-1} ] + dt (F_inter - <F_inter>)
+//!        w = dt / dt_prev (Euler on step 1)
 //! lap p = (rho/dt) [ div q* + (alpha^{n+1} - alpha^n)/dt ]                   (2.1)
 //! q^{n+1} = q* - (dt/rho) grad p,   u^{n+1} = q^{n+1} / alpha^{n+1}_face
 //! ```
 //!
-//! with q = alpha u on the faces. Q_t is the controller's choice from the budget of the previous
+//! with q = alpha u on the faces. F_inter is the particles' impulse over this very step divided
+//! by dt, so it enters once, outside the AB2 history ([`InterphaseScheme`]). Q_t is the controller's choice from the budget of the previous
 //! step ([`super::forcing`], "When"). The predictor (everything up to the Poisson right-hand
 //! side) is one fused pass over memory ([`super::predictor`]), and so are the projection and
 //! its checks ([`super::projection`]); the step is bound by memory traffic at 128^3. Why explicit: the issue allows it and on the paper's grids
@@ -55,9 +57,33 @@ use serde::{Deserialize, Serialize};
 use std::sync::Mutex;
 use std::time::Instant;
 
+/// How F_inter enters the fluid's time step.
+///
+/// The coupling hands the fluid F_inter = -(1/rho) sum_i G J_i / dt (2.18), with J_i the
+/// impulse particle i received over [t^n, t^n + dt]: a step average, already integrated with
+/// the fluid's response inside the step ([`crate::dns::coupling`]'s local balance). Extrapolating
+/// it with AB2 as if it were a value at t^n gives the fluid (1 + w/2) J^n - (w/2) J^{n-1}, which
+/// breaks the step's momentum balance and, in a dense region where each step's impulse removes
+/// nearly all the slip, leaves a period-2 mode of the slip with amplification -1 per step
+/// (undamped: the roots of z^2 + z/2 - 1/2 are 1/2 and -1), so interior particles keep a slip
+/// the drag should have removed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InterphaseScheme {
+    /// q* gains dt (F_inter^n - <F_inter^n>) exactly, outside the AB2 history: the fluid loses
+    /// in each step what the particles gained in it (default).
+    #[default]
+    StepImpulse,
+    /// F_inter inside the AB2 right-hand side, extrapolated with convection (the earlier
+    /// scheme; kept to measure what it did).
+    Ab2,
+}
+
 /// What the coupling passes to the fluid step (2.1)-(2.2).
 #[derive(Debug, Clone, Copy, Default)]
 pub struct CouplingSource<'a> {
+    /// How F_inter is integrated in time ([`InterphaseScheme`]).
+    pub scheme: InterphaseScheme,
     /// Cell-centred alpha at t + dt; None = unchanged.
     pub alpha_new: Option<&'a [f64]>,
     /// F_inter of (2.18) on the u/v/w faces (m/s^2); None = zero.
@@ -462,6 +488,7 @@ impl FluidSolver {
                 f_inter: src.f_inter,
                 f_mean,
                 f_zero: &f_zero,
+                f_in_history: src.scheme == InterphaseScheme::Ab2,
             };
             let [r0, r1, r2] = &mut state.rhs_prev;
             let [n0, n1, n2] = &mut self.next;
