@@ -1,4 +1,4 @@
-//! `gtab bench fluid|dem`: user-facing speed measurements of the solver's kernels.
+//! `gtab bench fluid|dem|coupled`: user-facing speed measurements of the solver's kernels.
 
 use clap::Subcommand;
 
@@ -15,6 +15,9 @@ enum What {
     Fluid(super::bench_fluid::Args),
     /// Particle sub-steps of a packed aggregate (contacts, friction, cohesion).
     Dem(super::bench_dem::Args),
+    /// A two-way coupled run of the built-in aggregate: seconds per tau_f held, released
+    /// before breakup and after it, split fluid / coupling / particles.
+    Coupled(super::bench_coupled::Args),
 }
 
 /// Runs `gtab bench`.
@@ -22,5 +25,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     match args.what {
         What::Fluid(a) => super::bench_fluid::run(a),
         What::Dem(a) => super::bench_dem::run(a),
+        What::Coupled(a) => super::bench_coupled::run(a),
     }
 }

@@ -1,6 +1,7 @@
 //! The subcommands of the `gtab` program, one file each, and what they share.
 
 pub mod bench;
+pub mod bench_coupled;
 pub mod bench_dem;
 pub mod bench_fluid;
 pub mod calibrate;

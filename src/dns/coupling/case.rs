@@ -271,7 +271,8 @@ pub struct CouplingSection {
     /// "ab2" (extrapolated with convection, which leaves an undamped period-2 slip in dense
     /// regions; [`crate::dns::fluid::InterphaseScheme`]).
     pub interphase_scheme: InterphaseScheme,
-    /// Drag law F(alpha, Re_p) (tenneti).
+    /// Drag law F(alpha, Re_p): "tenneti" (default, Tenneti et al. 2011 as published),
+    /// "tenneti_nga2" (the same fit as NGA2 writes it), "schiller_naumann" or "stokes".
     pub drag: DragLaw,
     /// Include the resolved-stress force rho V_p div(tau) of (2.19) (true).
     pub resolved_stress: bool,

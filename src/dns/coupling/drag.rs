@@ -28,6 +28,10 @@ pub enum DragLaw {
     /// Tenneti, Garg & Subramaniam (2011), the paper's choice (default).
     #[default]
     Tenneti,
+    /// The same fit as NGA2 (`lpt_class`, the open successor of the paper's code) writes it:
+    /// `F = 1 + 0.15 Re^0.687 / alpha^3 + F_phi + F_phi,Re`, the isolated-sphere 1 not divided
+    /// by alpha^3 ([`tenneti_nga2`]): 17 % less drag at phi = 0.6, 18 % at phi = 0.16.
+    TennetiNga2,
     /// Schiller & Naumann (1933), the isolated-sphere limit, F = 1 + 0.15 Re^0.687.
     SchillerNaumann,
     /// Stokes drag, F = 1.
@@ -40,6 +44,7 @@ impl DragLaw {
     pub fn coefficient(self, alpha: f64, re_p: f64) -> f64 {
         match self {
             DragLaw::Tenneti => tenneti(alpha, re_p),
+            DragLaw::TennetiNga2 => tenneti_nga2(alpha, re_p),
             DragLaw::SchillerNaumann => 1.0 + 0.15 * re_p.powf(0.687),
             DragLaw::Stokes => 1.0,
         }
@@ -66,6 +71,14 @@ pub fn tenneti(alpha: f64, re_p: f64) -> f64 {
     let phi3 = phi * phi * phi;
     let f_phi_re = phi3 * re_p * (0.95 + 0.61 * phi3 / (alpha * alpha));
     f_isol / a3 + f_phi + f_phi_re
+}
+
+/// The Tenneti fit as NGA2 evaluates it: `1 + 0.15 Re^0.687 / alpha^3 + F_phi + F_phi,Re`
+/// (the Schiller-Naumann 1 is not divided by alpha^3, unlike Tenneti et al.'s F_isol / alpha^3).
+/// Equal to [`tenneti`] at alpha = 1; lower by (1/alpha^3 - 1) in dense regions.
+pub fn tenneti_nga2(alpha: f64, re_p: f64) -> f64 {
+    let a3 = alpha * alpha * alpha;
+    tenneti(alpha, re_p) - (1.0 / a3 - 1.0)
 }
 
 /// The particle response time `tau_p = rho_p d_p^2 / (18 rho nu)` of (2.20), s.
@@ -125,6 +138,23 @@ mod tests {
             + phi.powi(3) * re * (0.95 + 0.61 * phi.powi(3) / (a * a));
         assert_relative_eq!(tenneti(a, re), e, max_relative = 1e-12);
         assert_relative_eq!(e, 41.32, max_relative = 2e-3);
+    }
+
+    #[test]
+    fn nga2_reading_differs_by_the_isolated_term_only() {
+        // phi = 0.6, Re = 0: Tenneti 1/0.064 + 5.81*0.6/0.064 + 0.48*0.6^(1/3)/0.0256 = 85.91;
+        // NGA2's reading has 1 in place of 1/0.064 = 15.625: 71.28.
+        assert_relative_eq!(tenneti(0.4, 0.0), 85.908, max_relative = 1e-4);
+        assert_relative_eq!(tenneti_nga2(0.4, 0.0), 71.283, max_relative = 1e-4);
+        for (a, re) in [(1.0, 0.0), (1.0, 30.0), (0.8, 5.0), (0.45, 50.0)] {
+            let a3: f64 = a * a * a;
+            let direct = 1.0
+                + 0.15 * f64::powf(re, 0.687) / a3
+                + 5.81 * (1.0 - a) / a3
+                + 0.48 * (1.0 - a).cbrt() / (a3 * a)
+                + (1.0 - a).powi(3) * re * (0.95 + 0.61 * (1.0 - a).powi(3) / (a * a));
+            assert_relative_eq!(tenneti_nga2(a, re), direct, max_relative = 1e-12);
+        }
     }
 
     #[test]

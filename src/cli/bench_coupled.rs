@@ -1,0 +1,350 @@
+//! `gtab bench coupled`: the wall time per tau_f of a two-way coupled deagglomeration run, held,
+//! released before breakup and after breakup, with the split fluid / coupling / particles.
+//!
+//! It needs no saved field: the flow starts from the spin-up's synthetic field (a random
+//! solenoidal field with a k^4 exp(-2 (k/k_p)^2) model spectrum peaked at mode 2, its energy
+//! the forcing's stationary estimate for the preset's Re_lambda), forced at that Re_lambda while
+//! the built-in packed aggregate is held for `--hold-tau-f`. The aggregate is then released with
+//! the cohesion of `--ad` (Ad = 0: no cohesion, so that it breaks) and the first `--tau-f` tau_f
+//! are timed ("before"); the run goes on until N_c (the alpha < 0.75 clump of section 3.2, or
+//! the largest cluster on grids too coarse for it, as `gtab simulate` chooses) has fallen below
+//! N_c0 / 2, then the next `--tau-f` tau_f are timed ("after"). tau_f is the
+//! Kolmogorov time (nu/epsilon)^(1/2) of the step's flow, so the phases are counted in the
+//! paper's unit even while the flow adjusts.
+//!
+//! `projected_seconds_1000_tau_f` = t_half s_before + (1000 - t_half) s_after, with t_half the
+//! tau_f the aggregate took to lose half its particles (capped at 1000): the cost of a
+//! paper-length run that breaks like this one.
+
+use crate::dns::coupling::case::{Case, CohesionChoice, Preset};
+use crate::dns::coupling::run::{
+    MeasureUsed, fluid_params, initial_state, measure, particle_params, release_hamaker,
+};
+use crate::dns::coupling::step::{CoupledStepReport, CoupledStepper};
+use crate::dns::fluid::{FlowStats, FluidSolver, Grid};
+use crate::util::progress::NoProgress;
+use anyhow::Context;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Arguments of `gtab bench coupled`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Cells per side: 32, 64 or 128, the paper's presets (Re_lambda 30, 43, 64).
+    #[arg(long, default_value_t = 128)]
+    pub grid: usize,
+    /// Particles of the built-in aggregate: 682 (D = 10 d_p) or 5484 (D = 20 d_p).
+    #[arg(long, default_value_t = 5484)]
+    pub particles: usize,
+    /// tau_f timed in each released phase (before and after breakup).
+    #[arg(long = "tau-f", default_value_t = 2.0)]
+    pub tau_f: f64,
+    /// tau_f the aggregate is held (and timed) before release.
+    #[arg(long = "hold-tau-f", default_value_t = 1.0)]
+    pub hold_tau_f: f64,
+    /// Give up waiting for N_c < N_c0 / 2 after this many tau_f from release (then no "after").
+    #[arg(long = "max-tau-f", default_value_t = 400.0)]
+    pub max_tau_f: f64,
+    /// Worker threads (0 = all cores; at most 4 x the cores).
+    #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
+    pub threads: usize,
+    /// Adhesion number Ad of the Gu et al. cohesion (0 = no cohesion).
+    #[arg(long, default_value_t = 0.0)]
+    pub ad: f64,
+    /// Simulation spring stiffness k (N/m; default k_r / 700 = 10 N/m, the paper's).
+    #[arg(long)]
+    pub stiffness: Option<f64>,
+    /// Seed of the synthetic field.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The timing of one phase.
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct PhaseTiming {
+    /// tau_f simulated in the phase.
+    pub tau_f: f64,
+    /// Fluid steps.
+    pub steps: u64,
+    /// Wall seconds in all.
+    pub seconds: f64,
+    /// Wall seconds of the fluid step.
+    pub fluid_seconds: f64,
+    /// Wall seconds of the coupling (frozen fields, projection, diagnostics).
+    pub coupling_seconds: f64,
+    /// Wall seconds of the particle sub-steps.
+    pub particle_seconds: f64,
+    /// Particle sub-steps.
+    pub substeps: u64,
+}
+
+impl PhaseTiming {
+    fn add(&mut self, rep: &CoupledStepReport, tau_f: f64, dt: f64, diag: f64) {
+        let t = rep.times;
+        self.tau_f += dt / tau_f;
+        self.steps += 1;
+        self.fluid_seconds += t.fluid;
+        self.coupling_seconds += t.coupling + diag;
+        self.particle_seconds += t.particles;
+        self.seconds += t.fluid + t.coupling + t.particles + diag;
+        self.substeps += rep.substeps;
+    }
+
+    /// Wall seconds per tau_f (NaN for an empty phase).
+    pub fn seconds_per_tau_f(&self) -> f64 {
+        if self.tau_f > 0.0 {
+            self.seconds / self.tau_f
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// Particle sub-steps per fluid step.
+    pub fn substeps_per_fluid_step(&self) -> f64 {
+        self.substeps as f64 / self.steps.max(1) as f64
+    }
+}
+
+/// The case the bench runs.
+fn bench_case(args: &Args) -> anyhow::Result<Case> {
+    let preset = match args.grid {
+        32 => Preset::Re30,
+        64 => Preset::Re43,
+        128 => Preset::Re64,
+        g => anyhow::bail!("gtab bench coupled: --grid {g}: allowed 32, 64 or 128 (the presets)"),
+    };
+    let (builtin, d_over_dp) = match args.particles {
+        682 => ("d10_n682", 10.0),
+        5484 => ("d20_n5484", 20.0),
+        n => anyhow::bail!(
+            "gtab bench coupled: --particles {n}: allowed 682 or 5484 (the built-in aggregates)"
+        ),
+    };
+    for (name, v, ok) in [
+        ("--tau-f", args.tau_f, args.tau_f > 0.0),
+        ("--hold-tau-f", args.hold_tau_f, args.hold_tau_f >= 0.0),
+        ("--max-tau-f", args.max_tau_f, args.max_tau_f > args.tau_f),
+        ("--ad", args.ad, args.ad >= 0.0),
+    ] {
+        anyhow::ensure!(
+            v.is_finite() && ok,
+            "gtab bench coupled: {name} {v}: must be finite, --tau-f > 0, --hold-tau-f >= 0, \
+             --max-tau-f > --tau-f, --ad >= 0"
+        );
+    }
+    let mut case = Case {
+        preset: Some(preset),
+        ..Case::default()
+    };
+    case.flow.seed = args.seed;
+    case.aggregate.diameter_over_dp = d_over_dp;
+    case.aggregate.builtin = Some(builtin.into());
+    if args.ad > 0.0 {
+        case.particles.adhesion_number = Some(args.ad);
+    } else {
+        case.particles.cohesion = CohesionChoice::None;
+    }
+    if let Some(k) = args.stiffness {
+        anyhow::ensure!(
+            k.is_finite() && k > 0.0 && k <= case.particles.real_stiffness,
+            "gtab bench coupled: --stiffness {k}: allowed 0 < k <= k_r = {} N/m",
+            case.particles.real_stiffness
+        );
+        case.particles.stiffness_ratio = case.particles.real_stiffness / k;
+    }
+    case.validate().context("gtab bench coupled")?;
+    Ok(case)
+}
+
+/// What the bench measured.
+#[derive(Debug, Clone, Serialize)]
+pub struct CoupledBench {
+    /// Cells per side.
+    pub grid: usize,
+    /// Particles.
+    pub particles: usize,
+    /// Worker threads.
+    pub threads: usize,
+    /// Adhesion number.
+    pub ad: f64,
+    /// Simulation stiffness k, N/m.
+    pub stiffness: f64,
+    /// Held phase.
+    pub held: PhaseTiming,
+    /// The first tau_f after release.
+    pub before: PhaseTiming,
+    /// tau_f after N_c fell below N_c0/2 (empty if it did not within --max-tau-f).
+    pub after: PhaseTiming,
+    /// tau_f from release to N_c < N_c0/2 (NaN if not reached).
+    pub tau_f_to_half: f64,
+    /// N_c at release and at the end.
+    pub n_c: (usize, usize),
+}
+
+/// Runs the bench (no output files).
+pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
+    let case = bench_case(args)?;
+    crate::util::threads::with_threads(args.threads, || {
+        let grid = Grid::new(case.grid(), case.box_length())?;
+        let solver = FluidSolver::new(&grid, &fluid_params(&case))?;
+        let mut stepper = CoupledStepper::new(&case, solver);
+        let mut st = initial_state(&case, &mut stepper, &mut NoProgress)?;
+        let nu = case.flow.nu;
+        let stats_of = |rep: &CoupledStepReport| {
+            FlowStats::from_k_epsilon(&grid, nu, rep.fluid.tke, rep.fluid.epsilon)
+        };
+        let n_c = |st: &crate::dns::coupling::run::CoupledState, which| {
+            measure(&case, &st.fluid, &st.fluid.alpha, &st.particles, which)
+                .members
+                .len()
+        };
+        let mut held = PhaseTiming::default();
+        let mut u_rms = f64::NAN;
+        while held.tau_f < args.hold_tau_f {
+            let t0 = st.fluid.time;
+            let rep = stepper.step(&mut st.fluid, &mut st.particles, false)?;
+            let s = stats_of(&rep);
+            u_rms = s.u_rms;
+            held.add(&rep, s.tau_f, st.fluid.time - t0, 0.0);
+        }
+        if !u_rms.is_finite() {
+            // no held step: one to measure the flow
+            let rep = stepper.step(&mut st.fluid, &mut st.particles, false)?;
+            u_rms = stats_of(&rep).u_rms;
+        }
+        let hamaker = release_hamaker(&case, u_rms);
+        stepper.set_particle_params(particle_params(&case, hamaker)?);
+        st.particles.held.iter_mut().for_each(|h| *h = false);
+        // The run's "auto" measure: the alpha < 0.75 clump where it holds at least half the
+        // particles at release (resolved grids), else the largest cluster (coarse grids).
+        let which = if 2 * n_c(&st, MeasureUsed::Alpha) >= st.particles.len() {
+            MeasureUsed::Alpha
+        } else {
+            MeasureUsed::Cluster
+        };
+        let n0 = n_c(&st, which);
+        let mut before = PhaseTiming::default();
+        let mut after = PhaseTiming::default();
+        let mut since_release = 0.0;
+        let mut since_check = 0.0;
+        let mut tau_f_to_half = f64::NAN;
+        let mut last = n0;
+        while since_release < args.max_tau_f {
+            let t0 = st.fluid.time;
+            let rep = stepper.step(&mut st.fluid, &mut st.particles, true)?;
+            let s = stats_of(&rep);
+            anyhow::ensure!(
+                s.tke.is_finite() && s.epsilon.is_finite(),
+                "gtab bench coupled: non-finite flow at step {}",
+                st.fluid.step
+            );
+            let dtau = (st.fluid.time - t0) / s.tau_f;
+            since_release += dtau;
+            since_check += dtau;
+            // N_c every 0.25 tau_f (the diagnostic's cost is part of the coupling share)
+            let mut diag = 0.0;
+            if since_check >= 0.25 {
+                let t = Instant::now();
+                last = n_c(&st, which);
+                diag = t.elapsed().as_secs_f64();
+                since_check = 0.0;
+                if tau_f_to_half.is_nan() && 2 * last < n0 {
+                    tau_f_to_half = since_release;
+                }
+            }
+            if before.tau_f < args.tau_f {
+                before.add(&rep, s.tau_f, st.fluid.time - t0, diag);
+            } else if tau_f_to_half.is_finite() {
+                after.add(&rep, s.tau_f, st.fluid.time - t0, diag);
+                if after.tau_f >= args.tau_f {
+                    break;
+                }
+            }
+        }
+        Ok(CoupledBench {
+            grid: grid.n,
+            particles: st.particles.len(),
+            threads: rayon::current_num_threads(),
+            ad: args.ad,
+            stiffness: case.particles.real_stiffness / case.particles.stiffness_ratio,
+            held,
+            before,
+            after,
+            tau_f_to_half,
+            n_c: (n0, last),
+        })
+    })
+}
+
+impl CoupledBench {
+    /// t_half s_before + (1000 - t_half) s_after (module docs); NaN without an "after" phase.
+    pub fn projected_seconds_1000_tau_f(&self) -> f64 {
+        let t = self.tau_f_to_half.min(1000.0);
+        t * self.before.seconds_per_tau_f() + (1000.0 - t) * self.after.seconds_per_tau_f()
+    }
+}
+
+/// Runs `gtab bench coupled`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let b = measure_coupled(&args)?;
+    let released = [b.before, b.after];
+    let sum = |f: fn(&PhaseTiming) -> f64| released.iter().map(f).sum::<f64>();
+    let steps: u64 = released.iter().map(|p| p.steps).sum();
+    let substeps: u64 = released.iter().map(|p| p.substeps).sum();
+    let finite = |x: f64| x.is_finite().then_some(x);
+    if args.json {
+        let j = serde_json::json!({
+            "grid": b.grid,
+            "particles": b.particles,
+            "threads": b.threads,
+            "ad": b.ad,
+            "stiffness": b.stiffness,
+            "seconds_per_tau_f_held": finite(b.held.seconds_per_tau_f()),
+            "seconds_per_tau_f_before": finite(b.before.seconds_per_tau_f()),
+            "seconds_per_tau_f_after": finite(b.after.seconds_per_tau_f()),
+            "after_over_before": finite(b.after.seconds_per_tau_f() / b.before.seconds_per_tau_f()),
+            "projected_seconds_1000_tau_f": finite(b.projected_seconds_1000_tau_f()),
+            "tau_f_to_half": finite(b.tau_f_to_half),
+            "n_c_release": b.n_c.0,
+            "n_c_end": b.n_c.1,
+            "fluid_seconds": sum(|p| p.fluid_seconds),
+            "coupling_seconds": sum(|p| p.coupling_seconds),
+            "particle_seconds": sum(|p| p.particle_seconds),
+            "substeps_per_fluid_step": substeps as f64 / steps.max(1) as f64,
+            "phases": {
+                "held": b.held,
+                "before": b.before,
+                "after": b.after,
+            },
+        });
+        println!("{}", serde_json::to_string_pretty(&j)?);
+    } else {
+        println!(
+            "{}^3, {} particles, {} threads, Ad = {}, k = {} N/m",
+            b.grid, b.particles, b.threads, b.ad, b.stiffness
+        );
+        for (name, p) in [("held", b.held), ("before", b.before), ("after", b.after)] {
+            println!(
+                "  {name:6}: {:.3} s/tau_f over {:.2} tau_f ({} steps; fluid {:.1} s, coupling {:.1} s, particles {:.1} s; {:.1} sub-steps/step)",
+                p.seconds_per_tau_f(),
+                p.tau_f,
+                p.steps,
+                p.fluid_seconds,
+                p.coupling_seconds,
+                p.particle_seconds,
+                p.substeps_per_fluid_step()
+            );
+        }
+        println!(
+            "  N_c {} -> {} ({:.1} tau_f to half); projected 1000 tau_f: {:.0} s",
+            b.n_c.0,
+            b.n_c.1,
+            b.tau_f_to_half,
+            b.projected_seconds_1000_tau_f()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,84 @@
+//! `gtab bench coupled`: its JSON keys, a consistent phase split, and input errors.
+
+use std::process::Command;
+
+fn gtab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gtab"))
+}
+
+#[test]
+fn bench_coupled_reports_the_phases_it_timed() {
+    let o = gtab()
+        .args([
+            "bench",
+            "coupled",
+            "--grid",
+            "32",
+            "--particles",
+            "682",
+            "--tau-f",
+            "0.2",
+            "--hold-tau-f",
+            "0.1",
+            "--max-tau-f",
+            "0.6",
+            "--threads",
+            "1",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let f = |k: &str| j[k].as_f64().unwrap_or_else(|| panic!("{k}: {}", j[k]));
+    assert!(f("seconds_per_tau_f_held") > 0.0);
+    assert!(f("seconds_per_tau_f_before") > 0.0);
+    assert!(f("substeps_per_fluid_step") >= 1.0);
+    assert_eq!(j["particles"].as_u64(), Some(682));
+    assert_eq!(j["n_c_release"].as_u64(), Some(682));
+    assert_eq!(j["threads"].as_u64(), Some(1));
+    // The split adds up to the phases' wall time.
+    let phases = &j["phases"];
+    let sum = |p: &str, k: &str| phases[p][k].as_f64().unwrap();
+    for p in ["held", "before", "after"] {
+        let parts =
+            sum(p, "fluid_seconds") + sum(p, "coupling_seconds") + sum(p, "particle_seconds");
+        assert!(
+            (parts - sum(p, "seconds")).abs() <= 1e-9 * (1.0 + parts),
+            "{p}"
+        );
+    }
+    assert!(sum("before", "tau_f") >= 0.2 && sum("held", "tau_f") >= 0.1);
+    let released = sum("before", "particle_seconds") + sum("after", "particle_seconds");
+    assert!((f("particle_seconds") - released).abs() < 1e-9);
+    // These keys are always there; "after" and the projection only once N_c fell to half.
+    for k in [
+        "seconds_per_tau_f_after",
+        "projected_seconds_1000_tau_f",
+        "fluid_seconds",
+        "coupling_seconds",
+        "particle_seconds",
+    ] {
+        assert!(j.get(k).is_some(), "{k} missing");
+    }
+    if j["tau_f_to_half"].is_number() {
+        assert!(f("seconds_per_tau_f_after") > 0.0);
+        assert!(f("projected_seconds_1000_tau_f") > 0.0);
+    } else {
+        assert!(j["seconds_per_tau_f_after"].is_null());
+    }
+}
+
+#[test]
+fn bench_coupled_refuses_a_grid_without_a_preset() {
+    let o = gtab()
+        .args(["bench", "coupled", "--grid", "48", "--json"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("--grid 48") && err.contains("32, 64 or 128"),
+        "{err}"
+    );
+}
