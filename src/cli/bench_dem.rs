@@ -16,10 +16,14 @@ pub struct Args {
     #[arg(long)]
     pub aggregate: Option<PathBuf>,
     /// Diameter (m) for an xyz aggregate.
-    #[arg(long, default_value_t = 20e-6)]
+    #[arg(
+        long = "particle-diameter",
+        alias = "diameter",
+        default_value_t = 20e-6
+    )]
     pub diameter: f64,
     /// Density (kg/m^3) for an xyz aggregate.
-    #[arg(long, default_value_t = 2650.0)]
+    #[arg(long = "particle-density", alias = "density", default_value_t = 2650.0)]
     pub density: f64,
     /// Hamaker constant A (J) of the Gu et al. cohesion.
     #[arg(long, default_value_t = 1e-20)]

@@ -20,7 +20,7 @@ pub struct Args {
     #[arg(long, value_name = "FILE.toml")]
     pub start: Option<PathBuf>,
     /// Where to write the fitted coefficients (loads as `gtab predict --coefficients`).
-    #[arg(long, value_name = "FIT.toml")]
+    #[arg(long, alias = "output", value_name = "FIT.toml")]
     pub out: PathBuf,
     /// Print one JSON object instead of the table.
     #[arg(long)]

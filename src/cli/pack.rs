@@ -13,10 +13,10 @@ pub struct Args {
     #[arg(long)]
     pub particles: usize,
     /// Particle diameter d_p, m (the paper: 20e-6).
-    #[arg(long)]
+    #[arg(long = "particle-diameter", alias = "diameter")]
     pub diameter: f64,
     /// Particle density rho_p, kg/m^3 (the paper: 2650).
-    #[arg(long)]
+    #[arg(long = "particle-density", alias = "density")]
     pub density: f64,
     /// Hamaker constant A, J (the paper: 0.4e-20 to 300e-20).
     #[arg(long)]
@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Output aggregate file (JSON).
-    #[arg(long)]
+    #[arg(long, alias = "output")]
     pub out: PathBuf,
     /// Centripetal force over the van der Waals friction limit at a contact.
     #[arg(long)]

@@ -26,7 +26,12 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     pub campaign: Option<PathBuf>,
     /// Output folder.
-    #[arg(long, value_name = "DIR", default_value = "gtab-pipeline")]
+    #[arg(
+        long,
+        alias = "output",
+        value_name = "DIR",
+        default_value = "gtab-pipeline"
+    )]
     pub out: PathBuf,
     /// Cases run at once.
     #[arg(long, default_value_t = 2)]

@@ -25,7 +25,7 @@ pub struct DataArgs {
     #[arg(long, value_name = "FIT.toml")]
     pub coefficients: Option<PathBuf>,
     /// Output path without extension (a folder for `dataset`).
-    #[arg(long)]
+    #[arg(long, alias = "output")]
     pub out: PathBuf,
 }
 

@@ -41,12 +41,19 @@ pub struct Args {
     /// Print one JSON object (an array for the default sweep).
     #[arg(long)]
     pub json: bool,
-    /// Batch mode: a CSV of cells, one row per cell, columns named as the flags below with `_`
-    /// (e.g. u_rms, eta or k, epsilon; any column overrides the base case).
+    /// Batch mode: a CSV of cells (`-`: stdin), one row per cell, columns named as the flags
+    /// below with `_` (e.g. u_rms, eta or k, epsilon; any column overrides the base case); an
+    /// `id` or `cell` column is copied to the output under its own name.
     #[arg(long, value_name = "CELLS.csv", requires = "output")]
     pub cells: Option<PathBuf>,
-    /// Batch mode: where to write the predictions (CSV).
-    #[arg(long, value_name = "OUT.csv", requires = "cells")]
+    /// Batch mode: where to write the predictions (CSV; `-`: stdout, the summary then goes to
+    /// stderr).
+    #[arg(
+        long = "out",
+        alias = "output",
+        value_name = "OUT.csv",
+        requires = "cells"
+    )]
     pub output: Option<PathBuf>,
     /// Worker threads for batch mode (0 = all cores; at most 4 x the cores).
     #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
@@ -82,7 +89,7 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true)]
     pub fluid_density: Option<f64>,
     /// Fluid kinematic viscosity nu (m^2/s).
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, alias = "nu", allow_negative_numbers = true)]
     pub kinematic_viscosity: Option<f64>,
     /// u_rms (m/s), with --eta.
     #[arg(long, allow_negative_numbers = true)]
@@ -515,18 +522,26 @@ fn run_cells(
     output: &PathBuf,
     args: &Args,
 ) -> Result<()> {
-    let name = cells.display().to_string();
+    let from_stdin = cells.as_os_str() == "-";
+    let name = if from_stdin {
+        "<stdin>".to_string()
+    } else {
+        cells.display().to_string()
+    };
+    let source: Box<dyn std::io::Read> = if from_stdin {
+        Box::new(std::io::stdin().lock())
+    } else {
+        Box::new(std::fs::File::open(cells).with_context(|| format!("{name}: cannot open"))?)
+    };
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_path(cells)
-        .with_context(|| format!("{name}: cannot open"))?;
-    let headers: Vec<String> = rdr
+        .from_reader(source);
+    let raw_headers = rdr
         .headers()
         .with_context(|| format!("{name}: no header row"))?
-        .iter()
-        .map(|h| h.to_ascii_lowercase())
-        .collect();
+        .clone();
+    let headers: Vec<String> = raw_headers.iter().map(|h| h.to_ascii_lowercase()).collect();
     for (j, h) in headers.iter().enumerate() {
         if headers[..j].contains(h) {
             bail!(
@@ -538,6 +553,8 @@ fn run_cells(
         }
     }
     let id_col = headers.iter().position(|h| h == "id" || h == "cell");
+    // The id column keeps its name (as written) in the output; `cell` numbers rows otherwise.
+    let id_name = id_col.map_or("cell", |j| raw_headers.get(j).unwrap_or("cell"));
     let mut cols = Vec::new();
     for (j, h) in headers.iter().enumerate() {
         if let Some(f) = FIELDS.iter().find(|f| **f == h.as_str()) {
@@ -609,10 +626,20 @@ fn run_cells(
     crate::util::threads::with_threads(args.threads, || try_predict_batch(&cases, &c, &mut out))
         .map_err(|(i, e)| anyhow::anyhow!("{name}: line {}, row {}: {e}", lines[i], i + 1))?;
     let seconds = start.elapsed().as_secs_f64();
-    let oname = output.display().to_string();
-    let mut w = csv::Writer::from_path(output).with_context(|| format!("{oname}: cannot write"))?;
+    let to_stdout = output.as_os_str() == "-";
+    let oname = if to_stdout {
+        "<stdout>".to_string()
+    } else {
+        output.display().to_string()
+    };
+    let sink: Box<dyn std::io::Write> = if to_stdout {
+        Box::new(std::io::stdout().lock())
+    } else {
+        Box::new(std::fs::File::create(output).with_context(|| format!("{oname}: cannot write"))?)
+    };
+    let mut w = csv::Writer::from_writer(sink);
     w.write_record([
-        "cell",
+        id_name,
         "regime",
         "t_br",
         "t_br_over_tau_f",
@@ -650,9 +677,18 @@ fn run_cells(
     }
     w.flush()
         .with_context(|| format!("{oname}: cannot write"))?;
+    drop(w);
     let counts = |r: crate::model::Regime| out.iter().filter(|p| p.regime == r).count();
+    // With the predictions on stdout, the summary goes to stderr.
+    let say = |line: String| {
+        if to_stdout {
+            eprintln!("{line}");
+        } else {
+            println!("{line}");
+        }
+    };
     if args.json {
-        println!(
+        say(format!(
             "{}",
             json!({
                 "cells": out.len(),
@@ -662,9 +698,9 @@ fn run_cells(
                 "none": counts(crate::model::Regime::None),
                 "seconds": seconds,
             })
-        );
+        ));
     } else {
-        println!(
+        say(format!(
             "{} cells -> {} ({} instantaneous, {} delayed, {} none) in {:.3} s",
             out.len(),
             output.display(),
@@ -672,7 +708,7 @@ fn run_cells(
             counts(crate::model::Regime::Delayed),
             counts(crate::model::Regime::None),
             seconds
-        );
+        ));
     }
     Ok(())
 }

@@ -17,7 +17,7 @@ pub struct Args {
     /// The case file (TOML); omitted = the embedded default small case.
     pub case: Option<PathBuf>,
     /// Output folder (timeseries.csv, result.json, VTK files, checkpoints).
-    #[arg(long, default_value = "simulate-out")]
+    #[arg(long, alias = "output", default_value = "simulate-out")]
     pub out: PathBuf,
     /// Continue from the last checkpoint in --out (a finished run whose case now has a later
     /// protocol.end_tau_f goes on to it).
@@ -53,8 +53,9 @@ fn wrap(e: CouplingError) -> anyhow::Error {
 fn is_output(name: &str) -> bool {
     matches!(name, "result.json" | "timeseries.csv")
         || (name.starts_with("checkpoint") && name.ends_with(".bin"))
+        || name == crate::dns::coupling::run::PVD_NAME
         || ((name.starts_with("particles_") || name.starts_with("fields_"))
-            && name.ends_with(".vtk"))
+            && (name.ends_with(".vtk") || name.ends_with(".vti") || name.ends_with(".vtu")))
 }
 
 /// The output policy of the module docs: a folder holding an earlier run's outputs is refused

@@ -25,7 +25,7 @@ pub struct Args {
     #[arg(required_unless_present = "model_case")]
     pub campaign: Option<PathBuf>,
     /// The sweep folder (cases, results, dataset.csv).
-    #[arg(long, value_name = "DIR")]
+    #[arg(long, alias = "output", value_name = "DIR")]
     pub out: PathBuf,
     /// Cases run at once on this machine.
     #[arg(long, default_value_t = 1)]

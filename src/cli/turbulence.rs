@@ -7,6 +7,7 @@ use crate::dns::fluid::{
     CflMeasure, FluidError, FluidParams, FluidSolver, FluidState, ForcingTarget, Grid, Preset,
     SpinUpOptions,
 };
+use crate::util::progress::Progress;
 use anyhow::Context;
 use std::path::PathBuf;
 
@@ -31,8 +32,8 @@ pub struct Options {
     /// Box side L (m).
     #[arg(long = "box")]
     pub box_l: Option<f64>,
-    /// Kinematic viscosity (m^2/s).
-    #[arg(long)]
+    /// Kinematic viscosity nu (m^2/s).
+    #[arg(long = "kinematic-viscosity", alias = "nu")]
     pub nu: Option<f64>,
     /// Target Taylor-microscale Reynolds number.
     #[arg(long = "re-lambda")]
@@ -47,7 +48,7 @@ pub struct Options {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Where to save the final field (a fluid checkpoint).
-    #[arg(long)]
+    #[arg(long, alias = "output")]
     pub out: PathBuf,
     /// Peak of the initial k^4 exp(-2 (k/k_p)^2) spectrum, in units of 2 pi / L.
     #[arg(long, default_value_t = 3.0)]
@@ -174,6 +175,7 @@ fn run_inner(args: Options) -> anyhow::Result<()> {
         ..SpinUpOptions::default()
     };
     let mut bar = Bar::new(args.json, "s simulated");
+    bar.phase("spin-up", (duration - state.time).max(0.0), "s simulated");
     let rep = spinup::spin_up(&mut solver, &mut state, &opts, &mut bar).map_err(fluid_err)?;
     state.save(&args.out)?;
     let _ = std::fs::remove_file(&partial);

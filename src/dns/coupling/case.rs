@@ -428,7 +428,12 @@ impl Default for DiagnosticsSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSection {
-    /// Write VTK files every this many fluid steps after release (0 = never).
+    /// Write a VTK frame (fluid `.vti`, particles `.vtu`, listed in `run.pvd` with its time) at
+    /// release and then every this many tau_f after release (10: a few frames in the default
+    /// run; 0 = none). A frame holds 9 doubles per cell: 2.4 MB at 32^3, 151 MB at 128^3.
+    pub vtk_every_tau_f: f64,
+    /// Deprecated (use `vtk_every_tau_f`): also write a VTK frame every this many fluid steps
+    /// after release (0 = never, the default).
     pub vtk_every: u64,
     /// Write a checkpoint every this many fluid steps (100).
     pub checkpoint_every: u64,
@@ -437,6 +442,7 @@ pub struct OutputSection {
 impl Default for OutputSection {
     fn default() -> Self {
         OutputSection {
+            vtk_every_tau_f: 10.0,
             vtk_every: 0,
             checkpoint_every: 100,
         }
@@ -777,6 +783,12 @@ impl Case {
             o.no_breakup_tau_f,
             o.no_breakup_tau_f > 0.0,
             "> 0",
+        )?;
+        check(
+            "output.vtk_every_tau_f",
+            self.output.vtk_every_tau_f,
+            self.output.vtk_every_tau_f >= 0.0,
+            ">= 0 (0 = no VTK frames)",
         )?;
         check(
             "output.checkpoint_every",

@@ -14,7 +14,8 @@
 //! * [`step`]: one coupled fluid step with particle sub-steps ([`CoupledStepper`]).
 //! * [`diagnostics`]: V_c, N_c, R_g, D_f, surface stress, clusters (section 3.2).
 //! * [`outcome`]: t_br, breakup rate, outcome class.
-//! * [`case`]: the case file ([`Case`]); [`output`]: result.json, timeseries.csv, VTK.
+//! * [`case`]: the case file ([`Case`]); [`output`]: result.json, timeseries.csv, VTK frames;
+//!   [`vtk`]: the VTK XML writer (ImageData, vertices, `.pvd` collection).
 //! * [`run`]: the run protocol (hold, release, end), checkpoints and restart.
 
 pub mod balance;
@@ -30,6 +31,7 @@ pub mod region;
 pub mod run;
 pub mod step;
 pub mod transfer;
+pub mod vtk;
 
 pub use case::Case;
 pub use run::{CoupledState, RunOptions, run};

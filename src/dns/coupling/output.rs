@@ -1,13 +1,10 @@
-//! Files a coupled run writes: timeseries.csv, result.json and VTK (legacy binary) snapshots of
-//! the particles and of the alpha and velocity fields, each written atomically.
+//! Files a coupled run writes: timeseries.csv, result.json and VTK XML frames of the fluid
+//! fields and the particles ([`super::vtk`]), each written atomically.
 
+use super::vtk::{self, Array};
 use crate::util::atomic::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
-use vtkio::model::{
-    Attribute, Attributes, ByteOrder, DataSet, Extent, ImageDataPiece, Piece, PolyDataPiece,
-    Version, VertexNumbers, Vtk,
-};
 
 /// One row of timeseries.csv (one fluid step after release).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -158,68 +155,10 @@ pub fn write_result(path: &Path, result: &RunResult) -> std::io::Result<()> {
     write_atomic(path, s.as_bytes())
 }
 
-fn export(vtk: Vtk, path: &Path) -> std::io::Result<()> {
-    let mut bytes = Vec::new();
-    vtk.write_legacy(&mut bytes)
-        .map_err(|e| std::io::Error::other(format!("{}: {e:?}", path.display())))?;
-    write_atomic(path, &bytes)
-}
-
-/// Particles as VTK legacy binary POLYDATA vertices with point data `velocity` (m/s) and
-/// `diameter` (m).
-pub fn write_particles_vtk(
-    path: &Path,
-    pos: &[[f64; 3]],
-    vel: &[[f64; 3]],
-    diameter: &[f64],
-) -> std::io::Result<()> {
-    let np = pos.len() as u32;
-    let points: Vec<f64> = pos.iter().flatten().copied().collect();
-    let v: Vec<f64> = vel.iter().flatten().copied().collect();
-    let mut verts = Vec::with_capacity(2 * pos.len());
-    for i in 0..np {
-        verts.push(1);
-        verts.push(i);
-    }
-    let piece = PolyDataPiece {
-        points: points.into(),
-        verts: Some(VertexNumbers::Legacy {
-            num_cells: np,
-            vertices: verts,
-        }),
-        data: Attributes {
-            point: vec![
-                Attribute::vectors("velocity").with_data(v),
-                Attribute::scalars("diameter", 1).with_data(diameter.to_vec()),
-            ],
-            cell: vec![],
-        },
-        ..Default::default()
-    };
-    export(
-        Vtk {
-            version: Version::new((3, 0)),
-            title: "gtab particles".into(),
-            byte_order: ByteOrder::BigEndian,
-            data: DataSet::inline(piece),
-            file_path: None,
-        },
-        path,
-    )
-}
-
-/// The fields as VTK legacy binary STRUCTURED_POINTS: an `n`^3 lattice of points at the cell
-/// centres (origin dx/2, spacing dx) with point data `alpha` and `velocity` (face velocities
-/// averaged to the cell centres). Point rather than cell data because vtkio 0.6 writes a zero
-/// CELL_DATA count for STRUCTURED_POINTS.
-pub fn write_fields_vtk(
-    path: &Path,
-    n: usize,
-    dx: f64,
-    alpha: &[f64],
-    uvw: [&[f64]; 3],
-) -> std::io::Result<()> {
-    let mut vel = Vec::with_capacity(3 * n * n * n);
+/// Face values of a MAC field (`faces[d][idx]` on the lower d-face of cell idx) averaged to the
+/// cell centres: tuple c is (0.5 (f0[c] + f0[c + x]), 0.5 (f1[c] + f1[c + y]), 0.5 (f2[c] + f2[c + z])).
+pub fn face_to_cell_centres(n: usize, faces: [&[f64]; 3]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(3 * n * n * n);
     for k in 0..n {
         for j in 0..n {
             for i in 0..n {
@@ -227,39 +166,150 @@ pub fn write_fields_vtk(
                 let ip = (i + 1) % n + n * (j + n * k);
                 let jp = i + n * ((j + 1) % n + n * k);
                 let kp = i + n * (j + n * ((k + 1) % n));
-                vel.push(0.5 * (uvw[0][c] + uvw[0][ip]));
-                vel.push(0.5 * (uvw[1][c] + uvw[1][jp]));
-                vel.push(0.5 * (uvw[2][c] + uvw[2][kp]));
+                out.push(0.5 * (faces[0][c] + faces[0][ip]));
+                out.push(0.5 * (faces[1][c] + faces[1][jp]));
+                out.push(0.5 * (faces[2][c] + faces[2][kp]));
             }
         }
     }
-    let dims = [n as u32; 3];
-    let piece = ImageDataPiece {
-        extent: Extent::Dims(dims),
-        data: Attributes {
-            point: vec![
-                Attribute::scalars("alpha", 1).with_data(alpha.to_vec()),
-                Attribute::vectors("velocity").with_data(vel),
-            ],
-            cell: vec![],
-        },
+    out
+}
+
+/// |omega| = |curl u| at the cell centres (1/s) of the MAC velocity `uvw` on the periodic `n`^3
+/// grid of spacing `dx`: each component by second-order differences on the cell edges where it
+/// lives (omega_x = dw/dy - dv/dz on the x-edges (i+1/2, j, k), and cyclically), averaged over
+/// the four edges around the cell centre.
+pub fn vorticity_magnitude(n: usize, dx: f64, uvw: [&[f64]; 3]) -> Vec<f64> {
+    let at = |i: usize, j: usize, k: usize| (i % n) + n * ((j % n) + n * (k % n));
+    // edge component `d` at the edge with lower corner (i, j, k) of the two other axes
+    let edge = |d: usize, i: usize, j: usize, k: usize| -> f64 {
+        let [u, v, w] = uvw;
+        let (im, jm, km) = ((i + n - 1) % n, (j + n - 1) % n, (k + n - 1) % n);
+        match d {
+            // x-edge at ((i+1/2), j, k): dw/dy - dv/dz
+            0 => (w[at(i, j, k)] - w[at(i, jm, k)] - v[at(i, j, k)] + v[at(i, j, km)]) / dx,
+            // y-edge at (i, (j+1/2), k): du/dz - dw/dx
+            1 => (u[at(i, j, k)] - u[at(i, j, km)] - w[at(i, j, k)] + w[at(im, j, k)]) / dx,
+            // z-edge at (i, j, (k+1/2)): dv/dx - du/dy
+            _ => (v[at(i, j, k)] - v[at(im, j, k)] - u[at(i, j, k)] + u[at(i, jm, k)]) / dx,
+        }
     };
-    export(
-        Vtk {
-            version: Version::new((3, 0)),
-            title: "gtab fields".into(),
-            byte_order: ByteOrder::BigEndian,
-            data: DataSet::ImageData {
-                extent: Extent::Dims(dims),
-                origin: [(0.5 * dx) as f32; 3],
-                spacing: [dx as f32; 3],
-                meta: None,
-                pieces: vec![Piece::Inline(Box::new(piece))],
-            },
-            file_path: None,
-        },
-        path,
+    let mut out = Vec::with_capacity(n * n * n);
+    for k in 0..n {
+        for j in 0..n {
+            for i in 0..n {
+                let ox = 0.25
+                    * (edge(0, i, j, k)
+                        + edge(0, i, j + 1, k)
+                        + edge(0, i, j, k + 1)
+                        + edge(0, i, j + 1, k + 1));
+                let oy = 0.25
+                    * (edge(1, i, j, k)
+                        + edge(1, i + 1, j, k)
+                        + edge(1, i, j, k + 1)
+                        + edge(1, i + 1, j, k + 1));
+                let oz = 0.25
+                    * (edge(2, i, j, k)
+                        + edge(2, i + 1, j, k)
+                        + edge(2, i, j + 1, k)
+                        + edge(2, i + 1, j + 1, k));
+                out.push((ox * ox + oy * oy + oz * oz).sqrt());
+            }
+        }
+    }
+    out
+}
+
+/// The fluid fields of one VTK frame, on the periodic `n`^3 grid of spacing `dx` (m).
+#[derive(Debug, Clone, Copy)]
+pub struct FluidFrame<'a> {
+    /// Cells per side.
+    pub n: usize,
+    /// Cell size, m.
+    pub dx: f64,
+    /// Velocity on the u, v, w faces, m/s.
+    pub velocity: [&'a [f64]; 3],
+    /// Pressure at the cell centres, Pa.
+    pub pressure: &'a [f64],
+    /// Fluid volume fraction at the cell centres.
+    pub alpha: &'a [f64],
+    /// F_inter (2.18) on the u, v, w faces, m/s^2.
+    pub f_inter: [&'a [f64]; 3],
+}
+
+/// The fluid frame as a VTK ImageData file ([`super::vtk`]) at time `time` (s): cell data
+/// `u` (m/s, the face velocities averaged to the cell centres), `p` (Pa), `alpha`,
+/// `vorticity_magnitude` (1/s, [`vorticity_magnitude`]) and `F_inter` (m/s^2, averaged to the
+/// cell centres like u).
+pub fn write_fields_vti(path: &Path, time: f64, f: &FluidFrame) -> std::io::Result<()> {
+    let u = face_to_cell_centres(f.n, f.velocity);
+    let vort = vorticity_magnitude(f.n, f.dx, f.velocity);
+    let fi = face_to_cell_centres(f.n, f.f_inter);
+    let bytes = vtk::image_data(
+        f.n,
+        f.dx,
+        time,
+        &[
+            Array::vector("u", &u),
+            Array::scalar("p", f.pressure),
+            Array::scalar("alpha", f.alpha),
+            Array::scalar("vorticity_magnitude", &vort),
+            Array::vector("F_inter", &fi),
+        ],
     )
+    .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
+    write_atomic(path, &bytes)
+}
+
+/// The particles of one VTK frame.
+#[derive(Debug, Clone, Copy)]
+pub struct ParticleFrame<'a> {
+    /// Centres, m.
+    pub pos: &'a [[f64; 3]],
+    /// Velocities, m/s.
+    pub vel: &'a [[f64; 3]],
+    /// Angular velocities, rad/s.
+    pub omega: &'a [[f64; 3]],
+    /// Diameters, m.
+    pub diameter: &'a [f64],
+    /// Cluster label of each particle (the clusters of the N_c diagnostics, linked at
+    /// `diagnostics.link_over_dp`; labels in order of their lowest member).
+    pub cluster_id: &'a [i32],
+    /// Contacts of each particle (surface gap below 1e-3 d_p, as `gtab pack` counts them).
+    pub coordination_number: &'a [i32],
+    /// 1 for the particles of the clump V_c that N_c counts, else 0.
+    pub in_aggregate: &'a [u8],
+}
+
+/// The particles as a VTK UnstructuredGrid of vertices ([`super::vtk`]) at time `time` (s),
+/// with point data `velocity` (m/s), `omega` (rad/s), `diameter` (m), `cluster_id`,
+/// `coordination_number` and `in_aggregate`.
+pub fn write_particles_vtu(path: &Path, time: f64, p: &ParticleFrame) -> std::io::Result<()> {
+    let v: Vec<f64> = p.vel.iter().flatten().copied().collect();
+    let w: Vec<f64> = p.omega.iter().flatten().copied().collect();
+    let int = |name, v| Array {
+        name,
+        components: 1,
+        values: vtk::Values::I32(v),
+    };
+    let bytes = vtk::vertices(
+        p.pos,
+        time,
+        &[
+            Array::vector("velocity", &v),
+            Array::vector("omega", &w),
+            Array::scalar("diameter", p.diameter),
+            int("cluster_id", p.cluster_id),
+            int("coordination_number", p.coordination_number),
+            Array {
+                name: "in_aggregate",
+                components: 1,
+                values: vtk::Values::U8(p.in_aggregate),
+            },
+        ],
+    )
+    .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
+    write_atomic(path, &bytes)
 }
 
 #[cfg(test)]
@@ -267,30 +317,86 @@ mod tests {
     use super::*;
 
     #[test]
-    fn vtk_files_have_legacy_headers_and_sizes() {
+    fn cell_centred_velocity_and_vorticity_of_a_shear_wave() {
+        // u = sin(2 pi y / L) on the x-faces: omega_z = -du/dy = -(2 pi / L) cos(2 pi y / L)
+        let n = 32;
+        let l = 2.0;
+        let dx = l / n as f64;
+        let kw = 2.0 * std::f64::consts::PI / l;
+        let mut u = vec![0.0; n * n * n];
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    u[i + n * (j + n * k)] = (kw * (j as f64 + 0.5) * dx).sin();
+                }
+            }
+        }
+        let z = vec![0.0; n * n * n];
+        let c = face_to_cell_centres(n, [&u, &z, &z]);
+        assert_eq!(c.len(), 3 * n * n * n);
+        // uniform in x: the average of two equal faces is the face value
+        assert_eq!(c[3 * (5 + n * 7)], u[5 + n * 7]);
+        let w = vorticity_magnitude(n, dx, [&u, &z, &z]);
+        for j in 0..n {
+            let exact = (kw * (j as f64 + 0.5) * dx).cos().abs() * kw;
+            let got = w[3 + n * (j + n * 2)];
+            // second order: the 2-point difference and the 2-edge mean err by ~ (k dx)^2/6
+            assert!((got - exact).abs() < 0.01 * kw, "j {j}: {got} vs {exact}");
+        }
+        // a uniform flow has no vorticity
+        let one = vec![1.0; n * n * n];
+        assert!(
+            vorticity_magnitude(n, dx, [&one, &one, &one])
+                .iter()
+                .all(|&x| x == 0.0)
+        );
+    }
+
+    #[test]
+    fn frames_write_vti_and_vtu_files() {
         let dir = tempfile::tempdir().unwrap();
-        let p = dir.path().join("p.vtk");
-        write_particles_vtk(
-            &p,
-            &[[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]],
-            &[[1.0; 3], [2.0; 3]],
-            &[1.0, 1.0],
-        )
-        .unwrap();
-        let b = std::fs::read(&p).unwrap();
-        let head = String::from_utf8_lossy(&b[..60]);
-        assert!(head.starts_with("# vtk DataFile Version"), "{head}");
-        assert!(String::from_utf8_lossy(&b).contains("BINARY"));
-        let f = dir.path().join("f.vtk");
         let n = 4;
         let a = vec![1.0; n * n * n];
-        write_fields_vtk(&f, n, 0.1, &a, [&a, &a, &a]).unwrap();
+        let f = dir.path().join("f.vti");
+        let frame = FluidFrame {
+            n,
+            dx: 0.1,
+            velocity: [&a, &a, &a],
+            pressure: &a,
+            alpha: &a,
+            f_inter: [&a, &a, &a],
+        };
+        write_fields_vti(&f, 0.5, &frame).unwrap();
         let b = std::fs::read(&f).unwrap();
         let text = String::from_utf8_lossy(&b);
+        for key in [
+            "\"u\"",
+            "\"p\"",
+            "\"alpha\"",
+            "\"vorticity_magnitude\"",
+            "\"F_inter\"",
+        ] {
+            assert!(text.contains(key), "{key}");
+        }
+        let p = dir.path().join("p.vtu");
+        write_particles_vtu(
+            &p,
+            0.5,
+            &ParticleFrame {
+                pos: &[[0.0, 1.0, 2.0], [3.0, 4.0, 5.0]],
+                vel: &[[1.0; 3], [2.0; 3]],
+                omega: &[[0.0; 3]; 2],
+                diameter: &[1.0, 1.0],
+                cluster_id: &[0, 1],
+                coordination_number: &[0, 0],
+                in_aggregate: &[1, 0],
+            },
+        )
+        .unwrap();
+        let text = String::from_utf8_lossy(&std::fs::read(&p).unwrap()).to_string();
         assert!(
-            text.contains("STRUCTURED_POINTS") && text.contains("POINT_DATA 64"),
-            "{}",
-            text.chars().take(400).collect::<String>()
+            text.contains("NumberOfPoints=\"2\" NumberOfCells=\"2\""),
+            "{text}"
         );
     }
 

@@ -34,6 +34,9 @@ use super::output::{self, RunResult, Sample};
 use super::projection::ProjectedField;
 use super::step::{CoupledStepper, CouplingError, StepTimes};
 use super::transfer::{Staggering, Stencil};
+use super::vtk::Collection;
+use crate::dns::dem::morphology::clusters_bonds;
+use crate::dns::dem::neighbour::Domain;
 use crate::dns::dem::packing::{Aggregate, PackParams, pack};
 use crate::dns::dem::{Cohesion, DemParams, ParticleSet};
 use crate::dns::fluid::{
@@ -502,6 +505,14 @@ pub fn load_aggregate(case: &Case) -> Result<Option<Aggregate>, CouplingError> {
     Ok(Some(agg))
 }
 
+fn pack_with_phase(
+    params: &PackParams,
+    progress: &mut dyn Progress,
+) -> Result<Aggregate, crate::dns::dem::DemError> {
+    progress.phase("packing", 0.0, "s simulated");
+    pack(params, progress)
+}
+
 /// The aggregate of a case: loaded or packed (cohesion `pack_hamaker` while packing), with its
 /// centre of mass moved to the box centre and all particles held.
 pub fn make_aggregate(
@@ -512,7 +523,7 @@ pub fn make_aggregate(
     let p = &case.particles;
     let agg = match load_aggregate(case)? {
         Some(agg) => agg,
-        None => pack(
+        None => pack_with_phase(
             &PackParams {
                 n_p: case.aggregate.particles(),
                 d_p: p.diameter,
@@ -803,9 +814,19 @@ pub fn run(
     let mut diag_alpha = ProjectedField::new(grid.cells(), 1.0);
     let rho = case.flow.rho;
     let end_tau_f = case.protocol.end_tau_f;
-    progress.set_total(end_tau_f);
+    match st.record.phase {
+        Phase::Hold => progress.phase("hold", hold_length(case, &st), "eddy times"),
+        _ => progress.phase("released", end_tau_f, "tau_f"),
+    }
     let mut steps_this_call = 0u64;
     let mut writer = CheckpointWriter::default();
+    // The VTK frames so far: a restart lists the earlier ones again (and replaces those it
+    // writes anew), a fresh run starts its own collection.
+    let mut frames = if opts.restart {
+        Collection::load(&opts.out.join(PVD_NAME))
+    } else {
+        Collection::default()
+    };
     while st.record.phase != Phase::Done {
         if let Some(m) = opts.max_steps
             && steps_this_call >= m
@@ -815,6 +836,7 @@ pub fn run(
         let released = st.record.phase == Phase::Released;
         let rep = stepper.step(&mut st.fluid, &mut st.particles, released)?;
         st.record.steps += 1;
+        progress.steps(st.record.steps);
         st.record.substeps += rep.substeps;
         steps_this_call += 1;
         wall.fluid += rep.times.fluid;
@@ -867,11 +889,16 @@ pub fn run(
                     };
                 }
                 progress.update(
-                    0.0,
+                    held_for / eddy,
                     &format!(
-                        "holding {:.2}/{:.2} eddy times",
+                        "held {:.2} of {:.2} eddy times{}",
                         held_for / eddy,
-                        hold / eddy
+                        hold / eddy,
+                        if case.protocol.release == ReleaseRule::SurfaceStress {
+                            ", then until the surface stress matches the domain's"
+                        } else {
+                            ""
+                        }
                     ),
                 );
                 if release {
@@ -898,6 +925,10 @@ pub fn run(
                     };
                     let s = sample(case, &st, alpha, &stats, domain_stress);
                     st.record.samples.push(s);
+                    progress.phase("released", end_tau_f, "tau_f");
+                    if case.output.vtk_every_tau_f > 0.0 {
+                        write_vtk(&opts.out, case, &st, alpha, &stepper, &mut frames)?;
+                    }
                 }
             }
             Phase::Released => {
@@ -907,16 +938,10 @@ pub fn run(
                 if finished(case, n0, &s) {
                     st.record.phase = Phase::Done;
                 }
-                progress.update(
-                    s.t_over_tau_f.min(end_tau_f),
-                    &format!(
-                        "t = {:.1} tau_f, N_c = {}, largest cluster {}",
-                        s.t_over_tau_f, s.n_c, s.largest_cluster
-                    ),
-                );
-                let every = case.output.vtk_every;
-                if every > 0 && st.record.steps % every == 0 {
-                    write_vtk(&opts.out, &st, alpha)?;
+                let (done, message) = released_progress(case, n0, &s);
+                progress.update(done, &message);
+                if vtk_frame_due(case, &st) {
+                    write_vtk(&opts.out, case, &st, alpha, &stepper, &mut frames)?;
                 }
             }
             Phase::Done => {}
@@ -966,6 +991,40 @@ fn reopen_if_extended(case: &Case, st: &mut CoupledState) {
     if !finished(case, first.n_c, last) {
         st.record.phase = Phase::Released;
     }
+}
+
+/// Length of the hold in eddy times k/epsilon: the case's hold, plus the longest extra wait of
+/// the surface-stress rule.
+fn hold_length(case: &Case, st: &CoupledState) -> f64 {
+    let p = &case.protocol;
+    let hold = if st.record.from_field {
+        p.hold_eddy_times_from_field
+    } else {
+        p.hold_eddy_times
+    };
+    match p.release {
+        ReleaseRule::AfterHold => hold,
+        ReleaseRule::SurfaceStress => hold + p.release_max_eddy_times,
+    }
+}
+
+/// Progress after release, in tau_f of `protocol.end_tau_f`, and its message. The run stops at
+/// the end time or once N_c falls to `stop_fraction` of `n0`, whichever comes first: the
+/// progress is the further of t / tau_f and the fall of N_c towards its stop, as a fraction of
+/// the end time.
+fn released_progress(case: &Case, n0: usize, s: &Sample) -> (f64, String) {
+    let end = case.protocol.end_tau_f;
+    let stop = case.protocol.stop_fraction * n0 as f64;
+    let by_time = s.t_over_tau_f.min(end);
+    let mut message = format!("t = {:.1} of {end} tau_f, N_c = {}", s.t_over_tau_f, s.n_c);
+    let mut done = by_time;
+    if case.protocol.stop_fraction > 0.0 && (n0 as f64) > stop {
+        let fall = ((n0 as f64 - s.n_c as f64) / (n0 as f64 - stop)).clamp(0.0, 1.0);
+        done = done.max(fall * end);
+        message.push_str(&format!(" (stop at {})", stop.floor() as usize));
+    }
+    message.push_str(&format!(", largest cluster {}", s.largest_cluster));
+    (done, message)
 }
 
 /// Whether the run ends at sample `s`: the end time is reached, or N_c has fallen to
@@ -1047,26 +1106,88 @@ fn sample(
     }
 }
 
-fn write_vtk(dir: &Path, st: &CoupledState, alpha: &[f64]) -> Result<(), CouplingError> {
+/// The collection of a run's VTK frames, in the output folder.
+pub const PVD_NAME: &str = "run.pvd";
+
+/// Whether the sample just taken (after release) starts a VTK frame: it is the first sample at
+/// or past a multiple of `output.vtk_every_tau_f` (t / tau_f), or the deprecated
+/// `output.vtk_every` divides the step count. Decided from the samples alone, so a restarted
+/// run writes the frames an unbroken one would.
+fn vtk_frame_due(case: &Case, st: &CoupledState) -> bool {
+    let every = case.output.vtk_every;
+    if every > 0 && st.record.steps % every == 0 {
+        return true;
+    }
+    let e = case.output.vtk_every_tau_f;
+    let s = &st.record.samples;
+    if !(e > 0.0) || s.len() < 2 {
+        return false;
+    }
+    let (prev, now) = (s[s.len() - 2].t_over_tau_f, s[s.len() - 1].t_over_tau_f);
+    (now / e).floor() > (prev / e).floor()
+}
+
+/// Writes the VTK frame of this step (fields and particles, [`output::write_fields_vti`] and
+/// [`output::write_particles_vtu`]) at the time since release, and the collection with it.
+fn write_vtk(
+    dir: &Path,
+    case: &Case,
+    st: &CoupledState,
+    alpha: &[f64],
+    stepper: &CoupledStepper,
+    frames: &mut Collection,
+) -> Result<(), CouplingError> {
     let k = st.record.steps;
-    let pp = dir.join(format!("particles_{k:08}.vtk"));
-    output::write_particles_vtk(
+    let t = st.fluid.time - st.record.release_time;
+    let g = st.fluid.grid;
+    let fname = format!("fields_{k:08}.vti");
+    let fp = dir.join(&fname);
+    output::write_fields_vti(
+        &fp,
+        t,
+        &output::FluidFrame {
+            n: g.n,
+            dx: g.dx(),
+            velocity: [&st.fluid.u, &st.fluid.v, &st.fluid.w],
+            pressure: &st.fluid.p,
+            alpha,
+            f_inter: stepper.interphase_source(),
+        },
+    )
+    .map_err(|e| io_err(&fp, e))?;
+    let p = &st.particles;
+    let d_p = case.particles.diameter;
+    let (labels, _) = clusters(&p.pos, case.diagnostics.link_over_dp * d_p, Some(g.l));
+    let cluster_id: Vec<i32> = labels.iter().map(|&l| l as i32).collect();
+    let mut coordination = vec![0i32; p.len()];
+    for b in clusters_bonds(p, 1e-3, Domain::Periodic(g.l)) {
+        coordination[b[0] as usize] += 1;
+        coordination[b[1] as usize] += 1;
+    }
+    let mut in_aggregate = vec![0u8; p.len()];
+    for i in measure(case, &st.fluid, alpha, p, st.record.measure).members {
+        in_aggregate[i] = 1;
+    }
+    let pname = format!("particles_{k:08}.vtu");
+    let pp = dir.join(&pname);
+    output::write_particles_vtu(
         &pp,
-        &st.particles.pos,
-        &st.particles.vel,
-        &st.particles.diameter,
+        t,
+        &output::ParticleFrame {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            diameter: &p.diameter,
+            cluster_id: &cluster_id,
+            coordination_number: &coordination,
+            in_aggregate: &in_aggregate,
+        },
     )
     .map_err(|e| io_err(&pp, e))?;
-    let fp = dir.join(format!("fields_{k:08}.vtk"));
-    let g = st.fluid.grid;
-    output::write_fields_vtk(
-        &fp,
-        g.n,
-        g.dx(),
-        alpha,
-        [&st.fluid.u, &st.fluid.v, &st.fluid.w],
-    )
-    .map_err(|e| io_err(&fp, e))
+    frames.insert(k, 0, t, fname);
+    frames.insert(k, 1, t, pname);
+    let pvd = dir.join(PVD_NAME);
+    frames.write(&pvd).map_err(|e| io_err(&pvd, e))
 }
 
 /// result.json of a finished run.
