@@ -107,6 +107,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(p) => Case::load(p)?,
         None => Case::default_small(),
     };
+    if case.output.vtk_every > 0 && !args.json {
+        eprintln!(
+            "warning: output.vtk_every = {} (fluid steps) is deprecated and will go: use \
+             output.vtk_every_tau_f (tau_f after release; {} now)",
+            case.output.vtk_every, case.output.vtk_every_tau_f
+        );
+    }
     // Everything is checked before the first write.
     let checkpoint = args.out.join("checkpoint.bin");
     if args.restart && !checkpoint.exists() {

@@ -332,7 +332,8 @@ mod tests {
         );
         assert!(head.contains(">1.25e0<"), "{head}");
         // appended block: '_' then u64 byte count then the values
-        let us = b.iter().position(|&c| c == b'_').unwrap();
+        let mark = b"<AppendedData encoding=\"raw\">\n_";
+        let us = b.windows(mark.len()).position(|w| w == mark).unwrap() + mark.len() - 1;
         let count = u64::from_le_bytes(b[us + 1..us + 9].try_into().unwrap());
         assert_eq!(count, 27 * 8);
         let x5 = f64::from_le_bytes(b[us + 9 + 40..us + 9 + 48].try_into().unwrap());

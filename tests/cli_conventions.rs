@@ -1,0 +1,184 @@
+//! Command-line conventions: `-` for stdin and stdout, ids copied under their own column name,
+//! one spelling per concept with the old ones still accepted, shell completions, the man page,
+//! `--version` with the commit, and progress lines in a log (stderr not a terminal).
+
+mod common;
+
+use std::io::Write;
+use std::process::{Command, Stdio};
+
+fn gtab() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_gtab"))
+}
+
+fn ok(cmd: &mut Command) -> (String, String) {
+    let out = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{err}");
+    (String::from_utf8(out.stdout).unwrap(), err)
+}
+
+const CELLS: &str = "id,k,epsilon\nleft,1.0,5000\nright,2.0,6000\n";
+
+#[test]
+fn predict_reads_stdin_and_writes_stdout_with_the_id_column_named_as_given() {
+    let mut child = gtab()
+        .args(["predict", "--cells", "-", "--output", "-"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(CELLS.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let mut lines = stdout.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("id,regime,t_br,"), "{stdout}");
+    assert!(lines.next().unwrap().starts_with("left,"), "{stdout}");
+    assert!(lines.next().unwrap().starts_with("right,"), "{stdout}");
+    assert_eq!(lines.next(), None, "only CSV on stdout: {stdout}");
+    assert!(
+        stderr.contains("2 cells -> -"),
+        "the summary goes to stderr: {stderr}"
+    );
+    assert!(!std::path::Path::new("-").exists(), "no file named `-`");
+
+    // the same through files, with the canonical --out: identical CSV
+    let dir = tempfile::tempdir().unwrap();
+    let cells = dir.path().join("cells.csv");
+    std::fs::write(&cells, CELLS).unwrap();
+    let file = dir.path().join("out.csv");
+    ok(gtab()
+        .args(["predict", "--cells"])
+        .arg(&cells)
+        .arg("--out")
+        .arg(&file));
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), stdout);
+    // a `cell` column stays `cell`; without an id column rows are numbered under `cell`
+    std::fs::write(&cells, "cell,k,epsilon\na,1.0,5000\n").unwrap();
+    ok(gtab()
+        .args(["predict", "--cells"])
+        .arg(&cells)
+        .arg("--output")
+        .arg(&file));
+    assert!(
+        std::fs::read_to_string(&file)
+            .unwrap()
+            .starts_with("cell,regime,")
+    );
+    std::fs::write(&cells, "k,epsilon\n1.0,5000\n").unwrap();
+    ok(gtab()
+        .args(["predict", "--cells"])
+        .arg(&cells)
+        .arg("--output")
+        .arg(&file));
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(
+        text.starts_with("cell,regime,") && text.contains("\n0,"),
+        "{text}"
+    );
+}
+
+#[test]
+fn old_spellings_are_hidden_aliases_of_one_name_per_concept() {
+    // --nu and --kinematic-viscosity give the same prediction
+    let base = ["predict", "--json", "--k", "1.0", "--epsilon", "5000"];
+    let (a, _) = ok(gtab().args(base).args(["--kinematic-viscosity", "2e-5"]));
+    let (b, _) = ok(gtab().args(base).args(["--nu", "2e-5"]));
+    let (c, _) = ok(gtab().args(base));
+    assert_eq!(a, b);
+    assert_ne!(a, c, "the viscosity must matter");
+    // help shows one spelling only
+    let (help, _) = ok(gtab().args(["turbulence", "--help"]));
+    assert!(
+        help.contains("--kinematic-viscosity") && !help.contains("--nu "),
+        "{help}"
+    );
+    let (help, _) = ok(gtab().args(["pack", "--help"]));
+    assert!(
+        help.contains("--particle-diameter") && !help.contains("--diameter "),
+        "{help}"
+    );
+    let (help, _) = ok(gtab().args(["predict", "--help"]));
+    assert!(
+        help.contains("--out <OUT.csv>") && !help.contains("--output "),
+        "{help}"
+    );
+}
+
+#[test]
+fn completions_man_page_and_version() {
+    let (bash, _) = ok(gtab().args(["completions", "bash"]));
+    assert!(
+        bash.contains("_gtab") && bash.contains("simulate"),
+        "{bash}"
+    );
+    let (zsh, _) = ok(gtab().args(["completions", "zsh"]));
+    assert!(zsh.starts_with("#compdef gtab"), "{zsh}");
+    let (man, _) = ok(gtab().arg("man"));
+    assert!(
+        man.contains(".TH gtab 1") && man.contains("predict"),
+        "{man}"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    ok(gtab().args(["man", "--out"]).arg(dir.path()));
+    for page in ["gtab.1", "gtab-predict.1", "gtab-simulate.1"] {
+        assert!(dir.path().join(page).exists(), "{page}");
+    }
+    let (v, _) = ok(gtab().arg("--version"));
+    assert!(
+        v.starts_with(&format!("gtab {} (commit ", env!("CARGO_PKG_VERSION"))),
+        "{v}"
+    );
+    let bad = gtab().args(["completions", "cmd.exe"]).output().unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+}
+
+#[test]
+fn simulate_off_a_terminal_logs_each_phase() {
+    let dir = tempfile::tempdir().unwrap();
+    let cube = common::write_cube(dir.path());
+    let case = dir.path().join("tiny.toml");
+    std::fs::write(
+        &case,
+        format!(
+            "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\nseed = 3\n\
+             [particles]\nhamaker = 1e-17\n\
+             [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
+             [protocol]\nhold_eddy_times = 0.05\nend_tau_f = 2\n\
+             [diagnostics]\nclump_measure = \"cluster\"\n\
+             [output]\nvtk_every_tau_f = 0\n",
+            cube.display()
+        ),
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let (_, err) = ok(gtab()
+        .args(["simulate", "--threads", "1", "--log-interval", "0"])
+        .arg(&case)
+        .arg("--out")
+        .arg(&out));
+    let lines: Vec<&str> = err.lines().filter(|l| l.starts_with("gtab [")).collect();
+    let has = |s: &str| lines.iter().any(|l| l.contains(s));
+    assert!(has("hold start: 0.000 of 0.050 eddy times"), "{err}");
+    assert!(has("hold at:") && has("steps/s") && has("ETA"), "{err}");
+    assert!(has("released start: 0.000 of 2.000 tau_f"), "{err}");
+    assert!(has("released at:") && has("N_c = 27"), "{err}");
+    assert!(has("released done"), "{err}");
+    // and with --json nothing but the result
+    let (json, err) = ok(gtab()
+        .args(["simulate", "--json", "--force", "--threads", "1"])
+        .arg(&case)
+        .arg("--out")
+        .arg(&out));
+    assert!(json.trim_start().starts_with('{'));
+    assert!(!err.contains("gtab ["), "{err}");
+}
