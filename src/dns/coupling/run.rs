@@ -1120,7 +1120,7 @@ fn vtk_frame_due(case: &Case, st: &CoupledState) -> bool {
     }
     let e = case.output.vtk_every_tau_f;
     let s = &st.record.samples;
-    if !(e > 0.0) || s.len() < 2 {
+    if e <= 0.0 || s.len() < 2 {
         return false;
     }
     let (prev, now) = (s[s.len() - 2].t_over_tau_f, s[s.len() - 1].t_over_tau_f);
