@@ -111,7 +111,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         eprintln!(
             "warning: output.vtk_every = {} (fluid steps) is deprecated and will go: use \
              output.vtk_every_tau_f (tau_f after release; {} now)",
-            case.output.vtk_every, case.output.vtk_every_tau_f
+            case.output.vtk_every,
+            case.output.vtk_interval(case.protocol.end_tau_f)
         );
     }
     // Everything is checked before the first write.

@@ -430,9 +430,11 @@ impl Default for DiagnosticsSection {
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSection {
     /// Write a VTK frame (fluid `.vti`, particles `.vtu`, listed in `run.pvd` with its time) at
-    /// release and then every this many tau_f after release (10: a few frames in the default
-    /// run; 0 = none). A frame holds 9 doubles per cell: 2.4 MB at 32^3, 151 MB at 128^3.
-    pub vtk_every_tau_f: f64,
+    /// release and then every this many tau_f after release; 0 = none. Default (absent):
+    /// `protocol.end_tau_f / 4`, five frames over a run that goes to its end, whatever its
+    /// length (a frame holds 9 doubles per cell: 2.4 MB at 32^3, 151 MB at 128^3, so a fixed
+    /// interval would fill a disk over the paper's 1000 tau_f). See [`OutputSection::vtk_interval`].
+    pub vtk_every_tau_f: Option<f64>,
     /// Deprecated (use `vtk_every_tau_f`): also write a VTK frame every this many fluid steps
     /// after release (0 = never, the default).
     pub vtk_every: u64,
@@ -440,10 +442,17 @@ pub struct OutputSection {
     pub checkpoint_every: u64,
 }
 
+impl OutputSection {
+    /// The interval between VTK frames in tau_f for a run to `end_tau_f` (0 = no frames).
+    pub fn vtk_interval(&self, end_tau_f: f64) -> f64 {
+        self.vtk_every_tau_f.unwrap_or(end_tau_f / 4.0)
+    }
+}
+
 impl Default for OutputSection {
     fn default() -> Self {
         OutputSection {
-            vtk_every_tau_f: 10.0,
+            vtk_every_tau_f: None,
             vtk_every: 0,
             checkpoint_every: 100,
         }
@@ -785,12 +794,14 @@ impl Case {
             o.no_breakup_tau_f > 0.0,
             "> 0",
         )?;
-        check(
-            "output.vtk_every_tau_f",
-            self.output.vtk_every_tau_f,
-            self.output.vtk_every_tau_f >= 0.0,
-            ">= 0 (0 = no VTK frames)",
-        )?;
+        if let Some(e) = self.output.vtk_every_tau_f {
+            check(
+                "output.vtk_every_tau_f",
+                e,
+                e >= 0.0,
+                ">= 0 (0 = no VTK frames)",
+            )?;
+        }
         check(
             "output.checkpoint_every",
             self.output.checkpoint_every as f64,

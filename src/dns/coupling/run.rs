@@ -926,7 +926,7 @@ pub fn run(
                     let s = sample(case, &st, alpha, &stats, domain_stress);
                     st.record.samples.push(s);
                     progress.phase("released", end_tau_f, "tau_f");
-                    if case.output.vtk_every_tau_f > 0.0 {
+                    if case.output.vtk_interval(case.protocol.end_tau_f) > 0.0 {
                         write_vtk(&opts.out, case, &st, alpha, &stepper, &mut frames)?;
                     }
                 }
@@ -1110,7 +1110,7 @@ fn sample(
 pub const PVD_NAME: &str = "run.pvd";
 
 /// Whether the sample just taken (after release) starts a VTK frame: it is the first sample at
-/// or past a multiple of `output.vtk_every_tau_f` (t / tau_f), or the deprecated
+/// or past a multiple of the frame interval ([`super::case::OutputSection::vtk_interval`], t / tau_f), or the deprecated
 /// `output.vtk_every` divides the step count. Decided from the samples alone, so a restarted
 /// run writes the frames an unbroken one would.
 fn vtk_frame_due(case: &Case, st: &CoupledState) -> bool {
@@ -1118,7 +1118,7 @@ fn vtk_frame_due(case: &Case, st: &CoupledState) -> bool {
     if every > 0 && st.record.steps % every == 0 {
         return true;
     }
-    let e = case.output.vtk_every_tau_f;
+    let e = case.output.vtk_interval(case.protocol.end_tau_f);
     let s = &st.record.samples;
     if e <= 0.0 || s.len() < 2 {
         return false;
