@@ -1,5 +1,5 @@
 //! Round trip: data made by the G-TAB model with known coefficients, with instantaneous and
-//! no-breakup cases mixed in, fitted back (issue 6, "What it must show").
+//! no-breakup cases mixed in, fitted back.
 
 use gtab::calibrate::fit::{FitOptions, fit};
 use gtab::calibrate::loss::Param;

@@ -1,5 +1,5 @@
 //! The local sweep: every case run as a subprocess of `gtab`, resumed without redoing finished
-//! cases, failures reported with the others still gathered (issue 6, item 4).
+//! cases, failures reported with the others still gathered.
 
 use std::path::Path;
 use std::process::Command;

@@ -179,7 +179,7 @@ fn packing_resumes_from_its_checkpoint() {
 
 #[test]
 fn stored_5484_aggregate_meets_the_paper_morphology() {
-    // The recorded `gtab pack --particles 5484` run (docs/validation/dem.md), re-measured from
+    // The recorded `gtab pack --particles 5484` run (VALIDATION.md, DEM), re-measured from
     // its positions: one aggregate, D_f within 0.05 of the paper's 2.94, random close packing.
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("calibration/aggregates/d20_n5484.json");

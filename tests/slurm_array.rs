@@ -1,4 +1,4 @@
-//! The Slurm job array end to end (issue 6, item 4): bring up a single-node Slurm from Debian's
+//! The Slurm job array end to end: bring up a single-node Slurm from Debian's
 //! packages with .ci/slurm-up.sh, submit the array that `gtab sweep --emit slurm` writes for a
 //! tiny campaign, gather it with `gtab collect`, and compare with the same campaign run locally.
 //!

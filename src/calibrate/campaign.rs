@@ -1,4 +1,4 @@
-//! Campaign definitions (issue 6, item 4): a set of DNS cases given as a product over axes
+//! Campaign definitions: a set of DNS cases given as a product over axes
 //! (e.g. Re_lambda x Ad x D/d_p) or as an explicit list, expanded into one case file per case.
 //!
 //! A campaign file (TOML):
@@ -31,7 +31,7 @@ use std::path::{Path, PathBuf};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Runner {
-    /// `gtab simulate CASE.toml --out DIR`: the coupled DNS (issue 5).
+    /// `gtab simulate CASE.toml --out DIR`: the coupled DNS.
     #[default]
     Simulate,
     /// `gtab sweep --model-case CASE.toml --out DIR`: the G-TAB model evaluated at the case with

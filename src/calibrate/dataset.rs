@@ -1,4 +1,4 @@
-//! The calibration dataset: one CSV row per DNS case (issue 6, item 1).
+//! The calibration dataset: one CSV row per DNS case.
 //!
 //! Required columns (SI units): `particle_diameter` (m), `particle_density` (kg/m^3), `hamaker` (J),
 //! `aggregate_diameter` (m), `fluid_density` (kg/m^3), `kinematic_viscosity` (m^2/s), `u_rms` (m/s),

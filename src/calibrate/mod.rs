@@ -1,4 +1,4 @@
-//! Calibration of the G-TAB coefficients against DNS data (paper section 4, issue 6).
+//! Calibration of the G-TAB coefficients against DNS data (paper section 4).
 //!
 //! * [`dataset`]: the CSV dataset, one row per DNS case;
 //! * [`campaign`], [`sweep`], [`slurm`]: campaigns of DNS cases, run here or as a Slurm job array,

@@ -1,4 +1,4 @@
-//! Running a campaign on this machine and gathering its results (issue 6, item 4).
+//! Running a campaign on this machine and gathering its results.
 //!
 //! Layout of a sweep folder `DIR`:
 //! * `DIR/campaign.toml`: the campaign as given (so `gtab collect DIR` and Slurm tasks need nothing else);

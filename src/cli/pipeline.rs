@@ -1,5 +1,5 @@
-//! `gtab pipeline [--campaign FILE] --out DIR [--jobs N] [--json]`: the end-to-end main job
-//! (issue 6, item 6): a small DNS sweep (`gtab simulate` per case, resumable), the calibration of
+//! `gtab pipeline [--campaign FILE] --out DIR [--jobs N] [--json]`: the end-to-end main job:
+//! a small DNS sweep (`gtab simulate` per case, resumable), the calibration of
 //! the G-TAB coefficients on its dataset, and the figures; prints the fitted coefficients with
 //! their uncertainties and the paths of the figures.
 //!

@@ -366,7 +366,7 @@ fn num(v: Option<f64>) -> Value {
     }
 }
 
-/// The JSON object of one prediction (the keys the issue names, and more).
+/// The JSON object of one prediction (the keys the README lists, and more).
 pub fn prediction_json(case: &Case, c: &Coefficients, p: &Prediction) -> Value {
     json!({
         "regime": p.regime.as_str(),

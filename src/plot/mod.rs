@@ -1,4 +1,4 @@
-//! Figures with plotters, PNG and SVG (issue 6, item 3): the paper's figures 6 and 8-10 and a
+//! Figures with plotters, PNG and SVG: the paper's figures 6 and 8-10 and a
 //! parity plot, drawn from datasets and `gtab simulate` outputs.
 //!
 //! * [`chart`]: a chart description and its rendering (fonts: embedded DejaVu Sans);

@@ -17,7 +17,7 @@
 //! by dt, so it enters once, outside the AB2 history ([`InterphaseScheme`]). Q_t is the controller's choice from the budget of the previous
 //! step ([`super::forcing`], "When"). The predictor (everything up to the Poisson right-hand
 //! side) is one fused pass over memory ([`super::predictor`]), and so are the projection and
-//! its checks ([`super::projection`]); the step is bound by memory traffic at 128^3. Why explicit: the issue allows it and on the paper's grids
+//! its checks ([`super::projection`]); the step is bound by memory traffic at 128^3. Why explicit: on the paper's grids
 //! the explicit viscous limit dt < dx^2/(12 nu) is about seven times the convective CFL step,
 //! so the implicit viscous treatment of the paper's Crank-Nicolson scheme buys nothing, while
 //! one projection per step keeps the cost at one forward and one inverse FFT. For periodic
