@@ -43,7 +43,7 @@ module gtab
   end type gtab_parcel_step
 
   public :: gtab_coefficients_default, gtab_predict, gtab_predict_batch, gtab_parcel_init, &
-       gtab_parcel_advance, gtab_last_error, gtab_version_string
+       gtab_parcel_advance, gtab_last_error, gtab_version_string, gtab_set_threads, gtab_threads
 
   interface
      function gtab_coefficients_default(out) bind(C, name="gtab_coefficients_default") result(s)
@@ -66,6 +66,16 @@ module gtab
        type(gtab_prediction), intent(out) :: out(n)
        integer(c_int32_t), intent(out) :: status(n)
        integer(c_int32_t) :: s
+     end function
+     ! Threads of gtab_predict_batch: 0 default, 1 serial (e.g. one MPI rank per core), n a pool.
+     function gtab_set_threads(n) bind(C, name="gtab_set_threads") result(s)
+       import :: c_int32_t
+       integer(c_int32_t), value :: n
+       integer(c_int32_t) :: s
+     end function
+     function gtab_threads() bind(C, name="gtab_threads") result(n)
+       import :: c_int32_t
+       integer(c_int32_t) :: n
      end function
      function gtab_parcel_init(case, parcel) bind(C, name="gtab_parcel_init") result(s)
        import :: c_int32_t, gtab_case, gtab_parcel

@@ -208,8 +208,8 @@ int32_t gtab_predict(const struct GtabCase *case_,
                      const struct GtabCoefficients *coefficients,
                      struct GtabPrediction *out);
 
-// Predicts `n` cases (in parallel when the library is built with the `parallel` feature;
-// results are identical to `n` calls of `gtab_predict`). `status` may be null; otherwise it
+// Predicts `n` cases (in parallel when the library is built with the `parallel` feature, on
+// the threads set by `gtab_set_threads`; results are identical to `n` calls of `gtab_predict`). `status` may be null; otherwise it
 // receives each case's status. Returns GTAB_OK if every case succeeded, else the status of the
 // first failing case (its `out` entry is zeroed).
 //
@@ -221,6 +221,18 @@ int32_t gtab_predict_batch(const struct GtabCase *cases,
                            const struct GtabCoefficients *coefficients,
                            struct GtabPrediction *out,
                            int32_t *status);
+
+// Sets the number of threads `gtab_predict_batch` uses: 0 restores the default (the
+// `RAYON_NUM_THREADS` environment variable, else one thread per core), 1 evaluates on the
+// calling thread and starts no thread (for hosts that already run one MPI rank or OpenMP
+// thread per core), n > 1 a private pool of n threads. Results do not depend on it. Returns
+// GTAB_OK, or GTAB_ERR_INVALID for n < 0, n above 4096, or a pool that cannot be started. A
+// library built without the `parallel` feature is always serial and accepts any n >= 0.
+int32_t gtab_set_threads(int32_t n);
+
+// The number of threads `gtab_predict_batch` uses now (1 when serial, or when the library is
+// built without the `parallel` feature).
+int32_t gtab_threads(void);
 
 // Initialises a parcel for a freshly released aggregate of `case`.
 //

@@ -5,14 +5,17 @@
 //! status (`GTAB_OK` = 0). A non-zero status has a static message from
 //! [`gtab_error_message`], and the details of the last error on the calling thread (field, value,
 //! allowed range) from [`gtab_last_error`]. Null pointers and invalid values return an error code;
-//! no panic crosses the boundary (every entry point runs under `catch_unwind`); there is no
-//! global mutable state, so every function is thread safe.
+//! no panic crosses the boundary (every entry point runs under `catch_unwind`). The one global
+//! setting is the thread count of the batch call ([`gtab_set_threads`], behind a lock); every
+//! function is thread safe.
 
 use crate::model::{
     self, Aggregate, Case, Coefficients, Fluid, ModelError, ParcelState, Particle, Prediction,
     Regime, Turbulence,
 };
 use std::cell::RefCell;
+#[cfg(feature = "parallel")]
+use std::sync::{Arc, Mutex};
 use std::ffi::c_char;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -481,8 +484,8 @@ pub unsafe extern "C" fn gtab_predict(
     })
 }
 
-/// Predicts `n` cases (in parallel when the library is built with the `parallel` feature;
-/// results are identical to `n` calls of `gtab_predict`). `status` may be null; otherwise it
+/// Predicts `n` cases (in parallel when the library is built with the `parallel` feature, on
+/// the threads set by `gtab_set_threads`; results are identical to `n` calls of `gtab_predict`). `status` may be null; otherwise it
 /// receives each case's status. Returns GTAB_OK if every case succeeded, else the status of the
 /// first failing case (its `out` entry is zeroed).
 ///
@@ -533,12 +536,19 @@ pub unsafe extern "C" fn gtab_predict_batch(
         #[cfg(feature = "parallel")]
         let codes: Vec<i32> = {
             use rayon::prelude::*;
-            cases
-                .par_iter()
-                .zip(out.par_iter_mut())
-                .with_min_len(1024)
-                .map(one)
-                .collect()
+            let par = |cases: &[GtabCase], out: &mut [GtabPrediction]| -> Vec<i32> {
+                cases
+                    .par_iter()
+                    .zip(out.par_iter_mut())
+                    .with_min_len(1024)
+                    .map(one)
+                    .collect()
+            };
+            match thread_setting() {
+                None => par(cases, out),
+                Some(None) => cases.iter().zip(out.iter_mut()).map(one).collect(),
+                Some(Some(pool)) => pool.install(|| par(cases, out)),
+            }
         };
         #[cfg(not(feature = "parallel"))]
         let codes: Vec<i32> = cases.iter().zip(out.iter_mut()).map(one).collect();
@@ -558,6 +568,80 @@ pub unsafe extern "C" fn gtab_predict_batch(
                 codes[i]
             }
         }
+    })
+}
+
+/// The threads of [`gtab_predict_batch`] as the host set them: `None` for the default (rayon's
+/// global pool: `RAYON_NUM_THREADS`, else one per core), `Some(None)` for serial on the calling
+/// thread, `Some(Some(pool))` for a private pool of that many threads.
+#[cfg(feature = "parallel")]
+type ThreadSetting = Option<Option<Arc<rayon::ThreadPool>>>;
+
+#[cfg(feature = "parallel")]
+static THREADS: Mutex<ThreadSetting> = Mutex::new(None);
+
+/// The setting in force (a poisoned lock still holds a whole value: it is only ever replaced).
+#[cfg(feature = "parallel")]
+fn thread_setting() -> ThreadSetting {
+    THREADS.lock().unwrap_or_else(|e| e.into_inner()).clone()
+}
+
+/// Sets the number of threads `gtab_predict_batch` uses: 0 restores the default (the
+/// `RAYON_NUM_THREADS` environment variable, else one thread per core), 1 evaluates on the
+/// calling thread and starts no thread (for hosts that already run one MPI rank or OpenMP
+/// thread per core), n > 1 a private pool of n threads. Results do not depend on it. Returns
+/// GTAB_OK, or GTAB_ERR_INVALID for n < 0, n above 4096, or a pool that cannot be started. A
+/// library built without the `parallel` feature is always serial and accepts any n >= 0.
+#[unsafe(no_mangle)]
+pub extern "C" fn gtab_set_threads(n: i32) -> i32 {
+    guard(|| {
+        if !(0..=4096).contains(&n) {
+            set_error(format!(
+                "gtab_set_threads: n = {n} is out of range: 0 (default), 1 (serial) or up to 4096"
+            ));
+            return GTAB_ERR_INVALID;
+        }
+        #[cfg(feature = "parallel")]
+        {
+            let setting = match n {
+                0 => None,
+                1 => Some(None),
+                n => match rayon::ThreadPoolBuilder::new()
+                    .num_threads(n as usize)
+                    .thread_name(|i| format!("gtab-{i}"))
+                    .build()
+                {
+                    Ok(pool) => Some(Some(Arc::new(pool))),
+                    Err(e) => {
+                        set_error(format!(
+                            "gtab_set_threads: cannot start {n} threads: {e}"
+                        ));
+                        return GTAB_ERR_INVALID;
+                    }
+                },
+            };
+            *THREADS.lock().unwrap_or_else(|e| e.into_inner()) = setting;
+        }
+        GTAB_OK
+    })
+}
+
+/// The number of threads `gtab_predict_batch` uses now (1 when serial, or when the library is
+/// built without the `parallel` feature).
+#[unsafe(no_mangle)]
+pub extern "C" fn gtab_threads() -> i32 {
+    guard(|| {
+        #[cfg(feature = "parallel")]
+        {
+            let n = match thread_setting() {
+                None => rayon::current_num_threads(),
+                Some(None) => 1,
+                Some(Some(pool)) => pool.current_num_threads(),
+            };
+            i32::try_from(n).unwrap_or(i32::MAX)
+        }
+        #[cfg(not(feature = "parallel"))]
+        1
     })
 }
 

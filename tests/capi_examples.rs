@@ -1,5 +1,5 @@
-//! The C and Fortran host programs in examples/ link the static library and print the same
-//! t_br as the Rust API.
+//! The C, C++ and Fortran host programs in examples/ link the static library and print the
+//! same t_br as the Rust API.
 
 use gtab::model::*;
 use std::path::{Path, PathBuf};
@@ -124,6 +124,27 @@ fn c_example_links_and_agrees_with_rust() {
     // %.17g round-trips a double exactly, but the C link may resolve libm functions (expm1)
     // to other implementations than the Rust test binary does: allow a few ulp.
     check_output(&out, 1e-14);
+    assert_eq!(value(&out, "threads"), "1");
+}
+
+#[test]
+fn cpp_example_builds_as_cpp17_and_agrees_with_rust() {
+    if !require("c++") {
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let exe = dir.path().join("predict_cpp");
+    run(Command::new("c++")
+        .args(["-std=c++17", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-I"])
+        .arg(root().join("include"))
+        .arg(root().join("examples/cpp/predict.cpp"))
+        .arg(static_lib())
+        .args(["-lpthread", "-ldl", "-lm", "-o"])
+        .arg(&exe));
+    let out = run(&mut Command::new(&exe));
+    assert!(value(&out, "gtab") == gtab::VERSION);
+    check_output(&out, 1e-14);
+    assert_eq!(value(&out, "threads"), "1");
 }
 
 #[test]

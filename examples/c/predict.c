@@ -1,6 +1,8 @@
 /* A host program that links libgtab.a and predicts breakup for the paper's Re_lambda = 64,
  * D = 20 d_p aggregate with A = 8e-19 J, then marches a parcel through the same conditions.
- * Build: cc -I include examples/c/predict.c target/release/libgtab.a -lpthread -ldl -lm -o predict */
+ * Build: cc -I include examples/c/predict.c target/release/libgtab.a -lpthread -ldl -lm -o predict
+ * or, with the library installed by capi/install.sh: cc examples/c/predict.c $(pkg-config --cflags --libs gtab),
+ * or with CMake: examples/c/CMakeLists.txt (find_package(gtab)). */
 #include <math.h>
 #include <stdio.h>
 #include "gtab.h"
@@ -62,5 +64,14 @@ int main(void) {
     int status[3];
     if (gtab_predict_batch(cells, 3, NULL, out, status) != GTAB_OK) return 1;
     printf("batch_regimes %d %d %d\n", out[0].regime, out[1].regime, out[2].regime);
+
+    /* A host that runs one MPI rank per core keeps the batch call on its own thread. */
+    if (gtab_set_threads(1) != GTAB_OK) return 1;
+    GtabPrediction serial[3];
+    if (gtab_predict_batch(cells, 3, NULL, serial, NULL) != GTAB_OK) return 1;
+    for (int i = 0; i < 3; i++)
+        if (serial[i].t_br != out[i].t_br && !(isinf(serial[i].t_br) && isinf(out[i].t_br))) return 1;
+    printf("threads %d\n", gtab_threads());
+    if (gtab_set_threads(-1) != GTAB_ERR_INVALID) return 1;
     return 0;
 }

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# The OpenFOAM adapter end to end: installs Debian's OpenFOAM v1912 and a build environment
+# where missing (setup.sh), installs the slim C library (capi/install.sh), builds the adapter
+# with wmake, runs the tutorials with OpenFOAM's own solvers for a few steps and compares what
+# they wrote with `gtab predict` on the same inputs. Exits 0 only when all agree to 1e-6
+# relative.
+# Usage: adapters/openfoam/check.sh [WORK_DIR]   (default: target/openfoam-check)
+# Environment: GTAB_CLI (default: target/debug/gtab, built if missing), CARGO_TARGET_DIR.
+set -euo pipefail
+here="$(cd "$(dirname "$0")" && pwd)"
+root="$(cd "$here/../.." && pwd)"
+work="${1:-$root/target/openfoam-check}"
+mkdir -p "$work"
+work="$(cd "$work" && pwd)"
+target="${CARGO_TARGET_DIR:-$root/target}"
+start=$SECONDS
+
+of_dir="$(bash "$here/setup.sh" "$root/target/openfoam" | tail -n1)"
+echo "== OpenFOAM build environment ready ($((SECONDS - start)) s)"
+
+# The slim library, in its own target directory (the model and the C ABI only).
+prefix="$work/gtab"
+CARGO_TARGET_DIR="$target/capi-slim" bash "$root/capi/install.sh" --prefix "$prefix" >/dev/null
+echo "== slim libgtab installed ($((SECONDS - start)) s)"
+
+cli="${GTAB_CLI:-$target/debug/gtab}"
+if [ ! -x "$cli" ]; then
+  (cd "$root" && cargo build --bin gtab)
+fi
+
+set +u
+# shellcheck disable=SC1091
+. "$of_dir/env.sh"
+set -u
+export GTAB_PREFIX="$prefix"
+# Build from a copy, so that wmake's lnInclude and object trees stay out of the sources.
+rm -rf "$work/src" && cp -r "$here/src" "$work/src"
+for lib in gtabFields; do
+  (cd "$work/src/$lib" && wmake libso > "$work/wmake-$lib.log" 2>&1) \
+    || { tail -n 40 "$work/wmake-$lib.log"; echo "wmake $lib failed" >&2; exit 1; }
+done
+echo "== adapter built ($((SECONDS - start)) s)"
+
+status=0
+bash "$here/tutorials/pitzDaily/Allrun" "$work/pitzDaily" \
+  || { tail -n 30 "$work/pitzDaily/log.simpleFoam"; exit 1; }
+python3 "$here/compare_fields.py" "$work/pitzDaily" "$cli" --rel 1e-6 || status=1
+echo "== OpenFOAM check done in $((SECONDS - start)) s"
+exit $status

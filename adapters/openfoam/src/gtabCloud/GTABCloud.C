@@ -1,0 +1,212 @@
+#include "GTABCloud.H"
+#include "gtabMaterial.H"
+#include "gtabCarrierFields.H"
+#include "IOField.H"
+#include "Pstream.H"
+
+#include <cmath>
+
+template<class CloudType>
+const char* const Foam::GTABCloud<CloudType>::fieldNames_[7] =
+{
+    "gtab_y", "gtab_dydt", "gtab_age", "gtab_nc", "gtab_breakupAge", "gtab_broken", "gtab_D0"
+};
+
+template<class CloudType>
+Foam::GTABCloud<CloudType>::GTABCloud
+(
+    const dictionary& dict,
+    CloudType& owner,
+    const word& modelName
+)
+:
+    CloudFunctionObject<CloudType>(dict, owner, modelName, typeName),
+    kName_(this->coeffDict().template lookupOrDefault<word>("k", "k")),
+    epsilonName_(this->coeffDict().template lookupOrDefault<word>("epsilon", "epsilon")),
+    base_(),
+    coefficients_(),
+    states_(),
+    restartRead_(false)
+{
+    dictionary material(this->coeffDict());
+    // The aggregate diameter is each parcel's; a nominal one checks the rest.
+    if (!material.found("aggregate_diameter"))
+    {
+        material.add("aggregate_diameter", 20*material.get<scalar>("particle_diameter"));
+    }
+    base_ = gtabAdapter::readCase(material);
+    coefficients_ = gtabAdapter::readCoefficients(this->coeffDict());
+    gtabAdapter::validate(base_, coefficients_, this->coeffDict());
+}
+
+template<class CloudType>
+Foam::GTABCloud<CloudType>::GTABCloud(const GTABCloud<CloudType>& gc)
+:
+    CloudFunctionObject<CloudType>(gc),
+    kName_(gc.kName_),
+    epsilonName_(gc.epsilonName_),
+    base_(gc.base_),
+    coefficients_(gc.coefficients_),
+    states_(gc.states_),
+    restartRead_(gc.restartRead_)
+{}
+
+template<class CloudType>
+typename Foam::GTABCloud<CloudType>::State
+Foam::GTABCloud<CloudType>::release(const parcelType& p) const
+{
+    GtabCase c = base_;
+    c.aggregate_diameter = p.d();
+    c.turbulence_kind = GTAB_TURBULENCE_K_EPSILON;
+    c.turbulence_a = 1;
+    c.turbulence_b = 1;
+    GtabParcel g;
+    gtabAdapter::check(gtab_parcel_init(&c, &g), "gtab_parcel_init");
+    State s;
+    s[0] = g.y;
+    s[1] = g.dydt;
+    s[2] = g.age;
+    s[3] = g.n_c;
+    s[4] = -1;
+    s[5] = 0;
+    s[6] = p.d();
+    return s;
+}
+
+template<class CloudType>
+void Foam::GTABCloud<CloudType>::readRestart()
+{
+    restartRead_ = true;
+    CloudType& cloud = this->owner();
+    IOobject probe = cloud.fieldIOobject(fieldNames_[0], IOobject::MUST_READ);
+    if (!probe.typeHeaderOk<IOField<scalar>>(true))
+    {
+        return;
+    }
+    List<IOField<scalar>*> fields(7, nullptr);
+    for (label j = 0; j < 7; ++j)
+    {
+        fields[j] = new IOField<scalar>(cloud.fieldIOobject(fieldNames_[j], IOobject::MUST_READ));
+    }
+    label i = 0;
+    for (const parcelType& p : cloud)
+    {
+        State s;
+        for (label j = 0; j < 7; ++j)
+        {
+            s[j] = (*fields[j])[i];
+        }
+        states_.set(labelPair(p.origProc(), p.origId()), s);
+        ++i;
+    }
+    for (label j = 0; j < 7; ++j)
+    {
+        delete fields[j];
+    }
+    Info<< "    GTABCloud: read the G-TAB state of " << i << " parcels" << endl;
+}
+
+template<class CloudType>
+void Foam::GTABCloud<CloudType>::preEvolve()
+{
+    if (!restartRead_)
+    {
+        readRestart();
+    }
+    CloudFunctionObject<CloudType>::preEvolve();
+}
+
+template<class CloudType>
+void Foam::GTABCloud<CloudType>::postMove
+(
+    parcelType& p,
+    const scalar dt,
+    const point&,
+    bool&
+)
+{
+    const labelPair key(p.origProc(), p.origId());
+    if (!states_.found(key))
+    {
+        states_.set(key, release(p));
+    }
+    State& s = states_[key];
+    if (dt <= 0)
+    {
+        return;
+    }
+    const fvMesh& mesh = this->owner().mesh();
+    const label celli = p.cell();
+    GtabCase c = base_;
+    c.aggregate_diameter = s[6];
+    c.turbulence_kind = GTAB_TURBULENCE_K_EPSILON;
+    c.turbulence_a = gtabAdapter::carrierField(mesh, kName_)[celli];
+    c.turbulence_b = gtabAdapter::carrierField(mesh, epsilonName_)[celli];
+
+    GtabParcel g;
+    g.y = s[0];
+    g.dydt = s[1];
+    g.age = s[2];
+    g.n_c = s[3];
+    g.breakup_age = s[4] < 0 ? std::nan("") : s[4];
+    g.broken = s[5] > 0.5 ? 1 : 0;
+    GtabParcelStep step;
+    const int status = gtab_parcel_advance(&g, &c, &coefficients_, dt, &step);
+    if (status != GTAB_OK)
+    {
+        // Outside the model's range (e.g. k = 0): the parcel ages, its state is kept.
+        s[2] += dt;
+        return;
+    }
+    const scalar nBefore = s[3];
+    s[0] = g.y;
+    s[1] = g.dydt;
+    s[2] = g.age;
+    s[3] = g.n_c;
+    s[4] = g.broken ? g.breakup_age : -1;
+    s[5] = g.broken;
+    if (g.n_c < nBefore)
+    {
+        // N_0 is N_c at release: the state keeps it implicitly through D0.
+        GtabParcel fresh;
+        GtabCase c0 = c;
+        gtabAdapter::check(gtab_parcel_init(&c0, &fresh), "gtab_parcel_init");
+        const scalar dNew =
+            g.n_c <= 1 ? base_.particle_diameter : s[6]*std::cbrt(g.n_c/fresh.n_c);
+        const scalar dOld = p.d();
+        if (dNew < dOld)
+        {
+            p.nParticle() *= pow3(dOld/dNew);
+            p.d() = dNew;
+        }
+    }
+}
+
+template<class CloudType>
+void Foam::GTABCloud<CloudType>::postEvolve()
+{
+    if (Pstream::parRun())
+    {
+        Pstream::mapCombineGather(states_, eqOp<State>());
+        Pstream::mapCombineScatter(states_);
+    }
+    CloudFunctionObject<CloudType>::postEvolve();
+}
+
+template<class CloudType>
+void Foam::GTABCloud<CloudType>::write()
+{
+    CloudType& cloud = this->owner();
+    const label n = cloud.size();
+    for (label j = 0; j < 7; ++j)
+    {
+        IOField<scalar> f(cloud.fieldIOobject(fieldNames_[j], IOobject::NO_READ), n);
+        label i = 0;
+        for (const parcelType& p : cloud)
+        {
+            const labelPair key(p.origProc(), p.origId());
+            f[i++] = states_.found(key) ? states_[key][j] : 0;
+        }
+        f.write(n > 0);
+    }
+}

@@ -1,0 +1,5 @@
+// GTABCloud for DPMFoam's cloud (basicKinematicCollidingCloud).
+#include "basicKinematicCollidingCloud.H"
+#include "GTABCloud.H"
+
+makeCloudFunctionObjectType(GTABCloud, basicKinematicCollidingCloud);
