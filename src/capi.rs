@@ -14,10 +14,10 @@ use crate::model::{
     Regime, Turbulence,
 };
 use std::cell::RefCell;
-#[cfg(feature = "parallel")]
-use std::sync::{Arc, Mutex};
 use std::ffi::c_char;
 use std::panic::{AssertUnwindSafe, catch_unwind};
+#[cfg(feature = "parallel")]
+use std::sync::{Arc, Mutex};
 
 /// Success.
 pub const GTAB_OK: i32 = 0;
@@ -613,9 +613,7 @@ pub extern "C" fn gtab_set_threads(n: i32) -> i32 {
                 {
                     Ok(pool) => Some(Some(Arc::new(pool))),
                     Err(e) => {
-                        set_error(format!(
-                            "gtab_set_threads: cannot start {n} threads: {e}"
-                        ));
+                        set_error(format!("gtab_set_threads: cannot start {n} threads: {e}"));
                         return GTAB_ERR_INVALID;
                     }
                 },

@@ -203,3 +203,56 @@ fn batch_from_many_threads_matches_single_calls() {
     assert_eq!(status, [GTAB_OK, GTAB_ERR_INVALID, GTAB_OK]);
     assert!(last_error().contains("fluid.density"));
 }
+
+#[test]
+fn host_sets_the_batch_threads_and_results_do_not_depend_on_them() {
+    // Enough cases for the parallel path (it splits at 1024) over all three regimes.
+    let cases: Vec<GtabCase> = (0..5000)
+        .map(|i| GtabCase {
+            hamaker: 1e-21 * 1.002f64.powi(i),
+            ..paper_case()
+        })
+        .collect();
+    let run = || {
+        let mut out = vec![GtabPrediction::default(); cases.len()];
+        let s = unsafe {
+            gtab_predict_batch(
+                cases.as_ptr(),
+                cases.len(),
+                std::ptr::null(),
+                out.as_mut_ptr(),
+                std::ptr::null_mut(),
+            )
+        };
+        assert_eq!(s, GTAB_OK);
+        out.iter()
+            .map(|p| (p.regime, p.t_br.to_bits(), p.breakup_rate.to_bits()))
+            .collect::<Vec<_>>()
+    };
+    let default = run();
+    let regimes: std::collections::BTreeSet<i32> = default.iter().map(|r| r.0).collect();
+    assert_eq!(regimes.len(), 3, "{regimes:?}");
+
+    assert_eq!(gtab_set_threads(1), GTAB_OK);
+    assert_eq!(gtab_threads(), 1);
+    assert_eq!(run(), default);
+    assert_eq!(gtab_set_threads(3), GTAB_OK);
+    assert_eq!(
+        gtab_threads(),
+        if cfg!(feature = "parallel") { 3 } else { 1 }
+    );
+    assert_eq!(run(), default);
+
+    assert_eq!(gtab_set_threads(-1), GTAB_ERR_INVALID);
+    assert!(last_error().contains("n = -1"), "{}", last_error());
+    assert_eq!(gtab_set_threads(5000), GTAB_ERR_INVALID);
+    // A refused setting leaves the one in force.
+    assert_eq!(
+        gtab_threads(),
+        if cfg!(feature = "parallel") { 3 } else { 1 }
+    );
+
+    assert_eq!(gtab_set_threads(0), GTAB_OK);
+    assert!(gtab_threads() >= 1);
+    assert_eq!(run(), default);
+}

@@ -135,7 +135,15 @@ fn cpp_example_builds_as_cpp17_and_agrees_with_rust() {
     let dir = tempfile::tempdir().unwrap();
     let exe = dir.path().join("predict_cpp");
     run(Command::new("c++")
-        .args(["-std=c++17", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror", "-I"])
+        .args([
+            "-std=c++17",
+            "-O2",
+            "-Wall",
+            "-Wextra",
+            "-pedantic",
+            "-Werror",
+            "-I",
+        ])
         .arg(root().join("include"))
         .arg(root().join("examples/cpp/predict.cpp"))
         .arg(static_lib())

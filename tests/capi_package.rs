@@ -76,7 +76,10 @@ fn check_example(out: &str) {
     let case = gtab::model::paper_case(20.0, 8e-19, t).unwrap();
     let p = gtab::model::predict(&case, &gtab::model::Coefficients::default());
     let t_br: f64 = value(out, "t_br").parse().unwrap();
-    assert!((t_br / p.t_br.unwrap() - 1.0).abs() < 1e-14, "{t_br} vs {p:?}");
+    assert!(
+        (t_br / p.t_br.unwrap() - 1.0).abs() < 1e-14,
+        "{t_br} vs {p:?}"
+    );
     assert_eq!(value(out, "threads"), "1");
     assert_eq!(value(out, "gtab"), gtab::VERSION);
 }

@@ -35,7 +35,7 @@ set -u
 export GTAB_PREFIX="$prefix"
 # Build from a copy, so that wmake's lnInclude and object trees stay out of the sources.
 rm -rf "$work/src" && cp -r "$here/src" "$work/src"
-for lib in gtabFields; do
+for lib in gtabFields gtabCloud; do
   (cd "$work/src/$lib" && wmake libso > "$work/wmake-$lib.log" 2>&1) \
     || { tail -n 40 "$work/wmake-$lib.log"; echo "wmake $lib failed" >&2; exit 1; }
 done
@@ -45,5 +45,16 @@ status=0
 bash "$here/tutorials/pitzDaily/Allrun" "$work/pitzDaily" \
   || { tail -n 30 "$work/pitzDaily/log.simpleFoam"; exit 1; }
 python3 "$here/compare_fields.py" "$work/pitzDaily" "$cli" --rel 1e-6 || status=1
+echo "== pitzDaily done ($((SECONDS - start)) s)"
+
+bash "$here/tutorials/aggregateBox/Allrun" "$work/aggregateBox" \
+  || { tail -n 30 "$work/aggregateBox/log.DPMFoam"; exit 1; }
+python3 "$here/compare_parcels.py" "$work/aggregateBox" "$cli" --rel 1e-6 || status=1
+echo "== aggregateBox done ($((SECONDS - start)) s)"
+
+bash "$here/tutorials/aggregateSpray/Allrun" "$work/aggregateSpray" \
+  || { tail -n 30 "$work/aggregateSpray/log.sprayFoam"; exit 1; }
+python3 "$here/check_spray.py" "$work/aggregateSpray" "$cli" --rel 1e-6 || status=1
+echo "== aggregateSpray done ($((SECONDS - start)) s)"
 echo "== OpenFOAM check done in $((SECONDS - start)) s"
 exit $status

@@ -410,19 +410,20 @@ fn predict_batch<'py>(
         let p = try_predict(&case, &c)?;
         Ok((case, p))
     };
-    let results: Vec<Result<(Case, Prediction), ModelError>> = py.detach(|| {
-        let par = || (0..n).into_par_iter().with_min_len(256).map(one).collect();
-        match threads {
-            0 => Ok(par()),
-            1 => Ok((0..n).map(one).collect()),
-            t => rayon::ThreadPoolBuilder::new()
-                .num_threads(t)
-                .build()
-                .map(|pool| pool.install(par))
-                .map_err(|e| format!("threads = {t}: {e}")),
-        }
-    })
-    .map_err(PyValueError::new_err)?;
+    let results: Vec<Result<(Case, Prediction), ModelError>> = py
+        .detach(|| {
+            let par = || (0..n).into_par_iter().with_min_len(256).map(one).collect();
+            match threads {
+                0 => Ok(par()),
+                1 => Ok((0..n).map(one).collect()),
+                t => rayon::ThreadPoolBuilder::new()
+                    .num_threads(t)
+                    .build()
+                    .map(|pool| pool.install(par))
+                    .map_err(|e| format!("threads = {t}: {e}")),
+            }
+        })
+        .map_err(PyValueError::new_err)?;
     if raise {
         if let Some((i, Err(e))) = results.iter().enumerate().find(|(_, r)| r.is_err()) {
             return Err(PyValueError::new_err(format!("row {i}: {e}")));

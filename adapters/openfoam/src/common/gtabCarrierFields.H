@@ -3,7 +3,9 @@
 
     The solver's field when it has one (a RANS turbulence model registers k
     and epsilon); otherwise the field is read once from the current time
-    directory and kept: a prescribed turbulence for laminar or LES carriers.
+    directory holding it (the latest at or before the current time, usually
+    the start time) and kept: a prescribed turbulence for laminar or LES
+    carriers.
 \*---------------------------------------------------------------------------*/
 
 #ifndef gtabCarrierFields_H
@@ -21,8 +23,9 @@ inline const volScalarField& carrierField(const fvMesh& mesh, const word& name)
 {
     if (!mesh.foundObject<volScalarField>(name))
     {
+        const word instance = mesh.time().findInstance(mesh.dbDir(), name);
         Info<< "    G-TAB: the solver has no field " << name << ": reading it from "
-            << mesh.time().timeName() << " as a prescribed field" << endl;
+            << instance << " as a prescribed field" << endl;
         regIOobject::store
         (
             new volScalarField
@@ -30,7 +33,7 @@ inline const volScalarField& carrierField(const fvMesh& mesh, const word& name)
                 IOobject
                 (
                     name,
-                    mesh.time().timeName(),
+                    instance,
                     mesh,
                     IOobject::MUST_READ,
                     IOobject::NO_WRITE

@@ -36,8 +36,8 @@ Usage (sprayCloudProperties, subModels)
     cloudFunctions { gtabCarrier1 { type GTABCarrier; } }
 \*---------------------------------------------------------------------------*/
 
-#ifndef GTAB_H
-#define GTAB_H
+#ifndef GTABBreakupModel_H
+#define GTABBreakupModel_H
 
 #include "BreakupModel.H"
 #include "gtab.h"

@@ -39,6 +39,12 @@ class GTABCarrier
         p.KHindex() = gtabAdapter::carrierField(mesh, epsilonName_)[p.cell()];
     }
 
+protected:
+
+    //- Nothing to write: the slots are the parcels' own fields
+    virtual void write()
+    {}
+
 public:
 
     typedef typename CloudType::parcelType parcelType;
