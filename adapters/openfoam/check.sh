@@ -50,6 +50,14 @@ echo "== pitzDaily done ($((SECONDS - start)) s)"
 bash "$here/tutorials/aggregateBox/Allrun" "$work/aggregateBox" \
   || { tail -n 30 "$work/aggregateBox/log.DPMFoam"; exit 1; }
 python3 "$here/compare_parcels.py" "$work/aggregateBox" "$cli" --rel 1e-6 || status=1
+# Restart half way: the G-TAB state is read back from the parcel fields written at 0.055.
+rm -rf "$work/aggregateBoxRestart" && cp -r "$work/aggregateBox" "$work/aggregateBoxRestart"
+rm -rf "$work/aggregateBoxRestart/0.11"
+sed -i 's/^startFrom .*/startFrom       latestTime;/' "$work/aggregateBoxRestart/system/controlDict"
+(cd "$work/aggregateBoxRestart" && DPMFoam > log.DPMFoam 2>&1) \
+  || { tail -n 30 "$work/aggregateBoxRestart/log.DPMFoam"; exit 1; }
+python3 "$here/compare_parcels.py" "$work/aggregateBoxRestart" "$cli" --rel 1e-6 \
+  --restart-of "$work/aggregateBox" || status=1
 echo "== aggregateBox done ($((SECONDS - start)) s)"
 
 bash "$here/tutorials/aggregateSpray/Allrun" "$work/aggregateSpray" \

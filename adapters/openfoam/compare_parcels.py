@@ -1,14 +1,16 @@
 #!/usr/bin/env python3
 """Compares the G-TAB state of a cloud's parcels with `gtab predict` on the same inputs.
 
-    compare_parcels.py CASE_DIR GTAB_CLI [--cloud kinematicCloud] [--rel 1e-6]
+    compare_parcels.py CASE_DIR GTAB_CLI [--cloud kinematicCloud] [--rel 1e-6] [--restart-of CASE]
 
 For a case whose carrier turbulence is uniform (0/k, 0/epsilon), reads the latest time's
 parcel fields written by GTABCloud (gtab_breakupAge, gtab_age, gtab_nc, gtab_D0, d, nParticle)
 and the GTABCloud entry of constant/<cloud>Properties, and checks for every parcel: it broke at
 `gtab predict`'s t_br; N_c = max(1, N_0 - rate (age - t_br)) with the predicted rate; and the
 breakup rule: d = D0 (N_c/N_0)^(1/3) with the mass nParticle d^3 of the release kept. Exits 0
-only when all agree to the relative tolerance.
+only when all agree to the relative tolerance. With --restart-of CASE (a run from the start that
+CASE_DIR continued from one of its written times) the parcels' fields at the latest time must also
+equal CASE's: the state survives the restart.
 """
 
 import json
@@ -119,8 +121,16 @@ def main():
                 bad.append((i, name, got, want))
     print(f"{case.name} at t = {times[-1].name}: {n} parcels compared with gtab predict "
           f"(t_br = {t_br:.6g} s), {len(bad)} values differ by more than {rel:g} relative")
+    if "--restart-of" in sys.argv:
+        other = Path(sys.argv[sys.argv.index("--restart-of") + 1]) / times[-1].name / "lagrangian" / cloud
+        for name in ["gtab_y", "gtab_dydt", "gtab_age", "gtab_nc", "gtab_breakupAge", "d", "nParticle"]:
+            a, b = parcel_field(lag / name), parcel_field(other / name)
+            if len(a) != len(b) or not all(close(x, y, 1e-12) for x, y in zip(a, b)):
+                bad.append((-1, f"{name} after restart", a[:3], b[:3]))
+        print(f"  restarted from {sys.argv[sys.argv.index('--restart-of') + 1]}: the parcels' state "
+              f"{'differs' if bad else 'equals the uninterrupted run'}")
     for b in bad[:10]:
-        print("  parcel %d %s: OpenFOAM %r, gtab predict %r" % b)
+        print("  parcel %d %s: OpenFOAM %r, expected %r" % b)
     if bad or n == 0:
         sys.exit(1)
 

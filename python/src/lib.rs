@@ -344,6 +344,9 @@ fn column(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>) -> PyResult<Column> 
     Ok(Column::Values(a.as_array().to_vec()))
 }
 
+/// One float output column of [`predict_batch`], from a row's case and prediction.
+type OutputColumn = dyn Fn(&Case, &Prediction) -> f64;
+
 /// The regime as the integer code of the C ABI (`GTAB_REGIME_*`).
 fn regime_code(r: Regime) -> i8 {
     match r {
@@ -430,8 +433,7 @@ fn predict_batch<'py>(
         }
     }
     let nan = f64::NAN;
-    let inf = f64::INFINITY;
-    let get = |f: &dyn Fn(&Case, &Prediction) -> f64| -> Vec<f64> {
+    let get = |f: &OutputColumn| -> Vec<f64> {
         results
             .iter()
             .map(|r| r.as_ref().map(|(case, p)| f(case, p)).unwrap_or(nan))
@@ -445,12 +447,14 @@ fn predict_batch<'py>(
     d.set_item("regime", regime.into_pyarray(py))?;
     let valid: Vec<bool> = results.iter().map(|r| r.is_ok()).collect();
     d.set_item("valid", valid.into_pyarray(py))?;
-    let float_columns: [(&str, &dyn Fn(&Case, &Prediction) -> f64); 13] = [
-        ("t_br", &|_, p| p.t_br.unwrap_or(inf)),
-        ("t_br_over_tau_f", &|_, p| p.t_br_over_tau_f.unwrap_or(inf)),
+    let float_columns: [(&str, &OutputColumn); 13] = [
+        ("t_br", &|_, p| p.t_br.unwrap_or(f64::INFINITY)),
+        ("t_br_over_tau_f", &|_, p| {
+            p.t_br_over_tau_f.unwrap_or(f64::INFINITY)
+        }),
         ("breakup_rate", &|_, p| p.breakup_rate),
         ("full_fragmentation_time", &|_, p| {
-            p.full_fragmentation_time.unwrap_or(inf)
+            p.full_fragmentation_time.unwrap_or(f64::INFINITY)
         }),
         ("ad", &|_, p| p.groups.ad),
         ("ad_eta", &|_, p| p.groups.ad_eta),

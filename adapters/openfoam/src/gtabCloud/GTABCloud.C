@@ -26,7 +26,8 @@ Foam::GTABCloud<CloudType>::GTABCloud
     base_(),
     coefficients_(),
     states_(),
-    restartRead_(false)
+    restart_(),
+    restartMapped_(false)
 {
     dictionary material(this->coeffDict());
     // The aggregate diameter is each parcel's; a nominal one checks the rest.
@@ -37,6 +38,7 @@ Foam::GTABCloud<CloudType>::GTABCloud
     base_ = gtabAdapter::readCase(material);
     coefficients_ = gtabAdapter::readCoefficients(this->coeffDict());
     gtabAdapter::validate(base_, coefficients_, this->coeffDict());
+    readRestart();
 }
 
 template<class CloudType>
@@ -48,7 +50,8 @@ Foam::GTABCloud<CloudType>::GTABCloud(const GTABCloud<CloudType>& gc)
     base_(gc.base_),
     coefficients_(gc.coefficients_),
     states_(gc.states_),
-    restartRead_(gc.restartRead_)
+    restart_(gc.restart_),
+    restartMapped_(gc.restartMapped_)
 {}
 
 template<class CloudType>
@@ -76,42 +79,40 @@ Foam::GTABCloud<CloudType>::release(const parcelType& p) const
 template<class CloudType>
 void Foam::GTABCloud<CloudType>::readRestart()
 {
-    restartRead_ = true;
     CloudType& cloud = this->owner();
     IOobject probe = cloud.fieldIOobject(fieldNames_[0], IOobject::MUST_READ);
     if (!probe.typeHeaderOk<IOField<scalar>>(true))
     {
         return;
     }
-    List<IOField<scalar>*> fields(7, nullptr);
     for (label j = 0; j < 7; ++j)
     {
-        fields[j] = new IOField<scalar>(cloud.fieldIOobject(fieldNames_[j], IOobject::MUST_READ));
-    }
-    label i = 0;
-    for (const parcelType& p : cloud)
-    {
-        State s;
-        for (label j = 0; j < 7; ++j)
+        const IOField<scalar> f(cloud.fieldIOobject(fieldNames_[j], IOobject::MUST_READ));
+        restart_.setSize(f.size());
+        forAll(f, i)
         {
-            s[j] = (*fields[j])[i];
+            restart_[i][j] = f[i];
         }
-        states_.set(labelPair(p.origProc(), p.origId()), s);
-        ++i;
     }
-    for (label j = 0; j < 7; ++j)
-    {
-        delete fields[j];
-    }
-    Info<< "    GTABCloud: read the G-TAB state of " << i << " parcels" << endl;
+    Info<< "    GTABCloud: read the G-TAB state of " << restart_.size()
+        << " parcels from " << cloud.time().timeName() << endl;
 }
 
 template<class CloudType>
 void Foam::GTABCloud<CloudType>::preEvolve()
 {
-    if (!restartRead_)
+    if (!restartMapped_)
     {
-        readRestart();
+        restartMapped_ = true;
+        label i = 0;
+        for (const parcelType& p : this->owner())
+        {
+            if (i < restart_.size())
+            {
+                states_.set(labelPair(p.origProc(), p.origId()), restart_[i++]);
+            }
+        }
+        restart_.clear();
     }
     CloudFunctionObject<CloudType>::preEvolve();
 }

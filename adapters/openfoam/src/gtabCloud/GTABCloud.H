@@ -74,14 +74,19 @@ private:
     GtabCase base_;
     GtabCoefficients coefficients_;
     LabelPairMap<State> states_;
-    bool restartRead_;
+
+    //- The states read at the start time, in the cloud's parcel order,
+    //  given to the parcels at the first step
+    List<State> restart_;
+    bool restartMapped_;
 
     static const char* const fieldNames_[7];
 
     //- The state of a parcel first seen now
     State release(const parcelType& p) const;
 
-    //- Reads the states written at the start time (once)
+    //- Reads the states written at the start time (at construction, before
+    //  the solver's time advances)
     void readRestart();
 
 protected:
