@@ -104,6 +104,12 @@ def main():
         for key in MATERIAL:
             if key in entries:
                 args += ["--" + key.replace("_", "-"), entries[key]]
+        if "particles" not in entries:
+            # GTABCloud leaves N_0 to the library, phi (D0/d_p)^3; the CLI's default is the
+            # paper's N_p, so it is given explicitly.
+            phi = float(entries.get("solid_fraction", "0.6"))
+            n0 = max(1.0, phi * (d0 / float(entries["particle_diameter"])) ** 3)
+            args += ["--particles", repr(n0)]
         p = json.loads(subprocess.run(args, check=True, capture_output=True, text=True).stdout)
         if p["t_br"] is None:
             sys.exit("the case must break up: choose the material so that gtab predict gives a t_br")
