@@ -4,18 +4,20 @@
 # with wmake, runs the tutorials with OpenFOAM's own solvers for a few steps and compares what
 # they wrote with `gtab predict` on the same inputs. Exits 0 only when all agree to 1e-6
 # relative.
-# Usage: adapters/openfoam/check.sh [WORK_DIR]   (default: target/openfoam-check)
+# Usage: adapters/openfoam/check.sh [WORK_DIR]   (default: target/openfoam-check; the OpenFOAM
+# build environment goes to target/openfoam, the slim library's build to target/capi-slim)
 # Environment: GTAB_CLI (default: target/debug/gtab, built if missing), CARGO_TARGET_DIR.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
-work="${1:-$root/target/openfoam-check}"
+target="${CARGO_TARGET_DIR:-$root/target}"
+case "$target" in /*) ;; *) target="$root/$target" ;; esac
+work="${1:-$target/openfoam-check}"
 mkdir -p "$work"
 work="$(cd "$work" && pwd)"
-target="${CARGO_TARGET_DIR:-$root/target}"
 start=$SECONDS
 
-of_dir="$(bash "$here/setup.sh" "$root/target/openfoam" | tail -n1)"
+of_dir="$(bash "$here/setup.sh" "$target/openfoam" | tail -n1)"
 echo "== OpenFOAM build environment ready ($((SECONDS - start)) s)"
 
 # The slim library, in its own target directory (the model and the C ABI only).

@@ -81,7 +81,7 @@ if [ ! -e "$platform/lib" ]; then
   ln -sfn /usr/bin "$platform/bin"
 fi
 mkdir -p "$dir/user/lib" "$dir/user/bin"
-if [ ! -x "$project/platforms/tools/${WM_ARCH}${WM_COMPILER}/wmkdep" ] && [ ! -x "$project/wmake/platforms/${WM_ARCH}${WM_COMPILER}/wmkdep" ]; then
+if [ ! -x "$project/platforms/tools/${WM_ARCH}${WM_COMPILER}/wmkdepend" ]; then
   echo "== wmake/src/Allmake" >&2
   (cd "$project/wmake/src" && ./Allmake >>"$log" 2>&1)
 fi
