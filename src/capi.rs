@@ -485,9 +485,10 @@ pub unsafe extern "C" fn gtab_predict(
 }
 
 /// Predicts `n` cases (in parallel when the library is built with the `parallel` feature, on
-/// the threads set by `gtab_set_threads`; results are identical to `n` calls of `gtab_predict`). `status` may be null; otherwise it
-/// receives each case's status. Returns GTAB_OK if every case succeeded, else the status of the
-/// first failing case (its `out` entry is zeroed).
+/// the threads set by `gtab_set_threads`; results are identical to `n` calls of
+/// `gtab_predict`). `status` may be null; otherwise it receives each case's status. Returns
+/// GTAB_OK if every case succeeded, else the status of the first failing case (its `out` entry
+/// is zeroed).
 ///
 /// # Safety
 /// `cases` and `out` point to `n` structs each (`status` to `n` int32 or null);

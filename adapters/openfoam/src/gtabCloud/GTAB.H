@@ -18,7 +18,10 @@ Description
                   start of the step, set by the GTABCarrier cloud function
                   (required with this model; a parcel without them, e.g. in
                   the step of its injection, is not advanced)
-    N_c = N_0 (d/D0)^3, N_0 from `particles` if given, else phi (D0/d_p)^3.
+    N_c = N_0 (d/D0)^3, N_0 from `particles` if given, else phi (D0/d_p)^3:
+    use it with atomizationModel none and no phase change, which would use
+    the same slots or change d. The fluid density and viscosity are the
+    dictionary's, as for gtabFields.
 
     Breakup rule (mass conserving, no child parcel): when the model releases
     primaries (N_c falls to N'), d' = D0 (N'/N_0)^(1/3) and

@@ -15,7 +15,8 @@ Description
     gtab_broken, gtab_D0 in the cloud's lagrangian directory and read back on
     restart (in the cloud's parcel order). In parallel the states are merged
     over the processors after each step, so a parcel that moves to another
-    processor keeps its state there.
+    processor keeps its state there (an all-to-all exchange of every state:
+    meant for modest parcel counts; not yet tested in parallel).
 
     Breakup rule (mass conserving): each parcel stands for nParticle aggregates
     of N_c primary particles. When the model releases primaries (N_c falls
