@@ -1,5 +1,9 @@
-//! Sets `GTAB_GIT_COMMIT` for `gtab --version`: the commit the program was built from (with
-//! `-dirty` for uncommitted changes), or `unknown` outside a git checkout or without git.
+//! Build-time settings:
+//! * `GTAB_GIT_COMMIT` for `gtab --version`: the commit the program was built from (with
+//!   `-dirty` for uncommitted changes), or `unknown` outside a git checkout or without git;
+//! * an ELF SONAME for the shared library (cdylib), so that hosts linking `-lgtab` record
+//!   `libgtab.so.<ABI>` and keep working across compatible upgrades: `libgtab.so.<major>` from
+//!   1.0 on, `libgtab.so.0.<minor>` before (a 0.x minor release may change the ABI).
 
 use std::process::Command;
 
@@ -33,4 +37,14 @@ fn main() {
         }
     }
     println!("cargo:rerun-if-changed=build.rs");
+    if std::env::var("CARGO_CFG_TARGET_OS").as_deref() == Ok("linux") {
+        let major = std::env::var("CARGO_PKG_VERSION_MAJOR").unwrap_or_default();
+        let minor = std::env::var("CARGO_PKG_VERSION_MINOR").unwrap_or_default();
+        let abi = if major == "0" {
+            format!("0.{minor}")
+        } else {
+            major
+        };
+        println!("cargo:rustc-cdylib-link-arg=-Wl,-soname,libgtab.so.{abi}");
+    }
 }
