@@ -18,7 +18,13 @@ fn static_lib() -> PathBuf {
         profile_dir.join("libgtab.a"),
         profile_dir.join("deps/libgtab.a"),
     ];
-    match candidates.iter().find(|p| p.exists()) {
+    // The newest: a `cargo build` of an older tree may have left a stale one beside this build's.
+    let modified = |p: &PathBuf| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    match candidates
+        .iter()
+        .filter(|p| p.exists())
+        .max_by_key(|p| modified(p))
+    {
         Some(lib) => lib.clone(),
         None => panic!("libgtab.a not found in {candidates:?}: cargo builds it with the test"),
     }
