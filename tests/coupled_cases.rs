@@ -32,14 +32,14 @@ fn bad_case_files_name_the_key() {
     let p = dir.path().join("bad.toml");
     std::fs::write(
         &p,
-        "preset = \"re30\"\n[particles]\nadhesion_number = 1\n[coupling]\nfilter_width = 8\n",
+        "preset = \"re30\"\n[particle]\nadhesion_number = 1\n[coupling]\nfilter_width = 8\n",
     )
     .unwrap();
     let e = Case::load(&p).unwrap_err().to_string();
     assert!(e.contains("filter_width") && e.contains("bad.toml"), "{e}");
     std::fs::write(
         &p,
-        "[particles]\nhamaker = 1e-20\n[protocol]\nend_tau_f = -1\n",
+        "[particle]\nhamaker = 1e-20\n[protocol]\nend_tau_f = -1\n",
     )
     .unwrap();
     let e = Case::load(&p).unwrap_err().to_string();

@@ -59,7 +59,7 @@ fn fluid_momentum(f: &FluidState, rho: f64) -> [f64; 3] {
 #[test]
 fn fluid_plus_particles_momentum_changes_only_by_the_forcing_impulse() {
     let c = case(
-        "[flow]\ngrid = 16\nbox_over_dp = 160\nre_lambda = 20\n[particles]\ncohesion = \"none\"\n",
+        "[flow]\ngrid = 16\nbox_over_dp = 160\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n",
     );
     let mut st = stepper(&c, None);
     let grid = *st.fluid.grid();
@@ -124,14 +124,14 @@ fn fluid_plus_particles_momentum_changes_only_by_the_forcing_impulse() {
 #[test]
 fn single_particle_relaxes_with_the_stokes_time_constant() {
     let c = case(
-        "[flow]\ngrid = 16\nbox_over_dp = 160\n[particles]\ncohesion = \"none\"\n[coupling]\ntwo_way = false\ndrag = \"stokes\"\n",
+        "[flow]\ngrid = 16\nbox_over_dp = 160\n[particle]\ncohesion = \"none\"\n[coupling]\ntwo_way = false\ndrag = \"stokes\"\n",
     );
     let mut st = stepper(&c, Some(ForcingTarget::None));
     let grid = *st.fluid.grid();
     let mut fluid = FluidState::at_rest(grid);
     let u0 = 0.05;
     fluid.u.iter_mut().for_each(|u| *u = u0);
-    let d_p = c.particles.diameter;
+    let d_p = c.particle.diameter;
     let mut parts = ParticleSet::equal_spheres(
         vec![[grid.l / 3.0, grid.l / 2.0, grid.l / 5.0]],
         d_p,
@@ -166,7 +166,7 @@ fn shielding(two_way: bool, steps: usize) -> (f64, f64, f64, f64) {
 /// [`shielding`] with extra case-file text (tables after `[coupling]`).
 fn shielding_with(two_way: bool, steps: usize, extra: &str) -> (f64, f64, f64, f64) {
     let text = format!(
-        "[flow]\ngrid = 32\nbox_over_dp = 80\n[particles]\ncohesion = \"none\"\n[coupling]\ntwo_way = {two_way}\n{extra}"
+        "[flow]\ngrid = 32\nbox_over_dp = 80\n[particle]\ncohesion = \"none\"\n[coupling]\ntwo_way = {two_way}\n{extra}"
     );
     let c = case(&text);
     let mut st = stepper(&c, Some(ForcingTarget::None));
@@ -174,7 +174,7 @@ fn shielding_with(two_way: bool, steps: usize, extra: &str) -> (f64, f64, f64, f
     let mut fluid = FluidState::at_rest(grid);
     let u0 = 0.2;
     fluid.u.iter_mut().for_each(|u| *u = u0);
-    let d_p = c.particles.diameter;
+    let d_p = c.particle.diameter;
     let r_agg = 8.0 * d_p;
     let centre = 0.5 * grid.l;
     let mut pos = Vec::new();

@@ -21,7 +21,7 @@ fn tiny_case_with(dir: &Path, cohesion: &str, end_tau_f: f64, protocol: &str) ->
     let cube = write_cube(dir);
     let text = format!(
         "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\nseed = 3\n\
-         [particles]\n{cohesion}\n\
+         [particle]\n{cohesion}\n\
          [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
          [protocol]\nhold_eddy_times = 0.05\nend_tau_f = {end_tau_f}\nstop_fraction = 0.5\n{protocol}\n\
          [diagnostics]\nclump_measure = \"cluster\"\n\

@@ -201,9 +201,13 @@ fn jkr_history_restored_into_a_new_solver_continues_bit_for_bit() {
     use gtab::dns::dem::Cohesion;
     let mut set = packed_682();
     agitate(&mut set, 5e-3, 21);
-    let gamma = Cohesion::surface_energy_from_hamaker(1e-20);
+    let gamma =
+        gtab::model::groups::surface_energy(1e-20, gtab::model::groups::SURFACE_ENERGY_DISTANCE);
     let params = DemParams {
-        cohesion: Cohesion::jkr(gamma, 7e10, 0.25).unwrap(),
+        cohesion: Cohesion::Jkr,
+        surface_energy: Some(gamma),
+        youngs_modulus: 7e10,
+        poisson_ratio: 0.25,
         ..DemParams::default()
     };
     let mut solver = DemSolver::new(params.clone(), &set, None).unwrap();

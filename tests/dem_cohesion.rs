@@ -13,6 +13,7 @@ const A: f64 = 1e-20;
 fn params(cohesion: Cohesion, k: f64) -> DemParams {
     DemParams {
         cohesion,
+        hamaker: A,
         stiffness: Some(k),
         ..DemParams::default()
     }
@@ -31,8 +32,7 @@ fn hamaker_force_follows_2_13_saturates_and_cuts_off() {
     ] {
         let mut set = pair_at_gap(s);
         set.held = vec![true; 2];
-        let mut solver =
-            DemSolver::new(params(Cohesion::hamaker(A).unwrap(), 10.0), &set, None).unwrap();
+        let mut solver = DemSolver::new(params(Cohesion::Hamaker, 10.0), &set, None).unwrap();
         solver.advance(&mut set, 1e-9, &NoExternalForce).unwrap();
         let f = solver.last_forces()[0][0];
         let expected = if s >= s_max {
@@ -111,11 +111,11 @@ fn gu_work_of_separation_does_not_depend_on_k_and_hamaker_does() {
     let ks = [10.0, 100.0, 7000.0];
     let gu: Vec<f64> = ks
         .iter()
-        .map(|&k| separation_work(Cohesion::gu(A).unwrap(), k))
+        .map(|&k| separation_work(Cohesion::Gu, k))
         .collect();
     let ham: Vec<f64> = ks
         .iter()
-        .map(|&k| separation_work(Cohesion::hamaker(A).unwrap(), k))
+        .map(|&k| separation_work(Cohesion::Hamaker, k))
         .collect();
     // The real contact's value: F_c^2/(2 k_r) + the work from contact to the cut-off.
     let f_c = hamaker_force(A, D, 1e-9);
@@ -123,8 +123,9 @@ fn gu_work_of_separation_does_not_depend_on_k_and_hamaker_does() {
         + HamakerModel {
             hamaker: A,
             s_min: 1e-9,
+            s_max_over_dp: 0.25,
         }
-        .work_contact_to_cutoff(D, D / 4.0);
+        .work_contact_to_cutoff(D);
     eprintln!(
         "real contact W = {w_real:e} J; Gu W(k = 10, 100, 7000) = {gu:?}; Hamaker W = {ham:?}"
     );
@@ -150,7 +151,7 @@ fn gu_work_of_separation_does_not_depend_on_k_and_hamaker_does() {
 fn separates(k: f64, v: f64) -> (bool, f64) {
     let p = DemParams {
         restitution: 1.0,
-        ..params(Cohesion::gu(A).unwrap(), k)
+        ..params(Cohesion::Gu, k)
     };
     let set = pair_at_gap(0.0);
     let solver = DemSolver::new(p.clone(), &set, None).unwrap();
@@ -178,7 +179,7 @@ fn cohesive_pair_sticks_below_and_separates_above_its_energy_balance() {
         .mass[0]
         / 2.0;
     for k in [10.0, 100.0] {
-        let w = separation_work(Cohesion::gu(A).unwrap(), k);
+        let w = separation_work(Cohesion::Gu, k);
         let v_c = (2.0 * w / m_pair).sqrt();
         eprintln!("k = {k}: W = {w:e} J, v_c = {v_c:e} m/s");
         let (sep, max_gap) = separates(k, 0.97 * v_c);
@@ -193,15 +194,18 @@ fn cohesive_pair_sticks_below_and_separates_above_its_energy_balance() {
 
 #[test]
 fn jkr_pair_settles_at_its_equilibrium_overlap_and_breaks_when_pulled_hard() {
-    let gamma = Cohesion::surface_energy_from_hamaker(A);
-    let cohesion = Cohesion::jkr(gamma, 7e10, 0.25).unwrap();
+    let gamma =
+        gtab::model::groups::surface_energy(A, gtab::model::groups::SURFACE_ENERGY_DISTANCE);
     let p = DemParams {
-        cohesion,
+        cohesion: Cohesion::Jkr,
+        surface_energy: Some(gamma),
+        youngs_modulus: 7e10,
+        poisson_ratio: 0.25,
         ..DemParams::default()
     };
     let mut set = pair_at_gap(0.0);
     let mut solver = DemSolver::new(p.clone(), &set, None).unwrap();
-    let gtab::dns::dem::contact::CohesionLaw::Jkr(j) = solver.law().cohesion else {
+    let gtab::dns::dem::cohesion::CohesionModel::Jkr(j) = solver.law().cohesion else {
         panic!("not JKR")
     };
     // Touching at rest: the adhesion pulls the pair to a = a_0, delta_0 = (2/3) 6^(1/3) delta_C.
@@ -238,15 +242,19 @@ fn jkr_pair_settles_at_its_equilibrium_overlap_and_breaks_when_pulled_hard() {
 /// F_C = (3/2) pi w R*, w = 2 gamma. The bond survives a neighbour-list rebuild.
 #[test]
 fn jkr_pair_loading_unloading_hysteresis_and_pull_off_force() {
-    let gamma = Cohesion::surface_energy_from_hamaker(A);
+    let gamma =
+        gtab::model::groups::surface_energy(A, gtab::model::groups::SURFACE_ENERGY_DISTANCE);
     let p = DemParams {
-        cohesion: Cohesion::jkr(gamma, 7e10, 0.25).unwrap(),
+        cohesion: Cohesion::Jkr,
+        surface_energy: Some(gamma),
+        youngs_modulus: 7e10,
+        poisson_ratio: 0.25,
         ..DemParams::default()
     };
     let mut set = pair_at_gap(D);
     set.held = vec![true; 2];
     let mut solver = DemSolver::new(p.clone(), &set, None).unwrap();
-    let gtab::dns::dem::contact::CohesionLaw::Jkr(j) = solver.law().cohesion else {
+    let gtab::dns::dem::cohesion::CohesionModel::Jkr(j) = solver.law().cohesion else {
         panic!("not JKR")
     };
     let (dc, fc) = (j.critical_overlap, j.pull_off_force);

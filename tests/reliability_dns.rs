@@ -25,7 +25,7 @@ fn fails(cmd: &mut Command) -> String {
 /// A case file loading the aggregate `file`, with `more` lines in `[aggregate]`.
 fn case_file(dir: &Path, file: &Path, more: &str) -> std::path::PathBuf {
     let text = format!(
-        "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\n[particles]\nhamaker = 1e-20\n\
+        "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\n[particle]\nhamaker = 1e-20\n\
          [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n{more}\n\
          [protocol]\nhold_eddy_times = 0.05\nend_tau_f = 2\n[output]\ncheckpoint_every = 2\n",
         file.display()
@@ -90,7 +90,7 @@ fn bad_aggregates_are_refused_before_any_output() {
         "{e}"
     );
     let text =
-        "[particles]\nhamaker = 1e-20\ndiameter = 30e-6\n[aggregate]\nbuiltin = \"d10_n682\"\n";
+        "[particle]\nhamaker = 1e-20\ndiameter = 30e-6\n[aggregate]\nbuiltin = \"d10_n682\"\n";
     let p = dir.path().join("b.toml");
     std::fs::write(&p, text).unwrap();
     let e = fails(
@@ -101,12 +101,12 @@ fn bad_aggregates_are_refused_before_any_output() {
             .arg(dir.path().join("o")),
     );
     assert!(
-        e.contains("d_p = 2e-5") && e.contains("particles.diameter = 3e-5"),
+        e.contains("d_p = 2e-5") && e.contains("particle.diameter = 3e-5"),
         "{e}"
     );
     // The built-in aggregates themselves pass every check.
     for b in ["d10_n682", "d20_n5484"] {
-        let text = format!("[particles]\nhamaker = 1e-20\n[aggregate]\nbuiltin = \"{b}\"\n");
+        let text = format!("[particle]\nhamaker = 1e-20\n[aggregate]\nbuiltin = \"{b}\"\n");
         let case = Case::from_toml(&text, "b").unwrap();
         gtab::dns::coupling::run::load_aggregate(&case).unwrap();
     }
@@ -116,7 +116,7 @@ fn bad_aggregates_are_refused_before_any_output() {
 fn case_file_errors_give_file_line_and_key() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("c.toml");
-    std::fs::write(&p, "[particles]\nhamaker = 1e-20\n[flow]\ncfl = 2.0\n").unwrap();
+    std::fs::write(&p, "[particle]\nhamaker = 1e-20\n[flow]\ncfl = 2.0\n").unwrap();
     let e = fails(
         gtab()
             .arg("simulate")

@@ -49,7 +49,7 @@ clump_measure = "cluster"
 [base.output]
 checkpoint_every = 10
 [product]
-"particles.adhesion_number" = [0.5, 20.0]
+"particle.adhesion_number" = [0.5, 20.0]
 "#,
         cube.display()
     )

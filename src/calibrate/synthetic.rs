@@ -124,8 +124,8 @@ fn d_e() -> f64 {
     0.9
 }
 
-/// Default surface-energy distance delta of gamma = A/(24 pi delta^2) (section 2.1): 0.165 nm.
-const DELTA: f64 = 0.165e-9;
+/// The surface-energy distance delta of gamma = A/(24 pi delta^2) (section 2.1).
+const DELTA: f64 = crate::model::groups::SURFACE_ENERGY_DISTANCE;
 
 impl SyntheticCase {
     /// Parses a model case file; errors name the file and the key.

@@ -62,9 +62,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     agg.sort_spatially();
     let set = replicate(&agg, args.copies, args.agitation)?;
     let params = DemParams {
-        cohesion: Cohesion::gu(args.hamaker).context("gtab bench dem: --hamaker")?,
+        cohesion: Cohesion::Gu,
+        hamaker: args.hamaker,
         ..DemParams::default()
     };
+    params.validate().context("gtab bench dem: --hamaker")?;
     let threads = args.threads;
     let (seconds, report, n, dt, cpu_seconds) =
         crate::util::threads::with_threads(threads, || -> anyhow::Result<_> {

@@ -2,6 +2,10 @@
 //! Euler-Lagrange deagglomeration run (see `dns::coupling::run`). Without a case file it runs
 //! the embedded default small case (32^3, D = 10 d_p, delayed breakup).
 //!
+//! `gtab simulate CASE.toml --check [--json]` validates the case (its aggregate file included)
+//! without running it and prints the resolved case, every default filled in, as TOML (or JSON);
+//! exit 0, or the error and exit 2.
+//!
 //! The results in DIR are always those of one run: a folder holding an earlier run's outputs
 //! is refused unless `--restart` (continue its checkpoint) or `--force` (replace it) is given,
 //! and either removes the earlier result.json and timeseries.csv first, so a run that then
@@ -36,6 +40,10 @@ pub struct Args {
     /// Print the embedded default case file and exit.
     #[arg(long)]
     pub print_default_case: bool,
+    /// Validate the case without running it and print it resolved (every default filled in) as
+    /// TOML, or as JSON with --json; nothing is written to --out.
+    #[arg(long, conflicts_with_all = ["restart", "force"])]
+    pub check: bool,
 }
 
 /// With `--threads 0`, cases on grids up to this many cells per side run on one thread.
@@ -106,6 +114,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(p) => Case::load(p)?,
         None => Case::default_small(),
     };
+    if args.check {
+        crate::dns::coupling::run::load_aggregate(&case).map_err(wrap)?;
+        let resolved = case.resolved();
+        if args.json {
+            println!("{}", serde_json::to_string_pretty(&resolved)?);
+        } else {
+            print!("{}", toml::to_string(&resolved)?);
+        }
+        return Ok(());
+    }
     // Everything is checked before the first write.
     let checkpoint = args.out.join("checkpoint.bin");
     if args.restart && !checkpoint.exists() {

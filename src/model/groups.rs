@@ -1,13 +1,33 @@
-//! Dimensionless groups and time scales of section 2.1 and section 4.
+//! Dimensionless groups, time scales and physical constants of section 2.1 and section 4: the
+//! one home of each formula that the model, the DNS and the calibration share.
 
 use super::inputs::Case;
 use serde::Serialize;
 use std::f64::consts::PI;
 
+/// The minimum separation delta of gamma = A/(24 pi delta^2): 0.165 nm (section 2.1; Marshall &
+/// Li 2014). The default of the model's `options.surface_energy_distance`, and the value the DNS
+/// uses between the Hamaker constant, the surface energy and the adhesion number.
+pub const SURFACE_ENERGY_DISTANCE: f64 = 0.165e-9;
+
 /// Surface energy gamma = A/(24 pi delta^2) (J/m^2) (section 2.1; Marshall & Li 2014).
 #[inline]
 pub fn surface_energy(hamaker: f64, delta: f64) -> f64 {
     hamaker / (24.0 * PI * delta * delta)
+}
+
+/// The Hamaker constant A = 24 pi delta^2 gamma (J) of surface energy `gamma` (J/m^2): the
+/// inverse of [`surface_energy`].
+#[inline]
+pub fn hamaker_from_surface_energy(gamma: f64, delta: f64) -> f64 {
+    gamma * (24.0 * PI * delta * delta)
+}
+
+/// The Hamaker constant A = 12 pi delta^2 Ad rho_p u_rms^2 d_p (J) giving adhesion number `ad`:
+/// the inverse of [`adhesion_number`] of [`surface_energy`].
+#[inline]
+pub fn hamaker_from_adhesion(ad: f64, rho_p: f64, u_rms: f64, d_p: f64, delta: f64) -> f64 {
+    ad * rho_p * u_rms * u_rms * d_p * 12.0 * PI * (delta * delta)
 }
 
 /// Adhesion number Ad = 2 gamma/(rho_p u_rms^2 d_p) (section 2.1).

@@ -191,7 +191,7 @@ pub struct ModelOptions {
 impl Default for ModelOptions {
     fn default() -> Self {
         ModelOptions {
-            surface_energy_distance: 0.165e-9,
+            surface_energy_distance: super::groups::SURFACE_ENERGY_DISTANCE,
             saturation_distance: 1e-9,
             viscosity_exponent: 1.75,
             bond_factor: 1.47,

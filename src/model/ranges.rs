@@ -75,7 +75,7 @@ pub const INPUTS: &[Range] = &[
         false,
         1e-6,
         "m",
-        0.165e-9,
+        super::groups::SURFACE_ENERGY_DISTANCE,
     ),
     r("options.saturation_distance", 1e-12, false, 1e-6, "m", 1e-9),
     r("options.viscosity_exponent", 0.0, false, 10.0, "", 1.75),

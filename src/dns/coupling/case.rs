@@ -3,7 +3,8 @@
 //!
 //! ```toml
 //! preset = "re30"              # re30 | re43 | re64: grid 32/64/128 and target Re_lambda 30/43/64
-//! [particles]
+//! [particle]
+//! cohesion = "gu"              # gu | hamaker | jkr | none
 //! adhesion_number = 3.0        # Ad = 2 gamma / (rho_p u_rms^2 d_p), or give `hamaker` (J)
 //! [aggregate]
 //! diameter_over_dp = 10        # D / d_p; N_p = 682 (10), 5484 (20) or 0.684 (D/d_p)^3
@@ -13,11 +14,17 @@
 //! When `adhesion_number` is given, A follows from it with the domain u_rms measured at release
 //! (A = 12 pi delta^2 Ad rho_p u_rms^2 d_p, delta = 0.165 nm), since u_rms of the forced flow is an
 //! outcome of the forcing, not an input.
+//!
+//! The particle table is `[particle]`, as in the model's case file; the earlier spelling
+//! `[particles]` is still read, with a deprecation message on stderr.
 
 use super::drag::DragLaw;
 use super::filter::FilterKernel;
 use super::outcome::OutcomeRules;
+use crate::dns::dem::cohesion::jkr::{DEFAULT_POISSON_RATIO, DEFAULT_YOUNGS_MODULUS};
+use crate::dns::dem::{Cohesion, DemError, DemParams};
 use crate::dns::fluid::{CflMeasure, InterphaseScheme};
+use crate::model::groups::SURFACE_ENERGY_DISTANCE;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -128,20 +135,7 @@ impl Default for FlowSection {
     }
 }
 
-/// Cohesion law selector of the case file.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "snake_case")]
-pub enum CohesionChoice {
-    /// Gu, Ozel & Sundaresan (2016), the paper's model.
-    #[default]
-    Gu,
-    /// Unmodified Hamaker (2.13).
-    Hamaker,
-    /// No cohesion.
-    None,
-}
-
-/// `[particles]`: the solid phase.
+/// `[particle]`: the solid phase.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ParticleSection {
@@ -159,12 +153,21 @@ pub struct ParticleSection {
     pub stiffness_ratio: f64,
     /// Particle steps per collision time tau_col (20).
     pub collision_steps: f64,
-    /// Cohesion law (gu).
-    pub cohesion: CohesionChoice,
-    /// Hamaker constant A, J (give this or `adhesion_number`).
+    /// Cohesion law: "gu" (default, Gu, Ozel & Sundaresan 2016, the paper's), "hamaker"
+    /// (unmodified (2.13)), "jkr" (Chen, Li & Marshall 2019) or "none"
+    /// ([`crate::dns::dem::cohesion`]).
+    pub cohesion: Cohesion,
+    /// Hamaker constant A, J (give this or `adhesion_number`; for "jkr", or `surface_energy`).
     pub hamaker: Option<f64>,
     /// Adhesion number Ad = 2 gamma / (rho_p u_rms^2 d_p) (give this or `hamaker`).
     pub adhesion_number: Option<f64>,
+    /// JKR surface energy gamma, J/m^2. Default: A / (24 pi delta^2) of the case's A (given, or
+    /// from `adhesion_number` at release), delta = 0.165 nm (section 2.1).
+    pub surface_energy: Option<f64>,
+    /// JKR: Young's modulus E_s of the particle material, Pa (7e10, a silica glass).
+    pub youngs_modulus: f64,
+    /// JKR: Poisson ratio of the particle material (0.25, a silica glass).
+    pub poisson_ratio: f64,
 }
 
 impl Default for ParticleSection {
@@ -177,10 +180,59 @@ impl Default for ParticleSection {
             real_stiffness: 7000.0,
             stiffness_ratio: 700.0,
             collision_steps: 20.0,
-            cohesion: CohesionChoice::Gu,
+            cohesion: Cohesion::Gu,
             hamaker: None,
             adhesion_number: None,
+            surface_energy: None,
+            youngs_modulus: DEFAULT_YOUNGS_MODULUS,
+            poisson_ratio: DEFAULT_POISSON_RATIO,
         }
+    }
+}
+
+impl ParticleSection {
+    /// The Hamaker constant at release, with the domain u_rms measured then (m/s): `hamaker`,
+    /// else from `adhesion_number`, else (JKR) the A of `surface_energy`; 0 without cohesion.
+    pub fn release_hamaker(&self, u_rms: f64) -> f64 {
+        match (self.cohesion, self.hamaker, self.adhesion_number) {
+            (Cohesion::None, _, _) => 0.0,
+            (_, Some(a), _) => a,
+            (_, None, Some(ad)) => crate::model::groups::hamaker_from_adhesion(
+                ad,
+                self.density,
+                u_rms,
+                self.diameter,
+                SURFACE_ENERGY_DISTANCE,
+            ),
+            (_, None, None) => self.surface_energy.map_or(0.0, |g| {
+                crate::model::groups::hamaker_from_surface_energy(g, SURFACE_ENERGY_DISTANCE)
+            }),
+        }
+    }
+
+    /// The DEM parameters of the particle table with Hamaker constant `hamaker` (J): the chosen
+    /// law, or none when A is 0 and the law needs it.
+    pub fn dem_params(&self, hamaker: f64) -> Result<DemParams, DemError> {
+        let explicit_gamma = self.cohesion == Cohesion::Jkr && self.surface_energy.is_some();
+        let params = DemParams {
+            restitution: self.restitution,
+            friction: self.friction,
+            real_stiffness: self.real_stiffness,
+            stiffness_ratio: self.stiffness_ratio,
+            collision_steps: self.collision_steps,
+            cohesion: if hamaker > 0.0 || explicit_gamma {
+                self.cohesion
+            } else {
+                Cohesion::None
+            },
+            hamaker,
+            surface_energy: self.surface_energy,
+            youngs_modulus: self.youngs_modulus,
+            poisson_ratio: self.poisson_ratio,
+            ..DemParams::default()
+        };
+        params.validate()?;
+        Ok(params)
     }
 }
 
@@ -451,8 +503,9 @@ pub struct Case {
     pub preset: Option<Preset>,
     /// `[flow]`.
     pub flow: FlowSection,
-    /// `[particles]`.
-    pub particles: ParticleSection,
+    /// `[particle]` (read from `[particles]` too, with a deprecation message).
+    #[serde(alias = "particles")]
+    pub particle: ParticleSection,
     /// `[aggregate]`.
     pub aggregate: AggregateSection,
     /// `[coupling]`.
@@ -480,22 +533,63 @@ pub const BUILTIN_AGGREGATES: &[(&str, &str)] = &[
 /// The embedded default small case of `gtab simulate` without a case file.
 pub const DEFAULT_CASE: &str = include_str!("default_case.toml");
 
+/// The deprecation message of the `[particles]` spelling of `[particle]`.
+pub const PARTICLES_DEPRECATED: &str = "the table `[particles]` is deprecated: write `[particle]` (the model's name); `[particles]` is still read in this release";
+
 impl Case {
-    /// Parses TOML text (`origin` names the file in errors) and validates it.
+    /// Parses TOML text (`origin` names the file in errors) and validates it. Deprecation
+    /// messages go to stderr ([`Case::parse`] returns them instead).
     pub fn from_toml(text: &str, origin: &str) -> Result<Case, CaseError> {
+        let (case, warnings) = Case::parse(text, origin)?;
+        for w in warnings {
+            eprintln!("warning: case file {origin}: {w}");
+        }
+        Ok(case)
+    }
+
+    /// [`Case::from_toml`] returning the deprecation messages.
+    pub fn parse(text: &str, origin: &str) -> Result<(Case, Vec<String>), CaseError> {
         let case: Case = toml::from_str(text).map_err(|e| CaseError::Parse {
             path: origin.to_string(),
             msg: crate::model::error::clip(e.to_string().trim_end(), 2000).into_owned(),
         })?;
+        // The alias took `[particles]`; the top-level keys say which spelling it was.
+        let legacy = toml::from_str::<toml::Table>(text)
+            .is_ok_and(|t| t.contains_key("particles") && !t.contains_key("particle"));
         case.validate().map_err(|e| match e {
-            CaseError::Invalid { key, .. } => CaseError::At {
-                path: origin.to_string(),
-                at: crate::model::ranges::locate(text, key),
-                inner: Box::new(e),
-            },
+            CaseError::Invalid { key, .. } => {
+                let at = crate::model::ranges::locate(text, key).or_else(|| {
+                    let old = key.strip_prefix("particle.")?;
+                    crate::model::ranges::locate(text, &format!("particles.{old}"))
+                });
+                CaseError::At {
+                    path: origin.to_string(),
+                    at,
+                    inner: Box::new(e),
+                }
+            }
             e => e,
         })?;
-        Ok(case)
+        let warnings = if legacy {
+            vec![PARTICLES_DEPRECATED.to_string()]
+        } else {
+            Vec::new()
+        };
+        Ok((case, warnings))
+    }
+
+    /// The case with every default filled in: the grid and Re_lambda of the preset, the
+    /// aggregate's N_p. Written out, it reads back as the same run (`gtab simulate --check`).
+    pub fn resolved(&self) -> Case {
+        let mut c = self.clone();
+        c.flow.grid = Some(self.grid());
+        c.flow.re_lambda = Some(self.re_lambda());
+        let a = &self.aggregate;
+        let packed_or_auto = a.file.is_none() && a.builtin.as_deref().is_none_or(|b| b == "auto");
+        if packed_or_auto {
+            c.aggregate.n_p = Some(a.particles());
+        }
+        c
     }
 
     /// Reads and validates a case file; relative paths inside it are taken from its folder.
@@ -540,7 +634,7 @@ impl Case {
 
     /// Box side L, m.
     pub fn box_length(&self) -> f64 {
-        self.flow.box_over_dp * self.particles.diameter
+        self.flow.box_over_dp * self.particle.diameter
     }
 
     /// Checks every value; the error names the key, its value and the allowed range.
@@ -585,73 +679,75 @@ impl Case {
         check("flow.nu", f.nu, f.nu > 0.0, "> 0 m^2/s")?;
         check("flow.rho", f.rho, f.rho > 0.0, "> 0 kg/m^3")?;
         check("flow.cfl", f.cfl, f.cfl > 0.0 && f.cfl <= 1.0, "(0, 1]")?;
-        let p = &self.particles;
+        let p = &self.particle;
         check(
-            "particles.diameter",
+            "particle.diameter",
             p.diameter,
             p.diameter > 0.0 && p.diameter < 1e-2,
             "0 < d_p < 1 cm",
         )?;
+        check("particle.density", p.density, p.density > 0.0, "> 0 kg/m^3")?;
         check(
-            "particles.density",
-            p.density,
-            p.density > 0.0,
-            "> 0 kg/m^3",
-        )?;
-        check(
-            "particles.restitution",
-            p.restitution,
-            p.restitution > 0.0 && p.restitution <= 1.0,
-            "(0, 1]",
-        )?;
-        check("particles.friction", p.friction, p.friction >= 0.0, ">= 0")?;
-        check(
-            "particles.real_stiffness",
-            p.real_stiffness,
-            p.real_stiffness > 0.0,
-            "> 0 N/m",
-        )?;
-        check(
-            "particles.stiffness_ratio",
-            p.stiffness_ratio,
-            p.stiffness_ratio >= 1.0,
-            ">= 1",
-        )?;
-        check(
-            "particles.collision_steps",
+            "particle.collision_steps",
             p.collision_steps,
             p.collision_steps >= 5.0,
             ">= 5",
         )?;
+        let jkr_gamma = p.cohesion == Cohesion::Jkr && p.surface_energy.is_some();
         match (p.hamaker, p.adhesion_number, p.cohesion) {
             (Some(_), Some(_), _) => {
                 return Err(CaseError::Invalid {
-                    key: "particles.hamaker",
-                    value: "given together with particles.adhesion_number".into(),
+                    key: "particle.hamaker",
+                    value: "given together with particle.adhesion_number".into(),
                     allowed: "one of `hamaker` or `adhesion_number`",
                 });
             }
             (Some(a), None, _) => check(
-                "particles.hamaker",
+                "particle.hamaker",
                 a,
                 (0.0..=1e-15).contains(&a),
-                "0 <= A <= 1e-15 J",
+                "0 <= A <= 1e-15 J (0: no cohesion)",
             )?,
             (None, Some(ad), _) => check(
-                "particles.adhesion_number",
+                "particle.adhesion_number",
                 ad,
                 (0.0..=1e4).contains(&ad),
                 "0 <= Ad <= 1e4",
             )?,
-            (None, None, CohesionChoice::None) => {}
+            (None, None, Cohesion::None) => {}
+            (None, None, _) if jkr_gamma => {}
             (None, None, _) => {
                 return Err(CaseError::Invalid {
-                    key: "particles.adhesion_number",
+                    key: "particle.adhesion_number",
                     value: "missing".into(),
-                    allowed: "`hamaker` (J) or `adhesion_number`, unless cohesion = \"none\"",
+                    allowed: "`hamaker` (J) or `adhesion_number` (or `surface_energy` for \
+                              cohesion = \"jkr\"), unless cohesion = \"none\"",
                 });
             }
         }
+        // The DEM parameters of the table, each checked by its owner (the contact model and the
+        // cohesion law's own file). A from Ad is known only at release: a valid stand-in checks
+        // the other keys now.
+        let a = match p.hamaker {
+            Some(a) if a > 0.0 => a,
+            _ => 1e-20,
+        };
+        p.dem_params(a).map_err(|e| match e {
+            DemError::InvalidParameter {
+                name,
+                value,
+                allowed,
+            } => CaseError::Invalid {
+                key: particle_key(name),
+                value: crate::model::ranges::fmt_bound(value),
+                allowed,
+            },
+            e => CaseError::Invalid {
+                key: "particle",
+                value: e.to_string(),
+                allowed: "a valid particle table",
+            },
+        })?;
         let a = &self.aggregate;
         check(
             "aggregate.diameter_over_dp",
@@ -788,13 +884,27 @@ impl Case {
     }
 }
 
+/// The case-file key of a [`DemParams`] field set from the `[particle]` table.
+fn particle_key(name: &'static str) -> &'static str {
+    match name {
+        "restitution" => "particle.restitution",
+        "friction" => "particle.friction",
+        "real_stiffness" => "particle.real_stiffness",
+        "stiffness_ratio" => "particle.stiffness_ratio",
+        "stiffness" => "particle.stiffness_ratio",
+        "collision_steps" => "particle.collision_steps",
+        "hamaker" => "particle.hamaker",
+        "surface_energy" => "particle.surface_energy",
+        "youngs_modulus" => "particle.youngs_modulus",
+        "poisson_ratio" => "particle.poisson_ratio",
+        other => other,
+    }
+}
+
 /// gamma = A / (24 pi delta^2) with delta = 0.165 nm (section 2.1).
 pub fn surface_energy(hamaker: f64) -> f64 {
     crate::model::groups::surface_energy(hamaker, SURFACE_ENERGY_DISTANCE)
 }
-
-/// delta of gamma = A/(24 pi delta^2): the model's default, 0.165 nm (section 2.1).
-const SURFACE_ENERGY_DISTANCE: f64 = 0.165e-9;
 
 /// Ad = 2 gamma / (rho_p u_rms^2 d_p) (section 2.1), as the model computes it.
 pub fn adhesion_number(hamaker: f64, rho_p: f64, u_rms: f64, d_p: f64) -> f64 {
@@ -803,7 +913,7 @@ pub fn adhesion_number(hamaker: f64, rho_p: f64, u_rms: f64, d_p: f64) -> f64 {
 
 /// The Hamaker constant giving adhesion number `ad` (inverse of [`adhesion_number`]).
 pub fn hamaker_from_adhesion(ad: f64, rho_p: f64, u_rms: f64, d_p: f64) -> f64 {
-    ad * rho_p * u_rms * u_rms * d_p * 12.0 * std::f64::consts::PI * SURFACE_ENERGY_DISTANCE.powi(2)
+    crate::model::groups::hamaker_from_adhesion(ad, rho_p, u_rms, d_p, SURFACE_ENERGY_DISTANCE)
 }
 
 #[cfg(test)]
@@ -815,7 +925,7 @@ mod tests {
         let c = Case::default_small();
         assert_eq!(c.grid(), 32);
         assert_eq!(c.aggregate.particles(), 682);
-        assert!(c.particles.adhesion_number.is_some() || c.particles.hamaker.is_some());
+        assert!(c.particle.adhesion_number.is_some() || c.particle.hamaker.is_some());
     }
 
     #[test]
@@ -831,11 +941,11 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(
-            e.contains("particles.restitution") && e.contains("1.5") && e.contains("(0, 1]"),
+            e.contains("particle.restitution") && e.contains("1.5") && e.contains("0 < e <= 1"),
             "{e}"
         );
         assert!(e.contains("x.toml, line 4, column 15"), "{e}");
-        let e = Case::from_toml("[particles]\n", "x.toml")
+        let e = Case::from_toml("[particle]\n", "x.toml")
             .unwrap_err()
             .to_string();
         assert!(e.contains("adhesion_number"), "{e}");
@@ -844,7 +954,7 @@ mod tests {
             .to_string();
         assert!(e.contains("re99"), "{e}");
         let e = Case::from_toml(
-            "[particles]\nhamaker = 1e-20\n[coupling]\ncoupled_rate_step = 2.5\n",
+            "[particle]\nhamaker = 1e-20\n[coupling]\ncoupled_rate_step = 2.5\n",
             "x.toml",
         )
         .unwrap_err()
@@ -854,7 +964,7 @@ mod tests {
             "{e}"
         );
         let e = Case::from_toml(
-            "[particles]\nhamaker = 1e-20\n[flow]\ncfl_measure = \"max\"\n",
+            "[particle]\nhamaker = 1e-20\n[flow]\ncfl_measure = \"max\"\n",
             "x.toml",
         )
         .unwrap_err()
@@ -864,7 +974,7 @@ mod tests {
             "{e}"
         );
         let c = Case::from_toml(
-            "[particles]\nhamaker = 1e-20\n[flow]\ncfl_measure = \"component_maxima\"\n",
+            "[particle]\nhamaker = 1e-20\n[flow]\ncfl_measure = \"component_maxima\"\n",
             "x.toml",
         )
         .unwrap();
@@ -872,9 +982,104 @@ mod tests {
     }
 
     #[test]
+    fn the_particles_spelling_is_read_with_a_deprecation_message() {
+        let old = "[particles]\nhamaker = 2e-20\nrestitution = 0.8\n";
+        let new = "[particle]\nhamaker = 2e-20\nrestitution = 0.8\n";
+        let (a, warnings) = Case::parse(old, "old.toml").unwrap();
+        assert_eq!(warnings, vec![PARTICLES_DEPRECATED.to_string()]);
+        assert!(PARTICLES_DEPRECATED.contains("[particle]"));
+        let (b, none) = Case::parse(new, "new.toml").unwrap();
+        assert!(none.is_empty(), "{none:?}");
+        assert_eq!(a, b);
+        assert_eq!(a.particle.hamaker, Some(2e-20));
+        let e = Case::from_toml(&format!("{old}{new}"), "both.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("particle"), "{e}");
+    }
+
+    #[test]
+    fn jkr_is_selectable_with_its_keys_and_their_defaults() {
+        let c = Case::from_toml("[particle]\ncohesion = \"jkr\"\nhamaker = 1e-20\n", "j").unwrap();
+        assert_eq!(c.particle.cohesion, Cohesion::Jkr);
+        let p = c
+            .particle
+            .dem_params(c.particle.release_hamaker(1.0))
+            .unwrap();
+        assert_eq!(p.cohesion, Cohesion::Jkr);
+        assert_eq!((p.hamaker, p.surface_energy), (1e-20, None));
+        assert_eq!((p.youngs_modulus, p.poisson_ratio), (7e10, 0.25));
+        assert_eq!(p.restitution, c.particle.restitution);
+        // The surface energy alone is enough for JKR; its A follows from gamma = A/(24 pi delta^2).
+        let c = Case::from_toml(
+            "[particle]\ncohesion = \"jkr\"\nsurface_energy = 0.01\nyoungs_modulus = 5e9\npoisson_ratio = 0.3\n",
+            "j",
+        )
+        .unwrap();
+        let a = c.particle.release_hamaker(1.0);
+        assert!((surface_energy(a) / 0.01 - 1.0).abs() < 1e-12, "{a}");
+        let p = c.particle.dem_params(a).unwrap();
+        assert_eq!(
+            (p.surface_energy, p.youngs_modulus, p.poisson_ratio),
+            (Some(0.01), 5e9, 0.3)
+        );
+        // Each law checks its own keys; the error names the case key and its line.
+        let e = Case::from_toml(
+            "[particle]\ncohesion = \"jkr\"\nadhesion_number = 1\npoisson_ratio = 0.7\n",
+            "j.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("particle.poisson_ratio") && e.contains("0.7") && e.contains("line 4"),
+            "{e}"
+        );
+        let e = Case::from_toml("[particle]\ncohesion = \"jkr\"\n", "j.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("surface_energy"), "{e}");
+        let e = Case::from_toml(
+            "[particle]\ncohesion = \"dmt\"\nhamaker = 1e-20\n",
+            "j.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("dmt") && e.contains("jkr") && e.contains("gu"),
+            "{e}"
+        );
+        // Without cohesion (or with A = 0) the DEM runs none.
+        let c = Case::from_toml("[particle]\nhamaker = 0.0\n", "n").unwrap();
+        assert_eq!(
+            c.particle
+                .dem_params(c.particle.release_hamaker(1.0))
+                .unwrap()
+                .cohesion,
+            Cohesion::None
+        );
+    }
+
+    #[test]
+    fn the_resolved_case_reads_back_as_the_same_run() {
+        let c = Case::default_small();
+        let r = c.resolved();
+        assert_eq!(
+            (r.flow.grid, r.flow.re_lambda, r.aggregate.n_p),
+            (Some(32), Some(30.0), None)
+        );
+        let back = Case::from_toml(&toml::to_string(&r).unwrap(), "r").unwrap();
+        assert_eq!(back, r);
+        assert_eq!((back.grid(), back.re_lambda()), (c.grid(), c.re_lambda()));
+        let packed = Case::from_toml("[particle]\nhamaker = 1e-20\n", "p")
+            .unwrap()
+            .resolved();
+        assert_eq!(packed.aggregate.n_p, Some(682));
+    }
+
+    #[test]
     fn presets_and_aggregate_sizes() {
         let c = Case::from_toml(
-            "preset = \"re64\"\n[particles]\nhamaker = 1e-20\n[aggregate]\ndiameter_over_dp = 20\n",
+            "preset = \"re64\"\n[particle]\nhamaker = 1e-20\n[aggregate]\ndiameter_over_dp = 20\n",
             "x",
         )
         .unwrap();
@@ -909,7 +1114,7 @@ mod tests {
         };
         assert_eq!(named.builtin_text(), Some(t20));
         let e = Case::from_toml(
-            "[particles]\nhamaker = 1e-20\n[aggregate]\nbuiltin = \"big\"\n",
+            "[particle]\nhamaker = 1e-20\n[aggregate]\nbuiltin = \"big\"\n",
             "x",
         )
         .unwrap_err()

@@ -68,10 +68,9 @@ pub fn tenneti(alpha: f64, re_p: f64) -> f64 {
     f_isol / a3 + f_phi + f_phi_re
 }
 
-/// The particle response time `tau_p = rho_p d_p^2 / (18 rho nu)` of (2.20), s.
-pub fn response_time(rho_p: f64, d_p: f64, rho: f64, nu: f64) -> f64 {
-    rho_p * d_p * d_p / (18.0 * rho * nu)
-}
+/// The particle response time `tau_p = rho_p d_p^2 / (18 rho nu)` of (2.20), s: the model's
+/// [`crate::model::groups::particle_response_time`].
+pub use crate::model::groups::particle_response_time as response_time;
 
 /// Drag force (N) on one particle from (2.20): `m_p F(alpha, Re_p)/tau_p alpha (u - v)`.
 #[allow(clippy::too_many_arguments)]

@@ -25,8 +25,8 @@
 //! and 2 (no checksums) are still read.
 
 use super::case::{
-    Case, ClumpMeasure, CohesionChoice, ReleaseRule, ReleaseStress, adhesion_number,
-    hamaker_from_adhesion, surface_energy,
+    Case, ClumpMeasure, ReleaseRule, ReleaseStress, adhesion_number, hamaker_from_adhesion,
+    surface_energy,
 };
 use super::diagnostics::{self, clump_members, clusters, gyration_radius, unwrap};
 use super::outcome::{self, Outcome};
@@ -35,7 +35,7 @@ use super::projection::ProjectedField;
 use super::step::{CoupledStepper, CouplingError, StepTimes};
 use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::packing::{Aggregate, PackParams, pack};
-use crate::dns::dem::{Cohesion, DemParams, ParticleSet};
+use crate::dns::dem::{DemParams, ParticleSet};
 use crate::dns::fluid::{
     FlowStats, FluidParams, FluidSolver, FluidState, ForcingParams, ForcingTarget, Grid,
 };
@@ -426,35 +426,15 @@ pub fn fluid_params(case: &Case) -> FluidParams {
 
 /// The DEM parameters of a case with Hamaker constant `hamaker` (J).
 pub fn particle_params(case: &Case, hamaker: f64) -> Result<DemParams, CouplingError> {
-    let p = &case.particles;
-    let cohesion = if hamaker <= 0.0 {
-        Cohesion::None
-    } else {
-        match p.cohesion {
-            CohesionChoice::Gu => Cohesion::gu(hamaker)?,
-            CohesionChoice::Hamaker => Cohesion::hamaker(hamaker)?,
-            CohesionChoice::None => Cohesion::None,
-        }
-    };
-    let params = DemParams {
-        restitution: p.restitution,
-        friction: p.friction,
-        real_stiffness: p.real_stiffness,
-        stiffness_ratio: p.stiffness_ratio,
-        collision_steps: p.collision_steps,
-        cohesion,
-        ..DemParams::default()
-    };
-    params.validate()?;
-    Ok(params)
+    Ok(case.particle.dem_params(hamaker)?)
 }
 
 /// The aggregate a case loads (its file or a built-in one), checked ([`Aggregate::check`]) and
 /// against the case: `aggregate.n_p`, when given, must be its number of particles and
-/// `particles.diameter` its d_p (an error names both). None when the case packs one (a
+/// `particle.diameter` its d_p (an error names both). None when the case packs one (a
 /// built-in "auto" of another d_p is packed too).
 pub fn load_aggregate(case: &Case) -> Result<Option<Aggregate>, CouplingError> {
-    let p = &case.particles;
+    let p = &case.particle;
     let a = &case.aggregate;
     let (agg, name) = match (&a.file, a.builtin_text()) {
         (Some(path), _) => (
@@ -483,7 +463,7 @@ pub fn load_aggregate(case: &Case) -> Result<Option<Aggregate>, CouplingError> {
     };
     if (agg.d_p / p.diameter - 1.0).abs() > 1e-9 {
         return Err(mismatch(format!(
-            "its particles have d_p = {:e} m but the case has particles.diameter = {:e} m",
+            "its particles have d_p = {:e} m but the case has particle.diameter = {:e} m",
             agg.d_p, p.diameter
         )));
     }
@@ -509,7 +489,7 @@ pub fn make_aggregate(
     pack_hamaker: f64,
     progress: &mut dyn Progress,
 ) -> Result<ParticleSet, CouplingError> {
-    let p = &case.particles;
+    let p = &case.particle;
     let agg = match load_aggregate(case)? {
         Some(agg) => agg,
         None => pack(
@@ -571,16 +551,16 @@ pub fn initial_state(
         ),
     };
     // cohesion while packing: the case's A, or the estimate from Ad with the expected u_rms
-    let pack_hamaker = match (case.particles.hamaker, case.particles.adhesion_number) {
+    let pack_hamaker = match (case.particle.hamaker, case.particle.adhesion_number) {
         (Some(a), _) => a,
         (None, Some(ad)) => {
             let (k, _) =
                 crate::dns::fluid::spinup::stationary_estimate(&grid, stepper.fluid.params());
             hamaker_from_adhesion(
                 ad,
-                case.particles.density,
+                case.particle.density,
                 (2.0 * k / 3.0).sqrt(),
-                case.particles.diameter,
+                case.particle.diameter,
             )
         }
         (None, None) => 0.0,
@@ -614,18 +594,7 @@ pub fn initial_state(
 
 /// The Hamaker constant at release from the case and the measured u_rms.
 pub fn release_hamaker(case: &Case, u_rms: f64) -> f64 {
-    match (
-        case.particles.cohesion,
-        case.particles.hamaker,
-        case.particles.adhesion_number,
-    ) {
-        (CohesionChoice::None, _, _) => 0.0,
-        (_, Some(a), _) => a,
-        (_, None, Some(ad)) => {
-            hamaker_from_adhesion(ad, case.particles.density, u_rms, case.particles.diameter)
-        }
-        (_, None, None) => 0.0,
-    }
+    case.particle.release_hamaker(u_rms)
 }
 
 /// The clump diagnostics of one instant ([`measure`]).
@@ -659,7 +628,7 @@ pub fn measure(
 ) -> ClumpStats {
     let grid = fluid.grid;
     let (n, dx, l) = (grid.n, grid.dx(), grid.l);
-    let d_p = case.particles.diameter;
+    let d_p = case.particle.diameter;
     let (labels, largest) = clusters(&particles.pos, case.diagnostics.link_over_dp * d_p, Some(l));
     let members = match which {
         MeasureUsed::Alpha => clump_members(
@@ -1079,7 +1048,7 @@ pub fn result_of(case: &Case, st: &CoupledState) -> RunResult {
     let nu = case.flow.nu;
     let eta = (nu * nu * nu / eps).powf(0.25);
     let tau_f = (nu / eps).sqrt();
-    let p = &case.particles;
+    let p = &case.particle;
     let tau_p = super::drag::response_time(p.density, p.diameter, case.flow.rho, nu);
     let series: Vec<(f64, usize)> = s.iter().map(|x| (x.t, x.n_c)).collect();
     let o: Outcome = outcome::analyse(&series, tau_f, &case.diagnostics.outcome);

@@ -137,7 +137,7 @@ impl CoupledStepper {
             projector: Projector::with_kernel(
                 n,
                 dx,
-                case.coupling.filter_width_over_dp * case.particles.diameter,
+                case.coupling.filter_width_over_dp * case.particle.diameter,
                 case.coupling.filter_kernel,
             ),
             fluid,

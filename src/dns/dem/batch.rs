@@ -8,12 +8,14 @@
 //! different pairs overlap instead of forming one long dependency chain per pair. Lanes
 //! outside the interaction range are computed on a safe stand-in distance and masked to zero.
 //!
-//! Used for the run types that dominate the cost: equal spheres of equal mass with no
-//! cohesion, Hamaker (2.13) or Gu et al. (2.14) cohesion. JKR (contact history and an
-//! iterative contact radius) and polydisperse sets use the scalar reference kernel.
+//! The attraction is the law's own [`CohesionLaw::force`] (written with selects), the lane loop
+//! monomorphised for each law through [`LawVisitor`]: a law is written once, for both kernels.
+//! Used for the run types that dominate the cost: equal spheres of equal mass with a law whose
+//! [`CohesionLaw::BATCHED`] holds (none, Hamaker (2.13), Gu et al. (2.14)). JKR (contact history
+//! and an iterative contact radius) and polydisperse sets use the scalar reference kernel.
 
-use super::cohesion::{GuModel, HamakerModel, hamaker_force};
-use super::contact::{CohesionLaw, PairGeometry, PairLaw, PairOutput};
+use super::cohesion::{CohesionLaw, CohesionModel, LawVisitor};
+use super::contact::{PairGeometry, PairLaw, PairOutput};
 
 /// Pairs per block.
 pub const BLOCK: usize = 64;
@@ -25,7 +27,7 @@ pub struct MonoKernel {
     stiffness: f64,
     friction: f64,
     slip_regularization: f64,
-    cohesion: Attraction,
+    cohesion: CohesionModel,
     isa: Isa,
 }
 
@@ -54,18 +56,6 @@ impl Isa {
         }
         Isa::Baseline
     }
-}
-
-/// The attraction law of the batched kernel.
-#[derive(Clone, Copy, Debug, PartialEq)]
-enum Attraction {
-    None,
-    Hamaker {
-        model: HamakerModel,
-        d: f64,
-        s_max: f64,
-    },
-    Gu(GuModel),
 }
 
 /// One block of pairs as lane arrays: separation x_j - x_i, the two velocities and angular
@@ -142,22 +132,15 @@ impl MonoKernel {
     /// `m`; None where the scalar kernel must be used (JKR, or a law not made for equal spheres).
     pub fn new(law: &PairLaw, d: f64, m: f64) -> Option<Self> {
         let geometry = law.mono_geometry(d, m)?;
-        let cohesion = match law.cohesion {
-            CohesionLaw::None => Attraction::None,
-            CohesionLaw::Hamaker(model) => Attraction::Hamaker {
-                model,
-                d: geometry.d_eq,
-                s_max: law.s_max_over_dp * geometry.d_eq,
-            },
-            CohesionLaw::Gu(g) => Attraction::Gu(g),
-            CohesionLaw::Jkr(_) => return None,
-        };
+        if !law.cohesion.batched() {
+            return None;
+        }
         Some(MonoKernel {
             geometry,
             stiffness: law.stiffness,
             friction: law.friction,
             slip_regularization: law.slip_regularization,
-            cohesion,
+            cohesion: law.cohesion,
             isa: Isa::detect(),
         })
     }
@@ -194,33 +177,23 @@ impl MonoKernel {
 
     #[inline(always)]
     fn compute_inline(&self, block: &mut PairBlock) {
-        match self.cohesion {
-            Attraction::None => self.lanes(block, |_s| 0.0),
-            Attraction::Hamaker { model, d, s_max } => self.lanes(block, move |s| {
-                // HamakerModel::force as selects; the argument is clamped in range either way.
-                let f = hamaker_force(model.hamaker, d, s.max(model.s_min));
-                if s >= s_max { 0.0 } else { f }
-            }),
-            Attraction::Gu(g) => {
-                // GuModel::force as selects: the Hamaker branch is evaluated on a safe argument
-                // where it is not used.
-                let s_safe = g.s_min_shifted - g.s_offset;
-                self.lanes(block, move |s| {
-                    let arg = if s > g.s_min_shifted {
-                        s - g.s_offset
-                    } else {
-                        s_safe
-                    };
-                    let h = hamaker_force(g.hamaker, g.diameter, arg);
-                    let f = if s <= g.s_min_shifted {
-                        g.saturated_force
-                    } else {
-                        h
-                    };
-                    if s >= g.s_max { 0.0 } else { f }
-                })
+        /// The lane loop with the concrete law.
+        struct Lanes<'a> {
+            kernel: &'a MonoKernel,
+            block: &'a mut PairBlock,
+        }
+        impl LawVisitor for Lanes<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn visit<L: CohesionLaw>(self, law: &L) {
+                let (d, law) = (self.kernel.geometry.d_eq, *law);
+                self.kernel.lanes(self.block, move |s| law.force(d, s));
             }
         }
+        self.cohesion.visit(Lanes {
+            kernel: self,
+            block,
+        })
     }
 
     /// The lane loop: [`PairLaw::kernel`] without branches.
@@ -304,13 +277,10 @@ mod tests {
         let set = ParticleSet::equal_spheres(vec![[0.0; 3]], d, 2650.0).unwrap();
         let m = set.mass[0];
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        for cohesion in [
-            Cohesion::None,
-            Cohesion::hamaker(1e-20).unwrap(),
-            Cohesion::gu(1e-20).unwrap(),
-        ] {
+        for cohesion in [Cohesion::None, Cohesion::Hamaker, Cohesion::Gu] {
             let params = DemParams {
                 cohesion,
+                hamaker: 1e-20,
                 ..DemParams::default()
             };
             let solver = DemSolver::new(params, &set, None).unwrap();

@@ -18,22 +18,8 @@
 //! * The damping coefficient of (2.9) is written for a general pair with the reduced mass
 //!   m_i m_j / (m_i + m_j) (= m_p/2 for the paper's equal particles).
 
-use super::cohesion::{GuModel, HamakerModel};
-use super::jkr::JkrModel;
+use super::cohesion::{CohesionModel, NormalContact};
 use super::particles::{cross, dot};
-
-/// The resolved cohesion law of a run.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum CohesionLaw {
-    /// No cohesion.
-    None,
-    /// Unmodified Hamaker (2.13).
-    Hamaker(HamakerModel),
-    /// Gu, Ozel & Sundaresan (2016), constants solved.
-    Gu(GuModel),
-    /// JKR contact cohesion (Chen, Li & Marshall 2019).
-    Jkr(JkrModel),
-}
 
 /// Everything the pair kernel needs, resolved once from [`super::DemParams`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -48,10 +34,8 @@ pub struct PairLaw {
     pub friction: f64,
     /// Slip regularisation speed, m/s.
     pub slip_regularization: f64,
-    /// s_max / d_p.
-    pub s_max_over_dp: f64,
-    /// The cohesion law.
-    pub cohesion: CohesionLaw,
+    /// The solved cohesion law.
+    pub cohesion: CohesionModel,
     /// Precomputed pair constants for equal spheres (None for polydisperse sets).
     pub mono: Option<MonoPair>,
 }
@@ -127,11 +111,7 @@ impl PairLaw {
     /// The largest surface gap at which a pair of equal-size diameter `d_eq` interacts.
     #[inline(always)]
     pub fn range_gap(&self, d_eq: f64) -> f64 {
-        match self.cohesion {
-            CohesionLaw::None => 0.0,
-            CohesionLaw::Hamaker(_) | CohesionLaw::Gu(_) => self.s_max_over_dp * d_eq,
-            CohesionLaw::Jkr(j) => j.necking_gap(),
-        }
+        self.cohesion.range_gap(d_eq)
     }
 
     /// The gap as a fraction of d_eq (for the neighbour list).
@@ -214,40 +194,17 @@ impl PairLaw {
         let vn = dot(vrel, n);
         // Normal force along +n on i (attraction positive), the load that sets the friction
         // limit, and whether the contact carries friction.
-        let (fnorm, load, in_contact) = match self.cohesion {
-            CohesionLaw::None => {
-                let f = collision(self.stiffness, g.zeta, s, vn);
-                (-f, f, s < 0.0)
-            }
-            CohesionLaw::Hamaker(h) => {
-                let f = collision(self.stiffness, g.zeta, s, vn);
-                (
-                    h.force(g.d_eq, s, self.s_max_over_dp * g.d_eq) - f,
-                    f,
-                    s < 0.0,
-                )
-            }
-            CohesionLaw::Gu(gu) => {
-                let f = collision(self.stiffness, g.zeta, s, vn);
-                (gu.force(s) - f, f, s < 0.0)
-            }
-            CohesionLaw::Jkr(j) => {
-                let overlap = -s;
-                if !*bonded {
-                    if overlap < 0.0 {
-                        return [0.0; 6];
-                    }
-                    *bonded = true;
-                }
-                if overlap <= -j.necking_gap() {
-                    *bonded = false;
-                    return [0.0; 6];
-                }
-                let (f_el, k_n) = j.elastic(overlap);
-                let f = f_el + self.damping_factor * (k_n * g.reduced_mass).sqrt() * vn;
-                (-f, f_el + 2.0 * j.pull_off_force, true)
-            }
+        let contact = NormalContact {
+            stiffness: self.stiffness,
+            zeta: g.zeta,
+            damping_factor: self.damping_factor,
+            reduced_mass: g.reduced_mass,
+            d_eq: g.d_eq,
         };
+        let Some(normal) = self.cohesion.normal(s, vn, &contact, bonded) else {
+            return [0.0; 6];
+        };
+        let (fnorm, load, in_contact) = (normal.force, normal.load, normal.in_contact);
         let mut out = [0.0; 6];
         if in_contact {
             let fr = r * g.inv_sum_r;
@@ -277,14 +234,4 @@ impl PairLaw {
         out[2] += fnorm * n[2];
         out
     }
-}
-
-/// The collision force magnitude k delta + zeta v_n of (2.8) (positive = repulsive), 0
-/// outside contact.
-#[inline(always)]
-fn collision(stiffness: f64, zeta: f64, s: f64, vn: f64) -> f64 {
-    if s >= 0.0 {
-        return 0.0;
-    }
-    -stiffness * s + zeta * vn
 }

@@ -2,9 +2,9 @@
 //! aggregates it starts from (sections 2.1 and 3.2, eqs 3.1-3.3).
 //!
 //! * [`particles`]: the caller-owned particle state ([`ParticleSet`]).
-//! * [`params`]: [`DemParams`] (defaults = the paper) and the [`Cohesion`] model choice.
-//! * [`cohesion`]: the Hamaker force (2.13) and the Gu, Ozel & Sundaresan model (2.14)-(2.16).
-//! * [`jkr`]: JKR adhesive contact (Chen, Li & Marshall 2019), for comparison.
+//! * [`params`]: [`DemParams`] (defaults = the paper).
+//! * [`cohesion`]: the [`Cohesion`] choice and its laws, one file each: none, Hamaker (2.13),
+//!   Gu, Ozel & Sundaresan (2.14)-(2.16) and JKR (Chen, Li & Marshall 2019).
 //! * [`batch`]: the same pair force for equal spheres over blocks of pairs (vectorised).
 //! * [`contact`]: the pair force: contact (2.8)-(2.10), friction (2.11), torque (2.6), cohesion.
 //! * [`neighbour`]: cell lists and the half pair list, and the brute-force reference.
@@ -16,7 +16,6 @@
 pub mod batch;
 pub mod cohesion;
 pub mod contact;
-pub mod jkr;
 pub mod morphology;
 pub mod neighbour;
 pub mod packing;
@@ -25,7 +24,8 @@ pub mod particles;
 pub mod solver;
 pub mod team;
 
+pub use cohesion::Cohesion;
 pub use neighbour::Domain;
-pub use params::{Cohesion, DemError, DemParams};
+pub use params::{DemError, DemParams};
 pub use particles::ParticleSet;
 pub use solver::{DemSolver, ExternalForce, NoExternalForce, SubstepReport};

@@ -2,7 +2,7 @@
 //! (3.2)-(3.3), solid fraction, and the connected clusters of bonded particles.
 
 use super::neighbour::{Domain, GapFraction, PairList};
-use super::params::{Cohesion, DemError, DemParams};
+use super::params::{DemError, DemParams};
 use super::particles::ParticleSet;
 
 /// The gyration radius (3.1), R_g = sqrt(1/N sum |x - x_c|^2) with x_c the centroid (m).
@@ -108,10 +108,7 @@ pub fn core_solid_fraction(pos: &[[f64; 3]], dp: f64, radius: f64) -> f64 {
 /// The surface gap, as a fraction of d_p, below which two particles count as bonded for the
 /// parameters' cohesion law: s_max/d_p with van der Waals cohesion, contact (0) otherwise.
 pub fn bond_gap_over_dp(params: &DemParams) -> f64 {
-    match params.cohesion {
-        Cohesion::Hamaker { .. } | Cohesion::Gu { .. } => params.s_max_over_dp,
-        _ => 0.0,
-    }
+    params.cohesion.bond_gap_over_dp(params)
 }
 
 /// The bonded pairs (i < j, sorted): surface gap below `bond_gap_over_dp` times the pair's

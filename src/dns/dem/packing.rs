@@ -17,10 +17,11 @@
 //! text of `x y z` per line in metres (the interchange format of other DEM codes; `#` comments
 //! and blank lines are skipped).
 
+use super::cohesion::Cohesion;
 use super::cohesion::GuModel;
 use super::morphology;
 use super::neighbour::Domain;
-use super::params::{Cohesion, DemError, DemParams};
+use super::params::{DemError, DemParams};
 use super::particles::{ParticleSet, cross, sub};
 use super::solver::{DemSolver, ExternalForce};
 use crate::util::progress::Progress;
@@ -96,7 +97,7 @@ impl PackParams {
         if !(self.rho_p.is_finite() && self.rho_p > 0.0) {
             return bad("density", self.rho_p, "rho_p > 0 kg/m^3");
         }
-        Cohesion::gu(self.hamaker)?;
+        super::cohesion::hamaker::check_hamaker(self.hamaker)?;
         if !(self.initial_solid_fraction > 0.0 && self.initial_solid_fraction <= 0.3) {
             return bad(
                 "initial_solid_fraction",
@@ -126,9 +127,8 @@ impl PackParams {
     /// The DEM parameters used while packing: `dem` with Gu cohesion of constant `hamaker`.
     pub fn dem_params(&self) -> DemParams {
         DemParams {
-            cohesion: Cohesion::Gu {
-                hamaker: self.hamaker,
-            },
+            cohesion: Cohesion::Gu,
+            hamaker: self.hamaker,
             ..self.dem.clone()
         }
     }
@@ -684,7 +684,7 @@ pub fn pack_resumable(
         k,
         dem.real_stiffness,
         dem.s_min,
-        dem.s_max_over_dp * d,
+        dem.s_max_over_dp,
     )?;
     let force = params.centripetal_force_factor * dem.friction.max(0.1) * gu.saturated_force;
     let accel = force / set.mass[0];

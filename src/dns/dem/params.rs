@@ -2,8 +2,8 @@
 //!
 //! [`DemParams::default()`] is the paper's configuration: restitution e = 0.9, friction
 //! mu_f = 0.1, the soft spring k = k_r / 700 with k_r = 7000 N/m (so k = 10 N/m), the
-//! Gu, Ozel & Sundaresan (2016) cohesion model with s_min = 1 nm and s_max = d_p/4, and the
-//! particle step bounded by tau_col / 20, tau_p / 10 and d_p / (10 |v_p|) (section 2.5).
+//! Gu, Ozel & Sundaresan (2016) cohesion model with A = 1e-20 J, s_min = 1 nm and s_max = d_p/4,
+//! and the particle step bounded by tau_col / 20, tau_p / 10 and d_p / (10 |v_p|) (section 2.5).
 
 use serde::{Deserialize, Serialize};
 
@@ -56,149 +56,13 @@ impl DemError {
     }
 }
 
-/// The van der Waals cohesion law (paper section 2.3.2 and appendix A), selectable per run.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "model", rename_all = "snake_case")]
-pub enum Cohesion {
-    /// No cohesion: contacts and friction only.
-    None,
-    /// The unmodified Hamaker force (2.13), saturated below s_min and cut off at s_max.
-    Hamaker {
-        /// Hamaker constant A, J.
-        hamaker: f64,
-    },
-    /// The Gu, Ozel & Sundaresan (2016) modification (2.14)-(2.16) that makes the work of
-    /// separation independent of the artificial spring stiffness k (see [`super::cohesion::GuModel`]).
-    Gu {
-        /// Hamaker constant A, J (the real one; the model derives A^s = A (k/k_r)^(1/2)).
-        hamaker: f64,
-    },
-    /// JKR contact cohesion after Chen, Li & Marshall (2019) (see [`super::jkr`]): elastic
-    /// adhesive contact of real stiffness, independent of k.
-    Jkr {
-        /// Surface energy gamma, J/m^2 (the paper's gamma = A / (24 pi delta^2), delta = 0.165 nm).
-        surface_energy: f64,
-        /// Young's modulus E_s of the particle material, Pa.
-        young_modulus: f64,
-        /// Poisson ratio of the particle material.
-        poisson_ratio: f64,
-    },
-}
-
-/// The paper's minimum separation delta = 0.165 nm (Marshall & Li 2014) relating gamma to A.
-pub const VDW_EQUILIBRIUM_SEPARATION: f64 = 0.165e-9;
-
-impl Cohesion {
-    /// The Hamaker model with constant `hamaker` (J), validated (0 < A < 1e-15 J).
-    pub fn hamaker(hamaker: f64) -> Result<Self, DemError> {
-        check_hamaker(hamaker)?;
-        Ok(Cohesion::Hamaker { hamaker })
-    }
-
-    /// The Gu, Ozel & Sundaresan model with the real Hamaker constant `hamaker` (J), validated.
-    /// Its offsets s_0 and s_min^s are solved by [`super::cohesion::GuModel::solve`] once the
-    /// particle size and the spring stiffness are known (when the solver is made).
-    pub fn gu(hamaker: f64) -> Result<Self, DemError> {
-        check_hamaker(hamaker)?;
-        Ok(Cohesion::Gu { hamaker })
-    }
-
-    /// The JKR model from the surface energy gamma (J/m^2), Young's modulus (Pa) and Poisson ratio.
-    pub fn jkr(
-        surface_energy: f64,
-        young_modulus: f64,
-        poisson_ratio: f64,
-    ) -> Result<Self, DemError> {
-        let c = Cohesion::Jkr {
-            surface_energy,
-            young_modulus,
-            poisson_ratio,
-        };
-        c.validate()?;
-        Ok(c)
-    }
-
-    /// The surface energy gamma = A / (24 pi delta^2) that the paper uses (section 2.1).
-    pub fn surface_energy_from_hamaker(hamaker: f64) -> f64 {
-        hamaker / (24.0 * std::f64::consts::PI * VDW_EQUILIBRIUM_SEPARATION.powi(2))
-    }
-
-    /// The Hamaker constant of the model, if it has one.
-    pub fn hamaker_constant(&self) -> Option<f64> {
-        match *self {
-            Cohesion::Hamaker { hamaker } | Cohesion::Gu { hamaker } => Some(hamaker),
-            _ => None,
-        }
-    }
-
-    /// Checks the model's constants.
-    pub fn validate(&self) -> Result<(), DemError> {
-        match *self {
-            Cohesion::None => Ok(()),
-            Cohesion::Hamaker { hamaker } | Cohesion::Gu { hamaker } => check_hamaker(hamaker),
-            Cohesion::Jkr {
-                surface_energy,
-                young_modulus,
-                poisson_ratio,
-            } => {
-                check_range(
-                    "cohesion.surface_energy",
-                    surface_energy,
-                    0.0,
-                    10.0,
-                    "0 < gamma <= 10 J/m^2",
-                )?;
-                check_range(
-                    "cohesion.young_modulus",
-                    young_modulus,
-                    1e3,
-                    1e13,
-                    "1e3 <= E_s <= 1e13 Pa",
-                )?;
-                if !(0.0..0.5).contains(&poisson_ratio) {
-                    return Err(DemError::InvalidParameter {
-                        name: "cohesion.poisson_ratio",
-                        value: poisson_ratio,
-                        allowed: "0 <= nu < 0.5",
-                    });
-                }
-                Ok(())
-            }
-        }
-    }
-}
-
-fn check_hamaker(a: f64) -> Result<(), DemError> {
-    check_range(
-        "cohesion.hamaker",
-        a,
-        0.0,
-        1e-15,
-        "0 < A <= 1e-15 J (the paper uses 0.4e-20 to 300e-20 J)",
-    )
-}
-
-fn check_range(
-    name: &'static str,
-    v: f64,
-    lo_excl: f64,
-    hi_incl: f64,
-    allowed: &'static str,
-) -> Result<(), DemError> {
-    if v.is_finite() && v > lo_excl && v <= hi_incl {
-        Ok(())
-    } else {
-        Err(DemError::InvalidParameter {
-            name,
-            value: v,
-            allowed,
-        })
-    }
-}
+pub use super::cohesion::Cohesion;
+use super::cohesion::check_range;
+use super::cohesion::jkr::{DEFAULT_POISSON_RATIO, DEFAULT_YOUNGS_MODULUS};
 
 /// Parameters of the particle phase. Every modelling choice of section 2.3 is a field here.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(try_from = "legacy::DemParamsFile")]
 pub struct DemParams {
     /// Coefficient of restitution e of (2.9), 0 < e <= 1 (e = 1: no damping). Paper: 0.9.
     pub restitution: f64,
@@ -213,8 +77,18 @@ pub struct DemParams {
     /// The collision time tau_col (s); when set, k follows from (2.10) with the smallest particle
     /// mass, and overrides both `stiffness` and `stiffness_ratio`.
     pub collision_time: Option<f64>,
-    /// Van der Waals cohesion law. Default: Gu et al. with A = 1e-20 J.
+    /// The cohesion law ([`Cohesion`]): "gu" (default, the paper's), "hamaker", "jkr" or
+    /// "none". Each law reads the fields below that it needs and checks them.
     pub cohesion: Cohesion,
+    /// Hamaker constant A, J (hamaker, gu; jkr when `surface_energy` is not given). 1e-20 J.
+    pub hamaker: f64,
+    /// Surface energy gamma, J/m^2 (jkr). Default: A / (24 pi delta^2) of `hamaker`, delta =
+    /// 0.165 nm (section 2.1).
+    pub surface_energy: Option<f64>,
+    /// Young's modulus E_s of the particle material, Pa (jkr): 7e10, a silica glass.
+    pub youngs_modulus: f64,
+    /// Poisson ratio of the particle material (jkr): 0.25, a silica glass.
+    pub poisson_ratio: f64,
     /// Saturation distance s_min of the Hamaker force, m. Paper: 1 nm.
     pub s_min: f64,
     /// Cut-off s_max of the van der Waals force as a fraction of d_p. Paper: 1/4.
@@ -242,7 +116,11 @@ impl Default for DemParams {
             stiffness_ratio: 700.0,
             stiffness: None,
             collision_time: None,
-            cohesion: Cohesion::Gu { hamaker: 1e-20 },
+            cohesion: Cohesion::Gu,
+            hamaker: 1e-20,
+            surface_energy: None,
+            youngs_modulus: DEFAULT_YOUNGS_MODULUS,
+            poisson_ratio: DEFAULT_POISSON_RATIO,
             s_min: 1e-9,
             s_max_over_dp: 0.25,
             collision_steps: 20.0,
@@ -250,6 +128,123 @@ impl Default for DemParams {
             advection_fraction: 0.1,
             skin_over_dp: 0.1,
             slip_regularization: 1e-6,
+        }
+    }
+}
+
+/// Reading [`DemParams`] as written before the cohesion parameters became fields of their own:
+/// `"cohesion": {"model": "gu", "hamaker": 1e-20}` (as in the aggregate files of `gtab pack`)
+/// reads as `"cohesion": "gu", "hamaker": 1e-20`.
+mod legacy {
+    use super::{Cohesion, DemParams};
+    use serde::Deserialize;
+
+    /// The cohesion entry: a law's name, or the earlier table.
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    pub enum CohesionEntry {
+        /// `"gu"`.
+        Name(Cohesion),
+        /// `{"model": "gu", "hamaker": 1e-20}`.
+        Table(CohesionTable),
+    }
+
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct CohesionTable {
+        model: Cohesion,
+        hamaker: Option<f64>,
+        surface_energy: Option<f64>,
+        young_modulus: Option<f64>,
+        poisson_ratio: Option<f64>,
+    }
+
+    /// [`DemParams`] as a file holds it: every field optional.
+    #[derive(Deserialize)]
+    #[serde(deny_unknown_fields)]
+    pub struct DemParamsFile {
+        restitution: Option<f64>,
+        friction: Option<f64>,
+        real_stiffness: Option<f64>,
+        stiffness_ratio: Option<f64>,
+        #[serde(default)]
+        stiffness: Option<f64>,
+        #[serde(default)]
+        collision_time: Option<f64>,
+        cohesion: Option<CohesionEntry>,
+        hamaker: Option<f64>,
+        #[serde(default)]
+        surface_energy: Option<f64>,
+        youngs_modulus: Option<f64>,
+        poisson_ratio: Option<f64>,
+        s_min: Option<f64>,
+        s_max_over_dp: Option<f64>,
+        collision_steps: Option<f64>,
+        response_time_fraction: Option<f64>,
+        advection_fraction: Option<f64>,
+        skin_over_dp: Option<f64>,
+        slip_regularization: Option<f64>,
+    }
+
+    impl TryFrom<DemParamsFile> for DemParams {
+        type Error = String;
+
+        fn try_from(f: DemParamsFile) -> Result<Self, String> {
+            let d = DemParams::default();
+            let mut p = DemParams {
+                restitution: f.restitution.unwrap_or(d.restitution),
+                friction: f.friction.unwrap_or(d.friction),
+                real_stiffness: f.real_stiffness.unwrap_or(d.real_stiffness),
+                stiffness_ratio: f.stiffness_ratio.unwrap_or(d.stiffness_ratio),
+                stiffness: f.stiffness,
+                collision_time: f.collision_time,
+                cohesion: d.cohesion,
+                hamaker: f.hamaker.unwrap_or(d.hamaker),
+                surface_energy: f.surface_energy,
+                youngs_modulus: f.youngs_modulus.unwrap_or(d.youngs_modulus),
+                poisson_ratio: f.poisson_ratio.unwrap_or(d.poisson_ratio),
+                s_min: f.s_min.unwrap_or(d.s_min),
+                s_max_over_dp: f.s_max_over_dp.unwrap_or(d.s_max_over_dp),
+                collision_steps: f.collision_steps.unwrap_or(d.collision_steps),
+                response_time_fraction: f
+                    .response_time_fraction
+                    .unwrap_or(d.response_time_fraction),
+                advection_fraction: f.advection_fraction.unwrap_or(d.advection_fraction),
+                skin_over_dp: f.skin_over_dp.unwrap_or(d.skin_over_dp),
+                slip_regularization: f.slip_regularization.unwrap_or(d.slip_regularization),
+            };
+            match f.cohesion {
+                None => {}
+                Some(CohesionEntry::Name(c)) => p.cohesion = c,
+                Some(CohesionEntry::Table(t)) => {
+                    let twice = [
+                        (t.hamaker.is_some() && f.hamaker.is_some(), "hamaker"),
+                        (
+                            t.surface_energy.is_some() && f.surface_energy.is_some(),
+                            "surface_energy",
+                        ),
+                        (
+                            t.young_modulus.is_some() && f.youngs_modulus.is_some(),
+                            "youngs_modulus",
+                        ),
+                        (
+                            t.poisson_ratio.is_some() && f.poisson_ratio.is_some(),
+                            "poisson_ratio",
+                        ),
+                    ];
+                    if let Some((_, key)) = twice.iter().find(|(both, _)| *both) {
+                        return Err(format!(
+                            "`{key}` is given both in the `cohesion` table and as a field"
+                        ));
+                    }
+                    p.cohesion = t.model;
+                    p.hamaker = t.hamaker.unwrap_or(p.hamaker);
+                    p.surface_energy = t.surface_energy.or(p.surface_energy);
+                    p.youngs_modulus = t.young_modulus.unwrap_or(p.youngs_modulus);
+                    p.poisson_ratio = t.poisson_ratio.unwrap_or(p.poisson_ratio);
+                }
+            }
+            Ok(p)
         }
     }
 }
@@ -275,9 +270,9 @@ impl DemParams {
         check_range(
             "stiffness_ratio",
             self.stiffness_ratio,
-            0.0,
+            1.0 - 1e-12,
             1e12,
-            "0 < k_r/k <= 1e12 (use >= 1)",
+            "1 <= k_r/k <= 1e12 (the simulated spring is not stiffer than the real one)",
         )?;
         if let Some(k) = self.stiffness {
             check_range("stiffness", k, 0.0, 1e12, "0 < k <= 1e12 N/m")?;
@@ -285,7 +280,7 @@ impl DemParams {
         if let Some(t) = self.collision_time {
             check_range("collision_time", t, 0.0, 1.0, "0 < tau_col <= 1 s")?;
         }
-        self.cohesion.validate()?;
+        self.cohesion.validate(self)?;
         check_range("s_min", self.s_min, 0.0, 1e-6, "0 < s_min <= 1e-6 m")?;
         check_range(
             "s_max_over_dp",
@@ -365,6 +360,41 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_earlier_cohesion_table_reads_as_the_fields() {
+        let old: DemParams = serde_json::from_str(
+            r#"{"restitution": 0.8, "cohesion": {"model": "hamaker", "hamaker": 3e-20}}"#,
+        )
+        .unwrap();
+        let new: DemParams = serde_json::from_str(
+            r#"{"restitution": 0.8, "cohesion": "hamaker", "hamaker": 3e-20}"#,
+        )
+        .unwrap();
+        assert_eq!(old, new);
+        assert_eq!(
+            (new.cohesion, new.hamaker, new.friction),
+            (Cohesion::Hamaker, 3e-20, 0.1)
+        );
+        let jkr: DemParams = serde_json::from_str(
+            r#"{"cohesion": {"model": "jkr", "surface_energy": 0.1, "young_modulus": 1e9, "poisson_ratio": 0.3}}"#,
+        )
+        .unwrap();
+        assert_eq!(
+            (jkr.surface_energy, jkr.youngs_modulus, jkr.poisson_ratio),
+            (Some(0.1), 1e9, 0.3)
+        );
+        // What is written reads back; unknown keys and a value given twice are errors.
+        let text = serde_json::to_string(&jkr).unwrap();
+        assert_eq!(serde_json::from_str::<DemParams>(&text).unwrap(), jkr);
+        assert!(serde_json::from_str::<DemParams>(r#"{"restitutoin": 0.8}"#).is_err());
+        let e = serde_json::from_str::<DemParams>(
+            r#"{"hamaker": 1e-20, "cohesion": {"model": "gu", "hamaker": 2e-20}}"#,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("hamaker"), "{e}");
+    }
+
+    #[test]
     fn default_is_the_paper() {
         let p = DemParams::default();
         p.validate().unwrap();
@@ -395,7 +425,11 @@ mod tests {
             msg.contains("restitution") && msg.contains("0 < e <= 1"),
             "{msg}"
         );
-        let msg = Cohesion::gu(-1.0).unwrap_err().to_string();
-        assert!(msg.contains("cohesion.hamaker"), "{msg}");
+        let p = DemParams {
+            hamaker: -1.0,
+            ..DemParams::default()
+        };
+        let msg = p.validate().unwrap_err().to_string();
+        assert!(msg.contains("`hamaker`"), "{msg}");
     }
 }

@@ -19,11 +19,10 @@
 //! exactly what the particles gained.
 
 use super::batch::{BLOCK, MonoKernel, PairBlock};
-use super::cohesion::{GuModel, HamakerModel};
-use super::contact::{CohesionLaw, PairGeometry, PairLaw, PairOutput};
-use super::jkr::JkrModel;
+use super::cohesion::{CohesionModel, SetScales};
+use super::contact::{PairGeometry, PairLaw, PairOutput};
 use super::neighbour::{Domain, GapFraction, PairList};
-use super::params::{Cohesion, DemError, DemParams};
+use super::params::{DemError, DemParams};
 use super::particles::ParticleSet;
 use super::team::{self, SharedSlice, Team};
 
@@ -181,46 +180,15 @@ impl DemSolver {
         let k = params.spring_stiffness(m_min);
         let ln_e = params.restitution.ln();
         let damping_factor = -2.0 * ln_e / (std::f64::consts::PI.powi(2) + ln_e * ln_e).sqrt();
-        let need_mono = |what: &str| {
-            if monodisperse {
-                Ok(())
-            } else {
-                Err(DemError::InvalidParticles(format!(
-                    "the {what} cohesion model is solved for one particle size; this set has diameters from {d_min:e} to {d_max:e} m"
-                )))
-            }
-        };
-        let cohesion = match params.cohesion {
-            Cohesion::None => CohesionLaw::None,
-            Cohesion::Hamaker { hamaker } => CohesionLaw::Hamaker(HamakerModel {
-                hamaker,
-                s_min: params.s_min,
-            }),
-            Cohesion::Gu { hamaker } => {
-                need_mono("Gu et al.")?;
-                CohesionLaw::Gu(GuModel::solve(
-                    hamaker,
-                    d_min,
-                    k,
-                    params.real_stiffness,
-                    params.s_min,
-                    params.s_max_over_dp * d_min,
-                )?)
-            }
-            Cohesion::Jkr {
-                surface_energy,
-                young_modulus,
-                poisson_ratio,
-            } => {
-                need_mono("JKR")?;
-                CohesionLaw::Jkr(JkrModel::new(
-                    surface_energy,
-                    young_modulus,
-                    poisson_ratio,
-                    d_min,
-                ))
-            }
-        };
+        let cohesion = CohesionModel::resolve(
+            &params,
+            &SetScales {
+                d_min,
+                d_max,
+                monodisperse,
+                stiffness: k,
+            },
+        )?;
         let law = PairLaw {
             stiffness: k,
             damping_factor,
@@ -231,16 +199,12 @@ impl DemSolver {
             },
             friction: params.friction,
             slip_regularization: params.slip_regularization,
-            s_max_over_dp: params.s_max_over_dp,
             cohesion,
             mono: None,
         }
         .with_mono(monodisperse.then_some(d_min));
         // Collision time of the lightest pair; JKR uses its real contact stiffness.
-        let k_col = match cohesion {
-            CohesionLaw::Jkr(j) => j.equilibrium_stiffness().max(k),
-            _ => k,
-        };
+        let k_col = cohesion.collision_stiffness(k);
         let tau_col = params.collision_duration(k_col, m_min / 2.0);
         let range = GapFraction(law.range_gap_fraction(d_max));
         let skin = params.skin_over_dp * d_min;
@@ -359,7 +323,7 @@ impl DemSolver {
     /// particle state and parameters, a solver made afresh and given the history continues bit
     /// for bit like the one that saved it. Ignored (nothing to restore) for the other laws.
     pub fn set_bonded_pairs(&mut self, pairs: &[[u32; 2]]) {
-        if !matches!(self.law.cohesion, CohesionLaw::Jkr(_)) {
+        if !self.law.cohesion.has_history() {
             return;
         }
         let mut h: Vec<[u32; 2]> = pairs
@@ -778,10 +742,10 @@ impl DemSolver {
                 }
             }
         } else {
-            let jkr = matches!(pk.law.cohesion, CohesionLaw::Jkr(_));
+            let history = pk.law.cohesion.has_history();
             let mut unused = false;
             for (k, p) in self.list.pairs.iter().enumerate() {
-                let b = if jkr {
+                let b = if history {
                     &mut self.bonded[k]
                 } else {
                     &mut unused
@@ -809,17 +773,17 @@ impl DemSolver {
 
     /// Rebuilds the neighbour list, carrying the JKR contact history over.
     fn rebuild(&mut self, particles: &ParticleSet) {
-        let jkr = matches!(self.law.cohesion, CohesionLaw::Jkr(_));
+        let keeps_history = self.law.cohesion.has_history();
         let history = match self.restored_history.take() {
             Some(h) => h,
-            None if jkr => self.listed_bonds(),
+            None if keeps_history => self.listed_bonds(),
             None => Vec::new(),
         };
         self.list
             .build(particles, self.domain, &self.range, self.skin);
         self.bonded.clear();
         self.bonded.resize(self.list.pairs.len(), false);
-        if jkr {
+        if keeps_history {
             for (p, b) in self.list.pairs.iter().zip(self.bonded.iter_mut()) {
                 *b = history
                     .binary_search(&[p[0].min(p[1]), p[0].max(p[1])])
@@ -1291,11 +1255,11 @@ impl TeamCtx<'_> {
             }
             None => {
                 let r = team.range(pairs.len());
-                let jkr = matches!(self.law.cohesion, CohesionLaw::Jkr(_));
+                let history = self.law.cohesion.has_history();
                 // SAFETY: own range of the pair outputs and contact states.
                 let out = unsafe { self.pair_out.part_mut(r.clone()) };
                 let mut unused = false;
-                let bonded = if jkr {
+                let bonded = if history {
                     Some(unsafe { self.bonded.part_mut(r.clone()) })
                 } else {
                     None

@@ -17,6 +17,28 @@
 //! local contact stiffness k_N = (4/3) E a in place of k, and the Coulomb limit of friction is
 //! mu_f |F_ne + 2 F_C| (Thornton's sliding criterion, as in Marshall 2009). The model does not
 //! use the soft spring k: its stiffness is the real one, so the time step follows from k_N(a_0).
+//!
+//! Parameters ([`DemParams`]): `surface_energy` gamma (default A / (24 pi delta^2) of `hamaker`,
+//! delta = 0.165 nm, the paper's relation of section 2.1), `youngs_modulus` E_s and
+//! `poisson_ratio` nu of the particle material (defaults [`DEFAULT_YOUNGS_MODULUS`] and
+//! [`DEFAULT_POISSON_RATIO`], a silica glass).
+
+use super::{CohesionLaw, Normal, NormalContact, SetScales, check_range};
+use crate::dns::dem::params::{DemError, DemParams};
+use crate::model::groups::{SURFACE_ENERGY_DISTANCE, surface_energy};
+
+/// Default Young's modulus E_s of the particle material, Pa: 70 GPa, a silica glass.
+pub const DEFAULT_YOUNGS_MODULUS: f64 = 7e10;
+
+/// Default Poisson ratio of the particle material: 0.25, a silica glass.
+pub const DEFAULT_POISSON_RATIO: f64 = 0.25;
+
+/// The surface energy gamma (J/m^2) the JKR law uses with parameters `p`: `surface_energy`, else
+/// A / (24 pi delta^2) of `hamaker` (section 2.1).
+pub fn jkr_surface_energy(p: &DemParams) -> f64 {
+    p.surface_energy
+        .unwrap_or_else(|| surface_energy(p.hamaker, SURFACE_ENERGY_DISTANCE))
+}
 
 /// A solved JKR model for one pair type.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -101,6 +123,20 @@ impl JkrModel {
         4.0 / 3.0 * self.effective_modulus * self.contact_radius_0
     }
 
+    /// The elastic energy E(delta) with dE/d delta = F_ne (J, up to a constant), exact: with
+    /// y = (a/a_0)^(1/2), delta = 6^(1/3) delta_C (2 y^4 - (4/3) y) and F_ne = 4 F_C (y^6 - y^3),
+    /// so E = 4 F_C 6^(1/3) delta_C (0.8 y^10 - (4/3) y^7 + y^4 / 3).
+    pub fn elastic_energy(&self, delta: f64) -> f64 {
+        let y = self.contact_radius_ratio(delta).sqrt();
+        let (y2, y3) = (y * y, y * y * y);
+        let y4 = y2 * y2;
+        4.0 * self.pull_off_force
+            * 6f64.cbrt()
+            * self.critical_overlap
+            * y4
+            * (0.8 * y4 * y2 - 4.0 / 3.0 * y3 + 1.0 / 3.0)
+    }
+
     /// The elastic work needed to separate a contact from its equilibrium (F_ne = 0) to
     /// necking (delta = -delta_C): the integral of F_ne over the overlap, by Simpson quadrature (J).
     pub fn separation_work(&self) -> f64 {
@@ -116,6 +152,100 @@ impl JkrModel {
                 * (self.elastic(a).0 + 4.0 * self.elastic(a + 0.5 * h).0 + self.elastic(a + h).0);
         }
         -w
+    }
+}
+
+impl CohesionLaw for JkrModel {
+    const BATCHED: bool = false;
+    const HISTORY: bool = true;
+
+    fn validate(p: &DemParams) -> Result<(), DemError> {
+        match p.surface_energy {
+            Some(gamma) => check_range(
+                "surface_energy",
+                gamma,
+                0.0,
+                10.0,
+                "0 < gamma <= 10 J/m^2",
+            )?,
+            None => super::hamaker::check_hamaker(p.hamaker)?,
+        }
+        check_range(
+            "youngs_modulus",
+            p.youngs_modulus,
+            1e3,
+            1e13,
+            "1e3 < E_s <= 1e13 Pa",
+        )?;
+        if !(0.0..0.5).contains(&p.poisson_ratio) {
+            return Err(DemError::InvalidParameter {
+                name: "poisson_ratio",
+                value: p.poisson_ratio,
+                allowed: "0 <= nu < 0.5",
+            });
+        }
+        Ok(())
+    }
+
+    fn resolve(p: &DemParams, set: &SetScales) -> Result<Self, DemError> {
+        set.require_equal_spheres("JKR")?;
+        Ok(JkrModel::new(
+            jkr_surface_energy(p),
+            p.youngs_modulus,
+            p.poisson_ratio,
+            set.d_min,
+        ))
+    }
+
+    #[inline(always)]
+    fn range_gap(&self, _d_eq: f64) -> f64 {
+        self.necking_gap()
+    }
+
+    /// The attraction of a bonded contact, -F_ne at overlap -s, up to necking.
+    fn force(&self, _d_eq: f64, s: f64) -> f64 {
+        if s >= self.necking_gap() {
+            0.0
+        } else {
+            -self.elastic(-s).0
+        }
+    }
+
+    /// The work to stretch a bonded contact from gap `s` to necking, E(-s) - E(-delta_C).
+    fn work(&self, _d_eq: f64, s: f64) -> f64 {
+        if s >= self.necking_gap() {
+            0.0
+        } else {
+            self.elastic_energy(-self.necking_gap()) - self.elastic_energy(-s)
+        }
+    }
+
+    /// A contact forms at touch and persists until the necking gap; the damping is (2.9) with
+    /// the local contact stiffness k_N.
+    #[inline(always)]
+    fn normal(&self, s: f64, vn: f64, c: &NormalContact, bonded: &mut bool) -> Option<Normal> {
+        let overlap = -s;
+        if !*bonded {
+            if overlap < 0.0 {
+                return None;
+            }
+            *bonded = true;
+        }
+        if overlap <= -self.necking_gap() {
+            *bonded = false;
+            return None;
+        }
+        let (f_el, k_n) = self.elastic(overlap);
+        let f = f_el + c.damping_factor * (k_n * c.reduced_mass).sqrt() * vn;
+        Some(Normal {
+            force: -f,
+            load: f_el + 2.0 * self.pull_off_force,
+            in_contact: true,
+        })
+    }
+
+    fn collision_stiffness(&self, k: f64) -> f64 {
+        self.equilibrium_stiffness().max(k)
     }
 }
 
@@ -145,6 +275,11 @@ mod tests {
         let f = 4.0 * m.pull_off_force * (xs.powi(3) - xs.powf(1.5));
         assert!((f + m.pull_off_force).abs() < 1e-12 * m.pull_off_force);
         assert!(m.separation_work() > 0.0);
+        // The exact work from equilibrium to necking is the quadrature's (to its accuracy: the
+        // force has a square-root singularity in delta at necking).
+        let exact = m.work(0.0, -d0);
+        let quad = m.separation_work();
+        assert!((exact / quad - 1.0).abs() < 1e-7, "{exact} vs {quad}");
     }
 
     #[test]

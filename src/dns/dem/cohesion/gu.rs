@@ -1,61 +1,9 @@
-//! Van der Waals cohesion between spheres (paper section 2.3.2): the Hamaker force (2.13) and
-//! the Gu, Ozel & Sundaresan (2016) modification (2.14)-(2.16).
-//!
-//! All forces are attraction magnitudes (N) as functions of the surface gap s (m); the pair
-//! force on particle i is `+F n_ij` (towards j).
-//!
-//! For unequal spheres the solver passes the equal-size diameter with the same reduced radius,
-//! d = 4 r_i r_j / (r_i + r_j): exact for the paper's equal particles, and the right near-contact
-//! limit F = A R_eff / (6 s^2) for unequal ones.
+//! The Gu, Ozel & Sundaresan (2016) modified van der Waals force (2.14)-(2.16), the paper's
+//! cohesion model: the work of separation does not depend on the artificial spring stiffness.
 
-use super::params::DemError;
-
-/// The Hamaker force (2.13) between equal spheres of diameter `d` at surface gap `s > 0`:
-/// the model's [`crate::model::closures::hamaker_force`], the one formula the whole crate uses.
-pub use crate::model::closures::hamaker_force;
-
-/// The Hamaker interaction energy of equal spheres, U(s) = -A/6 [d^2/(2 s (2d+s)) +
-/// d^2/(2 (d+s)^2) + ln(s(2d+s)/(d+s)^2)] (J, negative), whose derivative dU/ds is (2.13).
-/// Used for the exact work integrals of (2.16).
-pub fn hamaker_potential(a: f64, d: f64, s: f64) -> f64 {
-    let sd = d + s;
-    let q = s * (2.0 * d + s);
-    -a / 6.0 * (d * d / (2.0 * q) + d * d / (2.0 * sd * sd) + (q / (sd * sd)).ln())
-}
-
-/// The work of the Hamaker force from gap `s1` to `s2`, integral F ds = U(s2) - U(s1), J.
-pub fn hamaker_work(a: f64, d: f64, s1: f64, s2: f64) -> f64 {
-    hamaker_potential(a, d, s2) - hamaker_potential(a, d, s1)
-}
-
-/// The unmodified Hamaker law of (2.13): saturated at F(A, s_min) for s <= s_min (contact
-/// included) and zero beyond s_max.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HamakerModel {
-    /// Hamaker constant A, J.
-    pub hamaker: f64,
-    /// Saturation distance s_min, m.
-    pub s_min: f64,
-}
-
-impl HamakerModel {
-    /// The attraction at gap `s` for equal-size diameter `d` and cut-off `s_max`.
-    #[inline(always)]
-    pub fn force(&self, d: f64, s: f64, s_max: f64) -> f64 {
-        if s >= s_max {
-            0.0
-        } else {
-            hamaker_force(self.hamaker, d, s.max(self.s_min))
-        }
-    }
-
-    /// Work of the attraction from contact (s = 0) to the cut-off s_max:
-    /// F(A, s_min) s_min + integral_{s_min}^{s_max} F(A, s) ds (the left side of (2.16)).
-    pub fn work_contact_to_cutoff(&self, d: f64, s_max: f64) -> f64 {
-        hamaker_force(self.hamaker, d, self.s_min) * self.s_min
-            + hamaker_work(self.hamaker, d, self.s_min, s_max)
-    }
-}
+use super::hamaker::{check_hamaker, hamaker_force, hamaker_work};
+use super::{CohesionLaw, SetScales};
+use crate::dns::dem::params::{DemError, DemParams};
 
 /// The Gu, Ozel & Sundaresan (2016) model for one particle size, its constants solved.
 ///
@@ -76,10 +24,10 @@ impl HamakerModel {
 ///   where the lower limit of the right-hand integral is s_min^s (the extracted text shows
 ///   s_min, which would integrate the shifted curve where (2.14) does not use it).
 ///
-/// The integrals are the exact differences of [`hamaker_potential`]. Why this makes the work of
-/// separation from equilibrium contact independent of k: at equilibrium the soft spring holds
-/// the overlap theta F_c / k and stores (theta F_c)^2/(2k) = F_c^2 / (2 k_r), the energy the real
-/// stiff contact stores, and outside contact both laws do the same work.
+/// The integrals are the exact differences of [`super::hamaker_potential`]. Why this makes the
+/// work of separation from equilibrium contact independent of k: at equilibrium the soft spring
+/// holds the overlap theta F_c / k and stores (theta F_c)^2/(2k) = F_c^2 / (2 k_r), the energy
+/// the real stiff contact stores, and outside contact both laws do the same work.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct GuModel {
     /// The real Hamaker constant A, J.
@@ -90,6 +38,8 @@ pub struct GuModel {
     pub theta: f64,
     /// s_min, m.
     pub s_min: f64,
+    /// s_max / d.
+    pub s_max_over_dp: f64,
     /// s_max, m.
     pub s_max: f64,
     /// The offset s_0, m.
@@ -101,16 +51,18 @@ pub struct GuModel {
 }
 
 impl GuModel {
-    /// Solves (2.15)-(2.16) for A (J), diameter d (m), soft and real stiffness k, k_r (N/m), s_min and
-    /// s_max (m). k > k_r is refused (the model softens, it does not stiffen).
+    /// Solves (2.15)-(2.16) for A (J), diameter d (m), soft and real stiffness k, k_r (N/m), s_min
+    /// (m) and s_max = `s_max_over_dp` d. k > k_r is refused (the model softens, it does not
+    /// stiffen).
     pub fn solve(
         a: f64,
         d: f64,
         k: f64,
         k_r: f64,
         s_min: f64,
-        s_max: f64,
+        s_max_over_dp: f64,
     ) -> Result<Self, DemError> {
+        let s_max = s_max_over_dp * d;
         if !(k > 0.0 && k <= k_r * (1.0 + 1e-12)) {
             return Err(DemError::InvalidParameter {
                 name: "stiffness",
@@ -121,7 +73,7 @@ impl GuModel {
         if s_max.partial_cmp(&s_min) != Some(std::cmp::Ordering::Greater) {
             return Err(DemError::InvalidParameter {
                 name: "s_max_over_dp",
-                value: s_max / d,
+                value: s_max_over_dp,
                 allowed: "s_max > s_min",
             });
         }
@@ -138,7 +90,8 @@ impl GuModel {
         }
         // s*: F(A, s*) = theta F(A, s_min), F decreasing in s.
         let s_star = bisect(s_min, s_max, |s| hamaker_force(a, d, s) - target);
-        let w_orig = HamakerModel { hamaker: a, s_min }.work_contact_to_cutoff(d, s_max);
+        // The unmodified work from contact to the cut-off, the left side of (2.16).
+        let w_orig = hamaker_force(a, d, s_min) * s_min + hamaker_work(a, d, s_min, s_max);
         // W_mod(s_0) = theta F_c (s_0 + s*) + int_{s*}^{s_max - s_0} F(A, u) du, increasing in s_0
         // while theta F_c > F(A, s_max - s_0).
         let w_mod = |s0: f64| target * (s0 + s_star) + hamaker_work(a, d, s_star, s_max - s0);
@@ -156,6 +109,7 @@ impl GuModel {
             diameter: d,
             theta,
             s_min,
+            s_max_over_dp,
             s_max,
             s_offset: s0,
             s_min_shifted: s0 + s_star,
@@ -163,27 +117,69 @@ impl GuModel {
         })
     }
 
-    /// The attraction (2.14) at gap `s` (m), N.
+    /// Work of the modified attraction from contact (s = 0) to s_max: the right side of (2.16).
+    pub fn work_contact_to_cutoff(&self) -> f64 {
+        self.work(self.diameter, 0.0)
+    }
+}
+
+impl CohesionLaw for GuModel {
+    const BATCHED: bool = true;
+
+    fn validate(p: &DemParams) -> Result<(), DemError> {
+        check_hamaker(p.hamaker)
+    }
+
+    fn resolve(p: &DemParams, set: &SetScales) -> Result<Self, DemError> {
+        set.require_equal_spheres("Gu et al.")?;
+        GuModel::solve(
+            p.hamaker,
+            set.d_min,
+            set.stiffness,
+            p.real_stiffness,
+            p.s_min,
+            p.s_max_over_dp,
+        )
+    }
+
+    fn bond_gap_over_dp(p: &DemParams) -> f64 {
+        p.s_max_over_dp
+    }
+
     #[inline(always)]
-    pub fn force(&self, s: f64) -> f64 {
+    fn range_gap(&self, d_eq: f64) -> f64 {
+        self.s_max_over_dp * d_eq
+    }
+
+    /// (2.14) for the diameter the constants were solved for (`d_eq` is that one), as selects:
+    /// the Hamaker branch is evaluated on a safe argument where it is not used.
+    #[inline(always)]
+    fn force(&self, _d_eq: f64, s: f64) -> f64 {
+        let s_safe = self.s_min_shifted - self.s_offset;
+        let arg = if s > self.s_min_shifted {
+            s - self.s_offset
+        } else {
+            s_safe
+        };
+        let h = hamaker_force(self.hamaker, self.diameter, arg);
+        let f = if s <= self.s_min_shifted {
+            self.saturated_force
+        } else {
+            h
+        };
+        if s >= self.s_max { 0.0 } else { f }
+    }
+
+    fn work(&self, _d_eq: f64, s: f64) -> f64 {
+        let (a, d, s0) = (self.hamaker, self.diameter, self.s_offset);
         if s >= self.s_max {
             0.0
         } else if s <= self.s_min_shifted {
-            self.saturated_force
+            self.saturated_force * (self.s_min_shifted - s)
+                + hamaker_work(a, d, self.s_min_shifted - s0, self.s_max - s0)
         } else {
-            hamaker_force(self.hamaker, self.diameter, s - self.s_offset)
+            hamaker_work(a, d, s - s0, self.s_max - s0)
         }
-    }
-
-    /// Work of the modified attraction from contact (s = 0) to s_max: the right side of (2.16).
-    pub fn work_contact_to_cutoff(&self) -> f64 {
-        self.saturated_force * self.s_min_shifted
-            + hamaker_work(
-                self.hamaker,
-                self.diameter,
-                self.s_min_shifted - self.s_offset,
-                self.s_max - self.s_offset,
-            )
     }
 }
 
@@ -214,71 +210,48 @@ fn bisect(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::HamakerModel;
     use super::*;
 
     const D: f64 = 20e-6;
     const A: f64 = 1e-20;
 
-    #[test]
-    fn force_matches_the_written_form_of_2_13() {
-        for &s in &[1e-9, 1e-8, 1e-7, 1e-6, 5e-6] {
-            let written = A / 6.0 * D * D * (D + s) / (s * s * (2.0 * D + s).powi(2))
-                * (s * (2.0 * D + s) / (D + s).powi(2) - 1.0).powi(2);
-            let f = hamaker_force(A, D, s);
-            assert!(
-                (f - written).abs() <= 1e-10 * written,
-                "s={s}: {f} vs {written}"
-            );
-        }
-        // Near contact: A d / (24 s^2) (= A R_eff / (6 s^2), R_eff = d/4).
-        let s = 1e-9;
-        assert!((hamaker_force(A, D, s) / (A * D / (24.0 * s * s)) - 1.0).abs() < 1e-3);
-    }
-
-    #[test]
-    fn potential_derivative_is_the_force() {
-        for &s in &[2e-9, 3e-8, 4e-7, 2e-6, 5e-6] {
-            let h = s * 1e-5;
-            let du = (hamaker_potential(A, D, s + h) - hamaker_potential(A, D, s - h)) / (2.0 * h);
-            let f = hamaker_force(A, D, s);
-            assert!((du / f - 1.0).abs() < 1e-6, "s={s}: {du} vs {f}");
+    fn hamaker() -> HamakerModel {
+        HamakerModel {
+            hamaker: A,
+            s_min: 1e-9,
+            s_max_over_dp: 0.25,
         }
     }
 
     #[test]
     fn gu_reduces_to_hamaker_when_k_is_real() {
-        let g = GuModel::solve(A, D, 7000.0, 7000.0, 1e-9, D / 4.0).unwrap();
+        let g = GuModel::solve(A, D, 7000.0, 7000.0, 1e-9, 0.25).unwrap();
         assert!(g.s_offset.abs() < 1e-15);
         assert!((g.s_min_shifted - 1e-9).abs() < 1e-15);
-        let h = HamakerModel {
-            hamaker: A,
-            s_min: 1e-9,
-        };
+        let h = hamaker();
         for &s in &[-1e-9, 0.0, 5e-10, 2e-9, 1e-7, 4e-6] {
-            assert!((g.force(s) - h.force(D, s, D / 4.0)).abs() <= 1e-9 * h.force(D, s, D / 4.0));
+            assert!((g.force(D, s) - h.force(D, s)).abs() <= 1e-9 * h.force(D, s));
         }
     }
 
     #[test]
     fn gu_constants_satisfy_2_15_and_2_16() {
         for &k in &[10.0, 100.0, 1000.0] {
-            let g = GuModel::solve(A, D, k, 7000.0, 1e-9, D / 4.0).unwrap();
+            let g = GuModel::solve(A, D, k, 7000.0, 1e-9, 0.25).unwrap();
             let theta = (k / 7000.0_f64).sqrt();
             // (2.15): continuity at s_min^s.
             let left = theta * hamaker_force(A, D, 1e-9);
             let right = hamaker_force(A, D, g.s_min_shifted - g.s_offset);
             assert!((left / right - 1.0).abs() < 1e-9);
             // (2.16): equal work from contact to cut-off, by direct quadrature of g.force.
-            let w_orig = HamakerModel {
-                hamaker: A,
-                s_min: 1e-9,
-            }
-            .work_contact_to_cutoff(D, D / 4.0);
-            let w_quad = quad(|s| g.force(s), 0.0, D / 4.0);
+            let w_orig = hamaker().work_contact_to_cutoff(D);
+            let w_quad = quad(|s| g.force(D, s), 0.0, D / 4.0);
             assert!(
                 (w_quad / w_orig - 1.0).abs() < 1e-4,
                 "k={k}: {w_quad} vs {w_orig}"
             );
+            assert!((g.work_contact_to_cutoff() / w_orig - 1.0).abs() < 1e-12);
             assert!(g.s_offset > 0.0 && g.s_min_shifted > 1e-9);
         }
     }
