@@ -55,7 +55,7 @@ pub enum CaseError {
         /// The value given.
         value: String,
         /// The allowed range.
-        allowed: &'static str,
+        allowed: std::borrow::Cow<'static, str>,
     },
     /// An invalid value of a file, with the file and the value's line and column (none when
     /// the key is not written in the file, as for a default that conflicts with a given value).
@@ -651,7 +651,7 @@ impl Case {
                 Err(CaseError::Invalid {
                     key,
                     value: crate::model::ranges::fmt_bound(v),
-                    allowed,
+                    allowed: allowed.into(),
                 })
             }
         }
@@ -680,13 +680,21 @@ impl Case {
         check("flow.rho", f.rho, f.rho > 0.0, "> 0 kg/m^3")?;
         check("flow.cfl", f.cfl, f.cfl > 0.0 && f.cfl <= 1.0, "(0, 1]")?;
         let p = &self.particle;
-        check(
-            "particle.diameter",
-            p.diameter,
-            p.diameter > 0.0 && p.diameter < 1e-2,
-            "0 < d_p < 1 cm",
-        )?;
-        check("particle.density", p.density, p.density > 0.0, "> 0 kg/m^3")?;
+        // d_p, rho_p and A: the model's ranges of the same keys.
+        let model_range = |key: &'static str, v: f64| {
+            let r = crate::model::ranges::range(key);
+            if r.contains(v) {
+                Ok(())
+            } else {
+                Err(CaseError::Invalid {
+                    key,
+                    value: crate::model::ranges::fmt_bound(v),
+                    allowed: r.describe().into(),
+                })
+            }
+        };
+        model_range("particle.diameter", p.diameter)?;
+        model_range("particle.density", p.density)?;
         check(
             "particle.collision_steps",
             p.collision_steps,
@@ -699,15 +707,11 @@ impl Case {
                 return Err(CaseError::Invalid {
                     key: "particle.hamaker",
                     value: "given together with particle.adhesion_number".into(),
-                    allowed: "one of `hamaker` or `adhesion_number`",
+                    allowed: "one of `hamaker` or `adhesion_number`".into(),
                 });
             }
-            (Some(a), None, _) => check(
-                "particle.hamaker",
-                a,
-                (0.0..=1e-15).contains(&a),
-                "0 <= A <= 1e-15 J (0: no cohesion)",
-            )?,
+            // 0 is no cohesion.
+            (Some(a), None, _) => model_range("particle.hamaker", a)?,
             (None, Some(ad), _) => check(
                 "particle.adhesion_number",
                 ad,
@@ -721,7 +725,8 @@ impl Case {
                     key: "particle.adhesion_number",
                     value: "missing".into(),
                     allowed: "`hamaker` (J) or `adhesion_number` (or `surface_energy` for \
-                              cohesion = \"jkr\"), unless cohesion = \"none\"",
+                              cohesion = \"jkr\"), unless cohesion = \"none\""
+                        .into(),
                 });
             }
         }
@@ -740,12 +745,12 @@ impl Case {
             } => CaseError::Invalid {
                 key: particle_key(name),
                 value: crate::model::ranges::fmt_bound(value),
-                allowed,
+                allowed: allowed.into(),
             },
             e => CaseError::Invalid {
                 key: "particle",
                 value: e.to_string(),
-                allowed: "a valid particle table",
+                allowed: "a valid particle table".into(),
             },
         })?;
         let a = &self.aggregate;
@@ -770,7 +775,7 @@ impl Case {
             return Err(CaseError::Invalid {
                 key: "aggregate.builtin",
                 value: crate::model::error::clip(b, 200).into_owned(),
-                allowed: "\"d10_n682\", \"d20_n5484\" or \"auto\"",
+                allowed: "\"d10_n682\", \"d20_n5484\" or \"auto\"".into(),
             });
         }
         let c = &self.coupling;
