@@ -16,11 +16,12 @@
 //! tau_f the aggregate took to lose half its particles (capped at 1000): the cost of a
 //! paper-length run that breaks like this one.
 
-use crate::dns::coupling::case::{Case, CohesionChoice, Preset};
+use crate::dns::coupling::case::{Case, Preset};
 use crate::dns::coupling::run::{
     MeasureUsed, fluid_params, initial_state, measure, particle_params, release_hamaker,
 };
 use crate::dns::coupling::step::{CoupledStepReport, CoupledStepper};
+use crate::dns::dem::Cohesion;
 use crate::dns::fluid::{FlowStats, FluidSolver, Grid};
 use crate::util::progress::NoProgress;
 use anyhow::Context;
@@ -143,17 +144,17 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
     case.aggregate.diameter_over_dp = d_over_dp;
     case.aggregate.builtin = Some(builtin.into());
     if args.ad > 0.0 {
-        case.particles.adhesion_number = Some(args.ad);
+        case.particle.adhesion_number = Some(args.ad);
     } else {
-        case.particles.cohesion = CohesionChoice::None;
+        case.particle.cohesion = Cohesion::None;
     }
     if let Some(k) = args.stiffness {
         anyhow::ensure!(
-            k.is_finite() && k > 0.0 && k <= case.particles.real_stiffness,
+            k.is_finite() && k > 0.0 && k <= case.particle.real_stiffness,
             "gtab bench coupled: --stiffness {k}: allowed 0 < k <= k_r = {} N/m",
-            case.particles.real_stiffness
+            case.particle.real_stiffness
         );
-        case.particles.stiffness_ratio = case.particles.real_stiffness / k;
+        case.particle.stiffness_ratio = case.particle.real_stiffness / k;
     }
     case.validate().context("gtab bench coupled")?;
     Ok(case)
@@ -269,7 +270,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
             particles: st.particles.len(),
             threads: rayon::current_num_threads(),
             ad: args.ad,
-            stiffness: case.particles.real_stiffness / case.particles.stiffness_ratio,
+            stiffness: case.particle.real_stiffness / case.particle.stiffness_ratio,
             held,
             before,
             after,
