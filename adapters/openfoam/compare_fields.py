@@ -130,7 +130,8 @@ def main():
         subprocess.run([cli, "predict", "--cells", str(cells_csv), "--output", str(out_csv),
                         "--coefficients", str(coef), *flags], check=True, capture_output=True)
         with out_csv.open() as f:
-            cli_rows = {row["cell"]: row for row in csv.DictReader(f)}
+            # the CLI copies the ids under the input's own column name ("id")
+            cli_rows = {row["id"]: row for row in csv.DictReader(f)}
         bad = []
         counts = {0: 0, 1: 0, 2: 0}
         one_per_regime = {}
