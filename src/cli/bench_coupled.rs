@@ -197,6 +197,11 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
         let stats_of = |rep: &CoupledStepReport| {
             FlowStats::from_k_epsilon(&grid, nu, rep.fluid.tke, rep.fluid.epsilon)
         };
+        // tau_f of the forcing's stationary state, one unit for every phase: the synthetic
+        // field's own epsilon is far from it while the spectrum fills in.
+        let (_, eps0) =
+            crate::dns::fluid::spinup::stationary_estimate(&grid, stepper.fluid.params());
+        let tau_f = (nu / eps0).sqrt();
         let n_c = |st: &crate::dns::coupling::run::CoupledState, which| {
             measure(&case, &st.fluid, &st.fluid.alpha, &st.particles, which)
                 .members
@@ -207,9 +212,8 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
         while held.tau_f < args.hold_tau_f {
             let t0 = st.fluid.time;
             let rep = stepper.step(&mut st.fluid, &mut st.particles, false)?;
-            let s = stats_of(&rep);
-            u_rms = s.u_rms;
-            held.add(&rep, s.tau_f, st.fluid.time - t0, 0.0);
+            u_rms = stats_of(&rep).u_rms;
+            held.add(&rep, tau_f, st.fluid.time - t0, 0.0);
         }
         if !u_rms.is_finite() {
             // no held step: one to measure the flow
@@ -242,7 +246,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
                 "gtab bench coupled: non-finite flow at step {}",
                 st.fluid.step
             );
-            let dtau = (st.fluid.time - t0) / s.tau_f;
+            let dtau = (st.fluid.time - t0) / tau_f;
             since_release += dtau;
             since_check += dtau;
             // N_c every 0.25 tau_f (the diagnostic's cost is part of the coupling share)
@@ -257,9 +261,9 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
                 }
             }
             if before.tau_f < args.tau_f {
-                before.add(&rep, s.tau_f, st.fluid.time - t0, diag);
+                before.add(&rep, tau_f, st.fluid.time - t0, diag);
             } else if tau_f_to_half.is_finite() {
-                after.add(&rep, s.tau_f, st.fluid.time - t0, diag);
+                after.add(&rep, tau_f, st.fluid.time - t0, diag);
                 if after.tau_f >= args.tau_f {
                     break;
                 }
