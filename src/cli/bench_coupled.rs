@@ -18,7 +18,7 @@
 
 use crate::dns::coupling::case::{Case, Preset};
 use crate::dns::coupling::run::{
-    MeasureUsed, fluid_params, initial_state, measure, particle_params, release_hamaker,
+    fluid_params, initial_state, measure, particle_params, release_hamaker, resolve_measure,
 };
 use crate::dns::coupling::step::{CoupledStepReport, CoupledStepper};
 use crate::dns::dem::Cohesion;
@@ -223,13 +223,8 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
         let hamaker = release_hamaker(&case, u_rms);
         stepper.set_particle_params(particle_params(&case, hamaker)?);
         st.particles.held.iter_mut().for_each(|h| *h = false);
-        // The run's "auto" measure: the alpha < 0.75 clump where it holds at least half the
-        // particles at release (resolved grids), else the largest cluster (coarse grids).
-        let which = if 2 * n_c(&st, MeasureUsed::Alpha) >= st.particles.len() {
-            MeasureUsed::Alpha
-        } else {
-            MeasureUsed::Cluster
-        };
+        // The measure `gtab simulate` would use for this case.
+        let which = resolve_measure(&case, &st.fluid, &st.fluid.alpha, &st.particles);
         let n0 = n_c(&st, which);
         let mut before = PhaseTiming::default();
         let mut after = PhaseTiming::default();

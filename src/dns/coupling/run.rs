@@ -733,6 +733,29 @@ pub fn measure(
     }
 }
 
+/// The N_c measure of a run, resolved at release from `diagnostics.clump_measure`: "auto" takes
+/// the alpha < threshold clump where it holds at least half the particles (grids that resolve
+/// the aggregate), else the largest cluster (grids too coarse for it).
+pub fn resolve_measure(
+    case: &Case,
+    fluid: &FluidState,
+    alpha: &[f64],
+    particles: &ParticleSet,
+) -> MeasureUsed {
+    match case.diagnostics.clump_measure {
+        ClumpMeasure::Alpha => MeasureUsed::Alpha,
+        ClumpMeasure::Cluster => MeasureUsed::Cluster,
+        ClumpMeasure::Auto => {
+            let m_alpha = measure(case, fluid, alpha, particles, MeasureUsed::Alpha).members;
+            if 2 * m_alpha.len() >= particles.len() {
+                MeasureUsed::Alpha
+            } else {
+                MeasureUsed::Cluster
+            }
+        }
+    }
+}
+
 /// Options of [`run`].
 #[derive(Debug, Clone, Default)]
 pub struct RunOptions {
@@ -878,20 +901,7 @@ pub fn run(
                     st.record.release_time = st.fluid.time;
                     st.record.tau_f0 = stats.tau_f;
                     st.record.phase = Phase::Released;
-                    // resolve the N_c measure
-                    let m_alpha =
-                        measure(case, &st.fluid, alpha, &st.particles, MeasureUsed::Alpha).members;
-                    st.record.measure = match case.diagnostics.clump_measure {
-                        ClumpMeasure::Alpha => MeasureUsed::Alpha,
-                        ClumpMeasure::Cluster => MeasureUsed::Cluster,
-                        ClumpMeasure::Auto => {
-                            if 2 * m_alpha.len() >= st.particles.len() {
-                                MeasureUsed::Alpha
-                            } else {
-                                MeasureUsed::Cluster
-                            }
-                        }
-                    };
+                    st.record.measure = resolve_measure(case, &st.fluid, alpha, &st.particles);
                     let s = sample(case, &st, alpha, &stats, domain_stress);
                     st.record.samples.push(s);
                     progress.phase("released", end_tau_f, "tau_f");
