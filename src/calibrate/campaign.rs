@@ -60,6 +60,13 @@ pub struct Campaign {
     /// Free-form description.
     #[serde(default)]
     pub description: String,
+    /// `gtab collect` also writes `appendix_a.csv`: one row per run with the columns of the
+    /// appendix-A study (`cohesion`, `stiffness`, `restitution`, `coupling`, `fluid_torque`,
+    /// `ad`, `realisation`, `outcome`, `t_br_over_tau_f`, `breakup_rate_tau_p`, `end_tau_f`,
+    /// then `re_lambda`, `d_p_over_eta`, `u_rms`, `eta`, `tau_f`, `wall_seconds`, ...), the
+    /// input of `gtab sensitivity` (false).
+    #[serde(default)]
+    pub appendix_a: bool,
     /// Table copied into every case file.
     #[serde(default)]
     pub base: toml::Table,

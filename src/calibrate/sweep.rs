@@ -363,6 +363,164 @@ pub fn result_to_row(text: &str, path: &Path) -> Result<DataRow, SweepError> {
     })
 }
 
+/// The columns of `appendix_a.csv`: the eleven the sensitivity reader requires, in its order,
+/// then what else describes the run.
+pub const APPENDIX_A_COLUMNS: [&str; 24] = [
+    "cohesion",
+    "stiffness",
+    "restitution",
+    "coupling",
+    "fluid_torque",
+    "ad",
+    "realisation",
+    "outcome",
+    "t_br_over_tau_f",
+    "breakup_rate_tau_p",
+    "end_tau_f",
+    "re_lambda",
+    "d_p_over_eta",
+    "u_rms",
+    "eta",
+    "tau_f",
+    "wall_seconds",
+    "case",
+    "ad_measured",
+    "ad_eta",
+    "n_c0",
+    "conclusive",
+    "hamaker",
+    "particle_substeps",
+];
+
+/// One `appendix_a.csv` row from a DNS result.json (`case` names the run); the cells in the
+/// order of [`APPENDIX_A_COLUMNS`].
+pub fn appendix_row(text: &str, path: &Path, case: &str) -> Result<Vec<String>, SweepError> {
+    let bad = |message: String| SweepError::BadResult {
+        path: path.to_path_buf(),
+        message,
+    };
+    let v: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+    let num = |key: &str| -> Result<f64, SweepError> {
+        v.get(key)
+            .and_then(serde_json::Value::as_f64)
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| bad(format!("key `{key}` is missing or not a finite number")))
+    };
+    let cohesion = v
+        .get("cohesion")
+        .and_then(serde_json::Value::as_str)
+        .ok_or_else(|| {
+            bad(
+                "key `cohesion` is missing: written by an earlier gtab, which did not record \
+                 the appendix-A inputs; rerun the case (or add `cohesion`, `stiffness`, \
+                 `fluid_torque`, `ad_nominal`, `realisation`)"
+                    .into(),
+            )
+        })?;
+    let stiffness = match v.get("stiffness") {
+        Some(serde_json::Value::Null) | None => String::new(),
+        Some(x) => x
+            .as_f64()
+            .filter(|k| k.is_finite() && *k > 0.0)
+            .ok_or_else(|| {
+                bad(format!(
+                    "key `stiffness` = {x} must be a number > 0 or null"
+                ))
+            })?
+            .to_string(),
+    };
+    let flag = |key: &str| v.get(key).and_then(serde_json::Value::as_bool);
+    let two_way = flag("two_way").ok_or_else(|| bad("key `two_way` is missing".into()))?;
+    let torque = flag("fluid_torque").ok_or_else(|| bad("key `fluid_torque` is missing".into()))?;
+    let outcome = v
+        .get("outcome")
+        .and_then(serde_json::Value::as_str)
+        .ok_or_else(|| bad("key `outcome` is missing".into()))?;
+    let tau_f = num("tau_f")?;
+    let t_br = match v.get("t_br_over_tau_f") {
+        Some(serde_json::Value::Null) | None => "inf".to_string(),
+        Some(x) => x
+            .as_f64()
+            .ok_or_else(|| bad(format!("key `t_br_over_tau_f` = {x} is not a number")))?
+            .to_string(),
+    };
+    let eta = num("eta")?;
+    let realisation = v
+        .get("realisation")
+        .and_then(serde_json::Value::as_str)
+        .unwrap_or(case);
+    Ok(vec![
+        cohesion.into(),
+        stiffness,
+        num("restitution")?.to_string(),
+        if two_way { "two_way" } else { "one_way" }.into(),
+        u8::from(torque).to_string(),
+        v.get("ad_nominal")
+            .and_then(serde_json::Value::as_f64)
+            .map_or(num("ad")?, |a| a)
+            .to_string(),
+        realisation.into(),
+        outcome.into(),
+        t_br,
+        num("breakup_rate_tau_p")?.abs().to_string(),
+        (num("end_time")? / tau_f).to_string(),
+        num("re_lambda")?.to_string(),
+        (num("particle_diameter")? / eta).to_string(),
+        num("u_rms")?.to_string(),
+        eta.to_string(),
+        tau_f.to_string(),
+        num("wall_seconds")?.to_string(),
+        case.into(),
+        num("ad")?.to_string(),
+        num("ad_eta")?.to_string(),
+        num("n_c0")?.to_string(),
+        flag("conclusive").unwrap_or(false).to_string(),
+        num("hamaker")?.to_string(),
+        num("particle_substeps")?.to_string(),
+    ])
+}
+
+/// Writes `appendix_a.csv` into `out` from every finished case (none written when no case has
+/// finished); returns the rows written and the cases whose result lacks what the file needs.
+pub fn collect_appendix_a(
+    out: &Path,
+    cases: &[CasePaths],
+) -> Result<(usize, Vec<(String, String)>), SweepError> {
+    let mut text = APPENDIX_A_COLUMNS.join(",");
+    text.push('\n');
+    let (mut n, mut broken) = (0, Vec::new());
+    for case in cases {
+        let rf = case.result_file();
+        let Ok(json) = std::fs::read_to_string(&rf) else {
+            continue;
+        };
+        match appendix_row(&json, &rf, &case.spec.name) {
+            Ok(cells) => {
+                let quoted: Vec<String> = cells
+                    .iter()
+                    .map(|c| {
+                        if c.contains([',', '"']) {
+                            format!("\"{}\"", c.replace('"', "\"\""))
+                        } else {
+                            c.clone()
+                        }
+                    })
+                    .collect();
+                text.push_str(&quoted.join(","));
+                text.push('\n');
+                n += 1;
+            }
+            Err(e) => broken.push((case.spec.name.clone(), e.to_string())),
+        }
+    }
+    if n > 0 {
+        let path = out.join("appendix_a.csv");
+        crate::util::atomic::write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
+    }
+    Ok((n, broken))
+}
+
 /// What [`collect`] gathered.
 #[derive(Debug, Clone, Default)]
 pub struct Collected {
@@ -428,6 +586,51 @@ mod tests {
             "\"instantaneous\",\"t_br\":0",
         );
         assert_eq!(result_to_row(&inst, Path::new("r.json")).unwrap().t_br, 0.0);
+    }
+
+    #[test]
+    fn appendix_rows_read_back_as_the_sensitivity_dataset() {
+        let full = r#"{"outcome":"delayed","t_br":0.0125,"t_br_over_tau_f":4.1,
+            "breakup_rate":-350.0,"breakup_rate_tau_p":-1.2,"particle_diameter":2e-5,
+            "hamaker":1e-20,"u_rms":2.4,"eta":2.5e-5,"tau_f":4e-5,"re_lambda":61.0,
+            "restitution":0.3,"two_way":false,"end_time":4e-3,"wall_seconds":12.0,"ad":0.29,
+            "ad_eta":0.12,"n_c0":4707,"conclusive":true,"particle_substeps":100,
+            "cohesion":"gu","stiffness":100.0,"fluid_torque":true,"ad_nominal":0.3,
+            "realisation":"re64_eps+hold0.5"}"#;
+        let cells = appendix_row(full, Path::new("r.json"), "0001_x").unwrap();
+        assert_eq!(cells.len(), APPENDIX_A_COLUMNS.len());
+        let none = full
+            .replace("\"t_br_over_tau_f\":4.1", "\"t_br_over_tau_f\":null")
+            .replace(
+                "\"cohesion\":\"gu\",\"stiffness\":100.0",
+                "\"cohesion\":\"jkr\",\"stiffness\":null",
+            );
+        let jkr = appendix_row(&none, Path::new("r.json"), "0002_y").unwrap();
+        let text = format!(
+            "{}\n{}\n{}\n",
+            APPENDIX_A_COLUMNS.join(","),
+            cells.join(","),
+            jkr.join(",")
+        );
+        let rows = crate::calibrate::sensitivity::data::parse_sensitivity_csv(
+            &text,
+            Path::new("appendix_a.csv"),
+        )
+        .unwrap();
+        assert_eq!(rows[0].stiffness, Some(100.0));
+        assert_eq!(rows[0].ad, 0.3);
+        assert_eq!(rows[0].realisation, "re64_eps+hold0.5");
+        assert_eq!(rows[0].t_br_over_tau_f, 4.1);
+        assert_eq!(rows[0].breakup_rate_tau_p, 1.2);
+        assert!((rows[0].end_tau_f - 100.0).abs() < 1e-12);
+        assert!(rows[0].fluid_torque);
+        assert_eq!(rows[1].stiffness, None);
+        assert!(rows[1].t_br_over_tau_f.is_infinite());
+        let old = full.replace("\"cohesion\":\"gu\",", "");
+        let e = appendix_row(&old, Path::new("r.json"), "c")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("key `cohesion` is missing"), "{e}");
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! `gtab collect DIR`: gathers the result.json of every case of a sweep folder (run here or by a
 //! Slurm array) into DIR/dataset.csv.
 
-use crate::calibrate::sweep::{collect, open};
+use crate::calibrate::sweep::{collect, collect_appendix_a, open};
 use crate::util::RunFailure;
 use std::path::PathBuf;
 
@@ -17,9 +17,14 @@ pub struct Args {
 
 /// Runs `gtab collect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let (_, cases) = open(&args.dir)?;
+    let (campaign, cases) = open(&args.dir)?;
     let c = collect(&args.dir, &cases)?;
     let dataset = args.dir.join("dataset.csv");
+    let appendix = if campaign.appendix_a {
+        Some(collect_appendix_a(&args.dir, &cases)?)
+    } else {
+        None
+    };
     if args.json {
         println!(
             "{}",
@@ -28,6 +33,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "pending": c.pending,
                 "broken": c.broken.iter().map(|(n, w)| serde_json::json!({"case": n, "reason": w})).collect::<Vec<_>>(),
                 "dataset": dataset.display().to_string(),
+                "appendix_a": appendix.as_ref().map(|(n, broken)| serde_json::json!({
+                    "rows": n,
+                    "file": args.dir.join("appendix_a.csv").display().to_string(),
+                    "broken": broken.iter().map(|(c, w)| serde_json::json!({"case": c, "reason": w})).collect::<Vec<_>>(),
+                })),
             })
         );
     } else {
@@ -41,6 +51,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         for (n, why) in &c.broken {
             eprintln!("case {n}: {why}");
+        }
+        if let Some((n, broken)) = &appendix {
+            println!(
+                "appendix-A dataset: {n} rows in {}",
+                args.dir.join("appendix_a.csv").display()
+            );
+            for (c, why) in broken {
+                eprintln!("case {c}: not in appendix_a.csv: {why}");
+            }
         }
     }
     if c.rows.is_empty() {

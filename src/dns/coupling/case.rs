@@ -412,6 +412,9 @@ pub struct ProtocolSection {
     pub end_tau_f: f64,
     /// Stop early once N_c falls to this fraction of N_c0 (0.1; 0 = never).
     pub stop_fraction: f64,
+    /// A label naming this realisation of the turbulence in result.json (default: the
+    /// field's file stem and the hold, see [`super::output::RunResult::realisation`]).
+    pub realisation: Option<String>,
 }
 
 impl Default for ProtocolSection {
@@ -426,6 +429,7 @@ impl Default for ProtocolSection {
             hold_exchange: true,
             end_tau_f: 1000.0,
             stop_fraction: 0.1,
+            realisation: None,
         }
     }
 }

@@ -146,6 +146,26 @@ pub struct RunResult {
     pub wall_coupling: f64,
     /// See `wall_fluid`: DEM sub-steps including the drag evaluation at each RK stage.
     pub wall_particles: f64,
+    /// The cohesion law ("gu", "hamaker", "jkr" or "none"; absent in files of earlier
+    /// versions). This and the keys below are the appendix-A study's inputs, so that
+    /// `gtab collect` can write its dataset from the results alone.
+    #[serde(default)]
+    pub cohesion: Option<String>,
+    /// Spring stiffness of the contacts k = k_r / (k_r/k), N/m (null for JKR, whose elastic
+    /// force comes from Young's modulus).
+    #[serde(default)]
+    pub stiffness: Option<f64>,
+    /// Whether the fluid torque (A1) acted on the particles.
+    #[serde(default)]
+    pub fluid_torque: Option<bool>,
+    /// The adhesion number the case asked for (`particle.adhesion_number`), or the measured
+    /// `ad` when the case gave a Hamaker constant instead.
+    #[serde(default)]
+    pub ad_nominal: Option<f64>,
+    /// The realisation's label: `protocol.realisation`, else the turbulence field's file stem
+    /// and the hold ("re64_eps+hold0.5"), else the spin-up seed ("seed1+hold3").
+    #[serde(default)]
+    pub realisation: Option<String>,
 }
 
 /// Writes `result` to `path` as pretty JSON, atomically.

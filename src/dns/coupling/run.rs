@@ -1238,5 +1238,31 @@ pub fn result_of(case: &Case, st: &CoupledState) -> RunResult {
         wall_fluid: st.record.wall[0],
         wall_coupling: st.record.wall[1],
         wall_particles: st.record.wall[2],
+        cohesion: Some(p.cohesion.name().into()),
+        stiffness: (p.cohesion != crate::dns::dem::cohesion::Cohesion::Jkr)
+            .then(|| p.real_stiffness / p.stiffness_ratio),
+        fluid_torque: Some(case.coupling.fluid_torque),
+        ad_nominal: Some(p.adhesion_number.unwrap_or(ad)),
+        realisation: Some(realisation_label(case)),
+    }
+}
+
+/// The realisation label of result.json: `protocol.realisation`, else what makes the
+/// realisation (the field file and the hold from it, or the spin-up seed and its hold).
+fn realisation_label(case: &Case) -> String {
+    if let Some(r) = &case.protocol.realisation {
+        return r.clone();
+    }
+    match &case.flow.turbulence {
+        Some(f) => format!(
+            "{}+hold{}",
+            f.file_stem()
+                .map_or_else(|| f.display().to_string(), |s| s.to_string_lossy().into()),
+            case.protocol.hold_eddy_times_from_field
+        ),
+        None => format!(
+            "seed{}+hold{}",
+            case.flow.seed, case.protocol.hold_eddy_times
+        ),
     }
 }
