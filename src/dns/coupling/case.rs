@@ -113,6 +113,14 @@ pub struct FlowSection {
     /// speed) or "component_maxima" (max|u| + max|v| + max|w|, the earlier default). See
     /// [`crate::dns::fluid::CflMeasure`].
     pub cfl_measure: CflMeasure,
+    /// What the linear forcing (2.3) holds, during the hold and after release: "re_lambda"
+    /// (default: `re_lambda` or the preset's), "epsilon" (the dissipation `epsilon`, e.g.
+    /// table 1's 8640 m^2/s^3 at Re_lambda = 64, whose d_p/eta = 0.80 the Re_lambda controller
+    /// does not reach in this box) or "none" (Q_t = 0: decaying turbulence, or a fluid at rest
+    /// that only the particles move).
+    pub forcing: FlowForcing,
+    /// The dissipation rate held by `forcing = "epsilon"`, m^2/s^3.
+    pub epsilon: Option<f64>,
     /// Seed of the initial random field (1).
     pub seed: u64,
     /// A saved turbulence field (`gtab turbulence --out`) to start from instead of spinning up.
@@ -129,10 +137,25 @@ impl Default for FlowSection {
             rho: 1.2,
             cfl: 0.5,
             cfl_measure: CflMeasure::Pointwise,
+            forcing: FlowForcing::ReLambda,
+            epsilon: None,
             seed: 1,
             turbulence: None,
         }
     }
+}
+
+/// What the forcing of the coupled run holds (`flow.forcing`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum FlowForcing {
+    /// The Taylor-microscale Reynolds number (the controller of [`crate::dns::fluid::forcing`]).
+    #[default]
+    ReLambda,
+    /// The dissipation rate `flow.epsilon`.
+    Epsilon,
+    /// No forcing (Q_t = 0; the mean interphase force is still removed).
+    None,
 }
 
 /// `[particle]`: the solid phase.
@@ -700,6 +723,28 @@ impl Case {
         check("flow.nu", f.nu, f.nu > 0.0, "> 0 m^2/s")?;
         check("flow.rho", f.rho, f.rho > 0.0, "> 0 kg/m^3")?;
         check("flow.cfl", f.cfl, f.cfl > 0.0 && f.cfl <= 1.0, "(0, 1]")?;
+        match (f.forcing, f.epsilon) {
+            (FlowForcing::Epsilon, Some(e)) => {
+                check("flow.epsilon", e, e > 0.0, "> 0 m^2/s^3")?;
+            }
+            (FlowForcing::Epsilon, None) => {
+                return Err(CaseError::Invalid {
+                    key: "flow.epsilon",
+                    value: "missing".into(),
+                    allowed: "a dissipation rate > 0 m^2/s^3 (required by forcing = \"epsilon\")"
+                        .into(),
+                });
+            }
+            (_, Some(e)) => {
+                return Err(CaseError::Invalid {
+                    key: "flow.epsilon",
+                    value: crate::model::ranges::fmt_bound(e),
+                    allowed: "only with forcing = \"epsilon\" (the forcing holds one quantity)"
+                        .into(),
+                });
+            }
+            (_, None) => {}
+        }
         let p = &self.particle;
         // d_p, rho_p and A: the model's ranges of the same keys.
         let model_range = |key: &'static str, v: f64| {
@@ -960,6 +1005,44 @@ mod tests {
         assert_eq!(c.grid(), 32);
         assert_eq!(c.aggregate.particles(), 682);
         assert!(c.particle.adhesion_number.is_some() || c.particle.hamaker.is_some());
+    }
+
+    #[test]
+    fn forcing_choice_and_its_epsilon_are_checked_together() {
+        let ok = Case::from_toml(
+            "[particle]\nhamaker = 1e-20\n[flow]\nforcing = \"epsilon\"\nepsilon = 8640\n",
+            "c.toml",
+        )
+        .unwrap();
+        assert_eq!(ok.flow.forcing, FlowForcing::Epsilon);
+        assert_eq!(ok.flow.epsilon, Some(8640.0));
+        let err = |t: &str| {
+            Case::from_toml(
+                &format!("[particle]\nhamaker = 1e-20\n[flow]\n{t}\n"),
+                "c.toml",
+            )
+            .unwrap_err()
+            .to_string()
+        };
+        let e = err("forcing = \"epsilon\"");
+        assert!(e.contains("flow.epsilon") && e.contains("required"), "{e}");
+        let e = err("epsilon = 8640");
+        assert!(e.contains("flow.epsilon") && e.contains("only with"), "{e}");
+        let e = err("forcing = \"epsilon\"\nepsilon = -1");
+        assert!(e.contains("flow.epsilon") && e.contains("> 0"), "{e}");
+        let e = err("forcing = \"hold\"");
+        assert!(e.contains("re_lambda") && e.contains("none"), "{e}");
+        let none = Case::from_toml(
+            "[particle]\nhamaker = 1e-20\n[flow]\nforcing = \"none\"\n",
+            "c.toml",
+        )
+        .unwrap();
+        assert_eq!(
+            crate::dns::coupling::run::fluid_params(&none)
+                .forcing
+                .target,
+            crate::dns::fluid::ForcingTarget::None
+        );
     }
 
     #[test]

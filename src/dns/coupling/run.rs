@@ -25,8 +25,8 @@
 //! and 2 (no checksums) are still read.
 
 use super::case::{
-    Case, ClumpMeasure, ReleaseRule, ReleaseStress, adhesion_number, hamaker_from_adhesion,
-    surface_energy,
+    Case, ClumpMeasure, FlowForcing, ReleaseRule, ReleaseStress, adhesion_number,
+    hamaker_from_adhesion, surface_energy,
 };
 use super::diagnostics::{self, clump_members, clusters, gyration_radius, unwrap};
 use super::outcome::{self, Outcome};
@@ -420,7 +420,13 @@ pub fn fluid_params(case: &Case) -> FluidParams {
         cfl: case.flow.cfl,
         cfl_measure: case.flow.cfl_measure,
         forcing: ForcingParams {
-            target: ForcingTarget::ReLambda(case.re_lambda()),
+            target: match case.flow.forcing {
+                FlowForcing::ReLambda => ForcingTarget::ReLambda(case.re_lambda()),
+                FlowForcing::Epsilon => {
+                    ForcingTarget::Dissipation(case.flow.epsilon.unwrap_or(0.0))
+                }
+                FlowForcing::None => ForcingTarget::None,
+            },
             ..ForcingParams::default()
         },
         ..FluidParams::default()
