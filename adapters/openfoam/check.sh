@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # The OpenFOAM adapter end to end: installs Debian's OpenFOAM v1912 and a build environment
 # where missing (setup.sh), installs the slim C library (capi/install.sh), builds the adapter
-# with wmake, runs the tutorials with OpenFOAM's own solvers for a few steps and compares what
-# they wrote with `gtab predict` on the same inputs. Exits 0 only when all agree to 1e-6
-# relative.
+# with wmake against the shared libgtab.so, runs the tutorials with OpenFOAM's own solvers for a
+# few steps (the kinematic one also restarted and on 2 MPI ranks) and compares what they wrote
+# with `gtab predict` and the library on the same inputs. Exits 0 only when all agree to 1e-6
+# relative. What each step checks: adapters/openfoam/README.md.
 # Usage: adapters/openfoam/check.sh [WORK_DIR]   (default: target/openfoam-check; the OpenFOAM
 # build environment goes to target/openfoam, the slim library's build to target/capi-slim)
 # Environment: GTAB_CLI (default: target/debug/gtab, built if missing), CARGO_TARGET_DIR.
@@ -43,6 +44,22 @@ for lib in gtabFields gtabCloud; do
 done
 echo "== adapter built ($((SECONDS - start)) s)"
 
+# One libgtab per process: both libraries need the installed libgtab.so (found through their
+# rpath) and carry none of its code, so a solver loading both has one thread setting.
+for so in "$FOAM_USER_LIBBIN/libgtabFunctionObjects.so" "$FOAM_USER_LIBBIN/libgtabLagrangian.so"; do
+  dyn="$(readelf -d "$so")"
+  grep -q "Shared library: \[libgtab.so" <<<"$dyn" \
+    || { echo "$so does not link libgtab.so" >&2; exit 1; }
+  grep -q "R\(UN\)\?PATH.*\[$prefix/lib\]" <<<"$dyn" \
+    || { echo "$so has no rpath to $prefix/lib" >&2; exit 1; }
+  if nm -D --defined-only "$so" | grep -q " gtab_"; then
+    echo "$so defines gtab_ symbols itself (an embedded copy of the library)" >&2; exit 1
+  fi
+  [ "$(ldd "$so" | grep -c 'libgtab\.so')" = 1 ] && ldd "$so" | grep -q "$prefix/lib/libgtab.so" \
+    || { ldd "$so" >&2; echo "$so does not load $prefix/lib/libgtab.so" >&2; exit 1; }
+done
+echo "== both adapter libraries load the one $prefix/lib/libgtab.so"
+
 status=0
 bash "$here/tutorials/pitzDaily/Allrun" "$work/pitzDaily" \
   || { tail -n 30 "$work/pitzDaily/log.simpleFoam"; exit 1; }
@@ -62,9 +79,34 @@ python3 "$here/compare_parcels.py" "$work/aggregateBoxRestart" "$cli" --rel 1e-6
   --restart-of "$work/aggregateBox" || status=1
 echo "== aggregateBox done ($((SECONDS - start)) s)"
 
+# On 2 MPI ranks (parcels cross from one processor to the other), from the start and restarted
+# from the serial run's 0.055 decomposed by decomposePar: the parcels must equal the serial run's.
+bash "$here/tutorials/aggregateBox/Allrun-parallel" "$work/aggregateBoxParallel" 2 \
+  || { tail -n 30 "$work/aggregateBoxParallel/log.DPMFoam"; exit 1; }
+python3 "$here/compare_parallel.py" "$work/aggregateBoxParallel" "$work/aggregateBox" --rel 1e-6 \
+  || status=1
+restart="$work/aggregateBoxParallelRestart"
+rm -rf "$restart" && mkdir -p "$restart"
+cp -r "$work/aggregateBox/0" "$work/aggregateBox/0.055" "$work/aggregateBox/constant" "$work/aggregateBox/system" "$restart/"
+sed -i 's/^startFrom .*/startFrom       latestTime;/' "$restart/system/controlDict"
+mpi=(-np 2 --oversubscribe)
+[ "$(id -u)" != 0 ] || mpi+=(--allow-run-as-root)
+(cd "$restart" && decomposePar -latestTime > log.decomposePar 2>&1 \
+  && mpirun "${mpi[@]}" DPMFoam -parallel > log.DPMFoam 2>&1) \
+  || { tail -n 30 "$restart/log.DPMFoam"; exit 1; }
+python3 "$here/compare_parallel.py" "$restart" "$work/aggregateBox" --rel 1e-6 || status=1
+echo "== aggregateBox on 2 MPI ranks done ($((SECONDS - start)) s)"
+
+# Instantaneous breakup and fragmentation, then a material whose breakup is delayed beyond the
+# run (the oscillator advancing in the parcels' y and yDot); each replays the model's trace.
 bash "$here/tutorials/aggregateSpray/Allrun" "$work/aggregateSpray" \
   || { tail -n 30 "$work/aggregateSpray/log.sprayFoam"; exit 1; }
-python3 "$here/check_spray.py" "$work/aggregateSpray" "$cli" --rel 1e-6 || status=1
+python3 "$here/check_spray.py" "$work/aggregateSpray" "$cli" --lib "$prefix/lib/libgtab.so" --rel 1e-6 \
+  || status=1
+bash "$here/tutorials/aggregateSpray/Allrun" "$work/aggregateSprayDelayed" --hamaker 3e-20 \
+  || { tail -n 30 "$work/aggregateSprayDelayed/log.sprayFoam"; exit 1; }
+python3 "$here/check_spray.py" "$work/aggregateSprayDelayed" "$cli" --lib "$prefix/lib/libgtab.so" \
+  --expect delayed --rel 1e-6 || status=1
 echo "== aggregateSpray done ($((SECONDS - start)) s)"
 echo "== OpenFOAM check done in $((SECONDS - start)) s"
 exit $status

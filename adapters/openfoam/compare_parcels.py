@@ -6,8 +6,9 @@
 For a case whose carrier turbulence is uniform (0/k, 0/epsilon), reads the latest time's
 parcel fields written by GTABCloud (gtab_breakupAge, gtab_age, gtab_nc, gtab_D0, d, nParticle)
 and the GTABCloud entry of constant/<cloud>Properties, and checks for every parcel: it broke at
-`gtab predict`'s t_br; N_c = max(1, N_0 - rate (age - t_br)) with the predicted rate; and the
-breakup rule: d = D0 (N_c/N_0)^(1/3) with the mass nParticle d^3 of the release kept. Exits 0
+`gtab predict`'s t_br; N_c = max(1, N_0 - rate (age - t_br)) with the predicted rate; the
+breakup rule: d = D0 (N_c/N_0)^(1/3) with the mass nParticle d^3 of the release kept; and the
+G-TAB age equals the parcel's own age (all parcels are injected at the start). Exits 0
 only when all agree to the relative tolerance. With --restart-of CASE (a run from the start that
 CASE_DIR continued from one of its written times) the parcels' fields at the latest time must also
 equal CASE's: the state survives the restart.
@@ -92,7 +93,7 @@ def main():
     times = sorted((p for p in case.iterdir() if re.fullmatch(r"[0-9.e+-]+", p.name) and float(p.name) > 0),
                    key=lambda p: float(p.name))
     lag = times[-1] / "lagrangian" / cloud
-    f = {n: parcel_field(lag / n) for n in ["gtab_breakupAge", "gtab_age", "gtab_nc", "gtab_D0", "d", "nParticle"]}
+    f = {n: parcel_field(lag / n) for n in ["gtab_breakupAge", "gtab_age", "gtab_nc", "gtab_D0", "d", "nParticle", "age"]}
     n = len(f["d"])
     coef_path = case / "gtab-coefficients.toml"
     coef_path.write_text("".join(f"{key} = {float(v)!r}\n" for key, v in coeffs.items() if key in COEFFICIENTS))
@@ -122,6 +123,7 @@ def main():
             ("N_c", f["gtab_nc"][i], n_c),
             ("d", f["d"][i], d),
             ("mass nParticle d^3", f["nParticle"][i] * f["d"][i] ** 3, d0**3),
+            ("G-TAB age against the parcel's age", f["gtab_age"][i], f["age"][i]),
         ]:
             if not close(got, want, rel):
                 bad.append((i, name, got, want))

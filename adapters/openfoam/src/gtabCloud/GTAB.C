@@ -21,6 +21,30 @@ Foam::GTAB<CloudType>::GTAB(const dictionary& dict, CloudType& owner)
     wrapped.add("GTABCoeffs", this->coeffDict());
     coefficients_ = gtabAdapter::readCoefficients(wrapped);
     gtabAdapter::validate(base_, coefficients_, this->coeffDict());
+
+    const label n = this->coeffDict().template lookupOrDefault<label>("traceParcels", 0);
+    if (n < 0)
+    {
+        FatalIOErrorInFunction(this->coeffDict())
+            << "traceParcels " << n << ": must be >= 0 (0: no trace)"
+            << exit(FatalIOError);
+    }
+    if (n > 0)
+    {
+        const fileName dir = owner.mesh().time().path()/"postProcessing"/"gtabBreakup";
+        mkDir(dir);
+        trace_ = std::make_shared<Trace>();
+        trace_->maxParcels = n;
+        trace_->nParcels = 0;
+        trace_->os.open(dir/"trace.dat");
+        trace_->os.precision(17);
+        trace_->os
+            << "# parcel time dt k epsilon d0 d tc nParticle y yDot"
+            << " d_after tc_after nParticle_after y_after yDot_after"
+            << " advanced broke_in_step released\n";
+        Info<< "    GTAB: tracing the first " << n << " parcels to "
+            << dir/"trace.dat" << endl;
+    }
 }
 
 template<class CloudType>
@@ -28,8 +52,31 @@ Foam::GTAB<CloudType>::GTAB(const GTAB<CloudType>& bum)
 :
     BreakupModel<CloudType>(bum),
     base_(bum.base_),
-    coefficients_(bum.coefficients_)
+    coefficients_(bum.coefficients_),
+    trace_(bum.trace_)
 {}
+
+template<class CloudType>
+Foam::label Foam::GTAB<CloudType>::traced(const scalar& d, const scalar d0)
+{
+    auto it = trace_->parcels.find(&d);
+    if (it != trace_->parcels.end())
+    {
+        if (it->second.second == d0)
+        {
+            return it->second.first;
+        }
+        // Another parcel now lives where a traced one did.
+        trace_->parcels.erase(it);
+    }
+    if (trace_->nParcels >= trace_->maxParcels)
+    {
+        return -1;
+    }
+    const label i = trace_->nParcels++;
+    trace_->parcels[&d] = std::make_pair(i, d0);
+    return i;
+}
 
 template<class CloudType>
 bool Foam::GTAB<CloudType>::update
@@ -55,6 +102,40 @@ bool Foam::GTAB<CloudType>::update
     const scalar,
     scalar&,
     scalar&
+)
+{
+    const label t = trace_ ? traced(d, d0) : -1;
+    if (t < 0)
+    {
+        advance(dt, d, tc, ms, nParticle, KHindex, y, yDot, d0, nullptr);
+        return false;
+    }
+    std::ostream& os = trace_->os;
+    os  << t << ' ' << this->owner().db().time().value() << ' ' << dt << ' '
+        << ms << ' ' << KHindex << ' ' << d0 << ' '
+        << d << ' ' << tc << ' ' << nParticle << ' ' << y << ' ' << yDot;
+    GtabParcelStep step{};
+    const bool advanced =
+        advance(dt, d, tc, ms, nParticle, KHindex, y, yDot, d0, &step);
+    os  << ' ' << d << ' ' << tc << ' ' << nParticle << ' ' << y << ' ' << yDot
+        << ' ' << (advanced ? 1 : 0) << ' ' << step.broke_in_step << ' '
+        << step.released << '\n';
+    return false;
+}
+
+template<class CloudType>
+bool Foam::GTAB<CloudType>::advance
+(
+    const scalar dt,
+    scalar& d,
+    scalar& tc,
+    const scalar ms,
+    scalar& nParticle,
+    const scalar KHindex,
+    scalar& y,
+    scalar& yDot,
+    const scalar d0,
+    GtabParcelStep* stepOut
 )
 {
     // ms and KHindex carry k and epsilon (GTABCarrier); unknown before the first.
@@ -88,6 +169,10 @@ bool Foam::GTAB<CloudType>::update
     {
         return false;
     }
+    if (stepOut)
+    {
+        *stepOut = step;
+    }
     y = g.y;
     yDot = g.dydt;
     tc = g.broken ? -1 - g.breakup_age : g.age;
@@ -100,5 +185,5 @@ bool Foam::GTAB<CloudType>::update
             d = dNew;
         }
     }
-    return false;
+    return true;
 }

@@ -28,6 +28,17 @@ Description
     nParticle' = nParticle (d/d')^3; at N_c = 1 the parcel carries primaries
     of d_p.
 
+    Trace (for checking, off by default): `traceParcels N;` in GTABCoeffs
+    writes every call of the model for the first N parcels it meets to
+    postProcessing/gtabBreakup/trace.dat (in each processor's directory), one
+    line per call: the parcel's trace number, the time, what the model
+    receives (dt, k, epsilon, d0) and the parcel's d, tc, nParticle, y, yDot
+    before and after, whether the library advanced it, and the step's
+    broke_in_step and released. The model does not see the parcel, so a
+    parcel is known by where its slots are in memory (stable while it lives on
+    one processor) together with its d0. Replaying the lines through the
+    library must give the same states (adapters/openfoam/check_spray.py).
+
 Usage (sprayCloudProperties, subModels)
     breakupModel    GTAB;
     GTABCoeffs
@@ -35,6 +46,7 @@ Usage (sprayCloudProperties, subModels)
         particle_diameter 20e-6; particle_density 2650; hamaker 8e-19;
         solid_fraction 0.6; fluid_density 1.2; kinematic_viscosity 1.5e-5;
         c_k 2e-4;            // coefficients: the library's defaults
+        traceParcels 0;      // optional: trace the first N parcels
     }
     cloudFunctions { gtabCarrier1 { type GTABCarrier; } }
 \*---------------------------------------------------------------------------*/
@@ -44,6 +56,11 @@ Usage (sprayCloudProperties, subModels)
 
 #include "BreakupModel.H"
 #include "gtab.h"
+
+#include <fstream>
+#include <map>
+#include <memory>
+#include <utility>
 
 namespace Foam
 {
@@ -55,6 +72,36 @@ class GTAB
 {
     GtabCase base_;
     GtabCoefficients coefficients_;
+
+    //- The trace of the first parcels met (shared by the copies of the model)
+    struct Trace
+    {
+        label maxParcels;
+        label nParcels;
+        //- Slot address of a traced parcel -> (its trace number, its d0)
+        std::map<const scalar*, std::pair<label, scalar>> parcels;
+        std::ofstream os;
+    };
+    std::shared_ptr<Trace> trace_;
+
+    //- The trace number of the parcel whose d slot is at d, or -1
+    label traced(const scalar& d, const scalar d0);
+
+    //- Advances one parcel's slots over dt; false where the library was not
+    //  called or failed (no carrier values yet, outside the model's range)
+    bool advance
+    (
+        const scalar dt,
+        scalar& d,
+        scalar& tc,
+        const scalar ms,
+        scalar& nParticle,
+        const scalar KHindex,
+        scalar& y,
+        scalar& yDot,
+        const scalar d0,
+        GtabParcelStep* step
+    );
 
 public:
 

@@ -56,7 +56,7 @@ Foam::GTABCloud<CloudType>::GTABCloud(const GTABCloud<CloudType>& gc)
 
 template<class CloudType>
 typename Foam::GTABCloud<CloudType>::State
-Foam::GTABCloud<CloudType>::release(const parcelType& p) const
+Foam::GTABCloud<CloudType>::release(const parcelType& p, const scalar dt) const
 {
     GtabCase c = base_;
     c.aggregate_diameter = p.d();
@@ -73,6 +73,12 @@ Foam::GTABCloud<CloudType>::release(const parcelType& p) const
     s[4] = -1;
     s[5] = 0;
     s[6] = p.d();
+    // Injected in this time step: released at injection (age 0), also where the
+    // parcel moved here from the processor it was injected on within the step.
+    // Else (a parcel from before the cloud function was added) at the start of
+    // this move.
+    const scalar before = p.age() - dt;
+    s[7] = before < this->owner().db().time().deltaTValue() ? 0 : before;
     return s;
 }
 
@@ -109,7 +115,9 @@ void Foam::GTABCloud<CloudType>::preEvolve()
         {
             if (i < restart_.size())
             {
-                states_.set(labelPair(p.origProc(), p.origId()), restart_[i++]);
+                State s = restart_[i++];
+                s[7] = p.age();  // written at the end of a step: advanced up to it
+                states_.set(labelPair(p.origProc(), p.origId()), s);
             }
         }
         restart_.clear();
@@ -129,10 +137,18 @@ void Foam::GTABCloud<CloudType>::postMove
     const labelPair key(p.origProc(), p.origId());
     if (!states_.found(key))
     {
-        states_.set(key, release(p));
+        states_.set(key, release(p, dt));
     }
     State& s = states_[key];
-    if (dt <= 0)
+    // Normally the state is one move behind the parcel. A parcel that crossed
+    // from another processor within this step was advanced there up to the
+    // crossing, but that state arrives only with the merge after the step:
+    // the state here is as of the step's start and is advanced over all it is
+    // behind (see the class description).
+    const scalar behind = p.age() - s[7];
+    const scalar interval = mag(behind - dt) <= 1e-9*max(dt, behind) ? dt : behind;
+    s[7] = p.age();
+    if (interval <= 0)
     {
         return;
     }
@@ -152,11 +168,11 @@ void Foam::GTABCloud<CloudType>::postMove
     g.breakup_age = s[4] < 0 ? std::nan("") : s[4];
     g.broken = s[5] > 0.5 ? 1 : 0;
     GtabParcelStep step;
-    const int status = gtab_parcel_advance(&g, &c, &coefficients_, dt, &step);
+    const int status = gtab_parcel_advance(&g, &c, &coefficients_, interval, &step);
     if (status != GTAB_OK)
     {
         // Outside the model's range (e.g. k = 0): the parcel ages, its state is kept.
-        s[2] += dt;
+        s[2] += interval;
         return;
     }
     const scalar nBefore = s[3];
@@ -188,7 +204,7 @@ void Foam::GTABCloud<CloudType>::postEvolve()
 {
     if (Pstream::parRun())
     {
-        Pstream::mapCombineGather(states_, eqOp<State>());
+        Pstream::mapCombineGather(states_, newerOp());
         Pstream::mapCombineScatter(states_);
     }
     CloudFunctionObject<CloudType>::postEvolve();

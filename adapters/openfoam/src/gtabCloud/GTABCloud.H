@@ -10,13 +10,23 @@ Description
     the turbulence frozen over it), and applies the breakup rule below.
 
     State: per parcel (keyed by origProc, origId) y, dy/dt, age, N_c, breakup
-    age, broken and the release diameter D0. At write times it is written as
-    parcel fields gtab_y, gtab_dydt, gtab_age, gtab_nc, gtab_breakupAge,
-    gtab_broken, gtab_D0 in the cloud's lagrangian directory and read back on
-    restart (in the cloud's parcel order). In parallel the states are merged
-    over the processors after each step, so a parcel that moves to another
-    processor keeps its state there (an all-to-all exchange of every state:
-    meant for modest parcel counts; not yet tested in parallel).
+    age, broken and the release diameter D0, and the parcel's own age up to
+    which the state was advanced. At write times it is written as parcel
+    fields gtab_y, gtab_dydt, gtab_age, gtab_nc, gtab_breakupAge, gtab_broken,
+    gtab_D0 in the cloud's lagrangian directory and read back on restart (in
+    the cloud's parcel order, so decomposePar and reconstructPar carry them
+    like OpenFOAM's own parcel fields).
+
+    Across processors: after each time step the states are merged over the
+    processors, the one advanced furthest (by the parcel's age) winning, so a
+    parcel that moved to another processor finds its state there at the next
+    step (an all-to-all exchange of every state: meant for modest parcel
+    counts). A parcel that crosses to another processor within a step brings
+    no state with it; there its state is as of the step's start and is
+    advanced over all it is behind the parcel (the part of the step spent on
+    the other processor included) in the carrier of its new cell: exact in
+    uniform turbulence, otherwise that part of the step sees the new cell's
+    k and epsilon.
 
     Breakup rule (mass conserving): each parcel stands for nParticle aggregates
     of N_c primary particles. When the model releases primaries (N_c falls
@@ -28,7 +38,11 @@ Description
     (laminar, LES), fields of those names read once from the start time.
 
     A parcel's first sighting releases it: D0 = its diameter, N_0 from
-    `particles` if given, else phi (D0/d_p)^3.
+    `particles` if given, else phi (D0/d_p)^3; the state starts at the
+    parcel's injection when it was injected in this time step, else at the
+    start of the move (a parcel from before the cloud function was added).
+    A parcel injected on one processor that broke and crossed to another
+    within its first step is released there again with its new diameter.
 
 Usage (cloudProperties, cloudFunctions)
     gtab1
@@ -65,8 +79,22 @@ public:
 
     typedef typename CloudType::parcelType parcelType;
 
-    //- y, dydt, age, n_c, breakupAge (-1 before), broken (0/1), D0
-    typedef FixedList<scalar, 7> State;
+    //- y, dydt, age, n_c, breakupAge (-1 before), broken (0/1), D0 and the
+    //  parcel's age up to which the state was advanced (not written: on
+    //  restart the parcel's age)
+    typedef FixedList<scalar, 8> State;
+
+    //- Of two copies of a state, the one advanced furthest
+    struct newerOp
+    {
+        void operator()(State& x, const State& y) const
+        {
+            if (y[7] > x[7])
+            {
+                x = y;
+            }
+        }
+    };
 
 private:
 
@@ -83,8 +111,8 @@ private:
 
     static const char* const fieldNames_[7];
 
-    //- The state of a parcel first seen now
-    State release(const parcelType& p) const;
+    //- The state of a parcel first seen at the end of a move over dt
+    State release(const parcelType& p, const scalar dt) const;
 
     //- Reads the states written at the start time (at construction, before
     //  the solver's time advances)
