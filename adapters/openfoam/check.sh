@@ -91,10 +91,11 @@ cp -r "$work/aggregateBox/0" "$work/aggregateBox/0.055" "$work/aggregateBox/cons
 sed -i 's/^startFrom .*/startFrom       latestTime;/' "$restart/system/controlDict"
 mpi=(-np 2 --oversubscribe)
 [ "$(id -u)" != 0 ] || mpi+=(--allow-run-as-root)
-(cd "$restart" && decomposePar -latestTime > log.decomposePar 2>&1 \
+# The prescribed k and epsilon live in 0/ only: decompose it too.
+(cd "$restart" && decomposePar -time '0,0.055' > log.decomposePar 2>&1 \
   && mpirun "${mpi[@]}" DPMFoam -parallel > log.DPMFoam 2>&1) \
   || { tail -n 30 "$restart/log.DPMFoam"; exit 1; }
-python3 "$here/compare_parallel.py" "$restart" "$work/aggregateBox" --rel 1e-6 || status=1
+python3 "$here/compare_parallel.py" "$restart" "$work/aggregateBox" --rel 1e-6 --from 0.055 || status=1
 echo "== aggregateBox on 2 MPI ranks done ($((SECONDS - start)) s)"
 
 # Instantaneous breakup and fragmentation, then a material whose breakup is delayed beyond the

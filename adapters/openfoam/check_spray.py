@@ -315,8 +315,9 @@ def main():
     print(f"{case.name} at t = {times[-1].name}: {len(f['d'])} parcels, {len(broken)} broken "
           f"(smallest d/d0 {min((f['d'][i] / f['d0'][i] for i in broken), default=1):.4g}); "
           f"mass in system {in_system[-1] if in_system else float('nan'):.6g} kg of "
-          f"{injected[-1] if injected else float('nan'):.6g} injected; {len(problems)} problems")
+          f"{injected[-1] if injected else float('nan'):.6g} injected")
     replay(case, cli, lib_path, entries, rel, problems, expect)
+    print(f"  {len(problems)} problems")
     for p in problems[:10]:
         print("  " + p)
     if problems:

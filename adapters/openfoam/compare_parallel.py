@@ -2,7 +2,7 @@
 """Compares a cloud run on several processors with the same run on one.
 
     compare_parallel.py PARALLEL_CASE SERIAL_CASE [--cloud kinematicCloud] [--rel 1e-6]
-                        [--time T] [--min-moved 1]
+                        [--time T] [--min-moved 1] [--from T0]
 
 Reads the parcels of PARALLEL_CASE's processor*/T/lagrangian/<cloud> (T: the latest time) and of
 SERIAL_CASE's T/lagrangian/<cloud>, pairs each parallel parcel (origProc, origId) with the serial
@@ -11,7 +11,8 @@ so the ids differ; each serial parcel is paired once), and
 checks that every parcel's G-TAB state (the gtab_* fields written by GTABCloud), its diameter,
 nParticle and age agree to the relative tolerance, that the G-TAB age equals the parcel's own
 age (no part of a step lost when a parcel changes processor), and that at least --min-moved
-parcels sit on another processor than the one they were injected on. Exits 0 only when all hold.
+parcels sit on another processor than the one they were injected on (with --from T0: the one
+that held them at T0, e.g. the start time of a restart). Exits 0 only when all hold.
 """
 
 import math
@@ -80,6 +81,16 @@ def main():
     if len(procs) < 2:
         sys.exit(f"{par}: fewer than 2 processor directories")
     time = arg("--time", latest(procs[0]))
+    first = arg("--from", None)
+    holder = {}  # (origProc, origId) -> the processor holding it at --from
+    if first is not None:
+        for p in procs:
+            lag = p / first / "lagrangian" / cloud
+            if (lag / "origId").exists():  # decomposePar writes no Cartesian positions: the ids
+                for a, b in zip(parcel_field(lag / "origProcId"), parcel_field(lag / "origId")):
+                    holder[(int(a), int(b))] = int(p.name[9:])
+        if not holder:
+            sys.exit(f"{par}: no parcels at {first}")
     serial = parcels(ser / time / "lagrangian" / cloud)
     parallel = []
     for p in procs:
@@ -94,7 +105,7 @@ def main():
         if key in keys:
             bad.append(f"parcel {key} twice")
         keys.add(key)
-        moved += key[0] != proc
+        moved += holder.get(key, key[0]) != proc
         dist, j = min(((math.dist(x, y), j) for j, (y, _) in enumerate(serial)), default=(math.inf, -1))
         if j in paired:
             bad.append(f"parcel {key} on processor {proc}: its serial parcel is paired twice")
@@ -112,8 +123,9 @@ def main():
             bad.append(f"parcel {key}: G-TAB age {f['gtab_age']!r} != the parcel's age {f['age']!r}")
     if moved < min_moved:
         bad.append(f"{moved} parcels changed processor, at least {min_moved} must")
+    since = f"held them at {first}" if first is not None else "injected them"
     print(f"{par.name} on {len(procs)} processors at t = {time}: {len(parallel)} parcels ({moved} on another "
-          f"processor than the one that injected them) against {ser.name}: {len(bad)} problems")
+          f"processor than the one that {since}) against {ser.name}: {len(bad)} problems")
     for b in bad[:10]:
         print("  " + b)
     if bad:
