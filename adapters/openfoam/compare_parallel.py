@@ -111,11 +111,12 @@ def main():
             bad.append(f"parcel {key} on processor {proc}: its serial parcel is paired twice")
             continue
         paired.add(j)
-        g = serial[j][1] if j >= 0 else None
+        if j < 0:
+            continue
+        g = serial[j][1]
         # The carrier's linear solvers round differently on 2 ranks: positions agree to ~1e-6.
         if dist > 1e-5 * size:
             bad.append(f"parcel {key} on processor {proc} at {x}: no serial parcel there (nearest {dist:.3g} m)")
-            continue
         for n in FIELDS:
             if not close(f[n], g[n], rel):
                 bad.append(f"parcel {key} on processor {proc}: {n} {f[n]!r}, in serial {g[n]!r}")
