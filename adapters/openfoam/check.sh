@@ -91,6 +91,7 @@ cp -r "$work/aggregateBox/0" "$work/aggregateBox/0.055" "$work/aggregateBox/cons
 sed -i 's/^startFrom .*/startFrom       latestTime;/' "$restart/system/controlDict"
 mpi=(-np 2 --oversubscribe)
 [ "$(id -u)" != 0 ] || mpi+=(--allow-run-as-root)
+export OMPI_MCA_btl_vader_single_copy_mechanism="${OMPI_MCA_btl_vader_single_copy_mechanism:-none}"
 # The prescribed k and epsilon live in 0/ only: decompose it too.
 (cd "$restart" && decomposePar -time '0,0.055' > log.decomposePar 2>&1 \
   && mpirun "${mpi[@]}" DPMFoam -parallel > log.DPMFoam 2>&1) \
