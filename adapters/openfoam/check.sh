@@ -7,7 +7,7 @@
 # relative. What each step checks: adapters/openfoam/README.md.
 # Usage: adapters/openfoam/check.sh [WORK_DIR]   (default: target/openfoam-check; the OpenFOAM
 # build environment goes to target/openfoam, the slim library's build to target/capi-slim)
-# Environment: GTAB_CLI (default: target/debug/gtab, built if missing), CARGO_TARGET_DIR.
+# Environment: GTAB_CLI (default: target/debug/gtab, rebuilt when out of date), CARGO_TARGET_DIR.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -26,8 +26,12 @@ prefix="$work/gtab"
 CARGO_TARGET_DIR="$target/capi-slim" bash "$root/capi/install.sh" --prefix "$prefix" >/dev/null
 echo "== slim libgtab installed ($((SECONDS - start)) s)"
 
-cli="${GTAB_CLI:-$target/debug/gtab}"
-if [ ! -x "$cli" ]; then
+# Without GTAB_CLI, (re)build the debug CLI: cargo is a no-op when it is current, and a stale
+# binary would compare the adapters against an older CLI.
+if [ -n "${GTAB_CLI:-}" ]; then
+  cli="$GTAB_CLI"
+else
+  cli="$target/debug/gtab"
   (cd "$root" && cargo build --bin gtab)
 fi
 
