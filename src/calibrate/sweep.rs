@@ -298,14 +298,22 @@ pub fn read_result(path: &Path) -> Result<DataRow, SweepError> {
     result_to_row(&text, path)
 }
 
-/// Parses result.json text into a dataset row; `path` only names the source in errors.
-pub fn result_to_row(text: &str, path: &Path) -> Result<DataRow, SweepError> {
-    let bad = |message: String| SweepError::BadResult {
+/// result.json text as JSON, and the error maker that names `path`.
+fn parse_result<'a>(
+    text: &str,
+    path: &'a Path,
+) -> Result<(serde_json::Value, impl Fn(String) -> SweepError + 'a), SweepError> {
+    let bad = move |message: String| SweepError::BadResult {
         path: path.to_path_buf(),
         message,
     };
-    let v: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+    let v = serde_json::from_str(text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+    Ok((v, bad))
+}
+
+/// Parses result.json text into a dataset row; `path` only names the source in errors.
+pub fn result_to_row(text: &str, path: &Path) -> Result<DataRow, SweepError> {
+    let (v, bad) = parse_result(text, path)?;
     let num = |key: &str| -> Result<f64, SweepError> {
         match v.get(key).and_then(serde_json::Value::as_f64) {
             Some(x) if x.is_finite() && x > 0.0 => Ok(x),
@@ -365,18 +373,10 @@ pub fn result_to_row(text: &str, path: &Path) -> Result<DataRow, SweepError> {
 
 /// The columns of `appendix_a.csv`: the eleven the sensitivity reader requires, in its order,
 /// then what else describes the run.
-pub const APPENDIX_A_COLUMNS: [&str; 24] = [
-    "cohesion",
-    "stiffness",
-    "restitution",
-    "coupling",
-    "fluid_torque",
-    "ad",
-    "realisation",
-    "outcome",
-    "t_br_over_tau_f",
-    "breakup_rate_tau_p",
-    "end_tau_f",
+pub const APPENDIX_A_COLUMNS: [&str; 24] = appendix_a_columns();
+
+/// What `appendix_a.csv` holds after the required columns.
+const APPENDIX_A_EXTRA: [&str; 13] = [
     "re_lambda",
     "d_p_over_eta",
     "u_rms",
@@ -392,15 +392,25 @@ pub const APPENDIX_A_COLUMNS: [&str; 24] = [
     "particle_substeps",
 ];
 
+const fn appendix_a_columns() -> [&'static str; 24] {
+    let req = crate::calibrate::sensitivity::data::REQUIRED_COLUMNS;
+    let mut out = [""; 24];
+    let mut i = 0;
+    while i < req.len() {
+        out[i] = req[i];
+        i += 1;
+    }
+    while i < 24 {
+        out[i] = APPENDIX_A_EXTRA[i - req.len()];
+        i += 1;
+    }
+    out
+}
+
 /// One `appendix_a.csv` row from a DNS result.json (`case` names the run); the cells in the
 /// order of [`APPENDIX_A_COLUMNS`].
 pub fn appendix_row(text: &str, path: &Path, case: &str) -> Result<Vec<String>, SweepError> {
-    let bad = |message: String| SweepError::BadResult {
-        path: path.to_path_buf(),
-        message,
-    };
-    let v: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| bad(format!("not valid JSON: {e}")))?;
+    let (v, bad) = parse_result(text, path)?;
     let num = |key: &str| -> Result<f64, SweepError> {
         v.get(key)
             .and_then(serde_json::Value::as_f64)
