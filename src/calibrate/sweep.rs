@@ -407,6 +407,16 @@ const fn appendix_a_columns() -> [&'static str; 24] {
     out
 }
 
+/// A number as a CSV cell: plain in [1e-3, 1e7), else in exponent form (1.1e-19, not a run of
+/// zeros).
+fn cell(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-3..1e7).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        x.to_string()
+    }
+}
+
 /// One `appendix_a.csv` row from a DNS result.json (`case` names the run); the cells in the
 /// order of [`APPENDIX_A_COLUMNS`].
 pub fn appendix_row(text: &str, path: &Path, case: &str) -> Result<Vec<String>, SweepError> {
@@ -452,8 +462,8 @@ pub fn appendix_row(text: &str, path: &Path, case: &str) -> Result<Vec<String>, 
         Some(serde_json::Value::Null) | None => "inf".to_string(),
         Some(x) => x
             .as_f64()
-            .ok_or_else(|| bad(format!("key `t_br_over_tau_f` = {x} is not a number")))?
-            .to_string(),
+            .map(cell)
+            .ok_or_else(|| bad(format!("key `t_br_over_tau_f` = {x} is not a number")))?,
     };
     let eta = num("eta")?;
     let realisation = v
@@ -463,31 +473,31 @@ pub fn appendix_row(text: &str, path: &Path, case: &str) -> Result<Vec<String>, 
     Ok(vec![
         cohesion.into(),
         stiffness,
-        num("restitution")?.to_string(),
+        cell(num("restitution")?),
         if two_way { "two_way" } else { "one_way" }.into(),
         u8::from(torque).to_string(),
         v.get("ad_nominal")
             .and_then(serde_json::Value::as_f64)
-            .map_or(num("ad")?, |a| a)
-            .to_string(),
+            .map_or_else(|| num("ad"), Ok)
+            .map(cell)?,
         realisation.into(),
         outcome.into(),
         t_br,
-        num("breakup_rate_tau_p")?.abs().to_string(),
-        (num("end_time")? / tau_f).to_string(),
-        num("re_lambda")?.to_string(),
-        (num("particle_diameter")? / eta).to_string(),
-        num("u_rms")?.to_string(),
-        eta.to_string(),
-        tau_f.to_string(),
-        num("wall_seconds")?.to_string(),
+        cell(num("breakup_rate_tau_p")?.abs()),
+        cell(num("end_time")? / tau_f),
+        cell(num("re_lambda")?),
+        cell(num("particle_diameter")? / eta),
+        cell(num("u_rms")?),
+        cell(eta),
+        cell(tau_f),
+        cell(num("wall_seconds")?),
         case.into(),
-        num("ad")?.to_string(),
-        num("ad_eta")?.to_string(),
-        num("n_c0")?.to_string(),
+        cell(num("ad")?),
+        cell(num("ad_eta")?),
+        cell(num("n_c0")?),
         flag("conclusive").unwrap_or(false).to_string(),
-        num("hamaker")?.to_string(),
-        num("particle_substeps")?.to_string(),
+        cell(num("hamaker")?),
+        cell(num("particle_substeps")?),
     ])
 }
 
