@@ -1,6 +1,6 @@
 //! The example case files parse and validate, and bad case files are rejected with the key named.
 
-use gtab::dns::coupling::case::Case;
+use gtab::dns::run::case::Case;
 
 #[test]
 fn example_case_files_are_valid() {

@@ -1,15 +1,15 @@
 //! Two-way exchange of the coupled step: momentum conservation, the drag time constant, and the
 //! shielding inside a held aggregate (two-way against one-way coupling).
 
-use gtab::dns::coupling::case::Case;
 use gtab::dns::coupling::drag::response_time;
-use gtab::dns::coupling::run::{fluid_params, particle_params};
 use gtab::dns::coupling::step::CoupledStepper;
 use gtab::dns::coupling::transfer::{Staggering, interpolate};
 use gtab::dns::dem::ParticleSet;
 use gtab::dns::fluid::{
     FluidSolver, FluidState, ForcingTarget, Grid, InitialSpectrum, random_solenoidal,
 };
+use gtab::dns::run::case::Case;
+use gtab::dns::run::{coupling_params, fluid_params, particle_params};
 
 fn case(text: &str) -> Case {
     Case::from_toml(text, "test").unwrap()
@@ -22,7 +22,7 @@ fn stepper(case: &Case, forcing: Option<ForcingTarget>) -> CoupledStepper {
         fp.forcing.target = f;
     }
     let solver = FluidSolver::new(&grid, &fp).unwrap();
-    let mut s = CoupledStepper::new(case, solver);
+    let mut s = CoupledStepper::new(coupling_params(case), solver);
     s.set_particle_params(particle_params(case, 0.0).unwrap());
     s
 }

@@ -6,9 +6,9 @@
 mod common;
 
 use common::write_cube;
-use gtab::dns::coupling::case::Case;
-use gtab::dns::coupling::output::RunResult;
-use gtab::dns::coupling::run::{RunOptions, run};
+use gtab::dns::run::case::Case;
+use gtab::dns::run::output::RunResult;
+use gtab::dns::run::{RunOptions, run};
 use gtab::util::progress::NoProgress;
 use std::path::Path;
 

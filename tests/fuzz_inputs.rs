@@ -103,7 +103,7 @@ proptest! {
     #[test]
     fn mutated_dns_case_files(line in 0usize..64, value in hostile()) {
         let (text, key) = mutate(DNS_CASE, line, &value);
-        if let Err(e) = gtab::dns::coupling::case::Case::from_toml(&text, "fuzz.toml") {
+        if let Err(e) = gtab::dns::run::case::Case::from_toml(&text, "fuzz.toml") {
             let m = e.to_string();
             prop_assert!(m.contains("fuzz.toml"), "{m}");
             prop_assert!(m.contains(&key) || m.contains("line"), "{key} = {value}: {m}");

@@ -5,8 +5,8 @@
 mod common;
 
 use common::write_cube;
-use gtab::dns::coupling::case::Case;
-use gtab::dns::coupling::run::{CoupledState, RunOptions, run};
+use gtab::dns::run::case::Case;
+use gtab::dns::run::{CoupledState, RunOptions, run};
 use gtab::util::progress::NoProgress;
 use std::path::Path;
 use std::process::Command;
@@ -71,11 +71,7 @@ fn bad_aggregates_are_refused_before_any_output() {
     // Told that it may be several clusters, the case is accepted (checked by the library).
     let file = xyz(dir.path(), &apart);
     let case = Case::load(&case_file(dir.path(), &file, "require_connected = false")).unwrap();
-    assert!(
-        gtab::dns::coupling::run::load_aggregate(&case)
-            .unwrap()
-            .is_some()
-    );
+    assert!(gtab::dns::run::load_aggregate(&case).unwrap().is_some());
     // n_p and the diameter must agree with the file, naming both.
     let cube = write_cube(dir.path());
     let e = fails(
@@ -108,7 +104,7 @@ fn bad_aggregates_are_refused_before_any_output() {
     for b in ["d10_n682", "d20_n5484"] {
         let text = format!("[particle]\nhamaker = 1e-20\n[aggregate]\nbuiltin = \"{b}\"\n");
         let case = Case::from_toml(&text, "b").unwrap();
-        gtab::dns::coupling::run::load_aggregate(&case).unwrap();
+        gtab::dns::run::load_aggregate(&case).unwrap();
     }
 }
 

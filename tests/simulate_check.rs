@@ -4,9 +4,9 @@
 mod common;
 
 use common::write_cube;
-use gtab::dns::coupling::case::{Case, PARTICLES_DEPRECATED};
-use gtab::dns::coupling::run::{RunOptions, run};
 use gtab::dns::dem::Cohesion;
+use gtab::dns::run::case::{Case, PARTICLES_DEPRECATED};
+use gtab::dns::run::{RunOptions, run};
 use gtab::util::progress::NoProgress;
 use std::path::Path;
 use std::process::{Command, Output};

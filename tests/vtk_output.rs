@@ -10,12 +10,10 @@
 mod common;
 
 use common::write_cube;
-use gtab::dns::coupling::case::Case;
-use gtab::dns::coupling::output::{
-    FluidFrame, ParticleFrame, write_fields_vti, write_particles_vtu,
-};
-use gtab::dns::coupling::run::{PVD_NAME, RunOptions, run};
-use gtab::dns::coupling::vtk::Collection;
+use gtab::dns::run::case::Case;
+use gtab::dns::run::output::{FluidFrame, ParticleFrame, write_fields_vti, write_particles_vtu};
+use gtab::dns::run::vtk::Collection;
+use gtab::dns::run::{PVD_NAME, RunOptions, run};
 use gtab::util::progress::NoProgress;
 use std::path::Path;
 use std::process::Command;

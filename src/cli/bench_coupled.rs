@@ -16,13 +16,14 @@
 //! tau_f the aggregate took to lose half its particles (capped at 1000): the cost of a
 //! paper-length run that breaks like this one.
 
-use crate::dns::coupling::case::{Case, Preset};
-use crate::dns::coupling::run::{
-    fluid_params, initial_state, measure, particle_params, release_hamaker, resolve_measure,
-};
 use crate::dns::coupling::step::{CoupledStepReport, CoupledStepper};
 use crate::dns::dem::Cohesion;
 use crate::dns::fluid::{FlowStats, FluidSolver, Grid};
+use crate::dns::run::case::{Case, Preset};
+use crate::dns::run::diagnostics::{measure, resolve_measure};
+use crate::dns::run::setup::{
+    coupling_params, fluid_params, initial_state, particle_params, release_hamaker,
+};
 use crate::util::progress::NoProgress;
 use anyhow::Context;
 use serde::Serialize;
@@ -191,7 +192,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
     crate::util::threads::with_threads(args.threads, || {
         let grid = Grid::new(case.grid(), case.box_length())?;
         let solver = FluidSolver::new(&grid, &fluid_params(&case))?;
-        let mut stepper = CoupledStepper::new(&case, solver);
+        let mut stepper = CoupledStepper::new(coupling_params(&case), solver);
         let mut st = initial_state(&case, &mut stepper, &mut NoProgress)?;
         let nu = case.flow.nu;
         let stats_of = |rep: &CoupledStepReport| {
@@ -202,7 +203,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
         let (_, eps0) =
             crate::dns::fluid::spinup::stationary_estimate(&grid, stepper.fluid.params());
         let tau_f = (nu / eps0).sqrt();
-        let n_c = |st: &crate::dns::coupling::run::CoupledState, which| {
+        let n_c = |st: &crate::dns::run::CoupledState, which| {
             measure(&case, &st.fluid, &st.fluid.alpha, &st.particles, which)
                 .members
                 .len()

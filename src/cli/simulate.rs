@@ -1,5 +1,5 @@
 //! `gtab simulate [CASE.toml] --out DIR [--restart | --force] [--threads T] [--json]`: a coupled
-//! Euler-Lagrange deagglomeration run (see `dns::coupling::run`). Without a case file it runs
+//! Euler-Lagrange deagglomeration run (see `dns::run`). Without a case file it runs
 //! the embedded default small case (32^3, D = 10 d_p, delayed breakup).
 //!
 //! `gtab simulate CASE.toml --check [--json]` validates the case (its aggregate file included)
@@ -11,7 +11,8 @@
 //! and either removes the earlier result.json and timeseries.csv first, so a run that then
 //! fails leaves none behind. DIR/.gtab.lock keeps a second run out while one writes there.
 
-use crate::dns::coupling::{Case, CouplingError, RunOptions};
+use crate::dns::coupling::CouplingError;
+use crate::dns::run::{Case, RunOptions};
 use crate::util::RunFailure;
 use std::path::PathBuf;
 
@@ -61,7 +62,7 @@ fn wrap(e: CouplingError) -> anyhow::Error {
 fn is_output(name: &str) -> bool {
     matches!(name, "result.json" | "timeseries.csv")
         || (name.starts_with("checkpoint") && name.ends_with(".bin"))
-        || name == crate::dns::coupling::run::PVD_NAME
+        || name == crate::dns::run::PVD_NAME
         || ((name.starts_with("particles_") || name.starts_with("fields_"))
             && (name.ends_with(".vtk") || name.ends_with(".vti") || name.ends_with(".vtu")))
 }
@@ -108,7 +109,7 @@ fn clear_outputs(dir: &std::path::Path, restart: bool, force: bool) -> anyhow::R
 /// Runs `gtab simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     if args.print_default_case {
-        print!("{}", crate::dns::coupling::case::DEFAULT_CASE);
+        print!("{}", crate::dns::run::case::DEFAULT_CASE);
         return Ok(());
     }
     let case = match &args.case {
@@ -116,7 +117,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => Case::default_small(),
     };
     if args.check {
-        crate::dns::coupling::run::load_aggregate(&case).map_err(wrap)?;
+        crate::dns::run::load_aggregate(&case).map_err(wrap)?;
         let resolved = case.resolved();
         if args.json {
             println!("{}", serde_json::to_string_pretty(&resolved)?);
@@ -143,7 +144,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     if !args.restart {
-        crate::dns::coupling::run::load_aggregate(&case).map_err(wrap)?;
+        crate::dns::run::load_aggregate(&case).map_err(wrap)?;
     }
     std::fs::create_dir_all(&args.out)
         .map_err(|e| anyhow::anyhow!("{}: {e}", args.out.display()))?;
@@ -162,7 +163,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         t => t,
     };
     let result = crate::util::threads::with_threads(threads, || {
-        crate::dns::coupling::run(&case, &opts, &mut bar)
+        crate::dns::run::run(&case, &opts, &mut bar)
     })
     .map_err(wrap)?
     .ok_or_else(|| anyhow::anyhow!("run stopped before its end"))?;

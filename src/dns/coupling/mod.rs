@@ -1,6 +1,6 @@
-//! Two-way coupling of the fluid and particle phases (paper section 2.4), the multiscale time
-//! stepping of section 2.5 and figure 2, and the coupled deagglomeration run with its diagnostics
-//! (section 3).
+//! Two-way coupling of the fluid and particle phases (paper section 2.4) and the multiscale time
+//! stepping of section 2.5 and figure 2: the physics only (the coupled run that drives it is
+//! [`crate::dns::run`]).
 //!
 //! * [`drag`]: F(alpha, Re_p) of (2.20) (Tenneti, Garg & Subramaniam 2011).
 //! * [`transfer`]: trilinear interpolation to particles and its adjoint extrapolation to the mesh.
@@ -11,28 +11,16 @@
 //! * [`region`]: the mesh blocks the particles can reach in a step, where the frozen face
 //!   data are built.
 //! * [`balance`]: the local two-phase momentum balance that keeps the two-way drag stable.
-//! * [`step`]: one coupled fluid step with particle sub-steps ([`CoupledStepper`]).
-//! * [`diagnostics`]: V_c, N_c, R_g, D_f, surface stress, clusters (section 3.2).
-//! * [`outcome`]: t_br, breakup rate, outcome class.
-//! * [`case`]: the case file ([`Case`]); [`output`]: result.json, timeseries.csv, VTK frames;
-//!   [`vtk`]: the VTK XML writer (ImageData, vertices, `.pvd` collection).
-//! * [`run`]: the run protocol (hold, release, end), checkpoints and restart.
+//! * [`step`]: one coupled fluid step with particle sub-steps ([`CoupledStepper`], configured by
+//!   [`CouplingParams`]).
 
 pub mod balance;
-pub mod case;
-pub mod diagnostics;
 pub mod drag;
 pub mod filter;
 pub mod force;
-pub mod outcome;
-pub mod output;
 pub mod projection;
 pub mod region;
-pub mod run;
 pub mod step;
 pub mod transfer;
-pub mod vtk;
 
-pub use case::Case;
-pub use run::{CoupledState, RunOptions, run};
-pub use step::{CoupledStepper, CouplingError};
+pub use step::{CoupledStepper, CouplingError, CouplingParams};

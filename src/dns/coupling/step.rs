@@ -16,21 +16,24 @@
 //! skin); [`CoupledStepper::reset_particles`] drops it so a restart continues identically.
 
 use super::balance::LocalBalance;
-use super::case::Case;
+use super::drag::DragLaw;
+use super::filter::FilterKernel;
 use super::force::{FacePoint, FluidForce};
 use super::projection::{ProjectedField, Projector};
 use super::region::{MARGIN, Region};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
-use crate::dns::fluid::{CouplingSource, FlowSpeeds, FluidSolver, FluidState, StepReport};
+use crate::dns::fluid::{
+    CouplingSource, FlowSpeeds, FluidSolver, FluidState, InterphaseScheme, StepReport,
+};
 use rayon::prelude::*;
 use std::time::Instant;
 
 /// Errors of a coupled run.
 #[derive(Debug, thiserror::Error)]
 pub enum CouplingError {
-    /// The case file.
+    /// The case file (its error, from the run's case module).
     #[error(transparent)]
-    Case(#[from] super::case::CaseError),
+    Case(Box<dyn std::error::Error + Send + Sync>),
     /// The fluid solver.
     #[error("fluid: {0}")]
     Fluid(#[from] crate::dns::fluid::FluidError),
@@ -86,10 +89,36 @@ pub struct CoupledStepReport {
     pub times: StepTimes,
 }
 
+/// The choices that act inside a coupled step (a case's `[coupling]` table and
+/// `protocol.hold_exchange`; the run's set-up builds them from the case).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CouplingParams {
+    /// Two-way coupling (alpha and F_inter in the fluid) or one-way.
+    pub two_way: bool,
+    /// Filter width delta_f (FWHM) of (2.17)-(2.18), m.
+    pub filter_width: f64,
+    /// Shape of the filter kernel.
+    pub filter_kernel: FilterKernel,
+    /// How F_inter enters the fluid's step.
+    pub interphase_scheme: InterphaseScheme,
+    /// Drag law F(alpha, Re_p) of (2.20).
+    pub drag: DragLaw,
+    /// The resolved-stress force rho V_p div(tau) of (2.19).
+    pub resolved_stress: bool,
+    /// The fluid torque (A1) on the particles.
+    pub fluid_torque: bool,
+    /// Fluid step bound dt <= `particle_cfl` dx / max|v_p| (section 2.5).
+    pub particle_cfl: f64,
+    /// Sub-step bound dt_p max_i gamma_i (1 + Lambda_i) / m_i <= this of the two-way drag.
+    pub coupled_rate_step: f64,
+    /// Held particles exchange momentum with the fluid (true) or only displace it (false).
+    pub hold_exchange: bool,
+}
+
 /// Scratch for coupled steps: the fluid and particle solvers, the projector and buffers.
 pub struct CoupledStepper {
-    /// The case (immutable configuration).
-    pub case: Case,
+    /// The coupling choices (immutable).
+    pub params: CouplingParams,
     /// The fluid solver.
     pub fluid: FluidSolver,
     dem: Option<DemSolver>,
@@ -126,20 +155,15 @@ fn zeros3(c: usize) -> [Vec<f64>; 3] {
 }
 
 impl CoupledStepper {
-    /// A stepper for `case` on the grid of `fluid_state`.
-    pub fn new(case: &Case, fluid: FluidSolver) -> Self {
+    /// A stepper with the coupling choices `params` on the grid of the fluid solver `fluid`.
+    pub fn new(params: CouplingParams, fluid: FluidSolver) -> Self {
         let grid = *fluid.grid();
         let n = grid.n;
         let dx = grid.dx();
         let c = grid.cells();
         CoupledStepper {
-            case: case.clone(),
-            projector: Projector::with_kernel(
-                n,
-                dx,
-                case.coupling.filter_width_over_dp * case.particle.diameter,
-                case.coupling.filter_kernel,
-            ),
+            projector: Projector::with_kernel(n, dx, params.filter_width, params.filter_kernel),
+            params,
             fluid,
             dem: None,
             dem_params: None,
@@ -220,8 +244,8 @@ impl CoupledStepper {
     fn frozen_faces(&mut self, fluid: &FluidState, particles: &ParticleSet) {
         let n = self.n;
         let c = n * n * n;
-        let two_way = self.case.coupling.two_way;
-        let stress = self.case.coupling.resolved_stress;
+        let two_way = self.params.two_way;
+        let stress = self.params.resolved_stress;
         let rho = self.fluid.params().rho;
         let total_mass: f64 = particles.mass.iter().sum();
         let total_vol: f64 = particles
@@ -301,7 +325,7 @@ impl CoupledStepper {
         particles: &mut ParticleSet,
         released: bool,
     ) -> Result<CoupledStepReport, CouplingError> {
-        let two_way = self.case.coupling.two_way;
+        let two_way = self.params.two_way;
         let mut times = StepTimes::default();
 
         let t1 = Instant::now();
@@ -312,7 +336,7 @@ impl CoupledStepper {
             .filter(|(_, h)| !**h)
             .map(|(v, _)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
             .fold(0.0f64, f64::max);
-        let bound = (vmax > 0.0).then(|| self.case.coupling.particle_cfl * self.dx / vmax);
+        let bound = (vmax > 0.0).then(|| self.params.particle_cfl * self.dx / vmax);
         let dt = match self.last_max {
             Some((step, time, m)) if step == fluid.step && time == fluid.time => {
                 self.fluid.stable_dt_from_speeds(m, bound)
@@ -328,32 +352,17 @@ impl CoupledStepper {
             dx: self.dx,
             faces: [&self.faces[0], &self.faces[1], &self.faces[2]],
             alpha: two_way.then_some(&fluid.alpha[..]),
-            law: self.case.coupling.drag,
+            law: self.params.drag,
             rho: self.fluid.params().rho,
             nu: self.fluid.params().nu,
             response: None,
             substep_bound: None,
             balance: two_way.then_some(&self.balance),
-            fluid_torque: self.case.coupling.fluid_torque,
+            fluid_torque: self.params.fluid_torque,
         };
-        let mut rate_max = 0.0f64;
-        let mut tau_min = f64::INFINITY;
-        for i in 0..np {
-            let p = force.particle(
-                particles.pos[i],
-                particles.vel[i],
-                particles.mass[i],
-                particles.diameter[i],
-            );
-            let lmax = p.lambda.iter().copied().fold(0.0, f64::max);
-            rate_max = rate_max.max(p.gamma * (1.0 + lmax) / particles.mass[i]);
-            let d = particles.diameter[i];
-            let rho_p = particles.mass[i] / (std::f64::consts::PI * d * d * d / 6.0);
-            tau_min = tau_min.min(rho_p * d * d / (18.0 * force.rho * force.nu));
-        }
+        let (rate_max, tau_min) = substep_hints(&force, particles);
         force.response = tau_min.is_finite().then_some(tau_min);
-        force.substep_bound =
-            (rate_max > 0.0).then(|| self.case.coupling.coupled_rate_step / rate_max);
+        force.substep_bound = (rate_max > 0.0).then(|| self.params.coupled_rate_step / rate_max);
         times.coupling += t1.elapsed().as_secs_f64();
 
         let t2 = Instant::now();
@@ -370,7 +379,7 @@ impl CoupledStepper {
             let rep = dem.advance(particles, dt, &force)?;
             substeps = rep.substeps;
             self.impulse.copy_from_slice(dem.ext_impulse());
-        } else if self.case.protocol.hold_exchange {
+        } else if self.params.hold_exchange {
             for i in 0..np {
                 self.impulse[i] = force.held_impulse(
                     particles.pos[i],
@@ -386,6 +395,49 @@ impl CoupledStepper {
         times.particles += t2.elapsed().as_secs_f64();
 
         let t3 = Instant::now();
+        let (total, src_alpha, src_f) = self.project_to_mesh(fluid, particles, dt, released)?;
+        times.coupling += t3.elapsed().as_secs_f64();
+
+        let t4 = Instant::now();
+        let src = CouplingSource {
+            scheme: self.params.interphase_scheme,
+            porous_planes: if src_alpha {
+                self.porous_planes.as_deref()
+            } else {
+                None
+            },
+            alpha_new: src_alpha.then_some(self.alpha_new.as_slice()),
+            f_inter: src_f.then(|| {
+                [
+                    self.f_inter[0].as_slice(),
+                    self.f_inter[1].as_slice(),
+                    self.f_inter[2].as_slice(),
+                ]
+            }),
+        };
+        let rep = self.fluid.step(fluid, &src, dt)?;
+        self.last_max = Some((fluid.step, fluid.time, rep.speeds()));
+        times.fluid += t4.elapsed().as_secs_f64();
+        Ok(CoupledStepReport {
+            fluid: rep,
+            substeps,
+            particle_impulse: total,
+            times,
+        })
+    }
+
+    /// F_inter = -(1/rho) sum_i G J_i / dt (2.18) from the step's impulses and, after release,
+    /// alpha^{n+1} (2.17) from the new positions, with the k-planes where either can differ
+    /// from 0 and 1; returns the total impulse and whether alpha^{n+1} and F_inter go to the
+    /// fluid.
+    fn project_to_mesh(
+        &mut self,
+        fluid: &FluidState,
+        particles: &ParticleSet,
+        dt: f64,
+        released: bool,
+    ) -> Result<([f64; 3], bool, bool), CouplingError> {
+        let two_way = self.params.two_way;
         let mut total = [0.0; 3];
         for j in &self.impulse {
             for d in 0..3 {
@@ -448,33 +500,28 @@ impl CoupledStepper {
             src_f = false;
             src_alpha = false;
         }
-        times.coupling += t3.elapsed().as_secs_f64();
-
-        let t4 = Instant::now();
-        let src = CouplingSource {
-            scheme: self.case.coupling.interphase_scheme,
-            porous_planes: if src_alpha {
-                self.porous_planes.as_deref()
-            } else {
-                None
-            },
-            alpha_new: src_alpha.then_some(self.alpha_new.as_slice()),
-            f_inter: src_f.then(|| {
-                [
-                    self.f_inter[0].as_slice(),
-                    self.f_inter[1].as_slice(),
-                    self.f_inter[2].as_slice(),
-                ]
-            }),
-        };
-        let rep = self.fluid.step(fluid, &src, dt)?;
-        self.last_max = Some((fluid.step, fluid.time, rep.speeds()));
-        times.fluid += t4.elapsed().as_secs_f64();
-        Ok(CoupledStepReport {
-            fluid: rep,
-            substeps,
-            particle_impulse: total,
-            times,
-        })
+        Ok((total, src_alpha, src_f))
     }
+}
+
+/// The DEM's step hints from the fluid force at the start of the step: the largest coupled
+/// drag rate gamma (1 + Lambda) / m and the smallest Stokes response time rho_p d^2/(18 rho nu).
+fn substep_hints(force: &FluidForce, particles: &ParticleSet) -> (f64, f64) {
+    let np = particles.len();
+    let mut rate_max = 0.0f64;
+    let mut tau_min = f64::INFINITY;
+    for i in 0..np {
+        let p = force.particle(
+            particles.pos[i],
+            particles.vel[i],
+            particles.mass[i],
+            particles.diameter[i],
+        );
+        let lmax = p.lambda.iter().copied().fold(0.0, f64::max);
+        rate_max = rate_max.max(p.gamma * (1.0 + lmax) / particles.mass[i]);
+        let d = particles.diameter[i];
+        let rho_p = particles.mass[i] / (std::f64::consts::PI * d * d * d / 6.0);
+        tau_min = tau_min.min(rho_p * d * d / (18.0 * force.rho * force.nu));
+    }
+    (rate_max, tau_min)
 }

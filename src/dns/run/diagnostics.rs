@@ -18,7 +18,20 @@
 //!   from a violent one; the shell samples the turbulence that meets the surface (this crate's
 //!   reading of "the fluid stress at the aggregate surface" for the release rule).
 //! * The particle-based largest cluster: connected components of the graph of pairs closer than
-//!   a link distance (contact or cohesion range), a second measure of N_c that needs no mesh.
+//!   a link distance (contact or cohesion range), a second measure of N_c that needs no mesh
+//!   (found by [`morphology::clusters`], as R_g by [`morphology::gyration_radius`]).
+//!
+//! [`measure`] evaluates them all for one instant, [`resolve_measure`] picks the N_c measure at
+//! release.
+
+use super::case::{Case, ClumpMeasure};
+use super::output::Sample;
+use super::state::{CoupledState, MeasureUsed};
+use crate::dns::coupling::transfer::{Staggering, Stencil};
+use crate::dns::dem::ParticleSet;
+use crate::dns::dem::morphology::{self, Clusters};
+use crate::dns::dem::neighbour::Domain;
+use crate::dns::fluid::{FlowStats, FluidState};
 
 /// The 6-connected periodic components of `{alpha < threshold}` on an `n`^3 grid, held only
 /// for the cells in the set (an aggregate covers a few hundred of the grid's millions).
@@ -186,18 +199,7 @@ fn centre(x: &[[f64; 3]]) -> [f64; 3] {
     [c[0] / n, c[1] / n, c[2] / n]
 }
 
-/// Gyration radius (3.1) of already unwrapped positions, m.
-pub fn gyration_radius(x: &[[f64; 3]]) -> f64 {
-    if x.is_empty() {
-        return 0.0;
-    }
-    let c = centre(x);
-    let s: f64 = x
-        .iter()
-        .map(|p| (p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2) + (p[2] - c[2]).powi(2))
-        .sum();
-    (s / x.len() as f64).sqrt()
-}
+pub use crate::dns::dem::morphology::gyration_radius;
 
 pub use crate::dns::dem::morphology::fractal_prefactor;
 
@@ -207,134 +209,13 @@ pub fn fractal_dimension(n_c: usize, r_g: f64, d_p: f64) -> Option<f64> {
     crate::dns::dem::morphology::fractal_dimension(n_c, r_g, d_p).ok()
 }
 
-/// Connected clusters of particles closer (centre to centre) than `link` on a periodic box of
-/// side `l` (or open space with `l = None`): the component label of each particle, labels in
-/// order of their lowest member, and the size of the largest cluster.
-///
-/// Neighbours are found on a sparse grid of cells of side >= `link` (particles sorted by cell
-/// key, 27 neighbouring keys looked up by binary search), so the cost is O(N log N) whatever the
-/// box size.
-pub fn clusters(pos: &[[f64; 3]], link: f64, l: Option<f64>) -> (Vec<usize>, usize) {
-    let np = pos.len();
-    if np == 0 {
-        return (Vec::new(), 0);
-    }
-    let mut parent: Vec<usize> = (0..np).collect();
-    fn find(p: &mut [usize], mut i: usize) -> usize {
-        while p[i] != i {
-            p[i] = p[p[i]];
-            i = p[i];
-        }
-        i
-    }
-    // cells per axis (periodic: an integer number of cells of side >= link)
-    let nc: i64 = match l {
-        Some(l) => ((l / link).floor() as i64).clamp(1, 1 << 20),
-        None => 1 << 20,
-    };
-    let cell = |p: &[f64; 3]| -> [i64; 3] {
-        let mut c = [0i64; 3];
-        for d in 0..3 {
-            c[d] = match l {
-                Some(l) => (((p[d] / l).rem_euclid(1.0) * nc as f64) as i64).min(nc - 1),
-                None => (p[d] / link).floor() as i64 + (1 << 19),
-            };
-        }
-        c
-    };
-    let key =
-        |c: [i64; 3]| -> u64 { ((c[0] as u64) << 42) | ((c[1] as u64) << 21) | (c[2] as u64) };
-    let cells: Vec<[i64; 3]> = pos.iter().map(cell).collect();
-    let mut order: Vec<(u64, usize)> = cells
-        .iter()
-        .enumerate()
-        .map(|(i, c)| (key(*c), i))
-        .collect();
-    order.sort_unstable();
-    let link2 = link * link;
-    let mut linked = |i: usize, j: usize| {
-        let mut r2 = 0.0;
-        for (a, b) in pos[j].iter().zip(&pos[i]) {
-            let mut s = a - b;
-            if let Some(l) = l {
-                s = min_image(s, l);
-            }
-            r2 += s * s;
-        }
-        if r2 < link2 {
-            let (a, b) = (find(&mut parent, i), find(&mut parent, j));
-            if a != b {
-                // the root is the smallest index, whatever the order of the unions
-                parent[a.max(b)] = a.min(b);
-            }
-        }
-    };
-    // Occupied cells in key order, each a run of `order`; every pair of neighbouring cells is
-    // visited once, from the cell with the smaller key (with fewer than 3 cells per axis the
-    // same neighbour recurs among the 27 offsets: the keys are deduplicated first).
-    let mut runs: Vec<(u64, usize, usize)> = Vec::new();
-    for (idx, &(k, _)) in order.iter().enumerate() {
-        match runs.last_mut() {
-            Some(r) if r.0 == k => r.2 = idx + 1,
-            _ => runs.push((k, idx, idx + 1)),
-        }
-    }
-    let mut nb = Vec::with_capacity(27);
-    for &(ka, a0, a1) in &runs {
-        let c = cells[order[a0].1];
-        nb.clear();
-        for dz in -1i64..=1 {
-            for dy in -1i64..=1 {
-                for dx in -1i64..=1 {
-                    let mut q = [c[0] + dx, c[1] + dy, c[2] + dz];
-                    if l.is_some() {
-                        for v in q.iter_mut() {
-                            *v = v.rem_euclid(nc);
-                        }
-                    }
-                    let k = key(q);
-                    if k >= ka {
-                        nb.push(k);
-                    }
-                }
-            }
-        }
-        nb.sort_unstable();
-        nb.dedup();
-        for &kb in &nb {
-            if kb == ka {
-                for x in a0..a1 {
-                    for y in x + 1..a1 {
-                        linked(order[x].1, order[y].1);
-                    }
-                }
-                continue;
-            }
-            let Ok(r) = runs.binary_search_by_key(&kb, |r| r.0) else {
-                continue;
-            };
-            let (b0, b1) = (runs[r].1, runs[r].2);
-            for x in a0..a1 {
-                for y in b0..b1 {
-                    linked(order[x].1, order[y].1);
-                }
-            }
-        }
-    }
-    let mut label = vec![usize::MAX; np];
-    let mut root_label = vec![usize::MAX; np];
-    let mut sizes = Vec::new();
-    for i in 0..np {
-        let r = find(&mut parent, i);
-        if root_label[r] == usize::MAX {
-            root_label[r] = sizes.len();
-            sizes.push(0usize);
-        }
-        label[i] = root_label[r];
-        sizes[label[i]] += 1;
-    }
-    let largest = sizes.iter().copied().max().unwrap_or(0);
-    (label, largest)
+/// The connected clusters of particles whose centres are closer than `link_over_dp` times
+/// the pair's equal-size diameter (equal spheres: a link distance of `link_over_dp` d_p, a
+/// surface gap of (`link_over_dp` - 1) d_p) on the periodic box of side `l`
+/// ([`morphology::clusters`]): label 0 is the largest cluster, ties by the smallest member
+/// index.
+pub fn particle_clusters(particles: &ParticleSet, link_over_dp: f64, l: f64) -> Clusters {
+    morphology::clusters(particles, link_over_dp - 1.0, Domain::Periodic(l))
 }
 
 /// Surface stress rho <|u'|^2> over the given interpolated fluid velocities (u' = u - `mean`), Pa.
@@ -456,6 +337,177 @@ pub fn shell_stress(
     }
 }
 
+/// The clump diagnostics of one instant ([`measure`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClumpStats {
+    /// The clump's particles.
+    pub members: Vec<usize>,
+    /// Size of the largest particle cluster.
+    pub largest_cluster: usize,
+    /// R_g / d_p (3.1).
+    pub r_g_over_dp: f64,
+    /// D_f (3.2)-(3.3); NaN where undefined.
+    pub d_f: f64,
+    /// rho <|u'|^2> over the clump's particles (section 3.2), Pa.
+    pub surface_stress: f64,
+    /// rho <|u'|^2> over the shell of cells around the clump ([`shell_stress`]), Pa.
+    pub shell_stress: f64,
+    /// Granular temperature about the clump's mean velocity, m^2/s^2.
+    pub granular_temperature: f64,
+    /// Mean slip of the surface and interior particles ([`slip_by_depth`]), m/s.
+    pub slip: (f64, f64),
+}
+
+/// Diagnostics of one instant: N_c, R_g, D_f, surface and shell stress, largest cluster, Theta.
+pub fn measure(
+    case: &Case,
+    fluid: &FluidState,
+    alpha: &[f64],
+    particles: &ParticleSet,
+    which: MeasureUsed,
+) -> ClumpStats {
+    let grid = fluid.grid;
+    let (n, dx, l) = (grid.n, grid.dx(), grid.l);
+    let d_p = case.particle.diameter;
+    let clusters = particle_clusters(particles, case.diagnostics.link_over_dp, l);
+    let members = match which {
+        MeasureUsed::Alpha => clump_members(
+            alpha,
+            n,
+            dx,
+            case.diagnostics.alpha_threshold,
+            &particles.pos,
+        ),
+        // label 0: the largest cluster, ties by the smallest member index
+        MeasureUsed::Cluster if clusters.largest() > 0 => (0..particles.len())
+            .filter(|&i| clusters.label[i] == 0)
+            .collect(),
+        MeasureUsed::Cluster => Vec::new(),
+    };
+    let x = unwrap(&particles.pos, &members, l);
+    let rg = gyration_radius(&x);
+    let d_f = fractal_dimension(members.len(), rg, d_p).unwrap_or(f64::NAN);
+    // surface stress: rho |u'|^2 at the members, u' = u - <u>
+    let mean = |a: &[f64]| crate::dns::fluid::reduce::grid_sum(a, n * n) / a.len() as f64;
+    let umean = [mean(&fluid.u), mean(&fluid.v), mean(&fluid.w)];
+    let uvw = [&fluid.u, &fluid.v, &fluid.w];
+    let at: Vec<[f64; 3]> = members
+        .iter()
+        .map(|&i| {
+            let mut u = [0.0; 3];
+            for (d, stag) in Staggering::FACES.into_iter().enumerate() {
+                u[d] = Stencil::new(n, dx, stag, particles.pos[i]).interpolate(uvw[d]);
+            }
+            u
+        })
+        .collect();
+    let stress = surface_stress(case.flow.rho, &at, umean);
+    let vel: Vec<[f64; 3]> = members.iter().map(|&i| particles.vel[i]).collect();
+    let slip = slip_by_depth(&x, &at, &vel, case.diagnostics.surface_depth_over_dp * d_p);
+    // shell stress about the clump's centre of mass (the unwrapped positions' mean, back in the box)
+    let shell = if x.is_empty() || !rg.is_finite() {
+        f64::NAN
+    } else {
+        let m = x.len() as f64;
+        let centre: [f64; 3] =
+            std::array::from_fn(|d| (x.iter().map(|p| p[d]).sum::<f64>() / m).rem_euclid(l));
+        shell_stress(
+            case.flow.rho,
+            n,
+            dx,
+            [&fluid.u, &fluid.v, &fluid.w],
+            umean,
+            centre,
+            (5.0f64 / 3.0).sqrt() * rg,
+            (case.diagnostics.shell_width_over_dp * d_p).max(2.0 * dx),
+        )
+    };
+    // granular temperature about the members' mean velocity
+    let theta = if members.is_empty() {
+        0.0
+    } else {
+        let m = members.len() as f64;
+        let mut vm = [0.0; 3];
+        for &i in &members {
+            for (a, v) in vm.iter_mut().zip(particles.vel[i]) {
+                *a += v / m;
+            }
+        }
+        members
+            .iter()
+            .map(|&i| {
+                (0..3)
+                    .map(|d| (particles.vel[i][d] - vm[d]).powi(2))
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+            / (3.0 * m)
+    };
+    ClumpStats {
+        members,
+        largest_cluster: clusters.largest(),
+        r_g_over_dp: rg / d_p,
+        d_f,
+        surface_stress: stress,
+        shell_stress: shell,
+        granular_temperature: theta,
+        slip,
+    }
+}
+
+/// The N_c measure of a run, resolved at release from `diagnostics.clump_measure`: "auto" takes
+/// the alpha < threshold clump where it holds at least half the particles (grids that resolve
+/// the aggregate), else the largest cluster (grids too coarse for it).
+pub fn resolve_measure(
+    case: &Case,
+    fluid: &FluidState,
+    alpha: &[f64],
+    particles: &ParticleSet,
+) -> MeasureUsed {
+    match case.diagnostics.clump_measure {
+        ClumpMeasure::Alpha => MeasureUsed::Alpha,
+        ClumpMeasure::Cluster => MeasureUsed::Cluster,
+        ClumpMeasure::Auto => {
+            let m_alpha = measure(case, fluid, alpha, particles, MeasureUsed::Alpha).members;
+            if 2 * m_alpha.len() >= particles.len() {
+                MeasureUsed::Alpha
+            } else {
+                MeasureUsed::Cluster
+            }
+        }
+    }
+}
+
+/// The sample of this step after release: the clump diagnostics by the run's measure and the
+/// flow statistics.
+pub(super) fn sample(
+    case: &Case,
+    st: &CoupledState,
+    alpha: &[f64],
+    stats: &FlowStats,
+    domain_stress: f64,
+) -> Sample {
+    let c = measure(case, &st.fluid, alpha, &st.particles, st.record.measure);
+    let t = st.fluid.time - st.record.release_time;
+    Sample {
+        t,
+        t_over_tau_f: t / st.record.tau_f0,
+        n_c: c.members.len(),
+        r_g_over_dp: c.r_g_over_dp,
+        d_f: c.d_f,
+        surface_stress: c.surface_stress,
+        largest_cluster: c.largest_cluster,
+        re_lambda: stats.re_lambda,
+        u_rms: stats.u_rms,
+        epsilon: stats.epsilon,
+        domain_stress,
+        granular_temperature: c.granular_temperature,
+        shell_stress: c.shell_stress,
+        slip_surface: c.slip.0,
+        slip_interior: c.slip.1,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -511,7 +563,7 @@ mod tests {
     }
 
     #[test]
-    fn clusters_equal_brute_force() {
+    fn particle_clusters_equal_brute_force() {
         let mut seed = 3u64;
         let mut r = || {
             seed = seed
@@ -521,47 +573,46 @@ mod tests {
         };
         let l = 1.0;
         let pos: Vec<[f64; 3]> = (0..400).map(|_| [r(), r(), r()]).collect();
-        let link = 0.08;
-        for periodic in [true, false] {
-            let lp = if periodic { Some(l) } else { None };
-            let (lab, largest) = clusters(&pos, link, lp);
-            // brute force union-find
-            let np = pos.len();
-            let mut comp: Vec<usize> = (0..np).collect();
-            loop {
-                let mut changed = false;
-                for i in 0..np {
-                    for j in 0..np {
-                        let mut r2 = 0.0;
-                        for (a, b) in pos[j].iter().zip(&pos[i]) {
-                            let mut s = a - b;
-                            if periodic {
-                                s = min_image(s, l);
-                            }
-                            r2 += s * s;
-                        }
-                        if r2 < link * link && comp[j] > comp[i] {
-                            comp[j] = comp[i];
-                            changed = true;
-                        }
-                    }
-                }
-                if !changed {
-                    break;
-                }
-            }
+        let (link_over_dp, d_p) = (1.25, 0.064);
+        let link = link_over_dp * d_p;
+        let set = ParticleSet::equal_spheres(pos.clone(), d_p, 1.0).unwrap();
+        let c = particle_clusters(&set, link_over_dp, l);
+        let lab = &c.label;
+        // brute force union-find
+        let np = pos.len();
+        let mut comp: Vec<usize> = (0..np).collect();
+        loop {
+            let mut changed = false;
             for i in 0..np {
                 for j in 0..np {
-                    assert_eq!(lab[i] == lab[j], comp[i] == comp[j]);
+                    let mut r2 = 0.0;
+                    for (a, b) in pos[j].iter().zip(&pos[i]) {
+                        let s = min_image(a - b, l);
+                        r2 += s * s;
+                    }
+                    if r2 < link * link && comp[j] > comp[i] {
+                        comp[j] = comp[i];
+                        changed = true;
+                    }
                 }
             }
-            let mut sizes = std::collections::HashMap::new();
-            for c in comp {
-                *sizes.entry(c).or_insert(0usize) += 1;
+            if !changed {
+                break;
             }
-            assert_eq!(largest, *sizes.values().max().unwrap());
-            assert!(largest > 1 && largest < np);
         }
+        for i in 0..np {
+            for j in 0..np {
+                assert_eq!(lab[i] == lab[j], comp[i] == comp[j]);
+            }
+        }
+        let mut sizes = std::collections::HashMap::new();
+        for c in comp {
+            *sizes.entry(c).or_insert(0usize) += 1;
+        }
+        let largest = *sizes.values().max().unwrap();
+        assert_eq!(c.largest(), largest);
+        assert!(largest > 1 && largest < np);
+        assert!(lab.iter().filter(|&&x| x == 0).count() == largest);
     }
 
     /// Faces of the shell cells carry (1, 2, 2), all others 0: the shell stress is exactly

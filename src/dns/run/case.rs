@@ -18,9 +18,9 @@
 //! The particle table is `[particle]`, as in the model's case file; the earlier spelling
 //! `[particles]` is still read, with a deprecation message on stderr.
 
-use super::drag::DragLaw;
-use super::filter::FilterKernel;
 use super::outcome::OutcomeRules;
+use crate::dns::coupling::drag::DragLaw;
+use crate::dns::coupling::filter::FilterKernel;
 use crate::dns::dem::cohesion::jkr::{DEFAULT_POISSON_RATIO, DEFAULT_YOUNGS_MODULUS};
 use crate::dns::dem::{Cohesion, DemError, DemParams};
 use crate::dns::fluid::{CflMeasure, InterphaseScheme};
@@ -68,6 +68,12 @@ pub enum CaseError {
         /// The error (not a `source`: the message holds it, once).
         inner: Box<CaseError>,
     },
+}
+
+impl From<CaseError> for crate::dns::coupling::CouplingError {
+    fn from(e: CaseError) -> Self {
+        crate::dns::coupling::CouplingError::Case(Box::new(e))
+    }
 }
 
 /// The paper's three flow presets (table 1).
@@ -316,7 +322,7 @@ pub struct CouplingSection {
     pub filter_width_over_dp: f64,
     /// Shape of the filter kernel: "gaussian" (default) or "implicit_diffusion" (NGA2's one
     /// backward-Euler step, exponential tails), both of variance sigma^2 = (delta_f/2.3548)^2
-    /// ([`super::filter::FilterKernel`]).
+    /// ([`crate::dns::coupling::filter::FilterKernel`]).
     pub filter_kernel: FilterKernel,
     /// How F_inter enters the fluid's step: "step_impulse" (default: the particles' impulse
     /// of the step, once, so the two phases exchange exactly the same momentum in each step) or
@@ -335,7 +341,7 @@ pub struct CouplingSection {
     pub particle_cfl: f64,
     /// Particle sub-step bound of the two-way drag: z = dt_p max_i gamma_i (1 + Lambda_i) / m_i
     /// <= this (1), with gamma (1 + Lambda) / m the coupled relaxation rate of a dense region's
-    /// mean motion ([`super::force`]). Heun's method multiplies such a mode by 1 - z + z^2/2
+    /// mean motion ([`crate::dns::coupling::force`]). Heun's method multiplies such a mode by 1 - z + z^2/2
     /// per sub-step: stable for z < 2, and falling with z up to z = 1, so up to 1 a faster mode
     /// never decays more slowly than a slower one. (The earlier default was 0.5; on the 128^3 case
     /// 0.25, 0.5, 1 and 1.5 give the same N_c, R_g and surface stress over 3 tau_f to 0.2 %,
@@ -653,269 +659,10 @@ impl Case {
     pub fn box_length(&self) -> f64 {
         self.flow.box_over_dp * self.particle.diameter
     }
-
-    /// Checks every value; the error names the key, its value and the allowed range.
-    pub fn validate(&self) -> Result<(), CaseError> {
-        fn check(
-            key: &'static str,
-            v: f64,
-            ok: bool,
-            allowed: &'static str,
-        ) -> Result<(), CaseError> {
-            if v.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(CaseError::Invalid {
-                    key,
-                    value: crate::model::ranges::fmt_bound(v),
-                    allowed: allowed.into(),
-                })
-            }
-        }
-        let n = self.grid();
-        check(
-            "flow.grid",
-            n as f64,
-            (8..=512).contains(&n),
-            "8 <= N <= 512",
-        )?;
-        let f = &self.flow;
-        check(
-            "flow.box_over_dp",
-            f.box_over_dp,
-            f.box_over_dp >= 20.0,
-            ">= 20",
-        )?;
-        let re = self.re_lambda();
-        check(
-            "flow.re_lambda",
-            re,
-            re > 0.0 && re <= 1000.0,
-            "0 < Re_lambda <= 1000",
-        )?;
-        check("flow.nu", f.nu, f.nu > 0.0, "> 0 m^2/s")?;
-        check("flow.rho", f.rho, f.rho > 0.0, "> 0 kg/m^3")?;
-        check("flow.cfl", f.cfl, f.cfl > 0.0 && f.cfl <= 1.0, "(0, 1]")?;
-        let p = &self.particle;
-        // d_p, rho_p and A: the model's ranges of the same keys.
-        let model_range = |key: &'static str, v: f64| {
-            let r = crate::model::ranges::range(key);
-            if r.contains(v) {
-                Ok(())
-            } else {
-                Err(CaseError::Invalid {
-                    key,
-                    value: crate::model::ranges::fmt_bound(v),
-                    allowed: r.describe().into(),
-                })
-            }
-        };
-        model_range("particle.diameter", p.diameter)?;
-        model_range("particle.density", p.density)?;
-        check(
-            "particle.collision_steps",
-            p.collision_steps,
-            p.collision_steps >= 5.0,
-            ">= 5",
-        )?;
-        let jkr_gamma = p.cohesion == Cohesion::Jkr && p.surface_energy.is_some();
-        match (p.hamaker, p.adhesion_number, p.cohesion) {
-            (Some(_), Some(_), _) => {
-                return Err(CaseError::Invalid {
-                    key: "particle.hamaker",
-                    value: "given together with particle.adhesion_number".into(),
-                    allowed: "one of `hamaker` or `adhesion_number`".into(),
-                });
-            }
-            // 0 is no cohesion.
-            (Some(a), None, _) => model_range("particle.hamaker", a)?,
-            (None, Some(ad), _) => check(
-                "particle.adhesion_number",
-                ad,
-                (0.0..=1e4).contains(&ad),
-                "0 <= Ad <= 1e4",
-            )?,
-            (None, None, Cohesion::None) => {}
-            (None, None, _) if jkr_gamma => {}
-            (None, None, _) => {
-                return Err(CaseError::Invalid {
-                    key: "particle.adhesion_number",
-                    value: "missing".into(),
-                    allowed: "`hamaker` (J) or `adhesion_number` (or `surface_energy` for \
-                              cohesion = \"jkr\"), unless cohesion = \"none\""
-                        .into(),
-                });
-            }
-        }
-        // The DEM parameters of the table, each checked by its owner (the contact model and the
-        // cohesion law's own file). A from Ad is known only at release: a valid stand-in checks
-        // the other keys now.
-        let a = match p.hamaker {
-            Some(a) if a > 0.0 => a,
-            _ => 1e-20,
-        };
-        p.dem_params(a).map_err(|e| match e {
-            DemError::InvalidParameter {
-                name,
-                value,
-                allowed,
-            } => CaseError::Invalid {
-                key: particle_key(name),
-                value: crate::model::ranges::fmt_bound(value),
-                allowed: allowed.into(),
-            },
-            e => CaseError::Invalid {
-                key: "particle",
-                value: e.to_string(),
-                allowed: "a valid particle table".into(),
-            },
-        })?;
-        let a = &self.aggregate;
-        check(
-            "aggregate.diameter_over_dp",
-            a.diameter_over_dp,
-            a.diameter_over_dp >= 1.0 && a.diameter_over_dp <= 0.4 * f.box_over_dp,
-            "1 <= D/d_p <= 0.4 L/d_p",
-        )?;
-        if let Some(np) = a.n_p {
-            check(
-                "aggregate.n_p",
-                np as f64,
-                (1..=1_000_000).contains(&np),
-                "1 <= N_p <= 1e6",
-            )?;
-        }
-        if let Some(b) = &a.builtin
-            && b != "auto"
-            && !BUILTIN_AGGREGATES.iter().any(|(name, _)| name == b)
-        {
-            return Err(CaseError::Invalid {
-                key: "aggregate.builtin",
-                value: crate::model::error::clip(b, 200).into_owned(),
-                allowed: "\"d10_n682\", \"d20_n5484\" or \"auto\"".into(),
-            });
-        }
-        let c = &self.coupling;
-        check(
-            "coupling.filter_width_over_dp",
-            c.filter_width_over_dp,
-            c.filter_width_over_dp >= 0.0 && c.filter_width_over_dp <= 100.0,
-            "0 <= delta_f/d_p <= 100",
-        )?;
-        check(
-            "coupling.particle_cfl",
-            c.particle_cfl,
-            c.particle_cfl > 0.0 && c.particle_cfl <= 1.0,
-            "(0, 1]",
-        )?;
-        check(
-            "coupling.coupled_rate_step",
-            c.coupled_rate_step,
-            c.coupled_rate_step > 0.0 && c.coupled_rate_step < 2.0,
-            "(0, 2): Heun's method is unstable beyond 2",
-        )?;
-        let r = &self.protocol;
-        check(
-            "protocol.hold_eddy_times",
-            r.hold_eddy_times,
-            r.hold_eddy_times >= 0.0,
-            ">= 0",
-        )?;
-        check(
-            "protocol.hold_eddy_times_from_field",
-            r.hold_eddy_times_from_field,
-            r.hold_eddy_times_from_field >= 0.0,
-            ">= 0",
-        )?;
-        check(
-            "protocol.release_tolerance",
-            r.release_tolerance,
-            r.release_tolerance > 0.0,
-            "> 0",
-        )?;
-        check(
-            "protocol.release_max_eddy_times",
-            r.release_max_eddy_times,
-            r.release_max_eddy_times >= 0.0,
-            ">= 0",
-        )?;
-        check("protocol.end_tau_f", r.end_tau_f, r.end_tau_f > 0.0, "> 0")?;
-        check(
-            "protocol.stop_fraction",
-            r.stop_fraction,
-            (0.0..1.0).contains(&r.stop_fraction),
-            "[0, 1)",
-        )?;
-        let d = &self.diagnostics;
-        check(
-            "diagnostics.alpha_threshold",
-            d.alpha_threshold,
-            d.alpha_threshold > 0.0 && d.alpha_threshold < 1.0,
-            "(0, 1)",
-        )?;
-        check(
-            "diagnostics.link_over_dp",
-            d.link_over_dp,
-            d.link_over_dp >= 1.0 && d.link_over_dp <= 3.0,
-            "[1, 3]",
-        )?;
-        check(
-            "diagnostics.shell_width_over_dp",
-            d.shell_width_over_dp,
-            d.shell_width_over_dp > 0.0 && d.shell_width_over_dp <= 100.0,
-            "(0, 100]",
-        )?;
-        check(
-            "diagnostics.surface_depth_over_dp",
-            d.surface_depth_over_dp,
-            d.surface_depth_over_dp > 0.0 && d.surface_depth_over_dp <= 100.0,
-            "(0, 100]",
-        )?;
-        let o = &d.outcome;
-        check(
-            "diagnostics.outcome.breakup_fraction",
-            o.breakup_fraction,
-            (0.0..1.0).contains(&o.breakup_fraction),
-            "[0, 1)",
-        )?;
-        check(
-            "diagnostics.outcome.instantaneous_tau_f",
-            o.instantaneous_tau_f,
-            o.instantaneous_tau_f >= 0.0,
-            ">= 0",
-        )?;
-        check(
-            "diagnostics.outcome.fit_end_fraction",
-            o.fit_end_fraction,
-            (0.0..1.0).contains(&o.fit_end_fraction),
-            "[0, 1)",
-        )?;
-        check(
-            "diagnostics.outcome.no_breakup_tau_f",
-            o.no_breakup_tau_f,
-            o.no_breakup_tau_f > 0.0,
-            "> 0",
-        )?;
-        if let Some(e) = self.output.vtk_every_tau_f {
-            check(
-                "output.vtk_every_tau_f",
-                e,
-                e >= 0.0,
-                ">= 0 (0 = no VTK frames)",
-            )?;
-        }
-        check(
-            "output.checkpoint_every",
-            self.output.checkpoint_every as f64,
-            self.output.checkpoint_every >= 1,
-            ">= 1",
-        )?;
-        Ok(())
-    }
 }
 
 /// The case-file key of a [`DemParams`] field set from the `[particle]` table.
-fn particle_key(name: &'static str) -> &'static str {
+pub(super) fn particle_key(name: &'static str) -> &'static str {
     match name {
         "restitution" => "particle.restitution",
         "friction" => "particle.friction",

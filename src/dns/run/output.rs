@@ -1,7 +1,15 @@
 //! Files a coupled run writes: timeseries.csv, result.json and VTK XML frames of the fluid
 //! fields and the particles ([`super::vtk`]), each written atomically.
 
-use super::vtk::{self, Array};
+use super::case::{Case, adhesion_number, surface_energy};
+use super::diagnostics::{measure, particle_clusters};
+use super::io_err;
+use super::outcome::{self, Outcome};
+use super::state::{CoupledState, MeasureUsed};
+use super::vtk::{self, Array, Collection};
+use crate::dns::coupling::CouplingError;
+use crate::dns::dem::morphology::clusters_bonds;
+use crate::dns::dem::neighbour::Domain;
 use crate::util::atomic::write_atomic;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -310,6 +318,175 @@ pub fn write_particles_vtu(path: &Path, time: f64, p: &ParticleFrame) -> std::io
     )
     .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
     write_atomic(path, &bytes)
+}
+
+/// The collection of a run's VTK frames, in the output folder.
+pub const PVD_NAME: &str = "run.pvd";
+
+/// Whether the sample just taken (after release) starts a VTK frame: it is the first sample at
+/// or past a multiple of the frame interval ([`super::case::OutputSection::vtk_interval`], t / tau_f), or the deprecated
+/// `output.vtk_every` divides the step count. Decided from the samples alone, so a restarted
+/// run writes the frames an unbroken one would.
+pub(super) fn vtk_frame_due(case: &Case, st: &CoupledState) -> bool {
+    let every = case.output.vtk_every;
+    if every > 0 && st.record.steps % every == 0 {
+        return true;
+    }
+    let e = case.output.vtk_interval(case.protocol.end_tau_f);
+    let s = &st.record.samples;
+    if e <= 0.0 || s.len() < 2 {
+        return false;
+    }
+    let (prev, now) = (s[s.len() - 2].t_over_tau_f, s[s.len() - 1].t_over_tau_f);
+    (now / e).floor() > (prev / e).floor()
+}
+
+/// Writes the VTK frame of this step (fields and particles, [`write_fields_vti`] and
+/// [`write_particles_vtu`]) at the time since release, and the collection with it.
+pub(super) fn write_vtk(
+    dir: &Path,
+    case: &Case,
+    st: &CoupledState,
+    alpha: &[f64],
+    f_inter: [&[f64]; 3],
+    frames: &mut Collection,
+) -> Result<(), CouplingError> {
+    let k = st.record.steps;
+    let t = st.fluid.time - st.record.release_time;
+    let g = st.fluid.grid;
+    let fname = format!("fields_{k:08}.vti");
+    let fp = dir.join(&fname);
+    write_fields_vti(
+        &fp,
+        t,
+        &FluidFrame {
+            n: g.n,
+            dx: g.dx(),
+            velocity: [&st.fluid.u, &st.fluid.v, &st.fluid.w],
+            pressure: &st.fluid.p,
+            alpha,
+            f_inter,
+        },
+    )
+    .map_err(|e| io_err(&fp, e))?;
+    let p = &st.particles;
+    // cluster ids numbered in order of each cluster's lowest particle index
+    let clusters = particle_clusters(p, case.diagnostics.link_over_dp, g.l);
+    let mut renumber = vec![-1i32; clusters.sizes.len()];
+    let mut next = 0;
+    let cluster_id: Vec<i32> = clusters
+        .label
+        .iter()
+        .map(|&l| {
+            let id = &mut renumber[l as usize];
+            if *id < 0 {
+                *id = next;
+                next += 1;
+            }
+            *id
+        })
+        .collect();
+    let mut coordination = vec![0i32; p.len()];
+    for b in clusters_bonds(p, 1e-3, Domain::Periodic(g.l)) {
+        coordination[b[0] as usize] += 1;
+        coordination[b[1] as usize] += 1;
+    }
+    let mut in_aggregate = vec![0u8; p.len()];
+    for i in measure(case, &st.fluid, alpha, p, st.record.measure).members {
+        in_aggregate[i] = 1;
+    }
+    let pname = format!("particles_{k:08}.vtu");
+    let pp = dir.join(&pname);
+    write_particles_vtu(
+        &pp,
+        t,
+        &ParticleFrame {
+            pos: &p.pos,
+            vel: &p.vel,
+            omega: &p.omega,
+            diameter: &p.diameter,
+            cluster_id: &cluster_id,
+            coordination_number: &coordination,
+            in_aggregate: &in_aggregate,
+        },
+    )
+    .map_err(|e| io_err(&pp, e))?;
+    frames.insert(k, 0, t, fname);
+    frames.insert(k, 1, t, pname);
+    let pvd = dir.join(PVD_NAME);
+    frames.write(&pvd).map_err(|e| io_err(&pvd, e))
+}
+
+/// result.json of a finished run.
+pub fn result_of(case: &Case, st: &CoupledState) -> RunResult {
+    let s = &st.record.samples;
+    let m = s.len().max(1) as f64;
+    let u_rms = s.iter().map(|x| x.u_rms).sum::<f64>() / m;
+    let eps = s.iter().map(|x| x.epsilon).sum::<f64>() / m;
+    let re_lambda = s.iter().map(|x| x.re_lambda).sum::<f64>() / m;
+    let nu = case.flow.nu;
+    let eta = (nu * nu * nu / eps).powf(0.25);
+    let tau_f = (nu / eps).sqrt();
+    let p = &case.particle;
+    let tau_p = crate::dns::coupling::drag::response_time(p.density, p.diameter, case.flow.rho, nu);
+    let series: Vec<(f64, usize)> = s.iter().map(|x| (x.t, x.n_c)).collect();
+    let o: Outcome = outcome::analyse(&series, tau_f, &case.diagnostics.outcome);
+    let ad = adhesion_number(st.record.hamaker, p.density, u_rms, p.diameter);
+    let d_agg = case.aggregate.diameter_over_dp * p.diameter;
+    let n_p = st.particles.len();
+    // Theta: mean over samples from release up to the first breakup (or the end)
+    let t_stop = o.t_first_drop.unwrap_or(f64::INFINITY);
+    let th: Vec<f64> = s
+        .iter()
+        .filter(|x| x.t < t_stop)
+        .map(|x| x.granular_temperature)
+        .collect();
+    let granular_temperature = (!th.is_empty()).then(|| th.iter().sum::<f64>() / th.len() as f64);
+    RunResult {
+        outcome: o.kind.as_str().into(),
+        t_br: o.t_br,
+        t_br_over_tau_f: o.t_br.map(|t| t / tau_f),
+        breakup_rate: o.breakup_rate,
+        breakup_rate_tau_p: o.breakup_rate * tau_p,
+        re_lambda,
+        u_rms,
+        eta,
+        tau_f,
+        tau_p,
+        ad,
+        // Ad_eta = gamma/(rho_p u_rms^2 eta) = Ad d_p/(2 eta), the model's definition.
+        ad_eta: crate::model::groups::adhesion_number_eta(
+            surface_energy(st.record.hamaker),
+            p.density,
+            u_rms,
+            eta,
+        ),
+        re_d: u_rms * d_agg / nu,
+        n_p,
+        hamaker: st.record.hamaker,
+        wall_seconds: st.record.wall[3],
+        particle_diameter: p.diameter,
+        particle_density: p.density,
+        aggregate_diameter: d_agg,
+        fluid_density: case.flow.rho,
+        kinematic_viscosity: nu,
+        restitution: p.restitution,
+        solid_fraction: n_p as f64 * (p.diameter / d_agg).powi(3),
+        granular_temperature,
+        n_c0: o.n_c0,
+        conclusive: o.conclusive,
+        clump_measure: match st.record.measure {
+            MeasureUsed::Alpha => "alpha".into(),
+            MeasureUsed::Cluster => "cluster".into(),
+        },
+        two_way: case.coupling.two_way,
+        end_time: s.last().map_or(0.0, |x| x.t),
+        fluid_steps: st.record.steps,
+        particle_substeps: st.record.substeps,
+        wall_fluid: st.record.wall[0],
+        wall_coupling: st.record.wall[1],
+        wall_particles: st.record.wall[2],
+    }
 }
 
 #[cfg(test)]
