@@ -303,13 +303,73 @@ impl FluidSolver {
         Ok(())
     }
 
-    /// Advances `state` by `dt` (s) with the coupling source `src` (see the module docs).
+    /// Advances `state` by `dt` (s) with the coupling source `src` (see the module docs): one
+    /// call per phase, in the order of CaNS's `main.f90` loop (rk, fillps, solver, correc,
+    /// updatep), each phase's discrete formula in its doc.
     pub fn step(
         &mut self,
         state: &mut FluidState,
         src: &CouplingSource,
         dt: f64,
     ) -> Result<StepReport, FluidError> {
+        self.check_source(state, src, dt)?;
+        let var = src.alpha_new.is_some() || !all_one(&state.alpha);
+        let mut times = PhaseTimes::default();
+        let clock = Instant::now();
+        let start = self.start_of_step(state, src, var);
+        times.setup = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let q_t = state.forcing.q_t;
+        self.predict(state, src, dt, var, &start);
+        times.momentum = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let budget = self.control_forcing(state, &start, dt);
+        times.update = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let cached_sum = start.cached.as_ref().and_then(|m| m.alpha_sum);
+        let (alpha_mean_rate, alpha_sum) = self.fill_poisson_rhs(state, src, dt, cached_sum);
+        times.poisson_rhs = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        self.solve_pressure(state);
+        times.fft = clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let checked = self.correct(state, src, dt, var, alpha_mean_rate);
+        let next_means = next_means(&checked, self.grid.cells() as f64, var, alpha_sum);
+        times.projection = clock.elapsed().as_secs_f64();
+        self.update_state(state, dt, var, next_means);
+        if !checked.divergence_max.is_finite()
+            || !budget.k.is_finite()
+            || !state.forcing.q_t.is_finite()
+        {
+            return Err(FluidError::Diverged(locate_non_finite(state)));
+        }
+        Ok(StepReport {
+            dt,
+            time: state.time,
+            step: state.step,
+            tke: budget.k,
+            epsilon: budget.epsilon,
+            q_t,
+            k_target: state.forcing.k_target,
+            forcing_power: q_t * budget.forcing_work,
+            other_power: budget.power_other,
+            divergence_max: checked.divergence_max,
+            alpha_mean_rate,
+            max_velocity: checked.max_flux,
+            max_fluid_velocity: checked.max_velocity,
+            max_cell_speed: checked.max_cell_speed,
+            times,
+        })
+    }
+
+    /// The inputs of a step: the state's shape, dt > 0, alpha^{n+1} in (0, 1] and the shapes
+    /// of F_inter and the porous planes.
+    fn check_source(
+        &self,
+        state: &FluidState,
+        src: &CouplingSource,
+        dt: f64,
+    ) -> Result<(), FluidError> {
         self.check_state(state)?;
         if !(dt.is_finite() && dt > 0.0) {
             return Err(FluidError::invalid("dt", dt, "a finite time step > 0 (s)"));
@@ -359,18 +419,18 @@ impl FluidSolver {
             #[cfg(debug_assertions)]
             check_porous_planes(self.grid.n, h, src.alpha_new, &state.alpha, src.f_inter);
         }
+        Ok(())
+    }
+
+    /// Start of the step (set-up of rk): the mass flux q^n = alpha_face^n u^n and div u^n where
+    /// alpha varies, and the means the fused predictor needs before it starts, <q^n> (the
+    /// forcing), <u^n>, sum u^n.q^n, <F_inter> and <u^n (F_inter - <F_inter>)>: all from the
+    /// last projection pass when it left this state.
+    fn start_of_step(&mut self, state: &FluidState, src: &CouplingSource, var: bool) -> StepStart {
         let n = self.grid.n;
         let dx = self.grid.dx();
         let pl = n * n;
-        let nc = c as f64;
-        let (nu, rho) = (self.params.nu, self.params.rho);
-        let mut times = PhaseTimes::default();
-        let var = src.alpha_new.is_some() || !all_one(&state.alpha);
-
-        // 1. Mass flux q = alpha_face u and div u where alpha varies, and the means at t^n that
-        // the fused pass needs before it starts (<q^n> for the forcing) with the other budget
-        // sums (<u>, <u.q>): all from the last projection pass when it left this state.
-        let t0 = Instant::now();
+        let nc = self.grid.cells() as f64;
         let key = MeansKey::of(state, var);
         let cached = match self.means.take() {
             Some((k, m)) if k == key => Some(m),
@@ -448,12 +508,35 @@ impl FluidSolver {
                 inter_power += b / nc - u_mean[d] * f_mean[d];
             }
         }
-        times.setup = t0.elapsed().as_secs_f64();
+        StepStart {
+            cached,
+            q_mean,
+            u_mean,
+            uq_sum,
+            f_mean,
+            inter_power,
+            f_zero,
+        }
+    }
 
-        // 3. The fused predictor: C + V at t^n, forcing with the Q_t the controller chose at
-        // the end of the last step, AB2 update of q* (into `next`) and of R, and the Poisson
-        // right-hand side (rho/dt) div q* (into rhs[0]).
-        let t0 = Instant::now();
+    /// rk: the fused AB2 predictor ([`predictor::predict`]) with C + V at t^n and the forcing
+    /// of the Q_t the controller chose at the end of the last step,
+    /// `R^n = C(q^n, u^n) + V(u^n) + Q_t (q^n - <q^n>)`,
+    /// `q* = q^n + dt [(1 + w/2) R^n - (w/2) R^{n-1}] + dt (F_inter - <F_inter>)`, w = dt/dt_prev
+    /// (Euler on the first step), and the Poisson right-hand side `(rho/dt) div q*` into rhs[0];
+    /// q* replaces the state's velocity.
+    fn predict(
+        &mut self,
+        state: &mut FluidState,
+        src: &CouplingSource,
+        dt: f64,
+        var: bool,
+        start: &StepStart,
+    ) {
+        let n = self.grid.n;
+        let dx = self.grid.dx();
+        let (nu, rho) = (self.params.nu, self.params.rho);
+        let (q_mean, f_mean, f_zero) = (start.q_mean, start.f_mean, &start.f_zero);
         let q_t = state.forcing.q_t;
         let (ca, cb) = if state.dt_prev > 0.0 {
             let w = dt / state.dt_prev;
@@ -487,7 +570,7 @@ impl FluidSolver {
                 q_mean,
                 f_inter: src.f_inter,
                 f_mean,
-                f_zero: &f_zero,
+                f_zero,
                 f_in_history: src.scheme == InterphaseScheme::Ab2,
             };
             let [r0, r1, r2] = &mut state.rhs_prev;
@@ -506,10 +589,14 @@ impl FluidSolver {
         std::mem::swap(&mut state.u, &mut self.next[0]);
         std::mem::swap(&mut state.v, &mut self.next[1]);
         std::mem::swap(&mut state.w, &mut self.next[2]);
-        times.momentum = t0.elapsed().as_secs_f64();
+    }
 
-        // 4. Budget at t^n and the controller: its Q_t drives the next step.
-        let t0 = Instant::now();
+    /// The budget at t^n from the predictor's sums, `k = <|u|^2>/2`, `epsilon = -<u.V(u)>`,
+    /// the forcing work `<u.(q - <q>)>` and the other power, and the controller (2.3) whose
+    /// Q_t drives the next step ([`forcing::update`]).
+    fn control_forcing(&self, state: &mut FluidState, start: &StepStart, dt: f64) -> Budget {
+        let nc = self.grid.cells() as f64;
+        let (u_mean, q_mean) = (start.u_mean, start.q_mean);
         let mut tot = [0.0; NSUM];
         for s in &self.sums {
             for (t, x) in tot.iter_mut().zip(s) {
@@ -517,22 +604,39 @@ impl FluidSolver {
             }
         }
         let k = 0.5 * tot[S_U2] / nc;
-        let uq = uq_sum.unwrap_or(tot[S_U2]) / nc;
+        let uq = start.uq_sum.unwrap_or(tot[S_U2]) / nc;
         let forcing_work = uq - (0..3).map(|d| u_mean[d] * q_mean[d]).sum::<f64>();
         let budget = Budget {
             k,
             epsilon: -tot[S_VISC] / nc,
-            power_other: tot[S_WORK] / nc + inter_power,
+            power_other: tot[S_WORK] / nc + start.inter_power,
             forcing_work,
         };
-        forcing::update(&self.params.forcing, nu, &mut state.forcing, &budget, dt);
-        times.update = t0.elapsed().as_secs_f64();
+        forcing::update(
+            &self.params.forcing,
+            self.params.nu,
+            &mut state.forcing,
+            &budget,
+            dt,
+        );
+        budget
+    }
 
-        // 5. The d alpha/dt part of the Poisson right-hand side, kept in rhs[1] for the residual
-        // check (which subtracts its mean <d alpha/dt>).
-        let t0 = Instant::now();
+    /// fillps: the d alpha/dt part of the Poisson right-hand side,
+    /// `rhs[0] += (rho/dt) (alpha^{n+1} - alpha^n)/dt`, the rate itself kept in rhs[1] for the
+    /// residual check (which subtracts its mean <d alpha/dt>, returned with sum alpha^{n+1}).
+    fn fill_poisson_rhs(
+        &mut self,
+        state: &FluidState,
+        src: &CouplingSource,
+        dt: f64,
+        cached_alpha_sum: Option<f64>,
+    ) -> (f64, Option<f64>) {
+        let pl = self.grid.n * self.grid.n;
+        let nc = self.grid.cells() as f64;
+        let scale = self.params.rho / dt;
         let mut alpha_mean_rate = 0.0;
-        let mut alpha_sum = cached.as_ref().and_then(|m| m.alpha_sum);
+        let mut alpha_sum = cached_alpha_sum;
         if let Some(an) = src.alpha_new {
             let hint = src.porous_planes;
             let s_new = alpha_grid_sum(an, pl, hint);
@@ -581,16 +685,31 @@ impl FluidSolver {
                 }
             }
         }
-        times.poisson_rhs = t0.elapsed().as_secs_f64();
+        (alpha_mean_rate, alpha_sum)
+    }
 
-        // 6. FFT solve.
-        let t0 = Instant::now();
+    /// solver: the FFT Poisson solve `lap p = rhs` (forward transform, division by the
+    /// discrete Laplacian's eigenvalues, inverse transform; the mean dropped).
+    fn solve_pressure(&mut self, state: &mut FluidState) {
         self.poisson.solve(&self.rhs[0], &mut state.p);
-        times.fft = t0.elapsed().as_secs_f64();
+    }
 
-        // 7. Projection q^{n+1} = q* - (dt/rho) grad p, u = q / alpha_face^{n+1}, and the
-        // checks (constraint residual, non-finite values, velocity maxima) in one pass.
-        let t0 = Instant::now();
+    /// correc: alpha^{n+1} into the state (and its face values), then the fused projection
+    /// `q^{n+1} = q* - (dt/rho) grad p`, `u^{n+1} = q^{n+1} / alpha_face^{n+1}` with its checks
+    /// (constraint residual `div q^{n+1} + (alpha^{n+1} - alpha^n)/dt - <d alpha/dt>`,
+    /// non-finite values, velocity maxima) in one pass ([`projection::project_and_check`]).
+    fn correct(
+        &mut self,
+        state: &mut FluidState,
+        src: &CouplingSource,
+        dt: f64,
+        var: bool,
+        alpha_mean_rate: f64,
+    ) -> projection::Checked {
+        let n = self.grid.n;
+        let dx = self.grid.dx();
+        let pl = n * n;
+        let rho = self.params.rho;
         // Without a new alpha, `af` holds the face alpha of the state's alpha already.
         if let Some(an) = src.alpha_new {
             match src.porous_planes {
@@ -628,7 +747,7 @@ impl FluidSolver {
                 }
             }
         }
-        let checked = {
+        {
             let porous = if var {
                 let [a0, a1, a2] = &self.af;
                 let [q0, q1, q2] = &mut self.q;
@@ -654,54 +773,18 @@ impl FluidSolver {
                 porous,
                 da,
             )
-        };
-        let divergence_max = checked.divergence_max;
-        let next_means = {
-            // The means of the next step, if it steps this state with the same alpha.
-            let tot = reduce::in_plane_order(&checked.plane_sums);
-            let mut qm = [0.0; 3];
-            let mut um = [0.0; 3];
-            let mut uq = 0.0;
-            for d in 0..3 {
-                um[d] = tot[3 * d] / nc;
-                qm[d] = tot[3 * d + 1] / nc;
-                uq += tot[3 * d + 2];
-            }
-            Means {
-                q_mean: qm,
-                u_mean: um,
-                uq: var.then_some(uq),
-                alpha_sum,
-                porous_fields: var,
-            }
-        };
-        times.projection = t0.elapsed().as_secs_f64();
+        }
+    }
+
+    /// updatep: the state's clock (t += dt, step += 1, dt_prev = dt) and the means of the state
+    /// as the step leaves it, kept for the next step.
+    fn update_state(&mut self, state: &mut FluidState, dt: f64, var: bool, next_means: Means) {
         state.time += dt;
         state.step += 1;
         // Keyed to the state as this step leaves it. Where alpha varies after the step, so
         // does the next step's (alpha = 1 everywhere would need the particles to leave).
         self.means = Some((MeansKey::of(state, var), next_means));
         state.dt_prev = dt;
-        if !divergence_max.is_finite() || !k.is_finite() || !state.forcing.q_t.is_finite() {
-            return Err(FluidError::Diverged(locate_non_finite(state)));
-        }
-        Ok(StepReport {
-            dt,
-            time: state.time,
-            step: state.step,
-            tke: k,
-            epsilon: budget.epsilon,
-            q_t,
-            k_target: state.forcing.k_target,
-            forcing_power: q_t * forcing_work,
-            other_power: budget.power_other,
-            divergence_max,
-            alpha_mean_rate,
-            max_velocity: checked.max_flux,
-            max_fluid_velocity: checked.max_velocity,
-            max_cell_speed: checked.max_cell_speed,
-            times,
-        })
     }
 
     /// The largest stable time step: min(cfl dx / U, viscous_cfl dx^2 / (12 nu), `extra_bound`)
@@ -917,6 +1000,45 @@ impl FluidSolver {
         let [a, b, e] = [&mut state.u, &mut state.v, &mut state.w];
         pressure::subtract_gradient(n, dx, 1.0, &self.wrap, &phi, [a, b, e]);
         self.rhs[0] = phi;
+    }
+}
+
+/// The means at t^n that a step's predictor and budget need ([`FluidSolver::step`]).
+struct StepStart {
+    /// The means the last projection pass left for this state, if it left this state.
+    cached: Option<Means>,
+    /// <q^n> per component (m/s).
+    q_mean: [f64; 3],
+    /// <u^n> per component (m/s).
+    u_mean: [f64; 3],
+    /// sum u^n.q^n where alpha varies (else it comes with the kernel's sums).
+    uq_sum: Option<f64>,
+    /// <F_inter> per component (m/s^2).
+    f_mean: [f64; 3],
+    /// <u (F_inter - <F_inter>)> (m^2/s^3).
+    inter_power: f64,
+    /// Per plane and component: F_inter is zero there (the predictor skips it).
+    f_zero: Vec<[bool; 3]>,
+}
+
+/// The means of the next step from the projection pass's plane sums, if it steps this state
+/// with the same alpha (`nc` cells).
+fn next_means(checked: &projection::Checked, nc: f64, var: bool, alpha_sum: Option<f64>) -> Means {
+    let tot = reduce::in_plane_order(&checked.plane_sums);
+    let mut qm = [0.0; 3];
+    let mut um = [0.0; 3];
+    let mut uq = 0.0;
+    for d in 0..3 {
+        um[d] = tot[3 * d] / nc;
+        qm[d] = tot[3 * d + 1] / nc;
+        uq += tot[3 * d + 2];
+    }
+    Means {
+        q_mean: qm,
+        u_mean: um,
+        uq: var.then_some(uq),
+        alpha_sum,
+        porous_fields: var,
     }
 }
 
