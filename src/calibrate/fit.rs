@@ -725,6 +725,68 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
     }
     base.validate()
         .map_err(|e| FitError::BadStart(e.to_string()))?;
+    let (theta, rate, instant) = closure_fits(rows, opts, &mut base);
+    let loss = TbrLoss::new(rows).map_err(FitError::BadRow)?;
+    let start_loss = loss.cost(&base);
+    let box_ln = (opts.start_decades + opts.box_decades) * std::f64::consts::LN_10;
+    let (mut at, global_evals) = global_search(&loss, &base, opts, start_loss, box_ln)?;
+    // Identifiability at the global optimum; move along each blind direction until its chosen
+    // coefficient takes its fixed value (the loss does not change along an exact null direction).
+    let ident = analyse(&loss, &at, &base, opts.rank_tolerance, &opts.fixed)?;
+    let fixed = fix_blind_directions(&ident, &mut at, &base, opts);
+    let free: Vec<Param> = Param::ALL
+        .into_iter()
+        .filter(|p| !fixed.iter().any(|(q, _)| q == p))
+        .collect();
+    let problem = Problem {
+        loss: &loss,
+        base: at,
+        free: &free,
+        evals: std::cell::Cell::new(global_evals),
+        centre: free.iter().map(|p| p.get(&base).ln()).collect(),
+        box_ln,
+    };
+    let x1: Vec<f64> = free.iter().map(|p| p.get(&at).ln()).collect();
+    let mut best = (x1.clone(), loss.cost(&at));
+    if !free.is_empty() {
+        // Polish: restart the simplex around the best point, smaller each time.
+        for step in [0.3, 0.05, 0.01, 0.002] {
+            let c = nelder_mead(&problem, &best.0, step, opts.max_iters)?;
+            if c.1 <= best.1 {
+                best = c;
+            }
+        }
+    }
+    let coefficients = problem.coefficients(&best.0);
+    let (uncertainty, c_f_over_c_b, combinations) =
+        uncertainties(&loss, &coefficients, &free, best.1);
+    let (residuals, counts) = case_residuals(rows, &loss, &coefficients);
+    Ok(FitReport {
+        coefficients,
+        uncertainty,
+        c_f_over_c_b,
+        combinations,
+        fixed,
+        identifiability: ident,
+        loss: best.1,
+        start_loss,
+        s_ref: loss.s_ref,
+        residuals,
+        counts,
+        rate,
+        theta,
+        instant,
+        evaluations: problem.evals.get(),
+    })
+}
+
+/// The closure and rate coefficients, fitted first (C_Theta changes the damping of the t_br
+/// fit and Ad_eta,crit its regime window), written into `base`.
+fn closure_fits(
+    rows: &[DataRow],
+    opts: &FitOptions,
+    base: &mut Coefficients,
+) -> (Option<ThetaFit>, Option<RateFit>, Option<InstantFit>) {
     // Closure and rate coefficients first: C_Theta changes the damping of the t_br fit and
     // Ad_eta,crit its regime window.
     let theta = if opts.fit_theta {
@@ -736,7 +798,7 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
         base.c_theta = t.c_theta;
     }
     let rate = if opts.fit_rate {
-        fit_rate(rows, &base)
+        fit_rate(rows, base)
     } else {
         None
     };
@@ -756,12 +818,21 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
     if let Some(f) = &instant {
         base.ad_eta_instant = f.ad_eta_instant;
     }
-    let loss = TbrLoss::new(rows).map_err(FitError::BadRow)?;
-    let start_loss = loss.cost(&base);
+    (theta, rate, instant)
+}
+
+/// The global stage: multi-start Nelder-Mead over every coefficient the user did not fix (a
+/// simplex does not mind the degenerate C_F/C_b direction; it only drifts along it), from
+/// `base` and the corners `start_decades` away; returns the best point and the evaluations.
+fn global_search(
+    loss: &TbrLoss,
+    base: &Coefficients,
+    opts: &FitOptions,
+    start_loss: f64,
+    box_ln: f64,
+) -> Result<(Coefficients, usize), FitError> {
+    let base = *base;
     let evals = std::cell::Cell::new(0);
-    let box_ln = (opts.start_decades + opts.box_decades) * std::f64::consts::LN_10;
-    // Global stage: multi-start Nelder-Mead over every coefficient the user did not fix (a
-    // simplex does not mind the degenerate C_F/C_b direction; it only drifts along it).
     let global_free: Vec<Param> = Param::ALL
         .into_iter()
         .filter(|p| !opts.fixed.iter().any(|(q, _)| q == p))
@@ -769,7 +840,7 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
     let mut at = base;
     if !global_free.is_empty() {
         let problem = Problem {
-            loss: &loss,
+            loss,
             base,
             free: &global_free,
             evals: std::cell::Cell::new(0),
@@ -800,13 +871,22 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
         at = problem.coefficients(&best.0);
         evals.set(problem.evals.get());
     }
-    // Identifiability at the global optimum; move along each blind direction until its chosen
-    // coefficient takes its fixed value (the loss does not change along an exact null direction).
-    let ident = analyse(&loss, &at, &base, opts.rank_tolerance, &opts.fixed)?;
+    Ok((at, evals.get()))
+}
+
+/// Moves `at` along all blind directions at once so that every chosen coefficient takes its
+/// fixed value (solving sum_j t_j v_j[p_i] = ln(value_i) - x[p_i]) and returns the fixed
+/// coefficients: the user's and one per blind direction.
+fn fix_blind_directions(
+    ident: &Identifiability,
+    at: &mut Coefficients,
+    base: &Coefficients,
+    opts: &FitOptions,
+) -> Vec<(Param, f64)> {
     let mut fixed: Vec<(Param, f64)> = opts.fixed.clone();
     let mut x_at: [f64; 4] = [0.0; 4];
     for (k, p) in Param::ALL.iter().enumerate() {
-        x_at[k] = p.get(&at).ln();
+        x_at[k] = p.get(at).ln();
     }
     // Move along all blind directions at once so that every chosen coefficient takes its fixed
     // value: solve sum_j t_j v_j[p_i] = ln(value_i) - x[p_i].
@@ -822,7 +902,7 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
                 .fixed
                 .iter()
                 .find(|(q, _)| *q == p)
-                .map_or(p.get(&base), |(_, v)| *v);
+                .map_or(p.get(base), |(_, v)| *v);
             value.ln() - x_at[pos(p)]
         });
         if let Some(t) = a.lu().solve(&b) {
@@ -835,64 +915,56 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
     }
     for d in &ident.null_directions {
         if !fixed.iter().any(|(p, _)| *p == d.fixed) {
-            fixed.push((d.fixed, d.fixed.get(&base)));
+            fixed.push((d.fixed, d.fixed.get(base)));
         }
     }
     for (k, p) in Param::ALL.iter().enumerate() {
-        p.set(&mut at, x_at[k].exp());
+        p.set(at, x_at[k].exp());
     }
     for (p, v) in &fixed {
-        p.set(&mut at, *v);
+        p.set(at, *v);
     }
-    let free: Vec<Param> = Param::ALL
-        .into_iter()
-        .filter(|p| !fixed.iter().any(|(q, _)| q == p))
-        .collect();
-    let problem = Problem {
-        loss: &loss,
-        base: at,
-        free: &free,
-        evals: std::cell::Cell::new(evals.get()),
-        centre: free.iter().map(|p| p.get(&base).ln()).collect(),
-        box_ln,
-    };
-    let x1: Vec<f64> = free.iter().map(|p| p.get(&at).ln()).collect();
-    let mut best = (x1.clone(), loss.cost(&at));
-    if !free.is_empty() {
-        // Polish: restart the simplex around the best point, smaller each time.
-        for step in [0.3, 0.05, 0.01, 0.002] {
-            let c = nelder_mead(&problem, &best.0, step, opts.max_iters)?;
-            if c.1 <= best.1 {
-                best = c;
-            }
-        }
-    }
-    let coefficients = problem.coefficients(&best.0);
+    fixed
+}
+
+/// The free coefficients' uncertainties from the Jacobian at the optimum (loss `best_loss`),
+/// and those of C_F/C_b and the other identifiable combinations.
+#[allow(clippy::type_complexity)]
+fn uncertainties(
+    loss: &TbrLoss,
+    coefficients: &Coefficients,
+    free: &[Param],
+    best_loss: f64,
+) -> (
+    Vec<(Param, Option<f64>)>,
+    (f64, Option<f64>),
+    Vec<(&'static str, (f64, Option<f64>))>,
+) {
     let n = loss.len();
     let p = free.len();
     // Uncertainty from the Jacobian at the optimum.
     let mut uncertainty: Vec<(Param, Option<f64>)> = Vec::new();
     let mut cov_ln: Option<DMatrix<f64>> = None;
     if p > 0 {
-        let j = jacobian(&loss, &coefficients, &free, 1e-4);
+        let j = jacobian(loss, coefficients, free, 1e-4);
         let jtj = j.transpose() * &j;
         if n > p
             && let Some(inv) = jtj.try_inverse()
         {
-            let s2 = best.1 / (n - p) as f64;
+            let s2 = best_loss / (n - p) as f64;
             cov_ln = Some(inv * s2);
         }
         for (k, q) in free.iter().enumerate() {
             let u = cov_ln
                 .as_ref()
-                .map(|c| q.get(&coefficients) * c[(k, k)].max(0.0).sqrt());
+                .map(|c| q.get(coefficients) * c[(k, k)].max(0.0).sqrt());
             uncertainty.push((*q, u));
         }
     }
     let combo = |terms: &[(Param, f64)]| -> (f64, Option<f64>) {
         let value = terms
             .iter()
-            .map(|(p, e)| p.get(&coefficients).powf(*e))
+            .map(|(p, e)| p.get(coefficients).powf(*e))
             .product::<f64>();
         let unc = cov_ln.as_ref().map(|c| {
             let a: Vec<f64> = free
@@ -920,9 +992,19 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
             combo(&[(Param::CD, 1.0), (Param::CK, -1.0)]),
         ),
     ];
+    (uncertainty, c_f_over_c_b, combinations)
+}
+
+/// Each row's residual at `coefficients` and the counts of instantaneous, delayed and no
+/// breakup rows.
+fn case_residuals(
+    rows: &[DataRow],
+    loss: &TbrLoss,
+    coefficients: &Coefficients,
+) -> (Vec<CaseResidual>, (usize, usize, usize)) {
     let mut counts = (0, 0, 0);
-    let residual_values = loss.residuals(&coefficients);
-    let residuals = rows
+    let residual_values = loss.residuals(coefficients);
+    let residuals: Vec<CaseResidual> = rows
         .iter()
         .enumerate()
         .map(|(i, r)| {
@@ -938,26 +1020,10 @@ pub fn fit(rows: &[DataRow], opts: &FitOptions) -> Result<FitReport, FitError> {
                 re_lambda: g.re_lambda,
                 d_over_dp: r.aggregate_diameter / r.particle_diameter,
                 data_t_br_over_tau_f: loss.data[i],
-                model_t_br_over_tau_f: loss.model_s(i, &coefficients),
+                model_t_br_over_tau_f: loss.model_s(i, coefficients),
                 residual: residual_values[i],
             }
         })
         .collect();
-    Ok(FitReport {
-        coefficients,
-        uncertainty,
-        c_f_over_c_b,
-        combinations,
-        fixed,
-        identifiability: ident,
-        loss: best.1,
-        start_loss,
-        s_ref: loss.s_ref,
-        residuals,
-        counts,
-        rate,
-        theta,
-        instant,
-        evaluations: problem.evals.get(),
-    })
+    (residuals, counts)
 }
