@@ -626,58 +626,7 @@ fn run_cells(
     crate::util::threads::with_threads(args.threads, || try_predict_batch(&cases, &c, &mut out))
         .map_err(|(i, e)| anyhow::anyhow!("{name}: line {}, row {}: {e}", lines[i], i + 1))?;
     let seconds = start.elapsed().as_secs_f64();
-    let to_stdout = output.as_os_str() == "-";
-    let oname = if to_stdout {
-        "<stdout>".to_string()
-    } else {
-        output.display().to_string()
-    };
-    let sink: Box<dyn std::io::Write> = if to_stdout {
-        Box::new(std::io::stdout().lock())
-    } else {
-        Box::new(std::fs::File::create(output).with_context(|| format!("{oname}: cannot write"))?)
-    };
-    let mut w = csv::Writer::from_writer(sink);
-    w.write_record([
-        id_name,
-        "regime",
-        "t_br",
-        "t_br_over_tau_f",
-        "breakup_rate",
-        "ad",
-        "ad_eta",
-        "re_d",
-        "re_lambda",
-        "bond",
-        "granular_temperature",
-        "solids_viscosity",
-        "tau_p",
-        "tau_f",
-    ])
-    .with_context(|| format!("{oname}: cannot write"))?;
-    for (id, p) in ids.iter().zip(&out) {
-        let g = &p.groups;
-        w.write_record([
-            id.clone(),
-            p.regime.as_str().to_string(),
-            fmt_csv(p.t_br),
-            fmt_csv(p.t_br_over_tau_f),
-            format!("{:e}", p.breakup_rate),
-            format!("{:e}", g.ad),
-            format!("{:e}", g.ad_eta),
-            format!("{:e}", g.re_d),
-            format!("{:e}", g.re_lambda),
-            format!("{:e}", p.closures.bond),
-            format!("{:e}", p.closures.granular_temperature),
-            format!("{:e}", p.closures.solids_viscosity),
-            format!("{:e}", g.tau_p),
-            format!("{:e}", g.tau_f),
-        ])
-        .with_context(|| format!("{oname}: cannot write"))?;
-    }
-    w.flush()
-        .with_context(|| format!("{oname}: cannot write"))?;
-    drop(w);
+    let to_stdout = write_predictions(output, id_name, &ids, &out)?;
     let counts = |r: crate::model::Regime| out.iter().filter(|p| p.regime == r).count();
     // With the predictions on stdout, the summary goes to stderr.
     let say = |line: String| {
@@ -711,6 +660,68 @@ fn run_cells(
         ));
     }
     Ok(())
+}
+
+/// The predictions as CSV into `output` ("-": stdout), one row per cell under its id;
+/// returns whether they went to stdout.
+fn write_predictions(
+    output: &PathBuf,
+    id_name: &str,
+    ids: &[String],
+    out: &[Prediction],
+) -> Result<bool> {
+    let to_stdout = output.as_os_str() == "-";
+    let oname = if to_stdout {
+        "<stdout>".to_string()
+    } else {
+        output.display().to_string()
+    };
+    let sink: Box<dyn std::io::Write> = if to_stdout {
+        Box::new(std::io::stdout().lock())
+    } else {
+        Box::new(std::fs::File::create(output).with_context(|| format!("{oname}: cannot write"))?)
+    };
+    let mut w = csv::Writer::from_writer(sink);
+    w.write_record([
+        id_name,
+        "regime",
+        "t_br",
+        "t_br_over_tau_f",
+        "breakup_rate",
+        "ad",
+        "ad_eta",
+        "re_d",
+        "re_lambda",
+        "bond",
+        "granular_temperature",
+        "solids_viscosity",
+        "tau_p",
+        "tau_f",
+    ])
+    .with_context(|| format!("{oname}: cannot write"))?;
+    for (id, p) in ids.iter().zip(out) {
+        let g = &p.groups;
+        w.write_record([
+            id.clone(),
+            p.regime.as_str().to_string(),
+            fmt_csv(p.t_br),
+            fmt_csv(p.t_br_over_tau_f),
+            format!("{:e}", p.breakup_rate),
+            format!("{:e}", g.ad),
+            format!("{:e}", g.ad_eta),
+            format!("{:e}", g.re_d),
+            format!("{:e}", g.re_lambda),
+            format!("{:e}", p.closures.bond),
+            format!("{:e}", p.closures.granular_temperature),
+            format!("{:e}", p.closures.solids_viscosity),
+            format!("{:e}", g.tau_p),
+            format!("{:e}", g.tau_f),
+        ])
+        .with_context(|| format!("{oname}: cannot write"))?;
+    }
+    w.flush()
+        .with_context(|| format!("{oname}: cannot write"))?;
+    Ok(to_stdout)
 }
 
 fn fmt_csv(v: Option<f64>) -> String {

@@ -147,11 +147,7 @@ fn run_inner(args: Options) -> anyhow::Result<()> {
     if !(duration.is_finite() && duration > 0.0) {
         anyhow::bail!("--duration {duration} must be > 0 (s)");
     }
-    let partial = {
-        let mut s = args.out.as_os_str().to_owned();
-        s.push(".partial");
-        PathBuf::from(s)
-    };
+    let partial = partial_path(&args.out);
     let mut state = if args.resume && partial.exists() {
         let s = FluidState::load(&partial)?;
         if s.grid != grid {
@@ -196,12 +192,7 @@ fn run_inner(args: Options) -> anyhow::Result<()> {
     }
     let spec = solver.spectrum(&state);
     if let Some(p) = &args.spectrum {
-        let mut wtr = csv::Writer::from_path(p).with_context(|| format!("{}", p.display()))?;
-        wtr.write_record(["k", "E"])?;
-        for (k, e) in &spec {
-            wtr.write_record([format!("{k:e}"), format!("{e:e}")])?;
-        }
-        wtr.flush()?;
+        write_spectrum(p, &spec)?;
     }
     if let Some(p) = &args.spectrum_png {
         let title = format!("{n}^3, Re_lambda {re_w:.1}: energy spectrum");
@@ -253,6 +244,24 @@ fn run_inner(args: Options) -> anyhow::Result<()> {
             args.out.display()
         );
     }
+    Ok(())
+}
+
+/// The running checkpoint of a spin-up into `out`: OUT.partial, removed at the end.
+fn partial_path(out: &std::path::Path) -> PathBuf {
+    let mut s = out.as_os_str().to_owned();
+    s.push(".partial");
+    PathBuf::from(s)
+}
+
+/// The energy spectrum as CSV (columns k, E).
+fn write_spectrum(p: &std::path::Path, spec: &[(f64, f64)]) -> anyhow::Result<()> {
+    let mut wtr = csv::Writer::from_path(p).with_context(|| format!("{}", p.display()))?;
+    wtr.write_record(["k", "E"])?;
+    for (k, e) in spec {
+        wtr.write_record([format!("{k:e}"), format!("{e:e}")])?;
+    }
+    wtr.flush()?;
     Ok(())
 }
 

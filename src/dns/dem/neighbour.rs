@@ -165,24 +165,7 @@ impl PairList {
                 let m = m.min(1_000_000.0) as u64;
                 (l / m as f64, [m; 3], [0.0; 3])
             }
-            Domain::Open => {
-                let mut lo = [f64::INFINITY; 3];
-                let mut hi = [f64::NEG_INFINITY; 3];
-                for x in pos {
-                    for k in 0..3 {
-                        lo[k] = lo[k].min(x[k]);
-                        hi[k] = hi[k].max(x[k]);
-                    }
-                }
-                let span = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
-                // Keep the cell coordinates within 20 bits.
-                let h = reach.max(span / 1_000_000.0);
-                let mut nc = [0u64; 3];
-                for k in 0..3 {
-                    nc[k] = ((hi[k] - lo[k]) / h).floor() as u64 + 1;
-                }
-                (h, nc, lo)
-            }
+            Domain::Open => open_grid(pos, reach),
         };
         let periodic = matches!(domain, Domain::Periodic(_));
         let coord = |x: [f64; 3]| -> [u64; 3] {
@@ -343,6 +326,27 @@ fn interacts(
     let (di, dj) = (particles.diameter[i], particles.diameter[j]);
     let c = 0.5 * (di + dj) + range.gap(di, dj);
     dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2] < c * c
+}
+
+/// The cell grid of open space over the particles' bounding box: cell side (at least
+/// `reach`), cells per axis and the origin.
+fn open_grid(pos: &[[f64; 3]], reach: f64) -> (f64, [u64; 3], [f64; 3]) {
+    let mut lo = [f64::INFINITY; 3];
+    let mut hi = [f64::NEG_INFINITY; 3];
+    for x in pos {
+        for k in 0..3 {
+            lo[k] = lo[k].min(x[k]);
+            hi[k] = hi[k].max(x[k]);
+        }
+    }
+    let span = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    // Keep the cell coordinates within 20 bits.
+    let h = reach.max(span / 1_000_000.0);
+    let mut nc = [0u64; 3];
+    for k in 0..3 {
+        nc[k] = ((hi[k] - lo[k]) / h).floor() as u64 + 1;
+    }
+    (h, nc, lo)
 }
 
 /// The O(N_p^2) reference: every pair (i < j) with r_ij < r_i + r_j + gap, sorted.
