@@ -166,7 +166,7 @@ impl FluidForce<'_> {
         let slip = ((u[0] - v[0]).powi(2) + (u[1] - v[1]).powi(2) + (u[2] - v[2]).powi(2)).sqrt();
         let re_p = alpha * slip * d / self.nu;
         let rho_p = m / vol;
-        let tau_p = rho_p * d * d / (18.0 * self.rho * self.nu);
+        let tau_p = super::drag::response_time(rho_p, d, self.rho, self.nu);
         let gamma = m * self.law.coefficient(alpha, re_p) * alpha / tau_p;
         let sv = self.rho * vol;
         ParticleForcing {

@@ -521,7 +521,7 @@ fn substep_hints(force: &FluidForce, particles: &ParticleSet) -> (f64, f64) {
         rate_max = rate_max.max(p.gamma * (1.0 + lmax) / particles.mass[i]);
         let d = particles.diameter[i];
         let rho_p = particles.mass[i] / (std::f64::consts::PI * d * d * d / 6.0);
-        tau_min = tau_min.min(rho_p * d * d / (18.0 * force.rho * force.nu));
+        tau_min = tau_min.min(super::drag::response_time(rho_p, d, force.rho, force.nu));
     }
     (rate_max, tau_min)
 }
