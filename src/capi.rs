@@ -669,41 +669,6 @@ pub unsafe extern "C" fn gtab_parcel_init(case: *const GtabCase, parcel: *mut Gt
     })
 }
 
-fn finite(name: &str, v: f64) -> Result<(), String> {
-    if v.is_finite() {
-        Ok(())
-    } else {
-        Err(format!("{name} = {v} is not finite"))
-    }
-}
-
-/// A parcel state as the host stored it: finite y and dy/dt, finite n_c >= 0 and age >= 0, and
-/// a breakup age that is NaN (not broken) or a finite time >= 0.
-fn check_parcel(p: &GtabParcel) -> Result<(), String> {
-    finite("parcel.y", p.y)?;
-    finite("parcel.dydt", p.dydt)?;
-    if !(p.n_c.is_finite() && p.n_c >= 0.0) {
-        return Err(format!(
-            "parcel.n_c = {} is out of range: a finite number >= 0",
-            p.n_c
-        ));
-    }
-    if !(p.age.is_finite() && p.age >= 0.0) {
-        return Err(format!(
-            "parcel.age = {} is out of range: a finite number >= 0 s",
-            p.age
-        ));
-    }
-    if !(p.breakup_age.is_nan() || (p.breakup_age.is_finite() && p.breakup_age >= 0.0)) {
-        return Err(format!(
-            "parcel.breakup_age = {} is out of range: NaN before breakup, else a finite \
-             number >= 0 s",
-            p.breakup_age
-        ));
-    }
-    Ok(())
-}
-
 fn to_c_parcel(s: &ParcelState) -> GtabParcel {
     GtabParcel {
         y: s.y,
@@ -736,10 +701,6 @@ pub unsafe extern "C" fn gtab_parcel_advance(
         if case.is_null() {
             return null("gtab_parcel_advance", "case");
         }
-        if !(dt.is_finite() && dt >= 0.0) {
-            set_error(format!("dt = {dt:e} is out of range: a finite number >= 0"));
-            return GTAB_ERR_INVALID;
-        }
         // SAFETY: valid by the caller's contract.
         let c = match unsafe { coefficients_or_default(coefficients) } {
             Ok(c) => c,
@@ -752,10 +713,6 @@ pub unsafe extern "C" fn gtab_parcel_advance(
         };
         // SAFETY: valid by the caller's contract.
         let p = unsafe { &mut *parcel };
-        if let Err(msg) = check_parcel(p) {
-            set_error(format!("gtab_parcel_advance: {msg}"));
-            return GTAB_ERR_INVALID;
-        }
         let mut s = ParcelState {
             y: p.y,
             dydt: p.dydt,
@@ -764,19 +721,15 @@ pub unsafe extern "C" fn gtab_parcel_advance(
             broken: p.broken != 0,
             breakup_age: p.breakup_age,
         };
-        let r = s.advance(&case, &c, dt);
+        // Checks the state on entry and the step's outputs; on an error `s` is unchanged.
+        let r = match s.try_advance(&case, &c, dt) {
+            Ok(r) => r,
+            Err(e) => {
+                set_error(format!("gtab_parcel_advance: {e}"));
+                return GTAB_ERR_INVALID;
+            }
+        };
         let after = to_c_parcel(&s);
-        if let Err(msg) = check_parcel(&after)
-            .and_then(|()| finite("released", r.released))
-            .and_then(|()| finite("breakup_rate", r.breakup_rate))
-        {
-            set_error(format!(
-                "gtab_parcel_advance: the step of dt = {dt:e} s from age = {:e} s overflows: \
-                 {msg}; the parcel is left as it was",
-                p.age
-            ));
-            return GTAB_ERR_INVALID;
-        }
         *p = after;
         if !step.is_null() {
             // SAFETY: writable by the caller's contract.

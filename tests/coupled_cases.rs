@@ -71,6 +71,9 @@ fn every_simulate_campaign_expands_to_valid_case_files() {
                 p.display(),
                 spec.name
             );
+            // and their aggregates agree with the case (d_p, N_p of D/d_p, overlaps, one cluster)
+            gtab::dns::coupling::run::load_aggregate(&case)
+                .unwrap_or_else(|e| panic!("{} case {}: {e}", p.display(), spec.name));
             cases += 1;
         }
     }

@@ -414,3 +414,81 @@ fn calibration_refuses_outliers_late_breakup_and_datasets_without_delayed_rows()
     );
     assert!(!fit.exists());
 }
+
+#[test]
+fn rust_parcel_states_are_checked_by_try_advance() {
+    use gtab::model::*;
+    let turb = Turbulence::from_urms_eta(2.4, 25e-6, 1.5e-5).unwrap();
+    let case = paper_case(20.0, 8e-19, turb).unwrap();
+    let c = Coefficients::default();
+    let good = ParcelState::new(&case);
+    assert!(good.validate().is_ok());
+    for (bad, field) in [
+        (
+            ParcelState {
+                y: f64::NAN,
+                ..good
+            },
+            "parcel.y",
+        ),
+        (
+            ParcelState {
+                dydt: f64::NEG_INFINITY,
+                ..good
+            },
+            "parcel.dydt",
+        ),
+        (ParcelState { n_c: -5.0, ..good }, "parcel.n_c"),
+        (
+            ParcelState {
+                n_c: f64::NAN,
+                ..good
+            },
+            "parcel.n_c",
+        ),
+        (ParcelState { age: -1.0, ..good }, "parcel.age"),
+        (
+            ParcelState {
+                breakup_age: -1.0,
+                ..good
+            },
+            "parcel.breakup_age",
+        ),
+    ] {
+        let mut p = bad;
+        let e = p.try_advance(&case, &c, 1e-4).unwrap_err();
+        assert_eq!(e.field(), Some(field), "{e}");
+        assert!(e.to_string().contains(field), "{e}");
+    }
+    // dt and the coefficients are checked too.
+    let mut p = good;
+    assert_eq!(
+        p.try_advance(&case, &c, f64::NAN).unwrap_err().field(),
+        Some("dt")
+    );
+    let wild = Coefficients {
+        c_f: 1e300,
+        ..Default::default()
+    };
+    assert_eq!(
+        p.try_advance(&case, &wild, 1e-4).unwrap_err().field(),
+        Some("coefficients.c_f")
+    );
+    assert_eq!(format!("{p:?}"), format!("{good:?}"));
+    // A step that overflows the age is refused and leaves the state as it was.
+    let mut p = ParcelState { age: 1e308, ..good };
+    let e = p.try_advance(&case, &c, 1e308).unwrap_err();
+    assert!(e.to_string().contains("parcel.age"), "{e}");
+    assert_eq!(p.age, 1e308);
+    // A good state breaks as the unchecked advance does, step for step.
+    let t_br = predict(&case, &c).t_br.unwrap();
+    assert!(t_br > 0.0);
+    let (mut a, mut b) = (good, good);
+    for _ in 0..100 {
+        let sa = a.try_advance(&case, &c, t_br / 50.0).unwrap();
+        let sb = b.advance(&case, &c, t_br / 50.0);
+        // Debug text: NaN breakup ages compare equal there.
+        assert_eq!(format!("{a:?} {sa:?}"), format!("{b:?} {sb:?}"));
+    }
+    assert!(a.broken && a.n_c < good.n_c, "{a:?}");
+}

@@ -70,7 +70,12 @@ fn bad_aggregates_are_refused_before_any_output() {
     }
     // Told that it may be several clusters, the case is accepted (checked by the library).
     let file = xyz(dir.path(), &apart);
-    let case = Case::load(&case_file(dir.path(), &file, "require_connected = false")).unwrap();
+    let case = Case::load(&case_file(
+        dir.path(),
+        &file,
+        "require_connected = false\nn_p = 3",
+    ))
+    .unwrap();
     assert!(
         gtab::dns::coupling::run::load_aggregate(&case)
             .unwrap()
@@ -104,9 +109,38 @@ fn bad_aggregates_are_refused_before_any_output() {
         e.contains("d_p = 2e-5") && e.contains("particle.diameter = 3e-5"),
         "{e}"
     );
+    // Without n_p, the default N_p of D/d_p must roughly match the file (it sets the D the
+    // results report): a 682-particle aggregate in a D = 20 d_p case, a 27-particle cube in a
+    // D = 10 d_p one, are refused naming both counts; the cube at D = 3 d_p (N_p 18) runs.
+    for (agg, expect) in [
+        ("builtin = \"d10_n682\"", "682 particles"),
+        (&*format!("file = \"{}\"", cube.display()), "27 particles"),
+    ] {
+        let over = if expect.starts_with("682") { 20 } else { 10 };
+        let text =
+            format!("[particle]\nhamaker = 1e-20\n[aggregate]\ndiameter_over_dp = {over}\n{agg}\n");
+        let case = Case::from_toml(&text, "b").unwrap();
+        let e = gtab::dns::coupling::run::load_aggregate(&case)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains(expect)
+                && e.contains(&format!("diameter_over_dp = {over}"))
+                && e.contains("aggregate.n_p"),
+            "{e}"
+        );
+    }
+    let case = Case::load(&case_file(dir.path(), &cube, "")).unwrap();
+    assert!(
+        gtab::dns::coupling::run::load_aggregate(&case)
+            .unwrap()
+            .is_some()
+    );
     // The built-in aggregates themselves pass every check.
-    for b in ["d10_n682", "d20_n5484"] {
-        let text = format!("[particle]\nhamaker = 1e-20\n[aggregate]\nbuiltin = \"{b}\"\n");
+    for (b, over) in [("d10_n682", 10), ("d20_n5484", 20)] {
+        let text = format!(
+            "[particle]\nhamaker = 1e-20\n[aggregate]\nbuiltin = \"{b}\"\ndiameter_over_dp = {over}\n"
+        );
         let case = Case::from_toml(&text, "b").unwrap();
         gtab::dns::coupling::run::load_aggregate(&case).unwrap();
     }

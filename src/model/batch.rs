@@ -8,7 +8,8 @@ use super::inputs::{Case, Turbulence};
 use super::predict::{Prediction, predict, try_predict};
 
 /// Predicts every case into `out` (same length; panics otherwise, as slices of different
-/// lengths are a programming error).
+/// lengths are a programming error). Unchecked like [`predict`]: finite for validated cases
+/// and coefficients; [`try_predict_batch`] checks every cell.
 pub fn predict_batch(cases: &[Case], c: &Coefficients, out: &mut [Prediction]) {
     assert_eq!(
         cases.len(),

@@ -5,7 +5,7 @@
 #[non_exhaustive]
 pub enum ModelError {
     /// A value outside its allowed range (non-finite values included).
-    #[error("{field} = {value:e} is out of range: {allowed}")]
+    #[error("{field} = {} is out of range: {allowed}", super::ranges::fmt_bound(*value))]
     OutOfRange {
         /// The input's name, as in the case file (e.g. `particle.diameter`).
         field: &'static str,
@@ -15,7 +15,7 @@ pub enum ModelError {
         allowed: String,
     },
     /// Values that are each valid but not together (e.g. solid fraction at or above its maximum).
-    #[error("{field} = {value:e} is inconsistent: {reason}")]
+    #[error("{field} = {} is inconsistent: {reason}", super::ranges::fmt_bound(*value))]
     Inconsistent {
         /// The input's name.
         field: &'static str,

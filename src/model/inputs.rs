@@ -1,7 +1,8 @@
 //! Validated inputs of the G-TAB model (paper section 2.1 and 4), SI units.
 //!
 //! [`Case::new`] validates everything once; [`super::predict()`] on a [`Case`] is then
-//! infallible, and [`Case::with_turbulence`] swaps the local turbulence of a cell cheaply.
+//! infallible and finite for validated coefficients ([`super::try_predict`] checks it), and
+//! [`Case::with_turbulence`] swaps the local turbulence of a cell cheaply.
 
 use super::error::ModelError;
 use super::ranges::check;

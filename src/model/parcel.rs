@@ -10,6 +10,7 @@
 
 use super::closures::Closures;
 use super::coefficients::Coefficients;
+use super::error::ModelError;
 use super::groups::Groups;
 use super::inputs::Case;
 use super::predict::{Regime, oscillator};
@@ -64,8 +65,89 @@ impl ParcelState {
         self.n_c <= 1.0
     }
 
+    /// Checks a state as a host stored it: finite y and dy/dt, finite n_c >= 0 and age >= 0,
+    /// and a breakup age that is NaN (not broken) or a finite time >= 0. A NaN parcel would
+    /// never break, so such a state is refused rather than advanced.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |field: &'static str, value: f64, allowed: &str| ModelError::OutOfRange {
+            field,
+            value,
+            allowed: allowed.into(),
+        };
+        if !self.y.is_finite() {
+            return Err(bad("parcel.y", self.y, "a finite number"));
+        }
+        if !self.dydt.is_finite() {
+            return Err(bad("parcel.dydt", self.dydt, "a finite number (1/s)"));
+        }
+        if !(self.n_c.is_finite() && self.n_c >= 0.0) {
+            return Err(bad("parcel.n_c", self.n_c, "a finite number >= 0"));
+        }
+        if !(self.age.is_finite() && self.age >= 0.0) {
+            return Err(bad("parcel.age", self.age, "a finite number >= 0 s"));
+        }
+        let b = self.breakup_age;
+        if !(b.is_nan() || (b.is_finite() && b >= 0.0)) {
+            return Err(bad(
+                "parcel.breakup_age",
+                b,
+                "NaN before breakup, else a finite number >= 0 s",
+            ));
+        }
+        Ok(())
+    }
+
+    /// [`Self::advance`], checked: the coefficients, `dt` (finite, >= 0) and the state are
+    /// validated on entry, and a step whose new state or outputs would not be finite is refused
+    /// with the state left as it was. The call for states that come from outside (a host's
+    /// storage, the C ABI).
+    pub fn try_advance(
+        &mut self,
+        case: &Case,
+        c: &Coefficients,
+        dt: f64,
+    ) -> Result<ParcelStep, ModelError> {
+        c.validate()?;
+        if !(dt.is_finite() && dt >= 0.0) {
+            return Err(ModelError::OutOfRange {
+                field: "dt",
+                value: dt,
+                allowed: "a finite number >= 0 s".into(),
+            });
+        }
+        self.validate()?;
+        let mut next = *self;
+        let step = next.advance(case, c, dt);
+        let overflow = |e: ModelError| ModelError::Inconsistent {
+            field: "dt",
+            value: dt,
+            reason: format!(
+                "the step from age = {:e} s overflows ({e}); the parcel is left as it was",
+                self.age
+            ),
+        };
+        next.validate().map_err(overflow)?;
+        for (field, v) in [
+            ("step.released", step.released),
+            ("step.breakup_rate", step.breakup_rate),
+        ] {
+            if !v.is_finite() {
+                return Err(overflow(ModelError::OutOfRange {
+                    field,
+                    value: v,
+                    allowed: "a finite number".into(),
+                }));
+            }
+        }
+        *self = next;
+        Ok(step)
+    }
+
     /// Advances the parcel by `dt` (s, >= 0) in the local conditions `case` (its turbulence is
-    /// the parcel's local turbulence over the step).
+    /// the parcel's local turbulence over the step). For a state from [`Self::new`] and earlier
+    /// steps, validated coefficients and finite steps inside the range of the age, the new state
+    /// is finite (the property tests draw the whole table of input ranges); a state from
+    /// elsewhere goes through [`Self::try_advance`].
     pub fn advance(&mut self, case: &Case, c: &Coefficients, dt: f64) -> ParcelStep {
         let dt = if dt.is_finite() && dt > 0.0 { dt } else { 0.0 };
         let g = Groups::new(case);

@@ -227,6 +227,12 @@ pub fn oscillator(case: &Case, c: &Coefficients, g: &Groups, cl: &Closures) -> O
 
 /// One full prediction: groups, closures (4.5)-(4.6), the oscillator (4.8)-(4.14), the
 /// regime and the breakup rate (4.15).
+///
+/// Unchecked, for inner loops (the calibrator's loss): a [`Case`] exists only validated, and
+/// inside the table of input ranges ([`super::ranges::INPUTS`]) with coefficients that pass
+/// [`Coefficients::validate`] every output is finite (the property tests draw the whole table
+/// and its corners). Coefficients set by hand outside their ranges can overflow: answers that
+/// leave the program go through [`try_predict`].
 pub fn predict(case: &Case, c: &Coefficients) -> Prediction {
     let g = Groups::new(case);
     let cl = Closures::new(case, c);

@@ -100,7 +100,7 @@ pub fn range(key: &str) -> &'static Range {
         .unwrap_or_else(|| panic!("no range for {key}"))
 }
 
-/// A bound as people write it: `0`, `0.64`, `1e-9`, `1e+06` (never 309 digits).
+/// A bound or a value as people write it: `0`, `-1`, `0.64`, `1e-9`, `1e6` (never 309 digits).
 pub fn fmt_bound(x: f64) -> String {
     if x == 0.0 || (1e-3..1e4).contains(&x.abs()) {
         format!("{x}")

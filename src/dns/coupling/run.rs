@@ -482,6 +482,7 @@ pub fn load_aggregate(case: &Case) -> Result<Option<Aggregate>, CouplingError> {
         &name,
         a.require_connected.then_some(case.diagnostics.link_over_dp),
     )?;
+    agg.check_default_count(&name, a.n_p, a.particles(), a.diameter_over_dp)?;
     Ok(Some(agg))
 }
 

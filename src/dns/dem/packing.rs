@@ -183,6 +183,12 @@ const FORMAT: &str = "gtab-aggregate-1";
 /// the wrong units or with stacked particles.
 pub const MIN_CENTRE_DISTANCE_OVER_DP: f64 = 0.9;
 
+/// How far a loaded aggregate's particle count may be from the default N_p of the case's D/d_p
+/// (as a factor either way) when the case gives no `aggregate.n_p`: 4, i.e. D within a factor
+/// 4^(1/3) ~ 1.6, which keeps test cubes and irregular files while refusing a D = 10 d_p file in
+/// a D = 20 d_p case.
+pub const MAX_DEFAULT_COUNT_RATIO: f64 = 4.0;
+
 impl Aggregate {
     /// An aggregate from positions only.
     pub fn from_positions(positions: Vec<[f64; 3]>, d_p: f64, rho_p: f64) -> Self {
@@ -385,6 +391,40 @@ impl Aggregate {
             }
         }
         Ok(())
+    }
+
+    /// Checks a loaded aggregate's size against a case that gives no particle count: the case's
+    /// N_p is then the packing default of its D/d_p (`default_n_p`), which also sets the D the
+    /// results report, so a file whose count differs from it by more than a factor
+    /// [`MAX_DEFAULT_COUNT_RATIO`] (D by more than its cube root, about 1.6) is an error naming
+    /// both, rather than a run whose reported D is not the file's. A case that gives `n_p` is
+    /// checked against it exactly elsewhere.
+    pub fn check_default_count(
+        &self,
+        name: &str,
+        n_p: Option<usize>,
+        default_n_p: usize,
+        diameter_over_dp: f64,
+    ) -> Result<(), DemError> {
+        let n = self.len();
+        if n_p.is_some() || n == 0 {
+            return Ok(());
+        }
+        let ratio = n as f64 / default_n_p.max(1) as f64;
+        if (1.0 / MAX_DEFAULT_COUNT_RATIO..=MAX_DEFAULT_COUNT_RATIO).contains(&ratio) {
+            return Ok(());
+        }
+        let d_eq = morphology::equivalent_diameter(morphology::gyration_radius(&self.positions))
+            / self.d_p;
+        Err(DemError::File {
+            path: name.to_string(),
+            message: format!(
+                "it holds {n} particles (equivalent diameter {d_eq:.1} d_p), but the case gives \
+                 no aggregate.n_p and its aggregate.diameter_over_dp = {diameter_over_dp} \
+                 implies N_p = {default_n_p}; set aggregate.n_p = {n} and \
+                 aggregate.diameter_over_dp to the file's D/d_p"
+            ),
+        })
     }
 
     /// The morphology of the aggregate (open space, cohesion range s_max = d_p/4 for clusters).
