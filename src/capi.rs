@@ -511,14 +511,22 @@ pub unsafe extern "C" fn gtab_predict_batch(
         if out.is_null() {
             return null("gtab_predict_batch", "out");
         }
-        // SAFETY: valid by the caller's contract.
-        let c = match unsafe { coefficients_or_default(coefficients) } {
-            Ok(c) => c,
-            Err(code) => return code,
-        };
         // SAFETY: n valid elements each, by the caller's contract.
         let cases = unsafe { std::slice::from_raw_parts(cases, n) };
         let out = unsafe { std::slice::from_raw_parts_mut(out, n) };
+        // SAFETY: valid by the caller's contract.
+        let c = match unsafe { coefficients_or_default(coefficients) } {
+            Ok(c) => c,
+            Err(code) => {
+                // Bad coefficients fail every case: each entry says so, none is left stale.
+                out.fill(GtabPrediction::default());
+                if !status.is_null() {
+                    // SAFETY: n writable int32 by the caller's contract.
+                    unsafe { std::slice::from_raw_parts_mut(status, n) }.fill(code);
+                }
+                return code;
+            }
+        };
         let one = |(k, o): (&GtabCase, &mut GtabPrediction)| -> i32 {
             match k
                 .to_case()

@@ -173,6 +173,138 @@ proptest! {
     }
 }
 
+/// The last error of this thread.
+fn last_error() -> String {
+    let mut buf = [0 as std::ffi::c_char; 512];
+    unsafe { gtab_last_error(buf.as_mut_ptr(), buf.len()) };
+    unsafe { CStr::from_ptr(buf.as_ptr()) }
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// A hostile f64: any bit pattern, powers of ten, zero, the specials.
+fn wild() -> impl Strategy<Value = f64> {
+    prop_oneof![
+        any::<f64>(),
+        (-320i32..320).prop_map(|e| 10f64.powi(e)),
+        (-320i32..320).prop_map(|e| -(10f64.powi(e))),
+        Just(0.0),
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(f64::NEG_INFINITY),
+    ]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1500, failure_persistence: None, ..ProptestConfig::default() })]
+
+    /// Random coefficients and stored parcel states through the C ABI, one case and a batch:
+    /// OK only with finite outputs and a consistent status array; an error names its input.
+    #[test]
+    fn c_abi_random_coefficients_parcels_and_batches(
+        coef in prop::collection::vec(wild(), 8),
+        coef_mask in any::<u8>(),
+        state in prop::collection::vec(wild(), 5),
+        state_mask in any::<u8>(),
+        broken in any::<bool>(),
+        dt in wild(),
+    ) {
+        let mut d = GtabCoefficients { c_f: 0.0, c_k: 0.0, c_d: 0.0, c_b: 0.0, c_theta: 0.0,
+            rate_constant: 0.0, ad_eta_crit: 0.0, ad_eta_instant: 0.0 };
+        prop_assert_eq!(unsafe { gtab_coefficients_default(&mut d) }, GTAB_OK);
+        let pick = |i: usize, v: f64| if coef_mask >> i & 1 == 1 { coef[i] } else { v };
+        let c = GtabCoefficients {
+            c_f: pick(0, d.c_f), c_k: pick(1, d.c_k), c_d: pick(2, d.c_d), c_b: pick(3, d.c_b),
+            c_theta: pick(4, d.c_theta), rate_constant: pick(5, d.rate_constant),
+            ad_eta_crit: pick(6, d.ad_eta_crit), ad_eta_instant: pick(7, d.ad_eta_instant),
+        };
+        let case = GtabCase {
+            particle_diameter: 20e-6, particle_density: 2650.0, hamaker: 8e-19, restitution: 0.9,
+            youngs_modulus: 0.0, aggregate_diameter: 400e-6, solid_fraction: 0.6,
+            max_solid_fraction: 0.0, particles: 5484.0, fluid_density: 1.2,
+            kinematic_viscosity: 1.5e-5, turbulence_kind: GTAB_TURBULENCE_URMS_ETA,
+            turbulence_a: 2.4, turbulence_b: 25e-6,
+        };
+        let bad_case = GtabCase { hamaker: coef[0], ..case };
+        let mut one = GtabPrediction::default();
+        let code = unsafe { gtab_predict(&case, &c, &mut one) };
+        if code == GTAB_OK {
+            for x in [one.ad_eta, one.bond, one.solids_viscosity, one.omega_sq, one.breakup_rate] {
+                prop_assert!(x.is_finite(), "{c:?} -> {one:?}");
+            }
+        } else {
+            let m = last_error();
+            prop_assert!(m.contains("coefficients.") || m.contains("not finite"), "{m}");
+        }
+        // The batch agrees with the single calls, case by case, and its status array too.
+        let cases = [case, bad_case, case];
+        let mut out = [GtabPrediction::default(); 3];
+        let mut status = [99i32; 3];
+        let batch = unsafe { gtab_predict_batch(cases.as_ptr(), 3, &c, out.as_mut_ptr(), status.as_mut_ptr()) };
+        if batch != GTAB_OK {
+            let m = last_error();
+            prop_assert!(m.starts_with("case ") || m.contains("coefficients."), "{m}");
+        }
+        for k in 0..3 {
+            let mut single = GtabPrediction::default();
+            let s = unsafe { gtab_predict(&cases[k], &c, &mut single) };
+            prop_assert_eq!(s, status[k]);
+            if s == GTAB_OK {
+                prop_assert_eq!(format!("{:?}", single), format!("{:?}", out[k]));
+            }
+        }
+        prop_assert_eq!(batch, status.iter().copied().find(|&s| s != GTAB_OK).unwrap_or(GTAB_OK));
+        // A stored parcel state with random fields: refused naming the field, or advanced to a
+        // finite state.
+        let mut parcel = GtabParcel::default();
+        prop_assert_eq!(unsafe { gtab_parcel_init(&case, &mut parcel) }, GTAB_OK);
+        let pick = |i: usize, v: f64| if state_mask >> i & 1 == 1 { state[i] } else { v };
+        let mut p = GtabParcel {
+            y: pick(0, parcel.y), dydt: pick(1, parcel.dydt), age: pick(2, parcel.age),
+            n_c: pick(3, parcel.n_c), breakup_age: pick(4, parcel.breakup_age), broken: broken as i32,
+        };
+        let before = format!("{p:?}");
+        let code = unsafe { gtab_parcel_advance(&mut p, &case, &c, dt, std::ptr::null_mut()) };
+        if code == GTAB_OK {
+            for x in [p.y, p.dydt, p.age, p.n_c] {
+                prop_assert!(x.is_finite(), "{p:?}");
+            }
+            prop_assert!(p.n_c >= 0.0 && p.age >= 0.0);
+        } else {
+            prop_assert_eq!(code, GTAB_ERR_INVALID);
+            let m = last_error();
+            prop_assert!(m.contains("parcel.") || m.contains("dt") || m.contains("coefficients."), "{m}");
+            prop_assert_eq!(before, format!("{p:?}"), "a refused step changed the parcel");
+        }
+    }
+
+    /// Random text as a coefficient file through `gtab_coefficients_load`: OK only with valid,
+    /// finite coefficients; an error names the file.
+    #[test]
+    fn c_abi_random_coefficient_files(key in prop::sample::select(vec!["c_f", "c_k", "c_d", "c_b",
+        "c_theta", "rate_constant", "ad_eta_crit", "ad_eta_instant", "c_kk", "[coefficients]"]),
+        value in hostile(), table in any::<bool>()) {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("coef.toml");
+        let head = if table { "[coefficients]\n" } else { "" };
+        std::fs::write(&path, format!("{head}{key} = {value}\n")).unwrap();
+        let cpath = std::ffi::CString::new(path.to_str().unwrap()).unwrap();
+        let mut c = GtabCoefficients { c_f: 0.0, c_k: 0.0, c_d: 0.0, c_b: 0.0, c_theta: 0.0,
+            rate_constant: 0.0, ad_eta_crit: 0.0, ad_eta_instant: 0.0 };
+        let code = unsafe { gtab_coefficients_load(cpath.as_ptr(), &mut c) };
+        if code == GTAB_OK {
+            let model = gtab::model::Coefficients {
+                c_f: c.c_f, c_k: c.c_k, c_d: c.c_d, c_b: c.c_b, c_theta: c.c_theta,
+                rate_constant: c.rate_constant, ad_eta_crit: c.ad_eta_crit,
+                ad_eta_instant: c.ad_eta_instant,
+            };
+            prop_assert!(model.validate().is_ok(), "{key} = {value} -> {c:?}");
+        } else {
+            prop_assert!(last_error().contains("coef.toml"), "{key} = {value}: {}", last_error());
+        }
+    }
+}
+
 /// Cell CSVs through the program: fewer cases, as each one starts a process.
 #[test]
 fn mutated_cell_csvs_through_the_cli() {
