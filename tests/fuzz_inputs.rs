@@ -102,12 +102,22 @@ proptest! {
 
     #[test]
     fn mutated_dns_case_files(line in 0usize..64, value in hostile()) {
+        use gtab::dns::coupling::case::Case;
         let (text, key) = mutate(DNS_CASE, line, &value);
-        if let Err(e) = gtab::dns::coupling::case::Case::from_toml(&text, "fuzz.toml") {
-            let m = e.to_string();
-            prop_assert!(m.contains("fuzz.toml"), "{m}");
-            prop_assert!(m.contains(&key) || m.contains("line"), "{key} = {value}: {m}");
-            prop_assert!(m.len() < 3000);
+        match Case::from_toml(&text, "fuzz.toml") {
+            // Accepted: consistent, i.e. the resolved case written out reads back as itself.
+            Ok(case) => {
+                let resolved = case.resolved();
+                let back = Case::from_toml(&toml::to_string(&resolved).unwrap(), "back.toml");
+                prop_assert!(back.as_ref().is_ok_and(|b| b.resolved() == resolved),
+                    "{key} = {value}: {back:?}");
+            }
+            Err(e) => {
+                let m = e.to_string();
+                prop_assert!(m.contains("fuzz.toml"), "{m}");
+                prop_assert!(m.contains(&key) || m.contains("line"), "{key} = {value}: {m}");
+                prop_assert!(m.len() < 3000);
+            }
         }
     }
 
