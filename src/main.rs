@@ -42,6 +42,8 @@ enum Command {
     Collect(cli::collect::Args),
     /// Make the figures from data files.
     Plot(cli::plot::Args),
+    /// Write a fluid field or a coupled run's checkpoint as VTK ImageData (.vti) or HDF5 (.h5).
+    Export(cli::export::Args),
     /// Total-effect Sobol indices of breakup time and rate (appendix A, figure 12).
     Sensitivity(Box<cli::sensitivity::Args>),
     /// The end-to-end main job: a small DNS campaign, the calibration and the plots.
@@ -105,6 +107,7 @@ fn main() {
         Command::Sweep(a) => cli::sweep::run(a),
         Command::Collect(a) => cli::collect::run(a),
         Command::Plot(a) => cli::plot::run(a),
+        Command::Export(a) => cli::export::run(a),
         Command::Sensitivity(a) => cli::sensitivity::run(*a),
         Command::Bench(a) => cli::bench::run(a),
         Command::Pipeline(a) => cli::pipeline::run(a),

@@ -102,7 +102,14 @@ pub fn calibrate(args: &Args) -> anyhow::Result<Outcome> {
         fit(&rows, &opts).with_context(|| format!("calibrating {}", args.data.display()))?;
     write_fit(&args.out, &report, &args.data)?;
     let (plots, skipped) = match &args.plot {
-        Some(dir) => crate::plot::figures::dataset_figures(&rows, &report.coefficients, dir)?,
+        Some(dir) => {
+            use crate::plot::figures::{DataSource, FigureContext, Sigma, dataset_figures};
+            let ctx = FigureContext {
+                source: DataSource::from_rows(&rows),
+                sigma: Sigma::from_json(&report.to_json()),
+            };
+            dataset_figures(&rows, &report.coefficients, &ctx, dir)?
+        }
         None => (Vec::new(), Vec::new()),
     };
     Ok(Outcome {

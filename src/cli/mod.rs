@@ -6,6 +6,7 @@ pub mod bench_dem;
 pub mod bench_fluid;
 pub mod calibrate;
 pub mod collect;
+pub mod export;
 pub mod pack;
 pub mod pipeline;
 pub mod plot;

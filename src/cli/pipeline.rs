@@ -10,7 +10,7 @@
 use crate::calibrate::dataset::read_csv;
 use crate::cli::calibrate::{Args as CalArgs, calibrate};
 use crate::cli::sweep::sweep_local_text;
-use crate::plot::chart::render;
+use crate::plot::chart::render_panels;
 use crate::plot::figures;
 use crate::util::RunFailure;
 use anyhow::Context;
@@ -119,8 +119,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect();
     if !runs.is_empty() {
         let (a, b) = figures::history(&runs);
-        for (chart, name) in [(a, "history_n_c"), (b, "history_r_g")] {
-            if let Ok((png, svg)) = render(&chart, &fig_dir.join(name)) {
+        for (charts, name) in [(a, "history_n_c"), (b, "history_r_g")] {
+            if let Ok((png, svg)) = render_panels(&charts, &fig_dir.join(name)) {
                 plots.push(png);
                 plots.push(svg);
             }

@@ -11,7 +11,7 @@
 
 use crate::calibrate::dataset::read_csv;
 use crate::model::Coefficients;
-use crate::plot::chart::render;
+use crate::plot::chart::{render, render_panels};
 use crate::plot::figures;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -27,6 +27,21 @@ pub struct DataArgs {
     /// Output path without extension (a folder for `dataset`).
     #[arg(long, alias = "output")]
     pub out: PathBuf,
+    /// Where the data came from, for the titles: dns, synthetic, or auto (DNS when a row has
+    /// an `end_time`, which only coupled runs write; else no claim).
+    #[arg(long, value_enum, default_value_t = SourceArg::Auto)]
+    pub source: SourceArg,
+}
+
+/// `--source` of the dataset figures.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SourceArg {
+    /// From the rows.
+    Auto,
+    /// Euler-Lagrange DNS.
+    Dns,
+    /// The model with scatter (a `runner = "model"` campaign).
+    Synthetic,
 }
 
 /// Which figure.
@@ -44,7 +59,8 @@ pub enum Kind {
     Dataset(DataArgs),
     /// N_c(t) and R_g(t) from `gtab simulate` timeseries.csv files (figure 6).
     History {
-        /// timeseries.csv files (one curve each, labelled by the run folder).
+        /// timeseries.csv files (one curve each, labelled by the adhesion number in the run
+        /// folder's name and its result.json; at most 8 runs a panel).
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// Output path prefix: PREFIX_n_c.{png,svg} and PREFIX_r_g.{png,svg}.
@@ -61,15 +77,30 @@ pub struct Args {
     pub kind: Kind,
 }
 
-fn load(a: &DataArgs) -> anyhow::Result<(Vec<crate::calibrate::dataset::DataRow>, Coefficients)> {
+type Loaded = (
+    Vec<crate::calibrate::dataset::DataRow>,
+    Coefficients,
+    figures::FigureContext,
+);
+
+fn load(a: &DataArgs) -> anyhow::Result<Loaded> {
     let rows = read_csv(&a.data)?;
-    let c = match &a.coefficients {
+    let (c, sigma) = match &a.coefficients {
         Some(p) => {
-            Coefficients::load(p).with_context(|| format!("--coefficients {}", p.display()))?
+            let c = Coefficients::load(p)
+                .with_context(|| format!("--coefficients {}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("--coefficients {}", p.display()))?;
+            (c, figures::Sigma::from_toml(&text))
         }
-        None => Coefficients::default(),
+        None => (Coefficients::default(), figures::Sigma::default()),
     };
-    Ok((rows, c))
+    let source = match a.source {
+        SourceArg::Auto => figures::DataSource::from_rows(&rows),
+        SourceArg::Dns => figures::DataSource::Dns,
+        SourceArg::Synthetic => figures::DataSource::Synthetic,
+    };
+    Ok((rows, c, figures::FigureContext { source, sigma }))
 }
 
 fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
@@ -87,24 +118,24 @@ pub fn make(kind: &Kind) -> anyhow::Result<Vec<PathBuf>> {
     };
     match kind {
         Kind::BreakupTime(a) => {
-            let (rows, c) = load(a)?;
-            one(figures::breakup_time(&rows, &c), &a.out)
+            let (rows, c, ctx) = load(a)?;
+            one(figures::breakup_time(&rows, &c, &ctx), &a.out)
         }
         Kind::Parity(a) => {
-            let (rows, c) = load(a)?;
-            one(figures::parity(&rows, &c), &a.out)
+            let (rows, c, ctx) = load(a)?;
+            one(figures::parity(&rows, &c, &ctx), &a.out)
         }
         Kind::RegimeMap(a) => {
-            let (rows, c) = load(a)?;
-            one(figures::regime_map(&rows, &c), &a.out)
+            let (rows, c, ctx) = load(a)?;
+            one(figures::regime_map(&rows, &c, &ctx), &a.out)
         }
         Kind::BreakupRate(a) => {
-            let (rows, c) = load(a)?;
-            one(figures::breakup_rate(&rows, &c), &a.out)
+            let (rows, c, ctx) = load(a)?;
+            one(figures::breakup_rate(&rows, &c, &ctx), &a.out)
         }
         Kind::Dataset(a) => {
-            let (rows, c) = load(a)?;
-            let (files, skipped) = figures::dataset_figures(&rows, &c, &a.out)?;
+            let (rows, c, ctx) = load(a)?;
+            let (files, skipped) = figures::dataset_figures(&rows, &c, &ctx, &a.out)?;
             for s in skipped {
                 eprintln!("skipped {s}");
             }
@@ -116,8 +147,11 @@ pub fn make(kind: &Kind) -> anyhow::Result<Vec<PathBuf>> {
                 .map(|f| figures::read_history(f))
                 .collect::<Result<Vec<_>, _>>()?;
             let (a, b) = figures::history(&runs);
-            let mut v = one(a, &with_suffix(out, "_n_c"))?;
-            v.extend(one(b, &with_suffix(out, "_r_g"))?);
+            let mut v = Vec::new();
+            for (charts, suffix) in [(a, "_n_c"), (b, "_r_g")] {
+                let (png, svg) = render_panels(&charts, &with_suffix(out, suffix))?;
+                v.extend([png, svg]);
+            }
             Ok(v)
         }
     }

@@ -72,7 +72,8 @@ pub struct Options {
     /// Write the final energy spectrum (k, E) as CSV.
     #[arg(long)]
     pub spectrum: Option<PathBuf>,
-    /// Draw the final energy spectrum with the k^(-5/3) reference as a PNG.
+    /// Draw the final energy spectrum in Kolmogorov units (k eta, E/(eps nu^5)^(1/4)) with the
+    /// (k eta)^(-5/3) line as a PNG, and as an SVG beside it.
     #[arg(long)]
     pub spectrum_png: Option<PathBuf>,
     /// Worker threads (0 = all cores; at most 4 x the cores).
@@ -204,8 +205,8 @@ fn run_inner(args: Options) -> anyhow::Result<()> {
         wtr.flush()?;
     }
     if let Some(p) = &args.spectrum_png {
-        let title = format!("{n}^3, Re_lambda {re_w:.1}: energy spectrum");
-        spectrum_png(p, &spec, w.epsilon, grid.k_max(), &title)
+        let title = format!("Energy spectrum, DNS {n}^{{3}}, Re_{{λ}} = {re_w:.1}");
+        spectrum_png(p, &spec, w.epsilon, nu, grid.k_max(), &title)
             .with_context(|| format!("drawing {}", p.display()))?;
     }
     let summary = serde_json::json!({
@@ -266,66 +267,67 @@ fn write_history(p: &std::path::Path, h: &[HistoryRow]) -> anyhow::Result<()> {
 }
 
 /// Draws E(k) on log axes with the Kolmogorov reference 1.5 eps^(2/3) k^(-5/3).
+/// The energy spectrum in Kolmogorov units, k eta against E / (eps nu^5)^(1/4), with the
+/// inertial-range line 1.5 (k eta)^(-5/3) and k_max eta; `path` (PNG) and the SVG beside it.
 fn spectrum_png(
     path: &std::path::Path,
     spec: &[(f64, f64)],
     eps: f64,
+    nu: f64,
     k_max: f64,
     title: &str,
 ) -> anyhow::Result<()> {
-    use plotters::prelude::*;
-    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
-        .map_err(|_| anyhow::anyhow!("the embedded DejaVu font did not load"))?;
+    use crate::plot::chart::{Chart, Curve, Dash, render};
     // Shells up to k_max = pi/dx (the corner shells beyond are incomplete).
+    let eta = (nu * nu * nu / eps).powf(0.25);
+    let e_unit = (eps * nu.powi(5)).powf(0.25);
     let pts: Vec<(f64, f64)> = spec
         .iter()
         .copied()
         .filter(|(k, e)| *e > 0.0 && *k <= k_max * (1.0 + 1e-12))
+        .map(|(k, e)| (k * eta, e / e_unit))
         .collect();
     anyhow::ensure!(
         pts.len() >= 2,
         "the spectrum has fewer than 2 non-empty shells"
     );
-    let (k0, k1) = (pts[0].0, pts[pts.len() - 1].0);
+    let mut chart = Chart::new(title, "k η", "E(k) / (ε ν^{5})^{1/4}");
+    chart.x_log = true;
+    chart.y_log = true;
+    let (x0, x1) = (pts[0].0 / 1.2, pts[pts.len() - 1].0 * 1.2);
     let emax = pts.iter().map(|p| p.1).fold(0.0, f64::max);
     let emin = pts.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
-    let (ylo, yhi) = (emin * 0.5, emax * 3.0);
-    let root = BitMapBackend::new(path, (800, 600)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(title, ("sans-serif", 22))
-        .margin(15)
-        .x_label_area_size(45)
-        .y_label_area_size(80)
-        .build_cartesian_2d((k0 * 0.9..k1 * 1.1).log_scale(), (ylo..yhi).log_scale())?;
-    chart
-        .configure_mesh()
-        .x_desc("k (rad/m)")
-        .y_desc("E(k) (m^3/s^2)")
-        .x_label_formatter(&|x| format!("{x:.0e}"))
-        .y_label_formatter(&|y| format!("{y:.0e}"))
-        .draw()?;
-    chart
-        .draw_series(LineSeries::new(pts.clone(), BLUE.stroke_width(2)))?
-        .label("E(k)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
-    let c = 1.5 * eps.powf(2.0 / 3.0);
-    let reference: Vec<(f64, f64)> = pts
-        .iter()
-        .map(|(k, _)| (*k, c * k.powf(-5.0 / 3.0)))
-        .filter(|(_, e)| *e >= ylo && *e <= yhi)
-        .collect();
-    chart
-        .draw_series(LineSeries::new(reference, RED))?
-        .label("1.5 eps^(2/3) k^(-5/3)")
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()?;
-    root.present()?;
-    Ok(())
+    chart.x_range = Some((x0, x1));
+    chart.y_range = Some((emin * 0.5, emax * 3.0));
+    chart.curves.push(Curve {
+        label: "E(k), DNS".into(),
+        color: 2,
+        points: pts.clone(),
+        ..Curve::default()
+    });
+    chart.curves.push(Curve {
+        label: "1.5 (k η)^{−5/3}".into(),
+        dash: Dash::Dashed,
+        color: 0,
+        points: (0..=20)
+            .map(|i| {
+                let x = x0 * (x1 / x0).powf(i as f64 / 20.0);
+                (x, 1.5 * x.powf(-5.0 / 3.0))
+            })
+            .collect(),
+        ..Curve::default()
+    });
+    let kmax_eta = k_max * eta;
+    chart.curves.push(Curve {
+        label: format!("k_{{max}} η = {kmax_eta:.2}"),
+        dash: Dash::Dotted,
+        color: usize::MAX,
+        points: vec![(kmax_eta, emin * 0.5), (kmax_eta, emax * 3.0)],
+        ..Curve::default()
+    });
+    render(&chart, &path.with_extension(""))
+        .map(|_| ())
+        .map_err(anyhow::Error::new)
 }
 
 /// `--cfl-measure` values ([`CflMeasure`]).

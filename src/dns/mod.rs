@@ -7,4 +7,5 @@
 
 pub mod coupling;
 pub mod dem;
+pub mod export;
 pub mod fluid;

@@ -1,19 +1,27 @@
-//! A small chart description (scatter series, curves, reference lines) and its rendering to PNG
-//! and SVG with plotters. The figure builders in [`super::figures`] only fill a [`Chart`].
+//! A small chart description (scatter series with error bars, curves with 1-sigma bands,
+//! reference lines) and its rendering to PNG and SVG with plotters. The figure builders in
+//! [`super::figures`] only fill a [`Chart`].
 //!
-//! Logarithmic axes are drawn as linear axes of log10 values with `10^k`-style tick labels, so
-//! one code path serves both (non-positive values are dropped on a log axis).
+//! Logarithmic axes are plotters' own (`log_scale`) with ticks chosen here: labelled decades
+//! (10ⁿ) and unlabelled minor lines at 2-9 x 10ⁿ; an axis spanning less than two decades also
+//! labels 2 and 5 x 10ⁿ (or every integer multiple, or linear steps over a narrower span).
+//! Titles, axis labels and legend entries are rich text: `_{...}` sets a subscript and `^{...}`
+//! a superscript (Greek letters are plain Unicode, which DejaVu Sans has). The legend stands in
+//! a column right of the axes, and every curve, band and error bar is clipped to the axes.
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 /// Pixel coordinates of the backend.
 type BackendCoord = (i32, i32);
 use std::path::{Path, PathBuf};
 
 /// Marker shape of a scatter series.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Marker {
     /// Filled circle.
+    #[default]
     Circle,
     /// Hollow circle.
     HollowCircle,
@@ -30,39 +38,56 @@ pub enum Marker {
 }
 
 /// A scatter series.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Series {
-    /// Legend text.
+    /// Legend text (rich text; empty: not in the legend).
     pub label: String,
     /// Marker shape.
     pub marker: Marker,
-    /// Colour index into the palette.
+    /// Colour index into the palette (`usize::MAX` = black).
     pub color: usize,
     /// Data points (x, y).
     pub points: Vec<(f64, f64)>,
+    /// 1-sigma of each point's y (drawn as an error bar); empty = none, else one per point
+    /// (0 = no bar).
+    pub y_err: Vec<f64>,
+}
+
+/// How a curve is stroked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Dash {
+    /// Solid line.
+    #[default]
+    Solid,
+    /// Long dashes.
+    Dashed,
+    /// Dots.
+    Dotted,
 }
 
 /// A curve (polyline).
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct Curve {
-    /// Legend text (empty: not in the legend).
+    /// Legend text (rich text; empty: not in the legend).
     pub label: String,
-    /// Dashed rather than solid.
-    pub dashed: bool,
+    /// Stroke.
+    pub dash: Dash,
     /// Colour index into the palette (`usize::MAX` = black).
     pub color: usize,
     /// Points (x, y), in drawing order.
     pub points: Vec<(f64, f64)>,
+    /// A shaded band (x, lower, upper), e.g. the curve's 1-sigma; empty = none.
+    pub band: Vec<(f64, f64, f64)>,
 }
 
 /// What to draw.
 #[derive(Debug, Clone)]
 pub struct Chart {
-    /// Caption above the plot.
+    /// Caption above the plot (rich text).
     pub title: String,
-    /// x-axis label.
+    /// x-axis label (rich text).
     pub x_label: String,
-    /// y-axis label.
+    /// y-axis label (rich text).
     pub y_label: String,
     /// log10 x axis.
     pub x_log: bool,
@@ -120,10 +145,10 @@ pub enum PlotError {
     },
 }
 
-/// Number of colours in the palette (series beyond it repeat the colours).
+/// Number of colours in the palette, and the most series or curves one panel should carry.
 pub const PALETTE_SIZE: usize = 8;
 
-/// Colour-blind-safe palette (Okabe-Ito).
+/// Colour-blind-safe palette (Okabe-Ito; the yellow darkened to read on white).
 const PALETTE: [RGBColor; PALETTE_SIZE] = [
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
@@ -132,7 +157,7 @@ const PALETTE: [RGBColor; PALETTE_SIZE] = [
     RGBColor(204, 121, 167),
     RGBColor(86, 180, 233),
     RGBColor(120, 120, 120),
-    RGBColor(240, 228, 66),
+    RGBColor(180, 165, 20),
 ];
 
 fn color(i: usize) -> RGBColor {
@@ -143,8 +168,9 @@ fn color(i: usize) -> RGBColor {
     }
 }
 
-/// Registers the embedded DejaVu fonts as "sans-serif" (idempotent). plotters with the ab_glyph
-/// feature has no system fonts: without this, drawing text fails with FontUnavailable.
+/// Registers the embedded DejaVu fonts as "sans-serif" (idempotent), every style the figures
+/// use. plotters with the ab_glyph feature has no system fonts: without this, drawing text
+/// fails with FontUnavailable.
 pub fn register_fonts() {
     static ONCE: std::sync::Once = std::sync::Once::new();
     ONCE.call_once(|| {
@@ -161,6 +187,106 @@ pub fn register_fonts() {
     });
 }
 
+/// Vertical placement of a piece of rich text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Level {
+    Normal,
+    Sub,
+    Sup,
+}
+
+/// Splits rich text into pieces: `_{...}` subscript, `^{...}` superscript (no nesting); a `_`
+/// or `^` not followed by `{` is literal.
+fn rich_pieces(s: &str) -> Vec<(String, Level)> {
+    let mut out: Vec<(String, Level)> = Vec::new();
+    let mut cur = String::new();
+    let mut chars = s.chars().peekable();
+    while let Some(c) = chars.next() {
+        if (c == '_' || c == '^') && chars.peek() == Some(&'{') {
+            chars.next();
+            let mut inner = String::new();
+            for d in chars.by_ref() {
+                if d == '}' {
+                    break;
+                }
+                inner.push(d);
+            }
+            if !cur.is_empty() {
+                out.push((std::mem::take(&mut cur), Level::Normal));
+            }
+            out.push((inner, if c == '_' { Level::Sub } else { Level::Sup }));
+        } else {
+            cur.push(c);
+        }
+    }
+    if !cur.is_empty() {
+        out.push((cur, Level::Normal));
+    }
+    out
+}
+
+/// Rich text as plain text (the pieces joined), for messages and tests.
+pub fn plain_text(s: &str) -> String {
+    rich_pieces(s).into_iter().map(|p| p.0).collect()
+}
+
+/// Draws rich text `s` of font size `size` (px). `at` is the centre of the text's line for
+/// `center`, else its left end (top end when `vertical`: read bottom to top).
+fn draw_rich<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    s: &str,
+    at: BackendCoord,
+    size: f64,
+    center: bool,
+    vertical: bool,
+    col: &RGBColor,
+) -> Result<(), String> {
+    let pieces = rich_pieces(s);
+    let style_of = |l: Level| {
+        let sz = if l == Level::Normal { size } else { 0.72 * size };
+        let st = TextStyle::from(("sans-serif", sz).into_font()).color(col);
+        let st = st.pos(Pos::new(HPos::Left, VPos::Center));
+        if vertical {
+            st.transform(FontTransform::Rotate270)
+        } else {
+            st
+        }
+    };
+    let widths: Vec<i32> = pieces
+        .iter()
+        .map(|(t, l)| {
+            let st = TextStyle::from(
+                (
+                    "sans-serif",
+                    if *l == Level::Normal { size } else { 0.72 * size },
+                )
+                    .into_font(),
+            );
+            area.estimate_text_size(t, &st)
+                .map(|(w, _)| w as i32)
+                .unwrap_or(0)
+        })
+        .collect();
+    let total: i32 = widths.iter().sum();
+    let mut along = if center { -total / 2 } else { 0 };
+    let shift = |l: Level| match l {
+        Level::Normal => 0,
+        Level::Sub => (0.3 * size) as i32,
+        Level::Sup => -(0.38 * size) as i32,
+    };
+    for ((t, l), w) in pieces.iter().zip(&widths) {
+        let pos = if vertical {
+            (at.0 + shift(*l), at.1 - along)
+        } else {
+            (at.0 + along, at.1 + shift(*l))
+        };
+        area.draw_text(t, &style_of(*l), pos)
+            .map_err(|e| e.to_string())?;
+        along += w;
+    }
+    Ok(())
+}
+
 fn transform(v: f64, log: bool) -> Option<f64> {
     if !v.is_finite() {
         return None;
@@ -170,6 +296,10 @@ fn transform(v: f64, log: bool) -> Option<f64> {
     } else {
         Some(v)
     }
+}
+
+fn untransform(v: f64, log: bool) -> f64 {
+    if log { 10f64.powf(v) } else { v }
 }
 
 fn axis_range(
@@ -189,48 +319,175 @@ fn axis_range(
     if !lo.is_finite() {
         return None;
     }
-    let span = if hi > lo { hi - lo } else { lo.abs().max(1.0) };
+    let span = if hi > lo {
+        hi - lo
+    } else if log {
+        0.5
+    } else {
+        lo.abs().max(1.0)
+    };
     let m = 0.06 * span;
     Some((lo - m, hi + m))
 }
 
-fn tick_label(v: f64, log: bool) -> String {
-    if log {
-        if (v - v.round()).abs() < 1e-9 {
-            format!("1e{}", v.round() as i64)
+/// The labelled and the minor ticks of a log axis over [lo, hi] (data units, lo > 0).
+fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
+    let (d0, d1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let inside = |v: f64| v >= lo * (1.0 - 1e-12) && v <= hi * (1.0 + 1e-12);
+    let multiples = |ms: &[f64]| -> Vec<f64> {
+        (d0..=d1)
+            .flat_map(|d| ms.iter().map(move |m| m * 10f64.powi(d)))
+            .filter(|v| inside(*v))
+            .collect()
+    };
+    let all: Vec<f64> = multiples(&[1., 2., 3., 4., 5., 6., 7., 8., 9.]);
+    let decades = multiples(&[1.0]);
+    if decades.len() >= 2 {
+        let step = decades.len().div_ceil(8);
+        let bold: Vec<f64> = decades.iter().copied().step_by(step).collect();
+        let light = if decades.len() <= 12 {
+            all.into_iter().filter(|v| !decades.contains(v)).collect()
         } else {
-            format!("{:.2e}", 10f64.powf(v))
-        }
-    } else if v != 0.0 && (v.abs() >= 1e4 || v.abs() < 1e-2) {
-        format!("{v:.1e}")
-    } else {
-        let s = format!("{v:.3}");
-        let s = s.trim_end_matches('0').trim_end_matches('.');
-        if s == "-0" { "0".into() } else { s.to_string() }
+            decades.into_iter().filter(|v| !bold.contains(v)).collect()
+        };
+        return (bold, light);
     }
+    let bold = multiples(&[1.0, 2.0, 5.0]);
+    if bold.len() >= 3 {
+        let light = all.into_iter().filter(|v| !bold.contains(v)).collect();
+        return (bold, light);
+    }
+    if all.len() >= 3 {
+        return (all, Vec::new());
+    }
+    // Under a factor of ~3: evenly spaced "nice" steps.
+    let raw = (hi - lo) / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * mag)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil() as i64;
+    let last = (hi / step).floor() as i64;
+    ((first..=last).map(|k| k as f64 * step).collect(), Vec::new())
+}
+
+fn superscript(n: i32) -> String {
+    n.to_string()
+        .chars()
+        .map(|c| match c {
+            '-' => '⁻',
+            '0' => '⁰',
+            '1' => '¹',
+            '2' => '²',
+            '3' => '³',
+            '4' => '⁴',
+            '5' => '⁵',
+            '6' => '⁶',
+            '7' => '⁷',
+            '8' => '⁸',
+            _ => '⁹',
+        })
+        .collect()
+}
+
+/// A tick label of a log axis: 10ⁿ for decades, m×10ⁿ or a plain number for the others.
+fn log_tick_label(v: f64) -> String {
+    let d = v.log10().floor() as i32;
+    let m = v / 10f64.powi(d);
+    if (m - 1.0).abs() < 1e-9 {
+        return format!("10{}", superscript(d));
+    }
+    if (1e-2..1e5).contains(&v) {
+        return linear_tick_label(v);
+    }
+    if (m - m.round()).abs() < 1e-6 {
+        format!("{}×10{}", m.round(), superscript(d))
+    } else {
+        format!("{m:.2}×10{}", superscript(d))
+    }
+}
+
+fn linear_tick_label(v: f64) -> String {
+    if v != 0.0 && (v.abs() >= 1e5 || v.abs() < 1e-2) {
+        let d = v.abs().log10().floor() as i32;
+        let m = v / 10f64.powi(d);
+        let ms = format!("{m:.2}");
+        let ms = ms.trim_end_matches('0').trim_end_matches('.');
+        return format!("{ms}×10{}", superscript(d));
+    }
+    let s = format!("{v:.3}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" { "0".into() } else { s.to_string() }
+}
+
+/// Space right of the axes for the legend, px.
+const LEGEND_WIDTH: u32 = 300;
+
+/// One legend entry's sample.
+enum Sample {
+    Line(RGBColor, Dash, bool),
+    Marker(Marker, RGBColor, bool),
+}
+
+/// Draws a dashed or dotted polyline in pixel space on `area` (plotters' own dashed series
+/// have no legend sample, and dotted lines none at all).
+fn stroke_pixels<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    p: &[BackendCoord],
+    col: RGBColor,
+    dash: Dash,
+) -> Result<(), String> {
+    let style = col.stroke_width(2);
+    let (on, off) = match dash {
+        Dash::Solid => {
+            return area
+                .draw(&PathElement::new(p.to_vec(), style))
+                .map_err(|e| e.to_string());
+        }
+        Dash::Dashed => (9.0, 6.0),
+        Dash::Dotted => (2.5, 4.5),
+    };
+    let mut phase = 0.0f64;
+    for w in p.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let (dx, dy) = ((b.0 - a.0) as f64, (b.1 - a.1) as f64);
+        let len = (dx * dx + dy * dy).sqrt();
+        let mut s = 0.0;
+        while s < len {
+            let period = on + off;
+            let in_on = phase < on;
+            let left = if in_on { on - phase } else { period - phase };
+            let e = (s + left).min(len);
+            if in_on {
+                let at = |t: f64| {
+                    (
+                        (a.0 as f64 + dx * t / len).round() as i32,
+                        (a.1 as f64 + dy * t / len).round() as i32,
+                    )
+                };
+                area.draw(&PathElement::new(vec![at(s), at(e)], style))
+                    .map_err(|e| e.to_string())?;
+            }
+            phase = (phase + (e - s)) % period;
+            s = e;
+        }
+    }
+    Ok(())
 }
 
 fn draw<DB: DrawingBackend>(chart: &Chart, root: &DrawingArea<DB, Shift>) -> Result<(), String>
 where
     DB::ErrorType: 'static,
 {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(err)?;
-    let pts = |log_x: bool, log_y: bool, p: &[(f64, f64)]| -> Vec<(f64, f64)> {
+    let pts = |p: &[(f64, f64)]| -> Vec<(f64, f64)> {
         p.iter()
-            .filter_map(|&(x, y)| Some((transform(x, log_x)?, transform(y, log_y)?)))
+            .filter_map(|&(x, y)| Some((transform(x, chart.x_log)?, transform(y, chart.y_log)?)))
             .collect()
     };
-    let series: Vec<Vec<(f64, f64)>> = chart
-        .series
-        .iter()
-        .map(|s| pts(chart.x_log, chart.y_log, &s.points))
-        .collect();
-    let curves: Vec<Vec<(f64, f64)>> = chart
-        .curves
-        .iter()
-        .map(|c| pts(chart.x_log, chart.y_log, &c.points))
-        .collect();
+    let series: Vec<Vec<(f64, f64)>> = chart.series.iter().map(|s| pts(&s.points)).collect();
+    let curves: Vec<Vec<(f64, f64)>> = chart.curves.iter().map(|c| pts(&c.points)).collect();
     // Ranges come from the scatter data when there is any (curves are clipped to them).
     let data_pts: Vec<(f64, f64)> = if series.iter().any(|s| !s.is_empty()) {
         series.iter().flatten().copied().collect()
@@ -241,70 +498,270 @@ where
         .ok_or_else(|| "no finite data".to_string())?;
     let yr = axis_range(data_pts.iter().map(|p| p.1), chart.y_range, chart.y_log)
         .ok_or_else(|| "no finite data".to_string())?;
-    let mut ctx = ChartBuilder::on(root)
-        .caption(&chart.title, ("sans-serif", 26))
-        .margin(18)
-        .x_label_area_size(56)
-        .y_label_area_size(86)
-        .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
-        .map_err(err)?;
+    let (x0, x1) = (untransform(xr.0, chart.x_log), untransform(xr.1, chart.x_log));
+    let (y0, y1) = (untransform(yr.0, chart.y_log), untransform(yr.1, chart.y_log));
+    match (chart.x_log, chart.y_log) {
+        (false, false) => draw_in(chart, root, x0..x1, y0..y1, (xr, yr)),
+        (true, false) => {
+            let (b, l) = log_ticks(x0, x1);
+            let x = (x0..x1).log_scale().with_key_points(b).with_light_points(l);
+            draw_in(chart, root, x, y0..y1, (xr, yr))
+        }
+        (false, true) => {
+            let (b, l) = log_ticks(y0, y1);
+            let y = (y0..y1).log_scale().with_key_points(b).with_light_points(l);
+            draw_in(chart, root, x0..x1, y, (xr, yr))
+        }
+        (true, true) => {
+            let (bx, lx) = log_ticks(x0, x1);
+            let (by, ly) = log_ticks(y0, y1);
+            let x = (x0..x1).log_scale().with_key_points(bx).with_light_points(lx);
+            let y = (y0..y1).log_scale().with_key_points(by).with_light_points(ly);
+            draw_in(chart, root, x, y, (xr, yr))
+        }
+    }
+}
+
+/// The ranges in transformed units (log10 on a log axis): (x, y).
+type Box2 = ((f64, f64), (f64, f64));
+
+fn draw_in<DB, XS, YS>(
+    chart: &Chart,
+    root: &DrawingArea<DB, Shift>,
+    x_spec: XS,
+    y_spec: YS,
+    (xr, yr): Box2,
+) -> Result<(), String>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+    XS: AsRangedCoord<Value = f64>,
+    YS: AsRangedCoord<Value = f64>,
+    XS::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    YS::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(err)?;
+    let (w, _) = root.dim_in_pixel();
     let (xl, yl) = (chart.x_log, chart.y_log);
-    let xf = move |v: &f64| tick_label(*v, xl);
-    let yf = move |v: &f64| tick_label(*v, yl);
+    let fx = |v: f64| transform(v, xl);
+    let fy = |v: f64| transform(v, yl);
+    let back = |p: (f64, f64)| (untransform(p.0, xl), untransform(p.1, yl));
+    let has_legend = chart.series.iter().any(|s| !s.label.is_empty())
+        || chart.curves.iter().any(|c| !c.label.is_empty());
+    let title_h = 52u32;
+    draw_rich(
+        root,
+        &chart.title,
+        ((w / 2) as i32, 28),
+        24.0,
+        true,
+        false,
+        &BLACK,
+    )?;
+    let body = root.margin(title_h, 0, 0, 0);
+    let (main, legend) = if has_legend {
+        body.split_horizontally(w.saturating_sub(LEGEND_WIDTH))
+    } else {
+        body.split_horizontally(w)
+    };
+    let mut ctx = ChartBuilder::on(&main)
+        .margin(14)
+        .x_label_area_size(62)
+        .y_label_area_size(92)
+        .build_cartesian_2d(x_spec, y_spec)
+        .map_err(err)?;
+    let xf = move |v: &f64| {
+        if xl {
+            log_tick_label(*v)
+        } else {
+            linear_tick_label(*v)
+        }
+    };
+    let yf = move |v: &f64| {
+        if yl {
+            log_tick_label(*v)
+        } else {
+            linear_tick_label(*v)
+        }
+    };
     ctx.configure_mesh()
-        .x_desc(&chart.x_label)
-        .y_desc(&chart.y_label)
-        .axis_desc_style(("sans-serif", 20))
         .label_style(("sans-serif", 16))
         .x_label_formatter(&xf)
         .y_label_formatter(&yf)
         .x_labels(8)
         .y_labels(8)
-        .light_line_style(RGBColor(235, 235, 235))
+        .bold_line_style(RGBColor(215, 215, 215))
+        .light_line_style(RGBColor(240, 240, 240))
         .draw()
         .map_err(err)?;
+    // Axis labels as rich text, placed from the plotting area's pixel box.
+    let (px, py) = ctx.plotting_area().get_pixel_range();
+    let (mx, my) = main.get_base_pixel();
+    let (rx, ry) = root.get_base_pixel();
+    let cx = (px.start + px.end) / 2 - rx;
+    draw_rich(
+        root,
+        &chart.x_label,
+        (cx, py.end - ry + 48),
+        20.0,
+        true,
+        false,
+        &BLACK,
+    )?;
+    let cy = (py.start + py.end) / 2 - ry;
+    draw_rich(
+        root,
+        &chart.y_label,
+        (mx - rx + 14, cy),
+        20.0,
+        true,
+        true,
+        &BLACK,
+    )?;
+    let _ = my;
     let inside = |p: &(f64, f64)| p.0 >= xr.0 && p.0 <= xr.1 && p.1 >= yr.0 && p.1 <= yr.1;
-    for (c, p) in chart.curves.iter().zip(&curves) {
-        let col = color(c.color);
-        let style = col.stroke_width(2);
-        // Clip the curve to the plot area (plotters does not clip), segment by segment.
-        for (k, run) in clip_polyline(p, xr, yr).into_iter().enumerate() {
-            let anno = if c.dashed {
-                ctx.draw_series(DashedLineSeries::new(run, 8, 6, style))
-                    .map_err(err)?
-            } else {
-                ctx.draw_series(LineSeries::new(run, style)).map_err(err)?
+    // Bands first, under everything: clamped to the y range, dropped outside the x range.
+    for c in &chart.curves {
+        if c.band.is_empty() {
+            continue;
+        }
+        let clamp = |v: f64| v.clamp(yr.0, yr.1);
+        let mut upper = Vec::new();
+        let mut lower = Vec::new();
+        for &(x, lo, hi) in &c.band {
+            let (Some(tx), Some(thi)) = (fx(x), fy(hi)) else {
+                continue;
             };
-            if k == 0 && !c.label.is_empty() {
-                anno.label(c.label.clone()).legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
-                });
+            if tx < xr.0 || tx > xr.1 {
+                continue;
+            }
+            let tlo = fy(lo).unwrap_or(yr.0);
+            upper.push(back((tx, clamp(thi))));
+            lower.push(back((tx, clamp(tlo))));
+        }
+        if upper.len() >= 2 {
+            lower.reverse();
+            upper.extend(lower);
+            ctx.draw_series(std::iter::once(Polygon::new(
+                upper,
+                color(c.color).mix(0.18).filled(),
+            )))
+            .map_err(err)?;
+        }
+    }
+    for (c, p) in chart.curves.iter().zip(curves_of(chart)) {
+        let col = color(c.color);
+        for run in clip_polyline(&p, xr, yr) {
+            let run: Vec<(f64, f64)> = run.into_iter().map(back).collect();
+            if c.dash == Dash::Solid {
+                ctx.draw_series(LineSeries::new(run, col.stroke_width(2)))
+                    .map_err(err)?;
+            } else {
+                let px: Vec<BackendCoord> = run
+                    .iter()
+                    .map(|&q| ctx.backend_coord(&q))
+                    .map(|(a, b)| (a - rx, b - ry))
+                    .collect();
+                stroke_pixels(root, &px, col, c.dash)?;
             }
         }
     }
-    for (s, p) in chart.series.iter().zip(&series) {
+    for s in &chart.series {
         let col = color(s.color);
-        let p: Vec<(f64, f64)> = p.iter().copied().filter(inside).collect();
-        let marker = s.marker;
-        let anno = ctx
-            .draw_series(p.iter().map(|&xy| marker_element(marker, xy, col)))
-            .map_err(err)?;
-        anno.label(s.label.clone())
-            .legend(move |(x, y)| marker_element(marker, (x + 10, y), col));
+        for (k, &(x, y)) in s.points.iter().enumerate() {
+            let (Some(tx), Some(ty)) = (fx(x), fy(y)) else {
+                continue;
+            };
+            if !inside(&(tx, ty)) {
+                continue;
+            }
+            let e = s.y_err.get(k).copied().unwrap_or(0.0);
+            if e > 0.0 && e.is_finite() {
+                let lo = fy(y - e).unwrap_or(yr.0).clamp(yr.0, yr.1);
+                let hi = fy(y + e).unwrap_or(yr.1).clamp(yr.0, yr.1);
+                let (a, b) = (back((tx, lo)), back((tx, hi)));
+                let (pa, pb) = (ctx.backend_coord(&a), ctx.backend_coord(&b));
+                let line = col.stroke_width(2);
+                for seg in [
+                    vec![pa, pb],
+                    vec![(pa.0 - 5, pa.1), (pa.0 + 5, pa.1)],
+                    vec![(pb.0 - 5, pb.1), (pb.0 + 5, pb.1)],
+                ] {
+                    let seg: Vec<BackendCoord> =
+                        seg.into_iter().map(|(a, b)| (a - rx, b - ry)).collect();
+                    root.draw(&PathElement::new(seg, line)).map_err(err)?;
+                }
+            }
+            ctx.draw_series(std::iter::once(marker_element(s.marker, (x, y), col)))
+                .map_err(err)?;
+        }
     }
-    if chart.series.iter().any(|s| !s.label.is_empty())
-        || chart.curves.iter().any(|c| !c.label.is_empty())
-    {
-        ctx.configure_series_labels()
-            .label_font(("sans-serif", 15))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::UpperLeft)
-            .draw()
-            .map_err(err)?;
+    if has_legend {
+        let mut entries: Vec<(Sample, &str)> = Vec::new();
+        for c in &chart.curves {
+            if !c.label.is_empty() {
+                entries.push((
+                    Sample::Line(color(c.color), c.dash, !c.band.is_empty()),
+                    &c.label,
+                ));
+            }
+        }
+        for s in &chart.series {
+            if !s.label.is_empty() {
+                let bars = s.y_err.iter().any(|e| *e > 0.0);
+                entries.push((Sample::Marker(s.marker, color(s.color), bars), &s.label));
+            }
+        }
+        let (lx, _) = legend.get_base_pixel();
+        let (ox, oy) = (lx - rx + 8, py.start - ry + 4);
+        let row = 30;
+        for (i, (sample, text)) in entries.iter().enumerate() {
+            let y = oy + 12 + row * i as i32;
+            match sample {
+                Sample::Line(col, dash, band) => {
+                    if *band {
+                        root.draw(&Rectangle::new(
+                            [(ox, y - 8), (ox + 36, y + 8)],
+                            col.mix(0.18).filled(),
+                        ))
+                        .map_err(err)?;
+                    }
+                    stroke_pixels(root, &[(ox, y), (ox + 36, y)], *col, *dash)?;
+                }
+                Sample::Marker(m, col, bars) => {
+                    if *bars {
+                        root.draw(&PathElement::new(
+                            vec![(ox + 18, y - 9), (ox + 18, y + 9)],
+                            col.stroke_width(2),
+                        ))
+                        .map_err(err)?;
+                    }
+                    root.draw(&marker_element::<BackendCoord, DB>(*m, (ox + 18, y), *col))
+                        .map_err(err)?;
+                }
+            }
+            draw_rich(root, text, (ox + 46, y), 15.0, false, false, &BLACK)?;
+        }
     }
     root.present().map_err(err)?;
     Ok(())
+}
+
+/// The curves' points in transformed units.
+fn curves_of(chart: &Chart) -> Vec<Vec<(f64, f64)>> {
+    chart
+        .curves
+        .iter()
+        .map(|c| {
+            c.points
+                .iter()
+                .filter_map(|&(x, y)| {
+                    Some((transform(x, chart.x_log)?, transform(y, chart.y_log)?))
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// Clips a polyline to the box `xr` x `yr` (Liang-Barsky per segment) and returns the visible
@@ -421,13 +878,27 @@ fn marker_element<C: Clone, DB: DrawingBackend>(
         + PathElement::new(b, line)
 }
 
-/// Writes `chart` to `stem.png` (1000x750) and `stem.svg`; returns both paths.
+/// Size of one panel, px (width, height).
+pub const PANEL_SIZE: (u32, u32) = (1200, 750);
+
+/// Writes `chart` to `stem.png` (1200x750) and `stem.svg`; returns both paths.
 pub fn render(chart: &Chart, stem: &Path) -> Result<(PathBuf, PathBuf), PlotError> {
+    render_panels(std::slice::from_ref(chart), stem)
+}
+
+/// Writes `charts` as panels one above the other (each 1200x750) to `stem.png` and
+/// `stem.svg`; returns both paths.
+pub fn render_panels(charts: &[Chart], stem: &Path) -> Result<(PathBuf, PathBuf), PlotError> {
     register_fonts();
-    if chart.series.iter().all(|s| s.points.is_empty())
-        && chart.curves.iter().all(|c| c.points.is_empty())
-    {
-        return Err(PlotError::NoData(chart.title.clone()));
+    let empty = |c: &Chart| {
+        c.series.iter().all(|s| s.points.is_empty())
+            && c.curves.iter().all(|c| c.points.is_empty())
+    };
+    if let Some(c) = charts.iter().find(|c| empty(c)) {
+        return Err(PlotError::NoData(plain_text(&c.title)));
+    }
+    if charts.is_empty() {
+        return Err(PlotError::NoData(stem.display().to_string()));
     }
     if let Some(dir) = stem.parent()
         && !dir.as_os_str().is_empty()
@@ -439,21 +910,29 @@ pub fn render(chart: &Chart, stem: &Path) -> Result<(PathBuf, PathBuf), PlotErro
     }
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
-    let size = (1000u32, 750u32);
+    let size = (PANEL_SIZE.0, PANEL_SIZE.1 * charts.len() as u32);
+    fn all<DB: DrawingBackend>(charts: &[Chart], root: DrawingArea<DB, Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
     {
-        let root = BitMapBackend::new(&png, size).into_drawing_area();
-        draw(chart, &root).map_err(|message| PlotError::Draw {
+        let areas = root.split_evenly((charts.len(), 1));
+        for (c, a) in charts.iter().zip(&areas) {
+            draw(c, a)?;
+        }
+        Ok(())
+    }
+    all(charts, BitMapBackend::new(&png, size).into_drawing_area()).map_err(|message| {
+        PlotError::Draw {
             path: png.clone(),
             message,
-        })?;
-    }
-    {
-        let root = SVGBackend::new(&svg, size).into_drawing_area();
-        draw(chart, &root).map_err(|message| PlotError::Draw {
+        }
+    })?;
+    all(charts, SVGBackend::new(&svg, size).into_drawing_area()).map_err(|message| {
+        PlotError::Draw {
             path: svg.clone(),
             message,
-        })?;
-    }
+        }
+    })?;
     Ok((png, svg))
 }
 
@@ -495,21 +974,36 @@ mod tests {
                 marker: *m,
                 color: i,
                 points: vec![(1.0 + i as f64, 10f64.powi(i as i32)), (-1.0, 3.0)],
+                ..Series::default()
             });
         }
         c.curves.push(Curve {
-            label: "fit".into(),
-            dashed: true,
+            label: "fit, τ_{f}^{2}".into(),
+            dash: Dash::Dashed,
             color: usize::MAX,
             points: (1..100)
                 .map(|k| (k as f64 * 0.1, (k as f64).powi(3)))
                 .collect(),
+            band: (1..100)
+                .map(|k| (k as f64 * 0.1, 0.5 * (k as f64).powi(3), 2.0 * (k as f64).powi(3)))
+                .collect(),
         });
+        c.curves.push(Curve {
+            label: "dotted".into(),
+            dash: Dash::Dotted,
+            color: 1,
+            points: vec![(1.0, 1.0), (5.0, 1e5)],
+            ..Curve::default()
+        });
+        c.series[0].y_err = vec![0.5, 0.0];
         let (png, svg) = render(&c, &dir.path().join("sub/fig")).unwrap();
-        assert_eq!(decode_png(&std::fs::read(&png).unwrap()), (1000, 750));
+        assert_eq!(decode_png(&std::fs::read(&png).unwrap()), PANEL_SIZE);
         let s = std::fs::read_to_string(&svg).unwrap();
         assert!(s.trim_start().starts_with("<svg") && s.trim_end().ends_with("</svg>"));
         assert!(s.contains("series 6") && s.contains("x label") && s.contains("Test chart"));
+        // Rich text: the subscript is its own text element; the decade ticks are 10ⁿ.
+        assert!(s.contains(">τ<") && s.contains(">f<") && s.contains("10⁴"), "{s}");
+        assert!(!s.contains("_{"));
     }
 
     #[test]
@@ -540,10 +1034,43 @@ mod tests {
 
     #[test]
     fn tick_labels() {
-        assert_eq!(tick_label(2.0, true), "1e2");
-        assert_eq!(tick_label(3.5, true), "3.16e3");
-        assert_eq!(tick_label(0.25, false), "0.25");
-        assert_eq!(tick_label(3.0, false), "3");
-        assert_eq!(tick_label(2e-4, false), "2.0e-4");
+        assert_eq!(log_tick_label(100.0), "10²");
+        assert_eq!(log_tick_label(1e-3), "10⁻³");
+        assert_eq!(log_tick_label(2e5), "2×10⁵");
+        assert_eq!(log_tick_label(850.0), "850");
+        assert_eq!(linear_tick_label(0.25), "0.25");
+        assert_eq!(linear_tick_label(3.0), "3");
+        assert_eq!(linear_tick_label(2e-4), "2×10⁻⁴");
+    }
+
+    #[test]
+    fn log_ticks_are_decades_or_readable_multiples() {
+        // Five decades: labelled decades, minor lines at 2-9 x 10^n.
+        let (b, l) = log_ticks(0.5, 2e4);
+        assert_eq!(b, vec![1.0, 10.0, 100.0, 1000.0, 1e4]);
+        assert!(l.contains(&2.0) && l.contains(&9000.0) && !l.contains(&10.0));
+        // Under one decade (the regime map's axis): no 8.51e2, 8.71e2, ... but round values.
+        let (b, _) = log_ticks(830.0, 1000.0);
+        assert!(b.len() >= 3, "{b:?}");
+        for v in &b {
+            assert_eq!(v % 25.0, 0.0, "{b:?}");
+        }
+        let (b, l) = log_ticks(1.5, 60.0);
+        assert_eq!(b, vec![2.0, 5.0, 10.0, 20.0, 50.0]);
+        assert!(l.contains(&3.0));
+    }
+
+    #[test]
+    fn rich_text_pieces() {
+        assert_eq!(
+            rich_pieces("t_{br} / τ_{f}"),
+            vec![
+                ("t".to_string(), Level::Normal),
+                ("br".to_string(), Level::Sub),
+                (" / τ".to_string(), Level::Normal),
+                ("f".to_string(), Level::Sub)
+            ]
+        );
+        assert_eq!(plain_text("u_{rms}^{2} (a_b)"), "urms2 (a_b)");
     }
 }
