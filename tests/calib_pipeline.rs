@@ -57,7 +57,7 @@ fn pipeline_runs_sweep_calibration_and_figures() {
             .unwrap();
         let mut buf = vec![0; r.output_buffer_size()];
         let info = r.next_frame(&mut buf).unwrap();
-        assert_eq!((info.width, info.height), (1000, 750));
+        assert_eq!((info.width, info.height), (1200, 750));
     }
     for p in plots.iter().filter(|p| p.ends_with(".svg")) {
         let s = std::fs::read_to_string(p).unwrap();

@@ -73,11 +73,7 @@ fn gtab(args: &[&str]) -> std::process::Output {
 }
 
 fn ok(o: std::process::Output) {
-    assert!(
-        o.status.success(),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
 fn raw(path: &Path, v: &[f64]) {
@@ -125,8 +121,18 @@ fn a_field_file_exports_to_h5_and_vti_with_its_values() {
         raw(&d.join(format!("{name}.f64")), v);
     }
     let c = chk.to_str().unwrap();
-    ok(gtab(&["export", c, "--to", "h5", "--kinematic-viscosity", "2e-5"]));
-    assert!(d.join("field.h5").exists(), "the default output is FIELD.h5");
+    ok(gtab(&[
+        "export",
+        c,
+        "--to",
+        "h5",
+        "--kinematic-viscosity",
+        "2e-5",
+    ]));
+    assert!(
+        d.join("field.h5").exists(),
+        "the default output is FIELD.h5"
+    );
     let vti = d.join("field.vti");
     ok(gtab(&[
         "export",
@@ -160,11 +166,8 @@ fn a_field_file_exports_to_h5_and_vti_with_its_values() {
         );
     }
     // The library computes the same statistics as the solver for this nu.
-    let snap = gtab::dns::export::read(
-        &chk,
-        gtab::dns::export::FluidProperties { nu, rho: 1.2 },
-    )
-    .unwrap();
+    let snap =
+        gtab::dns::export::read(&chk, gtab::dns::export::FluidProperties { nu, rho: 1.2 }).unwrap();
     assert!(snap.stats.epsilon > 0.0 && snap.particles.is_none());
 }
 

@@ -81,7 +81,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let to_stdout = out.as_os_str() == "-";
     match args.to {
         Format::Vti => {
-            let bytes = snap.vti_bytes().with_context(|| out.display().to_string())?;
+            let bytes = snap
+                .vti_bytes()
+                .with_context(|| out.display().to_string())?;
             emit(&out, to_stdout, &bytes)?;
             if let Some(p) = snap.particles_vtu_bytes() {
                 let bytes = p?;

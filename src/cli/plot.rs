@@ -6,6 +6,7 @@
 //! * `gtab plot breakup-rate DATA.csv [--coefficients FIT.toml] --out STEM` (figure 9)
 //! * `gtab plot dataset DATA.csv [--coefficients FIT.toml] --out DIR` (the four above)
 //! * `gtab plot history RUN/timeseries.csv... --out STEM` (figure 6: STEM_n_c, STEM_r_g)
+//! * `gtab plot spectrum SPECTRUM.csv [--kinematic-viscosity NU] --out STEM` (Kolmogorov units)
 //!
 //! STEM is a path without extension: STEM.png and STEM.svg are written.
 
@@ -57,6 +58,24 @@ pub enum Kind {
     BreakupRate(DataArgs),
     /// All four dataset figures into the folder --out.
     Dataset(DataArgs),
+    /// The energy spectrum of `gtab turbulence --spectrum` (columns k, E) in Kolmogorov units,
+    /// k eta against E/(eps nu^5)^(1/4), with eps = 2 nu sum k^2 E dk from the spectrum itself.
+    Spectrum {
+        /// The spectrum CSV (k in rad/m, E in m^3/s^2; shells k = m 2 pi / L).
+        file: PathBuf,
+        /// Kinematic viscosity nu (m^2/s).
+        #[arg(long = "kinematic-viscosity", alias = "nu", default_value_t = 1.5e-5)]
+        nu: f64,
+        /// Largest resolved wavenumber pi/dx (rad/m); default: the last shell.
+        #[arg(long)]
+        k_max: Option<f64>,
+        /// Title; default "Energy spectrum, DNS".
+        #[arg(long)]
+        title: Option<String>,
+        /// Output path without extension: STEM.png and STEM.svg.
+        #[arg(long, alias = "output")]
+        out: PathBuf,
+    },
     /// N_c(t) and R_g(t) from `gtab simulate` timeseries.csv files (figure 6).
     History {
         /// timeseries.csv files (one curve each, labelled by the adhesion number in the run
@@ -87,8 +106,8 @@ fn load(a: &DataArgs) -> anyhow::Result<Loaded> {
     let rows = read_csv(&a.data)?;
     let (c, sigma) = match &a.coefficients {
         Some(p) => {
-            let c = Coefficients::load(p)
-                .with_context(|| format!("--coefficients {}", p.display()))?;
+            let c =
+                Coefficients::load(p).with_context(|| format!("--coefficients {}", p.display()))?;
             let text = std::fs::read_to_string(p)
                 .with_context(|| format!("--coefficients {}", p.display()))?;
             (c, figures::Sigma::from_toml(&text))
@@ -141,6 +160,29 @@ pub fn make(kind: &Kind) -> anyhow::Result<Vec<PathBuf>> {
             }
             Ok(files)
         }
+        Kind::Spectrum {
+            file,
+            nu,
+            k_max,
+            title,
+            out,
+        } => {
+            let spec = read_spectrum(file)?;
+            anyhow::ensure!(
+                nu.is_finite() && *nu > 0.0,
+                "--kinematic-viscosity {nu}: needs a finite value > 0"
+            );
+            let dk = spec[0].0;
+            let eps: f64 = spec.iter().map(|(k, e)| 2.0 * nu * k * k * e * dk).sum();
+            anyhow::ensure!(eps > 0.0, "{}: the spectrum has no energy", file.display());
+            let k_max = k_max.unwrap_or(spec[spec.len() - 1].0);
+            let title = title
+                .clone()
+                .unwrap_or_else(|| "Energy spectrum, DNS".into());
+            let png = out.with_extension("png");
+            crate::cli::turbulence::spectrum_png(&png, &spec, eps, *nu, k_max, &title)?;
+            Ok(vec![png, out.with_extension("svg")])
+        }
         Kind::History { files, out } => {
             let runs = files
                 .iter()
@@ -155,6 +197,42 @@ pub fn make(kind: &Kind) -> anyhow::Result<Vec<PathBuf>> {
             Ok(v)
         }
     }
+}
+
+/// The (k, E) rows of a spectrum CSV with a header naming `k` and `E`.
+fn read_spectrum(path: &Path) -> anyhow::Result<Vec<(f64, f64)>> {
+    let mut rd = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| path.display().to_string())?;
+    let h = rd.headers()?.clone();
+    let col = |n: &str| {
+        h.iter()
+            .position(|x| x == n)
+            .with_context(|| format!("{}: the header has no column `{n}`", path.display()))
+    };
+    let (ik, ie) = (col("k")?, col("E")?);
+    let mut v = Vec::new();
+    for r in rd.records() {
+        let r = r.with_context(|| path.display().to_string())?;
+        let line = r.position().map_or(0, |p| p.line());
+        let get = |i: usize, n: &str| -> anyhow::Result<f64> {
+            let c = r.get(i).unwrap_or("");
+            c.parse::<f64>().map_err(|_| {
+                anyhow::anyhow!(
+                    "{}: line {line}, column `{n}`: value `{c}` is not a number",
+                    path.display()
+                )
+            })
+        };
+        v.push((get(ik, "k")?, get(ie, "E")?));
+    }
+    anyhow::ensure!(
+        v.len() >= 2 && v[0].0 > 0.0,
+        "{}: needs at least 2 shells with k > 0",
+        path.display()
+    );
+    Ok(v)
 }
 
 /// Runs `gtab plot`.

@@ -268,8 +268,9 @@ fn write_history(p: &std::path::Path, h: &[HistoryRow]) -> anyhow::Result<()> {
 
 /// Draws E(k) on log axes with the Kolmogorov reference 1.5 eps^(2/3) k^(-5/3).
 /// The energy spectrum in Kolmogorov units, k eta against E / (eps nu^5)^(1/4), with the
-/// inertial-range line 1.5 (k eta)^(-5/3) and k_max eta; `path` (PNG) and the SVG beside it.
-fn spectrum_png(
+/// inertial-range line 1.5 (k eta)^(-5/3) and k_max eta (rad/m); `path` (PNG) and the SVG
+/// beside it. `eps` in m^2/s^3, `nu` in m^2/s, the spectrum as (k in rad/m, E in m^3/s^2).
+pub fn spectrum_png(
     path: &std::path::Path,
     spec: &[(f64, f64)],
     eps: f64,

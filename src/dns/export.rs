@@ -106,7 +106,10 @@ pub fn read(path: &Path, props: FluidProperties) -> Result<Snapshot, ExportError
     if !(props.nu.is_finite() && props.nu > 0.0) {
         return Err(err(
             path,
-            format!("kinematic viscosity {} m^2/s: needs a finite value > 0", props.nu),
+            format!(
+                "kinematic viscosity {} m^2/s: needs a finite value > 0",
+                props.nu
+            ),
         ));
     }
     if !(props.rho.is_finite() && props.rho > 0.0) {
@@ -124,7 +127,13 @@ pub fn read(path: &Path, props: FluidProperties) -> Result<Snapshot, ExportError
         let coupled = got == 8 && &head == COUPLED_MAGIC;
         let dir = path
             .parent()
-            .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p })
+            .map(|p| {
+                if p.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    p
+                }
+            })
             .map(Path::to_path_buf);
         (dir, coupled)
     };
@@ -403,7 +412,14 @@ mod h5 {
                 "rad/s",
                 "particle angular velocities",
             )?;
-            dataset(&g, "diameter", &[np], &p.diameter, "m", "particle diameters")?;
+            dataset(
+                &g,
+                "diameter",
+                &[np],
+                &p.diameter,
+                "m",
+                "particle diameters",
+            )?;
             dataset(&g, "mass", &[np], &p.mass, "kg", "particle masses")?;
         }
         f.flush()

@@ -3,7 +3,7 @@
 //! [`super::figures`] only fill a [`Chart`].
 //!
 //! Logarithmic axes are plotters' own (`log_scale`) with ticks chosen here: labelled decades
-//! (10ⁿ) and unlabelled minor lines at 2-9 x 10ⁿ; an axis spanning less than two decades also
+//! (10ⁿ) and unlabelled minor lines at 2-9 x 10ⁿ; an axis with fewer than three decades also
 //! labels 2 and 5 x 10ⁿ (or every integer multiple, or linear steps over a narrower span).
 //! Titles, axis labels and legend entries are rich text: `_{...}` sets a subscript and `^{...}`
 //! a superscript (Greek letters are plain Unicode, which DejaVu Sans has). The legend stands in
@@ -243,7 +243,11 @@ fn draw_rich<DB: DrawingBackend>(
 ) -> Result<(), String> {
     let pieces = rich_pieces(s);
     let style_of = |l: Level| {
-        let sz = if l == Level::Normal { size } else { 0.72 * size };
+        let sz = if l == Level::Normal {
+            size
+        } else {
+            0.72 * size
+        };
         let st = TextStyle::from(("sans-serif", sz).into_font()).color(col);
         let st = st.pos(Pos::new(HPos::Left, VPos::Center));
         if vertical {
@@ -258,7 +262,11 @@ fn draw_rich<DB: DrawingBackend>(
             let st = TextStyle::from(
                 (
                     "sans-serif",
-                    if *l == Level::Normal { size } else { 0.72 * size },
+                    if *l == Level::Normal {
+                        size
+                    } else {
+                        0.72 * size
+                    },
                 )
                     .into_font(),
             );
@@ -342,7 +350,7 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
     };
     let all: Vec<f64> = multiples(&[1., 2., 3., 4., 5., 6., 7., 8., 9.]);
     let decades = multiples(&[1.0]);
-    if decades.len() >= 2 {
+    if decades.len() >= 3 {
         let step = decades.len().div_ceil(8);
         let bold: Vec<f64> = decades.iter().copied().step_by(step).collect();
         let light = if decades.len() <= 12 {
@@ -370,7 +378,10 @@ fn log_ticks(lo: f64, hi: f64) -> (Vec<f64>, Vec<f64>) {
         .unwrap_or(10.0 * mag);
     let first = (lo / step).ceil() as i64;
     let last = (hi / step).floor() as i64;
-    ((first..=last).map(|k| k as f64 * step).collect(), Vec::new())
+    (
+        (first..=last).map(|k| k as f64 * step).collect(),
+        Vec::new(),
+    )
 }
 
 fn superscript(n: i32) -> String {
@@ -459,7 +470,8 @@ fn stroke_pixels<DB: DrawingBackend>(
             let period = on + off;
             let in_on = phase < on;
             let left = if in_on { on - phase } else { period - phase };
-            let e = (s + left).min(len);
+            // At least 1e-3 px a step: rounding must not stall the walk along the line.
+            let e = (s + left.max(1e-3)).min(len);
             if in_on {
                 let at = |t: f64| {
                     (
@@ -498,26 +510,49 @@ where
         .ok_or_else(|| "no finite data".to_string())?;
     let yr = axis_range(data_pts.iter().map(|p| p.1), chart.y_range, chart.y_log)
         .ok_or_else(|| "no finite data".to_string())?;
-    let (x0, x1) = (untransform(xr.0, chart.x_log), untransform(xr.1, chart.x_log));
-    let (y0, y1) = (untransform(yr.0, chart.y_log), untransform(yr.1, chart.y_log));
+    let (x0, x1) = (
+        untransform(xr.0, chart.x_log),
+        untransform(xr.1, chart.x_log),
+    );
+    let (y0, y1) = (
+        untransform(yr.0, chart.y_log),
+        untransform(yr.1, chart.y_log),
+    );
+    // An axis labelled at decades only shows 10ⁿ; one with 2 and 5 x 10ⁿ too, plain numbers.
+    let decades_only = |b: &[f64]| {
+        b.iter().all(|v| {
+            let m = v / 10f64.powf(v.log10().floor());
+            (m - 1.0).abs() < 1e-9
+        })
+    };
+    let plain = (
+        chart.x_log && !decades_only(&log_ticks(x0, x1).0),
+        chart.y_log && !decades_only(&log_ticks(y0, y1).0),
+    );
     match (chart.x_log, chart.y_log) {
-        (false, false) => draw_in(chart, root, x0..x1, y0..y1, (xr, yr)),
+        (false, false) => draw_in(chart, root, x0..x1, y0..y1, (xr, yr), plain),
         (true, false) => {
             let (b, l) = log_ticks(x0, x1);
             let x = (x0..x1).log_scale().with_key_points(b).with_light_points(l);
-            draw_in(chart, root, x, y0..y1, (xr, yr))
+            draw_in(chart, root, x, y0..y1, (xr, yr), plain)
         }
         (false, true) => {
             let (b, l) = log_ticks(y0, y1);
             let y = (y0..y1).log_scale().with_key_points(b).with_light_points(l);
-            draw_in(chart, root, x0..x1, y, (xr, yr))
+            draw_in(chart, root, x0..x1, y, (xr, yr), plain)
         }
         (true, true) => {
             let (bx, lx) = log_ticks(x0, x1);
             let (by, ly) = log_ticks(y0, y1);
-            let x = (x0..x1).log_scale().with_key_points(bx).with_light_points(lx);
-            let y = (y0..y1).log_scale().with_key_points(by).with_light_points(ly);
-            draw_in(chart, root, x, y, (xr, yr))
+            let x = (x0..x1)
+                .log_scale()
+                .with_key_points(bx)
+                .with_light_points(lx);
+            let y = (y0..y1)
+                .log_scale()
+                .with_key_points(by)
+                .with_light_points(ly);
+            draw_in(chart, root, x, y, (xr, yr), plain)
         }
     }
 }
@@ -531,6 +566,7 @@ fn draw_in<DB, XS, YS>(
     x_spec: XS,
     y_spec: YS,
     (xr, yr): Box2,
+    (plain_x, plain_y): (bool, bool),
 ) -> Result<(), String>
 where
     DB: DrawingBackend,
@@ -572,14 +608,14 @@ where
         .build_cartesian_2d(x_spec, y_spec)
         .map_err(err)?;
     let xf = move |v: &f64| {
-        if xl {
+        if xl && !plain_x {
             log_tick_label(*v)
         } else {
             linear_tick_label(*v)
         }
     };
     let yf = move |v: &f64| {
-        if yl {
+        if yl && !plain_y {
             log_tick_label(*v)
         } else {
             linear_tick_label(*v)
@@ -591,13 +627,14 @@ where
         .y_label_formatter(&yf)
         .x_labels(8)
         .y_labels(8)
+        .max_light_lines(4)
         .bold_line_style(RGBColor(215, 215, 215))
         .light_line_style(RGBColor(240, 240, 240))
         .draw()
         .map_err(err)?;
     // Axis labels as rich text, placed from the plotting area's pixel box.
     let (px, py) = ctx.plotting_area().get_pixel_range();
-    let (mx, my) = main.get_base_pixel();
+    let (mx, _) = main.get_base_pixel();
     let (rx, ry) = root.get_base_pixel();
     let cx = (px.start + px.end) / 2 - rx;
     draw_rich(
@@ -619,7 +656,6 @@ where
         true,
         &BLACK,
     )?;
-    let _ = my;
     let inside = |p: &(f64, f64)| p.0 >= xr.0 && p.0 <= xr.1 && p.1 >= yr.0 && p.1 <= yr.1;
     // Bands first, under everything: clamped to the y range, dropped outside the x range.
     for c in &chart.curves {
@@ -891,8 +927,7 @@ pub fn render(chart: &Chart, stem: &Path) -> Result<(PathBuf, PathBuf), PlotErro
 pub fn render_panels(charts: &[Chart], stem: &Path) -> Result<(PathBuf, PathBuf), PlotError> {
     register_fonts();
     let empty = |c: &Chart| {
-        c.series.iter().all(|s| s.points.is_empty())
-            && c.curves.iter().all(|c| c.points.is_empty())
+        c.series.iter().all(|s| s.points.is_empty()) && c.curves.iter().all(|c| c.points.is_empty())
     };
     if let Some(c) = charts.iter().find(|c| empty(c)) {
         return Err(PlotError::NoData(plain_text(&c.title)));
@@ -985,7 +1020,13 @@ mod tests {
                 .map(|k| (k as f64 * 0.1, (k as f64).powi(3)))
                 .collect(),
             band: (1..100)
-                .map(|k| (k as f64 * 0.1, 0.5 * (k as f64).powi(3), 2.0 * (k as f64).powi(3)))
+                .map(|k| {
+                    (
+                        k as f64 * 0.1,
+                        0.5 * (k as f64).powi(3),
+                        2.0 * (k as f64).powi(3),
+                    )
+                })
                 .collect(),
         });
         c.curves.push(Curve {
@@ -1002,7 +1043,10 @@ mod tests {
         assert!(s.trim_start().starts_with("<svg") && s.trim_end().ends_with("</svg>"));
         assert!(s.contains("series 6") && s.contains("x label") && s.contains("Test chart"));
         // Rich text: the subscript is its own text element; the decade ticks are 10ⁿ.
-        assert!(s.contains(">τ<") && s.contains(">f<") && s.contains("10⁴"), "{s}");
+        assert!(
+            s.contains(">τ<") && s.contains(">f<") && s.contains("10⁴"),
+            "{s}"
+        );
         assert!(!s.contains("_{"));
     }
 

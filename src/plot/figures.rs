@@ -382,7 +382,8 @@ pub fn parity(rows: &[DataRow], c: &Coefficients, ctx: &FigureContext) -> Chart 
     let pts = points(rows);
     let what = ctx.source.data();
     let mut chart = Chart::new(
-        &ctx.source.title("G-TAB against the measured time to breakup"),
+        &ctx.source
+            .title("G-TAB against the measured time to breakup"),
         &format!("{what} t_{{br}} / τ_{{f}}"),
         "G-TAB t_{br} / τ_{f}",
     );
@@ -512,7 +513,7 @@ pub fn breakup_rate(rows: &[DataRow], c: &Coefficients, ctx: &FigureContext) -> 
     let mut chart = Chart::new(
         &ctx.source.title("Breakup rate (figure 9)"),
         "Re_{D} (1 − Ad_{η} / Ad_{η,crit})",
-        "|Ṅ_{c}| τ_{p}",
+        "−Ṅ_{c} τ_{p}",
     );
     let mut groups: BTreeMap<(i64, i64), Vec<(f64, f64)>> = BTreeMap::new();
     let mut xmax = 0.0f64;
@@ -556,9 +557,9 @@ pub fn breakup_rate(rows: &[DataRow], c: &Coefficients, ctx: &FigureContext) -> 
         let pm = ctx
             .sigma
             .rate_constant
-            .map_or(String::new(), |s| format!(" ± {s:.2}"));
+            .map_or(String::new(), |s| format!(" ± {s:.1} (1σ)"));
         chart.curves.push(Curve {
-            label: format!("(4.15): ({k:.2}{pm}) Re_{{D}} (1 − Ad_{{η}}/Ad_{{η,crit}})"),
+            label: format!("(4.15), slope {k:.1}{pm}"),
             dash: Dash::Dashed,
             color: usize::MAX,
             points: vec![(0.0, 0.0), (x1, x1 * k)],
@@ -610,7 +611,12 @@ fn history_label(folder: Option<&Path>) -> (String, Option<f64>) {
     let result: Option<serde_json::Value> = folder
         .and_then(|d| std::fs::read_to_string(d.join("result.json")).ok())
         .and_then(|t| serde_json::from_str(&t).ok());
-    let get = |k: &str| result.as_ref().and_then(|r| r.get(k)).and_then(|v| v.as_f64());
+    let get = |k: &str| {
+        result
+            .as_ref()
+            .and_then(|r| r.get(k))
+            .and_then(|v| v.as_f64())
+    };
     let ad = name.as_deref().and_then(ad_from_name).or(get("ad"));
     let fmt = |v: f64| {
         let s = format!("{v:.3}");
@@ -680,7 +686,10 @@ pub fn history(runs: &[History]) -> (Vec<Chart>, Vec<Chart>) {
         (None, Some(_)) => std::cmp::Ordering::Greater,
         (None, None) => a.label.cmp(&b.label),
     });
-    let chunks: Vec<&[&History]> = order.chunks(PALETTE_SIZE).collect();
+    // As many panels as needed, the runs shared evenly among them.
+    let panels = order.len().div_ceil(PALETTE_SIZE).max(1);
+    let per = order.len().div_ceil(panels).max(1);
+    let chunks: Vec<&[&History]> = order.chunks(per).collect();
     let n = chunks.len();
     let (mut a, mut b) = (Vec::new(), Vec::new());
     for (k, chunk) in chunks.iter().enumerate() {
@@ -790,7 +799,11 @@ mod tests {
                 let s = String::from_utf8(bytes).unwrap();
                 assert!(s.contains("<svg") && s.trim_end().ends_with("</svg>"));
                 // Rich text: Re_λ and d_p with subscripts, as separate text pieces.
-                assert!(s.contains(">λ<") && s.contains("≈ 64, D/d"), "{}", f.display());
+                assert!(
+                    s.contains(">λ<") && s.contains("≈ 64, D/d"),
+                    "{}",
+                    f.display()
+                );
                 assert!(s.contains("synthetic"), "{}", f.display());
                 assert!(!s.contains("DNS"), "{}", f.display());
             }
@@ -823,10 +836,10 @@ mod tests {
             .collect();
         let (a, _) = history(&runs);
         assert_eq!(a.len(), 2);
-        assert_eq!(a[0].curves.len(), 8);
-        assert_eq!(a[1].curves.len(), 4);
+        assert_eq!(a[0].curves.len(), 6);
+        assert_eq!(a[1].curves.len(), 6);
         assert_eq!(a[0].curves[0].label, "Ad = 1");
-        assert_eq!(a[1].curves[3].label, "Ad = 12");
+        assert_eq!(a[1].curves[5].label, "Ad = 12");
         assert_eq!(ad_from_name("Ad0.3"), Some(0.3));
         assert_eq!(ad_from_name("0003_adhesion_number6.5"), Some(6.5));
         std::fs::write(&p, "t_over_tau_f,n_c,r_g_over_dp\n0,x,1\n").unwrap();
@@ -862,8 +875,7 @@ mod more_tests {
     #[test]
     fn the_band_of_the_fitted_curve_widens_with_sigma() {
         let c = Coefficients::default();
-        let rows =
-            crate::calibrate::synthetic::paper_grid(&c, &[0.8, 1.2, 1.6], &[10.0], 0.0, 1);
+        let rows = crate::calibrate::synthetic::paper_grid(&c, &[0.8, 1.2, 1.6], &[10.0], 0.0, 1);
         let narrow = FigureContext {
             sigma: Sigma {
                 c_d_over_c_k: Some(15.0),
