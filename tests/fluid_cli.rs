@@ -54,6 +54,9 @@ fn turbulence_json_keys_checkpoint_and_resume() {
     assert!(j["divergence_max"].as_f64().unwrap() < 1e-9);
     let png = std::fs::read(dir.path().join("spec.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
+    // The SVG beside it, in Kolmogorov units.
+    let svg = std::fs::read_to_string(dir.path().join("spec.svg")).unwrap();
+    assert!(svg.contains("k η") && svg.contains("−5/3"), "{svg}");
     let s = gtab::dns::fluid::FluidState::load(&out).unwrap();
     assert_eq!(s.grid.n, 12);
     assert!((s.time - 0.004).abs() < 1e-12);
