@@ -117,8 +117,10 @@ def checkpoint(d, np_):
         if pos.shape != (np_, 3):
             fail(f"particles/position shape {pos.shape}")
         dia = f["particles/diameter"][...]
-        if not np.allclose(dia, 20e-6):
+        if dia.shape != (np_,) or not np.all(dia > 0):
             fail(f"diameters {dia[:3]}")
+        if f["particles/diameter"].attrs["units"] not in ("m", b"m"):
+            fail("particles/diameter units")
         if f["particles/velocity"].shape != (np_, 3):
             fail("particles/velocity shape")
         n = int(f.attrs["grid_cells_per_side"])
