@@ -155,7 +155,7 @@ fn a_field_file_exports_to_h5_and_vti_with_its_values() {
     assert_eq!(o.status.code(), Some(2));
     let e = String::from_utf8_lossy(&o.stderr);
     assert!(e.contains("bad.chk") && e.contains("magic"), "{e}");
-    let o = gtab(&["export", c, "--to", "h5", "--kinematic-viscosity", "-1"]);
+    let o = gtab(&["export", c, "--to", "h5", "--kinematic-viscosity=-1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("kinematic viscosity -1"));
     if let Some(py) = python() {

@@ -800,7 +800,7 @@ mod tests {
                 assert!(s.contains("<svg") && s.trim_end().ends_with("</svg>"));
                 // Rich text: Re_λ and d_p with subscripts, as separate text pieces.
                 assert!(
-                    s.contains(">λ<") && s.contains("≈ 64, D/d"),
+                    s.contains("\nλ\n") && s.contains("≈ 64, D/d"),
                     "{}",
                     f.display()
                 );
