@@ -1044,7 +1044,7 @@ mod tests {
         assert!(s.contains("series 6") && s.contains("x label") && s.contains("Test chart"));
         // Rich text: the subscript is its own text element; the decade ticks are 10ⁿ.
         assert!(
-            s.contains("\nτ\n") && s.contains("\nf\n") && s.contains("10⁴"),
+            s.contains("\nfit, τ\n") && s.contains("\nf\n") && s.contains("10⁴"),
             "{s}"
         );
         assert!(!s.contains("_{"));
