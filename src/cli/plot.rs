@@ -6,12 +6,13 @@
 //! * `gtab plot breakup-rate DATA.csv [--coefficients FIT.toml] --out STEM` (figure 9)
 //! * `gtab plot dataset DATA.csv [--coefficients FIT.toml] --out DIR` (the four above)
 //! * `gtab plot history RUN/timeseries.csv... --out STEM` (figure 6: STEM_n_c, STEM_r_g)
+//! * `gtab plot spectrum SPECTRUM.csv [--kinematic-viscosity NU] --out STEM` (Kolmogorov units)
 //!
 //! STEM is a path without extension: STEM.png and STEM.svg are written.
 
 use crate::calibrate::dataset::read_csv;
 use crate::model::Coefficients;
-use crate::plot::chart::render;
+use crate::plot::chart::{render, render_panels};
 use crate::plot::figures;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -27,6 +28,21 @@ pub struct DataArgs {
     /// Output path without extension (a folder for `dataset`).
     #[arg(long, alias = "output")]
     pub out: PathBuf,
+    /// Where the data came from, for the titles: dns, synthetic, or auto (DNS when a row has
+    /// an `end_time`, which only coupled runs write; else no claim).
+    #[arg(long, value_enum, default_value_t = SourceArg::Auto)]
+    pub source: SourceArg,
+}
+
+/// `--source` of the dataset figures.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SourceArg {
+    /// From the rows.
+    Auto,
+    /// Euler-Lagrange DNS.
+    Dns,
+    /// The model with scatter (a `runner = "model"` campaign).
+    Synthetic,
 }
 
 /// Which figure.
@@ -42,9 +58,28 @@ pub enum Kind {
     BreakupRate(DataArgs),
     /// All four dataset figures into the folder --out.
     Dataset(DataArgs),
+    /// The energy spectrum of `gtab turbulence --spectrum` (columns k, E) in Kolmogorov units,
+    /// k eta against E/(eps nu^5)^(1/4), with eps = 2 nu sum k^2 E dk from the spectrum itself.
+    Spectrum {
+        /// The spectrum CSV (k in rad/m, E in m^3/s^2; shells k = m 2 pi / L).
+        file: PathBuf,
+        /// Kinematic viscosity nu (m^2/s).
+        #[arg(long = "kinematic-viscosity", alias = "nu", default_value_t = 1.5e-5)]
+        nu: f64,
+        /// Largest resolved wavenumber pi/dx (rad/m); default: the last shell.
+        #[arg(long)]
+        k_max: Option<f64>,
+        /// Title; default "Energy spectrum, DNS".
+        #[arg(long)]
+        title: Option<String>,
+        /// Output path without extension: STEM.png and STEM.svg.
+        #[arg(long, alias = "output")]
+        out: PathBuf,
+    },
     /// N_c(t) and R_g(t) from `gtab simulate` timeseries.csv files (figure 6).
     History {
-        /// timeseries.csv files (one curve each, labelled by the run folder).
+        /// timeseries.csv files (one curve each, labelled by the adhesion number in the run
+        /// folder's name and its result.json; at most 8 runs a panel).
         #[arg(required = true)]
         files: Vec<PathBuf>,
         /// Output path prefix: PREFIX_n_c.{png,svg} and PREFIX_r_g.{png,svg}.
@@ -61,15 +96,30 @@ pub struct Args {
     pub kind: Kind,
 }
 
-fn load(a: &DataArgs) -> anyhow::Result<(Vec<crate::calibrate::dataset::DataRow>, Coefficients)> {
+type Loaded = (
+    Vec<crate::calibrate::dataset::DataRow>,
+    Coefficients,
+    figures::FigureContext,
+);
+
+fn load(a: &DataArgs) -> anyhow::Result<Loaded> {
     let rows = read_csv(&a.data)?;
-    let c = match &a.coefficients {
+    let (c, sigma) = match &a.coefficients {
         Some(p) => {
-            Coefficients::load(p).with_context(|| format!("--coefficients {}", p.display()))?
+            let c =
+                Coefficients::load(p).with_context(|| format!("--coefficients {}", p.display()))?;
+            let text = std::fs::read_to_string(p)
+                .with_context(|| format!("--coefficients {}", p.display()))?;
+            (c, figures::Sigma::from_toml(&text))
         }
-        None => Coefficients::default(),
+        None => (Coefficients::default(), figures::Sigma::default()),
     };
-    Ok((rows, c))
+    let source = match a.source {
+        SourceArg::Auto => figures::DataSource::from_rows(&rows),
+        SourceArg::Dns => figures::DataSource::Dns,
+        SourceArg::Synthetic => figures::DataSource::Synthetic,
+    };
+    Ok((rows, c, figures::FigureContext { source, sigma }))
 }
 
 fn with_suffix(stem: &Path, suffix: &str) -> PathBuf {
@@ -87,28 +137,51 @@ pub fn make(kind: &Kind) -> anyhow::Result<Vec<PathBuf>> {
     };
     match kind {
         Kind::BreakupTime(a) => {
-            let (rows, c) = load(a)?;
-            one(figures::breakup_time(&rows, &c), &a.out)
+            let (rows, c, ctx) = load(a)?;
+            one(figures::breakup_time(&rows, &c, &ctx), &a.out)
         }
         Kind::Parity(a) => {
-            let (rows, c) = load(a)?;
-            one(figures::parity(&rows, &c), &a.out)
+            let (rows, c, ctx) = load(a)?;
+            one(figures::parity(&rows, &c, &ctx), &a.out)
         }
         Kind::RegimeMap(a) => {
-            let (rows, c) = load(a)?;
-            one(figures::regime_map(&rows, &c), &a.out)
+            let (rows, c, ctx) = load(a)?;
+            one(figures::regime_map(&rows, &c, &ctx), &a.out)
         }
         Kind::BreakupRate(a) => {
-            let (rows, c) = load(a)?;
-            one(figures::breakup_rate(&rows, &c), &a.out)
+            let (rows, c, ctx) = load(a)?;
+            one(figures::breakup_rate(&rows, &c, &ctx), &a.out)
         }
         Kind::Dataset(a) => {
-            let (rows, c) = load(a)?;
-            let (files, skipped) = figures::dataset_figures(&rows, &c, &a.out)?;
+            let (rows, c, ctx) = load(a)?;
+            let (files, skipped) = figures::dataset_figures(&rows, &c, &ctx, &a.out)?;
             for s in skipped {
                 eprintln!("skipped {s}");
             }
             Ok(files)
+        }
+        Kind::Spectrum {
+            file,
+            nu,
+            k_max,
+            title,
+            out,
+        } => {
+            let spec = read_spectrum(file)?;
+            anyhow::ensure!(
+                nu.is_finite() && *nu > 0.0,
+                "--kinematic-viscosity {nu}: needs a finite value > 0"
+            );
+            let dk = spec[0].0;
+            let eps: f64 = spec.iter().map(|(k, e)| 2.0 * nu * k * k * e * dk).sum();
+            anyhow::ensure!(eps > 0.0, "{}: the spectrum has no energy", file.display());
+            let k_max = k_max.unwrap_or(spec[spec.len() - 1].0);
+            let title = title
+                .clone()
+                .unwrap_or_else(|| "Energy spectrum, DNS".into());
+            let png = out.with_extension("png");
+            crate::cli::turbulence::spectrum_png(&png, &spec, eps, *nu, k_max, &title)?;
+            Ok(vec![png, out.with_extension("svg")])
         }
         Kind::History { files, out } => {
             let runs = files
@@ -116,11 +189,50 @@ pub fn make(kind: &Kind) -> anyhow::Result<Vec<PathBuf>> {
                 .map(|f| figures::read_history(f))
                 .collect::<Result<Vec<_>, _>>()?;
             let (a, b) = figures::history(&runs);
-            let mut v = one(a, &with_suffix(out, "_n_c"))?;
-            v.extend(one(b, &with_suffix(out, "_r_g"))?);
+            let mut v = Vec::new();
+            for (charts, suffix) in [(a, "_n_c"), (b, "_r_g")] {
+                let (png, svg) = render_panels(&charts, &with_suffix(out, suffix))?;
+                v.extend([png, svg]);
+            }
             Ok(v)
         }
     }
+}
+
+/// The (k, E) rows of a spectrum CSV with a header naming `k` and `E`.
+fn read_spectrum(path: &Path) -> anyhow::Result<Vec<(f64, f64)>> {
+    let mut rd = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)
+        .with_context(|| path.display().to_string())?;
+    let h = rd.headers()?.clone();
+    let col = |n: &str| {
+        h.iter()
+            .position(|x| x == n)
+            .with_context(|| format!("{}: the header has no column `{n}`", path.display()))
+    };
+    let (ik, ie) = (col("k")?, col("E")?);
+    let mut v = Vec::new();
+    for r in rd.records() {
+        let r = r.with_context(|| path.display().to_string())?;
+        let line = r.position().map_or(0, |p| p.line());
+        let get = |i: usize, n: &str| -> anyhow::Result<f64> {
+            let c = r.get(i).unwrap_or("");
+            c.parse::<f64>().map_err(|_| {
+                anyhow::anyhow!(
+                    "{}: line {line}, column `{n}`: value `{c}` is not a number",
+                    path.display()
+                )
+            })
+        };
+        v.push((get(ik, "k")?, get(ie, "E")?));
+    }
+    anyhow::ensure!(
+        v.len() >= 2 && v[0].0 > 0.0,
+        "{}: needs at least 2 shells with k > 0",
+        path.display()
+    );
+    Ok(v)
 }
 
 /// Runs `gtab plot`.

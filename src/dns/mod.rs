@@ -8,5 +8,6 @@
 
 pub mod coupling;
 pub mod dem;
+pub mod export;
 pub mod fluid;
 pub mod run;
