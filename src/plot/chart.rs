@@ -657,34 +657,13 @@ where
         &BLACK,
     )?;
     let inside = |p: &(f64, f64)| p.0 >= xr.0 && p.0 <= xr.1 && p.1 >= yr.0 && p.1 <= yr.1;
-    // Bands first, under everything: clamped to the y range, dropped outside the x range.
-    for c in &chart.curves {
-        if c.band.is_empty() {
-            continue;
-        }
-        let clamp = |v: f64| v.clamp(yr.0, yr.1);
-        let mut upper = Vec::new();
-        let mut lower = Vec::new();
-        for &(x, lo, hi) in &c.band {
-            let (Some(tx), Some(thi)) = (fx(x), fy(hi)) else {
-                continue;
-            };
-            if tx < xr.0 || tx > xr.1 {
-                continue;
-            }
-            let tlo = fy(lo).unwrap_or(yr.0);
-            upper.push(back((tx, clamp(thi))));
-            lower.push(back((tx, clamp(tlo))));
-        }
-        if upper.len() >= 2 {
-            lower.reverse();
-            upper.extend(lower);
-            ctx.draw_series(std::iter::once(Polygon::new(
-                upper,
-                color(c.color).mix(0.18).filled(),
-            )))
-            .map_err(err)?;
-        }
+    // Bands first, under everything.
+    for (polygon, col) in band_polygons(chart, (xr, yr)) {
+        ctx.draw_series(std::iter::once(Polygon::new(
+            polygon,
+            color(col).mix(0.18).filled(),
+        )))
+        .map_err(err)?;
     }
     for (c, p) in chart.curves.iter().zip(curves_of(chart)) {
         let col = color(c.color);
@@ -718,69 +697,128 @@ where
                 let hi = fy(y + e).unwrap_or(yr.1).clamp(yr.0, yr.1);
                 let (a, b) = (back((tx, lo)), back((tx, hi)));
                 let (pa, pb) = (ctx.backend_coord(&a), ctx.backend_coord(&b));
-                let line = col.stroke_width(2);
-                for seg in [
-                    vec![pa, pb],
-                    vec![(pa.0 - 5, pa.1), (pa.0 + 5, pa.1)],
-                    vec![(pb.0 - 5, pb.1), (pb.0 + 5, pb.1)],
-                ] {
-                    let seg: Vec<BackendCoord> =
-                        seg.into_iter().map(|(a, b)| (a - rx, b - ry)).collect();
-                    root.draw(&PathElement::new(seg, line)).map_err(err)?;
-                }
+                draw_error_bar(root, [(pa.0 - rx, pa.1 - ry), (pb.0 - rx, pb.1 - ry)], col)?;
             }
             ctx.draw_series(std::iter::once(marker_element(s.marker, (x, y), col)))
                 .map_err(err)?;
         }
     }
     if has_legend {
-        let mut entries: Vec<(Sample, &str)> = Vec::new();
-        for c in &chart.curves {
-            if !c.label.is_empty() {
-                entries.push((
-                    Sample::Line(color(c.color), c.dash, !c.band.is_empty()),
-                    &c.label,
-                ));
-            }
-        }
-        for s in &chart.series {
-            if !s.label.is_empty() {
-                let bars = s.y_err.iter().any(|e| *e > 0.0);
-                entries.push((Sample::Marker(s.marker, color(s.color), bars), &s.label));
-            }
-        }
         let (lx, _) = legend.get_base_pixel();
-        let (ox, oy) = (lx - rx + 8, py.start - ry + 4);
-        let row = 30;
-        for (i, (sample, text)) in entries.iter().enumerate() {
-            let y = oy + 12 + row * i as i32;
-            match sample {
-                Sample::Line(col, dash, band) => {
-                    if *band {
-                        root.draw(&Rectangle::new(
-                            [(ox, y - 8), (ox + 36, y + 8)],
-                            col.mix(0.18).filled(),
-                        ))
-                        .map_err(err)?;
-                    }
-                    stroke_pixels(root, &[(ox, y), (ox + 36, y)], *col, *dash)?;
-                }
-                Sample::Marker(m, col, bars) => {
-                    if *bars {
-                        root.draw(&PathElement::new(
-                            vec![(ox + 18, y - 9), (ox + 18, y + 9)],
-                            col.stroke_width(2),
-                        ))
-                        .map_err(err)?;
-                    }
-                    root.draw(&marker_element::<BackendCoord, DB>(*m, (ox + 18, y), *col))
-                        .map_err(err)?;
-                }
-            }
-            draw_rich(root, text, (ox + 46, y), 15.0, false, false, &BLACK)?;
-        }
+        draw_legend(chart, root, (lx - rx + 8, py.start - ry + 4))?;
     }
     root.present().map_err(err)?;
+    Ok(())
+}
+
+/// The legend in a column right of the axes, from its top-left pixel `(ox, oy)` of `root`: one
+/// row per labelled curve (its dash, over its band's colour when it has one) and series (its
+/// marker, with a bar when it has error bars).
+fn draw_legend<DB>(
+    chart: &Chart,
+    root: &DrawingArea<DB, Shift>,
+    (ox, oy): BackendCoord,
+) -> Result<(), String>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let mut entries: Vec<(Sample, &str)> = Vec::new();
+    for c in &chart.curves {
+        if !c.label.is_empty() {
+            entries.push((
+                Sample::Line(color(c.color), c.dash, !c.band.is_empty()),
+                &c.label,
+            ));
+        }
+    }
+    for s in &chart.series {
+        if !s.label.is_empty() {
+            let bars = s.y_err.iter().any(|e| *e > 0.0);
+            entries.push((Sample::Marker(s.marker, color(s.color), bars), &s.label));
+        }
+    }
+    let row = 30;
+    for (i, (sample, text)) in entries.iter().enumerate() {
+        let y = oy + 12 + row * i as i32;
+        match sample {
+            Sample::Line(col, dash, band) => {
+                if *band {
+                    root.draw(&Rectangle::new(
+                        [(ox, y - 8), (ox + 36, y + 8)],
+                        col.mix(0.18).filled(),
+                    ))
+                    .map_err(err)?;
+                }
+                stroke_pixels(root, &[(ox, y), (ox + 36, y)], *col, *dash)?;
+            }
+            Sample::Marker(m, col, bars) => {
+                if *bars {
+                    root.draw(&PathElement::new(
+                        vec![(ox + 18, y - 9), (ox + 18, y + 9)],
+                        col.stroke_width(2),
+                    ))
+                    .map_err(err)?;
+                }
+                root.draw(&marker_element::<BackendCoord, DB>(*m, (ox + 18, y), *col))
+                    .map_err(err)?;
+            }
+        }
+        draw_rich(root, text, (ox + 46, y), 15.0, false, false, &BLACK)?;
+    }
+    Ok(())
+}
+
+/// Each curve's 1-sigma band as a closed polygon in data units with the curve's colour index:
+/// clamped to the y range, points outside the x range dropped (ranges in transformed units).
+fn band_polygons(chart: &Chart, (xr, yr): Box2) -> Vec<(Vec<(f64, f64)>, usize)> {
+    let (xl, yl) = (chart.x_log, chart.y_log);
+    let back = |p: (f64, f64)| (untransform(p.0, xl), untransform(p.1, yl));
+    let clamp = |v: f64| v.clamp(yr.0, yr.1);
+    let mut out = Vec::new();
+    for c in chart.curves.iter().filter(|c| !c.band.is_empty()) {
+        let mut upper = Vec::new();
+        let mut lower = Vec::new();
+        for &(x, lo, hi) in &c.band {
+            let (Some(tx), Some(thi)) = (transform(x, xl), transform(hi, yl)) else {
+                continue;
+            };
+            if tx < xr.0 || tx > xr.1 {
+                continue;
+            }
+            let tlo = transform(lo, yl).unwrap_or(yr.0);
+            upper.push(back((tx, clamp(thi))));
+            lower.push(back((tx, clamp(tlo))));
+        }
+        if upper.len() >= 2 {
+            lower.reverse();
+            upper.extend(lower);
+            out.push((upper, c.color));
+        }
+    }
+    out
+}
+
+/// A vertical error bar with 10-pixel caps from pixel `pa` to pixel `pb` of `root`.
+fn draw_error_bar<DB>(
+    root: &DrawingArea<DB, Shift>,
+    [pa, pb]: [BackendCoord; 2],
+    col: RGBColor,
+) -> Result<(), String>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let line = col.stroke_width(2);
+    for seg in [
+        vec![pa, pb],
+        vec![(pa.0 - 5, pa.1), (pa.0 + 5, pa.1)],
+        vec![(pb.0 - 5, pb.1), (pb.0 + 5, pb.1)],
+    ] {
+        root.draw(&PathElement::new(seg, line))
+            .map_err(|e| e.to_string())?;
+    }
     Ok(())
 }
 
