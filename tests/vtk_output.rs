@@ -16,55 +16,23 @@ use gtab::dns::run::vtk::Collection;
 use gtab::dns::run::{PVD_NAME, RunOptions, run};
 use gtab::util::progress::NoProgress;
 use std::path::Path;
-use std::process::Command;
 
 fn script() -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/python/vtk_read_back.py")
-        .display()
-        .to_string()
+    common::python_script("vtk_read_back.py")
 }
 
 /// The interpreter with numpy, meshio and vtk, or None (skip) where there is none and CI did
 /// not name one.
 fn python() -> Option<String> {
-    let named = std::env::var("GTAB_TEST_PYTHON")
-        .ok()
-        .filter(|s| !s.is_empty());
-    let py = named.clone().unwrap_or_else(|| "python3".into());
-    let ok = Command::new(&py)
-        .args([script().as_str(), "modules"])
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false);
-    match (ok, named) {
-        (true, _) => Some(py),
-        (false, Some(p)) => panic!(
-            "GTAB_TEST_PYTHON={p} cannot import numpy, meshio and vtk (pip install numpy meshio vtk)"
-        ),
-        (false, None) => {
-            eprintln!(
-                "SKIPPED: no Python with numpy, meshio and vtk (set GTAB_TEST_PYTHON to one; \
-                 .ci/run makes a virtual environment with them)"
-            );
-            None
-        }
-    }
+    common::read_back_python(
+        &script(),
+        "numpy, meshio and vtk",
+        "pip install numpy meshio vtk",
+    )
 }
 
 fn read_back(py: &str, args: &[&str]) {
-    let out = Command::new(py)
-        .arg(script())
-        .args(args)
-        .output()
-        .expect("the interpreter runs");
-    let text = format!(
-        "{}{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    eprintln!("{text}");
-    assert!(out.status.success(), "read-back failed: {text}");
+    common::run_read_back(py, &script(), args)
 }
 
 fn raw(path: &Path, v: &[f64]) {
