@@ -507,8 +507,19 @@ pub fn result_of(case: &Case, st: &CoupledState) -> RunResult {
         wall_coupling: st.record.wall[1],
         wall_particles: st.record.wall[2],
         cohesion: Some(p.cohesion.name().into()),
+        // The contacts' k as the DEM resolves it (JKR's elastic force has no k).
         stiffness: (p.cohesion != crate::dns::dem::cohesion::Cohesion::Jkr)
-            .then(|| p.real_stiffness / p.stiffness_ratio),
+            .then(|| p.dem_params(st.record.hamaker).ok())
+            .flatten()
+            .map(|d| {
+                d.spring_stiffness(
+                    st.particles
+                        .mass
+                        .iter()
+                        .copied()
+                        .fold(f64::INFINITY, f64::min),
+                )
+            }),
         fluid_torque: Some(case.coupling.fluid_torque),
         ad_nominal: Some(p.adhesion_number.unwrap_or(ad)),
         realisation: Some(realisation_label(case)),
