@@ -11,7 +11,7 @@ runner = "model"
 relative = 0.02
 [product]
 "turbulence.re_lambda" = [30.0, 64.0]
-"aggregate.d_over_dp" = [10.0]
+"aggregate.diameter_over_dp" = [10.0]
 "particle.ad_eta" = [0.3, 1.0, 2.5]
 "#;
 

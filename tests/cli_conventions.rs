@@ -150,7 +150,7 @@ fn simulate_off_a_terminal_logs_each_phase() {
     std::fs::write(
         &case,
         format!(
-            "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\nseed = 3\n\
+            "[flow]\ngrid = 16\nbox_over_dp = 100\n[turbulence]\nre_lambda = 15\nseed = 3\n\
              [particles]\nhamaker = 1e-17\n\
              [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
              [protocol]\nhold_eddy_times = 0.05\nend_tau_f = 2\n\
@@ -173,12 +173,111 @@ fn simulate_off_a_terminal_logs_each_phase() {
     assert!(has("released start: 0.000 of 2.000 tau_f"), "{err}");
     assert!(has("released at:") && has("N_c = 27"), "{err}");
     assert!(has("released done"), "{err}");
-    // and with --json nothing but the result
+    // with --json the result alone on stdout, and the log still on stderr (a batch job's)
     let (json, err) = ok(gtab()
         .args(["simulate", "--json", "--force", "--threads", "1"])
         .arg(&case)
         .arg("--out")
         .arg(&out));
-    assert!(json.trim_start().starts_with('{'));
-    assert!(!err.contains("gtab ["), "{err}");
+    assert!(json.trim_start().starts_with('{') && json.trim_end().ends_with('}'));
+    assert!(!json.contains("gtab ["), "{json}");
+    assert!(
+        err.contains("gtab [") && err.contains("released done"),
+        "{err}"
+    );
+}
+
+/// Runs `gtab ARGS` with `input` on stdin; returns (status ok, stdout, stderr).
+fn piped(args: &[&str], input: &str) -> (bool, String, String) {
+    let mut child = gtab()
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    (
+        out.status.success(),
+        String::from_utf8(out.stdout).unwrap(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn calibrate_sensitivity_plot_and_simulate_read_dash_as_stdin() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let grid = std::fs::read_to_string(format!("{root}/calibration/datasets/model_paper_grid.csv"))
+        .unwrap();
+    let data: String = grid.lines().take(15).map(|l| format!("{l}\n")).collect();
+    // calibrate: the dataset from stdin, the fit to stdout; it reads back as coefficients
+    let (ok, fit, err) = piped(&["calibrate", "-", "--out", "-"], &data);
+    assert!(ok, "{err}");
+    assert!(fit.contains("c_k") && fit.contains("<stdin>"), "{fit}");
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("fit.toml");
+    std::fs::write(&file, &fit).unwrap();
+    let (ok, _, err) = piped(
+        &[
+            "predict",
+            "--coefficients",
+            file.to_str().unwrap(),
+            "--json",
+        ],
+        "",
+    );
+    assert!(ok, "the fit on stdout loads as coefficients: {err}");
+    let (ok, _, err) = piped(&["calibrate", "-", "--out", "-", "--json"], &data);
+    assert!(!ok && err.contains("--json"), "{err}");
+    // sensitivity of the model: the case from stdin
+    let case = std::fs::read_to_string(format!("{root}/examples/case.toml")).unwrap();
+    let ranges = format!("{root}/examples/sensitivity_ranges.toml");
+    let (ok, out, err) = piped(
+        &[
+            "sensitivity",
+            "--model",
+            "--input",
+            "-",
+            "--ranges",
+            &ranges,
+            "--samples",
+            "64",
+            "--json",
+        ],
+        &case,
+    );
+    assert!(ok && out.contains("c_k"), "{err}");
+    // two inputs from one stdin are refused, naming both
+    let (ok, _, err) = piped(
+        &["sensitivity", "--model", "--input", "-", "--ranges", "-"],
+        &case,
+    );
+    assert!(
+        !ok && err.contains("--input") && err.contains("--ranges"),
+        "{err}"
+    );
+    // plot: the dataset from stdin
+    let stem = dir.path().join("regime");
+    let (ok, _, err) = piped(
+        &["plot", "regime-map", "-", "--out", stem.to_str().unwrap()],
+        &data,
+    );
+    assert!(ok, "{err}");
+    assert!(dir.path().join("regime.png").exists());
+    // simulate --check: the case from stdin, resolved
+    let (ok, out, err) = piped(
+        &["simulate", "-", "--check"],
+        "[particle]\nadhesion_number = 3.0\n[fluid]\ndensity = 1.1\n",
+    );
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("[fluid]") && out.contains("density = 1.1"),
+        "{out}"
+    );
 }

@@ -59,7 +59,7 @@ fn fluid_momentum(f: &FluidState, rho: f64) -> [f64; 3] {
 #[test]
 fn fluid_plus_particles_momentum_changes_only_by_the_forcing_impulse() {
     let c = case(
-        "[flow]\ngrid = 16\nbox_over_dp = 160\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n",
+        "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n",
     );
     let mut st = stepper(&c, None);
     let grid = *st.fluid.grid();
@@ -94,7 +94,7 @@ fn fluid_plus_particles_momentum_changes_only_by_the_forcing_impulse() {
     let mut alpha = vec![1.0; grid.cells()];
     st.volume_fraction(&parts, &mut alpha);
     fluid.alpha = alpha;
-    let rho = c.flow.rho;
+    let rho = c.fluid.density;
     for _ in 0..3 {
         let pf0 = fluid_momentum(&fluid, rho);
         let pp0 = parts.momentum();
@@ -138,7 +138,7 @@ fn single_particle_relaxes_with_the_stokes_time_constant() {
         2650.0,
     )
     .unwrap();
-    let tau_p = response_time(2650.0, d_p, c.flow.rho, c.flow.nu);
+    let tau_p = response_time(2650.0, d_p, c.fluid.density, c.fluid.kinematic_viscosity);
     let mut checked = 0;
     while fluid.time < 2.0 * tau_p {
         st.step(&mut fluid, &mut parts, true).unwrap();

@@ -20,7 +20,7 @@ fn tiny_case(dir: &Path, cohesion: &str, end_tau_f: f64) -> Case {
 fn tiny_case_with(dir: &Path, cohesion: &str, end_tau_f: f64, protocol: &str) -> Case {
     let cube = write_cube(dir);
     let text = format!(
-        "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\nseed = 3\n\
+        "[flow]\ngrid = 16\nbox_over_dp = 100\n[turbulence]\nre_lambda = 15\nseed = 3\n\
          [particle]\n{cohesion}\n\
          [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
          [protocol]\nhold_eddy_times = 0.05\nend_tau_f = {end_tau_f}\nstop_fraction = 0.5\n{protocol}\n\

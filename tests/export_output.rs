@@ -144,7 +144,7 @@ fn a_coupled_checkpoint_exports_its_particles() {
     let cube = write_cube(d);
     let case = Case::from_toml(
         &format!(
-            "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\n[particle]\nhamaker = 1e-20\n\
+            "[flow]\ngrid = 16\nbox_over_dp = 100\n[turbulence]\nre_lambda = 15\n[particle]\nhamaker = 1e-20\n\
              [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
              [protocol]\nhold_eddy_times = 0.05\nend_tau_f = 2\n[output]\ncheckpoint_every = 1\n",
             cube.display()

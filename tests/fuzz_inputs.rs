@@ -12,8 +12,8 @@ restitution = 0.9\n[aggregate]\ndiameter = 400e-6\nsolid_fraction = 0.6\nparticl
 [fluid]\ndensity = 1.2\nkinematic_viscosity = 1.5e-5\n[turbulence]\nu_rms = 2.4\neta = 25e-6\n\
 [coefficients]\nc_k = 2e-4\nc_f = 0.8\n";
 
-const DNS_CASE: &str = "preset = \"re30\"\n[flow]\nbox_over_dp = 400\nnu = 1.5e-5\nrho = 1.2\n\
-cfl = 0.5\n[particle]\ndiameter = 20e-6\ndensity = 2650\nadhesion_number = 3.0\n\
+const DNS_CASE: &str = "preset = \"re30\"\n[flow]\nbox_over_dp = 400\ncfl = 0.5\n\
+[fluid]\nkinematic_viscosity = 1.5e-5\ndensity = 1.2\n[particle]\ndiameter = 20e-6\ndensity = 2650\nadhesion_number = 3.0\n\
 restitution = 0.9\nfriction = 0.1\n[aggregate]\ndiameter_over_dp = 10\n[coupling]\n\
 filter_width_over_dp = 8\nparticle_cfl = 1.0\n[protocol]\nend_tau_f = 100\nstop_fraction = 0.1\n\
 [diagnostics]\nlink_over_dp = 1.25\n[output]\ncheckpoint_every = 100\n";

@@ -25,7 +25,7 @@ fn fails(cmd: &mut Command) -> String {
 /// A case file loading the aggregate `file`, with `more` lines in `[aggregate]`.
 fn case_file(dir: &Path, file: &Path, more: &str) -> std::path::PathBuf {
     let text = format!(
-        "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\n[particle]\nhamaker = 1e-20\n\
+        "[flow]\ngrid = 16\nbox_over_dp = 100\n[turbulence]\nre_lambda = 15\n[particle]\nhamaker = 1e-20\n\
          [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n{more}\n\
          [protocol]\nhold_eddy_times = 0.05\nend_tau_f = 2\n[output]\ncheckpoint_every = 2\n",
         file.display()
@@ -213,9 +213,10 @@ fn output_folders_are_fresh_locked_and_restart_needs_a_checkpoint() {
     let bad = dir.path().join("bad.toml");
     std::fs::write(
         &bad,
-        std::fs::read_to_string(&case)
-            .unwrap()
-            .replace("[flow]\n", "[flow]\nturbulence = \"no-such-field.bin\"\n"),
+        std::fs::read_to_string(&case).unwrap().replace(
+            "[turbulence]\n",
+            "[turbulence]\nfield = \"no-such-field.bin\"\n",
+        ),
     )
     .unwrap();
     let out = gtab()

@@ -22,7 +22,7 @@ fn check(case: &Path, json: bool) -> Output {
 
 fn tiny_text(cube: &Path, particle: &str) -> String {
     format!(
-        "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\nseed = 3\n\
+        "[flow]\ngrid = 16\nbox_over_dp = 100\n[turbulence]\nre_lambda = 15\nseed = 3\n\
          {particle}\n\
          [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
          [protocol]\nhold_eddy_times = 0.05\nend_tau_f = 3\nstop_fraction = 0.5\n\
@@ -52,7 +52,7 @@ fn check_prints_the_resolved_case_as_toml_or_json_and_runs_nothing() {
     let back = Case::from_toml(&stdout, "resolved").unwrap();
     assert_eq!(back, Case::load(&p).unwrap().resolved());
     assert_eq!(
-        (back.flow.grid, back.flow.re_lambda),
+        (back.flow.grid, back.turbulence.re_lambda),
         (Some(64), Some(43.0))
     );
     assert_eq!(back.aggregate.n_p, Some(682));

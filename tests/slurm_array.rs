@@ -23,7 +23,7 @@ relative = 0.03
 [product]
 "turbulence.re_lambda" = [43.0, 64.0]
 "particle.ad_eta" = [0.4, 1.1, 2.0]
-"aggregate.d_over_dp" = [20.0]
+"aggregate.diameter_over_dp" = [20.0]
 "#;
 
 /// Two tiny coupled DNS cases (the cube of tests/coupled_runs.rs), run by `gtab simulate`.

@@ -129,7 +129,7 @@ fn written_fields_and_particles_read_back_with_the_solvers_values() {
 fn tiny_case(dir: &Path, end: f64, every: f64) -> Case {
     let cube = write_cube(dir);
     let text = format!(
-        "[flow]\ngrid = 16\nbox_over_dp = 100\nre_lambda = 15\nseed = 3\n\
+        "[flow]\ngrid = 16\nbox_over_dp = 100\n[turbulence]\nre_lambda = 15\nseed = 3\n\
          [particles]\nhamaker = 1e-17\n\
          [aggregate]\ndiameter_over_dp = 3\nfile = \"{}\"\n\
          [protocol]\nhold_eddy_times = 0.05\nend_tau_f = {end}\n\

@@ -373,10 +373,10 @@ pub fn result_to_row(text: &str, path: &Path) -> Result<DataRow, SweepError> {
 
 /// The columns of `appendix_a.csv`: the eleven the sensitivity reader requires, in its order,
 /// then what else describes the run.
-pub const APPENDIX_A_COLUMNS: [&str; 24] = appendix_a_columns();
+pub const APPENDIX_A_COLUMNS: [&str; 25] = appendix_a_columns();
 
 /// What `appendix_a.csv` holds after the required columns.
-const APPENDIX_A_EXTRA: [&str; 13] = [
+const APPENDIX_A_EXTRA: [&str; 14] = [
     "re_lambda",
     "d_p_over_eta",
     "u_rms",
@@ -390,17 +390,18 @@ const APPENDIX_A_EXTRA: [&str; 13] = [
     "conclusive",
     "hamaker",
     "particle_substeps",
+    "t_br_bonded_over_tau_f",
 ];
 
-const fn appendix_a_columns() -> [&'static str; 24] {
+const fn appendix_a_columns() -> [&'static str; 25] {
     let req = crate::calibrate::sensitivity::data::REQUIRED_COLUMNS;
-    let mut out = [""; 24];
+    let mut out = [""; 25];
     let mut i = 0;
     while i < req.len() {
         out[i] = req[i];
         i += 1;
     }
-    while i < 24 {
+    while i < 25 {
         out[i] = APPENDIX_A_EXTRA[i - req.len()];
         i += 1;
     }
@@ -498,6 +499,11 @@ pub fn appendix_row(text: &str, path: &Path, case: &str) -> Result<Vec<String>, 
         flag("conclusive").unwrap_or(false).to_string(),
         cell(num("hamaker")?),
         cell(num("particle_substeps")?),
+        // absent in results of earlier versions: empty; null (no loss within the run): inf
+        match v.get("t_br_bonded_over_tau_f") {
+            None => String::new(),
+            Some(x) => x.as_f64().map_or_else(|| "inf".to_string(), cell),
+        },
     ])
 }
 

@@ -5,12 +5,12 @@
 //! A model case file (what `gtab sweep --model-case CASE.toml --out DIR` reads):
 //! ```toml
 //! label = "re64_ad_eta1.2"          # optional
-//! [particle]                        # d_p, rho_p, e; cohesion as hamaker (J), ad or ad_eta
+//! [particle]                        # d_p, rho_p, e; cohesion as hamaker (J), adhesion_number or ad_eta
 //! diameter = 2e-5
 //! density = 2650.0
 //! ad_eta = 1.2
 //! [aggregate]
-//! d_over_dp = 20.0                  # or diameter (m); solid_fraction optional (0.6)
+//! diameter_over_dp = 20.0           # or diameter (m); solid_fraction optional (0.6)
 //! [fluid]                           # defaults: air, rho = 1.2, nu = 1.5e-5
 //! [turbulence]
 //! re_lambda = 64                    # a paper condition (30, 43, 64), or u_rms and eta
@@ -43,8 +43,10 @@ pub struct SynParticle {
     pub restitution: f64,
     /// Hamaker constant A (J).
     pub hamaker: Option<f64>,
-    /// Adhesion number Ad = 2 gamma/(rho_p u_rms^2 d_p) (sets A).
-    pub ad: Option<f64>,
+    /// Adhesion number Ad = 2 gamma/(rho_p u_rms^2 d_p) (sets A); the DNS case's key. The
+    /// earlier `ad` is read with a deprecation message.
+    #[serde(alias = "ad")]
+    pub adhesion_number: Option<f64>,
     /// Turbulent adhesion number Ad_eta = gamma/(rho_p u_rms^2 eta) (sets A).
     pub ad_eta: Option<f64>,
 }
@@ -55,8 +57,9 @@ pub struct SynParticle {
 pub struct SynAggregate {
     /// D (m).
     pub diameter: Option<f64>,
-    /// D/d_p.
-    pub d_over_dp: Option<f64>,
+    /// D/d_p; the DNS case's key. The earlier `d_over_dp` is read with a deprecation message.
+    #[serde(alias = "d_over_dp")]
+    pub diameter_over_dp: Option<f64>,
     /// phi.
     pub solid_fraction: Option<f64>,
 }
@@ -127,12 +130,33 @@ fn d_e() -> f64 {
 /// The surface-energy distance delta of gamma = A/(24 pi delta^2) (section 2.1).
 const DELTA: f64 = crate::model::groups::SURFACE_ENERGY_DISTANCE;
 
+/// The earlier spellings of a model case's keys found in `text` (the DNS case's names replace
+/// them), one deprecation message each.
+pub fn deprecated_keys(text: &str) -> Vec<String> {
+    let Ok(t) = toml::from_str::<toml::Table>(text) else {
+        return Vec::new();
+    };
+    [
+        ("particle", "ad", "adhesion_number"),
+        ("aggregate", "d_over_dp", "diameter_over_dp"),
+    ]
+    .iter()
+    .filter(|(tab, old, _)| t.get(*tab).and_then(|v| v.get(*old)).is_some())
+    .map(|(tab, old, new)| {
+        format!("the key `{tab}.{old}` is deprecated: write `{tab}.{new}`; `{tab}.{old}` is still read in this release")
+    })
+    .collect()
+}
+
 impl SyntheticCase {
     /// Parses a model case file; errors name the file and the key.
     pub fn load(path: &Path) -> Result<Self, String> {
         let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
         let mut c: SyntheticCase =
             toml::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+        for w in deprecated_keys(&text) {
+            eprintln!("warning: model case {}: {w}", path.display());
+        }
         c.content_hash = text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
             (h ^ b as u64).wrapping_mul(0x0100_0000_01b3)
         });
@@ -153,7 +177,7 @@ impl SyntheticCase {
         };
         let p = &self.particle;
         let gamma_unit = 24.0 * std::f64::consts::PI * DELTA * DELTA;
-        let hamaker = match (p.hamaker, p.ad, p.ad_eta) {
+        let hamaker = match (p.hamaker, p.adhesion_number, p.ad_eta) {
             (Some(a), None, None) => a,
             (None, Some(ad), None) => {
                 ad * p.density * turb.u_rms.powi(2) * p.diameter / 2.0 * gamma_unit
@@ -161,12 +185,14 @@ impl SyntheticCase {
             (None, None, Some(ad_eta)) => {
                 ad_eta * p.density * turb.u_rms.powi(2) * turb.eta * gamma_unit
             }
-            _ => return Err("particle: give exactly one of hamaker, ad, ad_eta".into()),
+            _ => {
+                return Err("particle: give exactly one of hamaker, adhesion_number, ad_eta".into());
+            }
         };
-        let d = match (self.aggregate.diameter, self.aggregate.d_over_dp) {
+        let d = match (self.aggregate.diameter, self.aggregate.diameter_over_dp) {
             (Some(d), None) => d,
             (None, Some(r)) => r * p.diameter,
-            _ => return Err("aggregate: give exactly one of diameter, d_over_dp".into()),
+            _ => return Err("aggregate: give exactly one of diameter, diameter_over_dp".into()),
         };
         Case::new(
             Particle {
@@ -334,12 +360,12 @@ pub fn paper_grid(
                         density: 2650.0,
                         restitution: 0.9,
                         hamaker: None,
-                        ad: None,
+                        adhesion_number: None,
                         ad_eta: Some(a),
                     },
                     aggregate: SynAggregate {
                         diameter: None,
-                        d_over_dp: Some(dd),
+                        diameter_over_dp: Some(dd),
                         solid_fraction: None,
                     },
                     fluid: None,
@@ -365,6 +391,25 @@ pub fn paper_grid(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_earlier_model_case_keys_are_read_with_messages() {
+        let old =
+            "[particle]\nad = 1.5\n[aggregate]\nd_over_dp = 20\n[turbulence]\nre_lambda = 64\n";
+        let new = "[particle]\nadhesion_number = 1.5\n[aggregate]\ndiameter_over_dp = 20\n\
+                   [turbulence]\nre_lambda = 64\n";
+        let a: SyntheticCase = toml::from_str(old).unwrap();
+        let b: SyntheticCase = toml::from_str(new).unwrap();
+        assert_eq!(a.case().unwrap(), b.case().unwrap());
+        assert_eq!(b.aggregate.diameter_over_dp, Some(20.0));
+        let w = deprecated_keys(old);
+        assert_eq!(w.len(), 2, "{w:?}");
+        assert!(
+            w[0].contains("particle.adhesion_number")
+                && w[1].contains("aggregate.diameter_over_dp")
+        );
+        assert!(deprecated_keys(new).is_empty());
+    }
 
     #[test]
     fn ad_eta_input_gives_that_ad_eta() {

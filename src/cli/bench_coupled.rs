@@ -141,7 +141,7 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
         preset: Some(preset),
         ..Case::default()
     };
-    case.flow.seed = args.seed;
+    case.turbulence.seed = args.seed;
     case.aggregate.diameter_over_dp = d_over_dp;
     case.aggregate.builtin = Some(builtin.into());
     if args.ad > 0.0 {
@@ -194,7 +194,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
         let solver = FluidSolver::new(&grid, &fluid_params(&case))?;
         let mut stepper = CoupledStepper::new(coupling_params(&case), solver);
         let mut st = initial_state(&case, &mut stepper, &mut NoProgress)?;
-        let nu = case.flow.nu;
+        let nu = case.fluid.kinematic_viscosity;
         let stats_of = |rep: &CoupledStepReport| {
             FlowStats::from_k_epsilon(&grid, nu, rep.fluid.tke, rep.fluid.epsilon)
         };

@@ -1,7 +1,8 @@
 //! `gtab calibrate DATA.csv [--fix c_b=1] [--start FILE.toml] --out FIT.toml [--json] [--plot DIR]`:
 //! fits the G-TAB coefficients to a dataset (see [`crate::calibrate::fit`]).
 
-use crate::calibrate::dataset::read_csv;
+use super::stdio::{input_name, is_stdio, read_text};
+use crate::calibrate::dataset::{parse_csv, read_csv};
 use crate::calibrate::fit::{FitOptions, FitReport, fit};
 use crate::calibrate::loss::Param;
 use crate::model::Coefficients;
@@ -11,7 +12,7 @@ use std::path::{Path, PathBuf};
 /// Arguments of `gtab calibrate`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// The dataset (CSV, one row per DNS case; see `gtab collect`).
+    /// The dataset (CSV, one row per DNS case; see `gtab collect`); `-` reads standard input.
     pub data: PathBuf,
     /// Hold a coefficient fixed, e.g. `--fix c_b=1` (repeatable; c_f, c_k, c_d or c_b).
     #[arg(long = "fix", value_name = "NAME=VALUE")]
@@ -19,7 +20,8 @@ pub struct Args {
     /// Start values (a coefficient TOML; default: the paper's).
     #[arg(long, value_name = "FILE.toml")]
     pub start: Option<PathBuf>,
-    /// Where to write the fitted coefficients (loads as `gtab predict --coefficients`).
+    /// Where to write the fitted coefficients (loads as `gtab predict --coefficients`); `-`
+    /// writes them to standard output (the summary then goes to stderr; not with `--json`).
     #[arg(long, alias = "output", value_name = "FIT.toml")]
     pub out: PathBuf,
     /// Print one JSON object instead of the table.
@@ -74,8 +76,14 @@ pub struct Outcome {
 
 /// Runs a calibration: reads the data, fits, writes FIT.toml and the figures.
 pub fn calibrate(args: &Args) -> anyhow::Result<Outcome> {
-    let rows = read_csv(&args.data)?;
+    super::stdio::one_stdin(&[
+        ("DATA", Some(args.data.as_path())),
+        ("--start", args.start.as_deref()),
+    ])?;
+    let rows = read_rows(&args.data)?;
     let start = match &args.start {
+        Some(p) if is_stdio(p) => Coefficients::from_toml_str(&read_text(p)?)
+            .with_context(|| "--start <stdin>".to_string())?,
         Some(p) => Coefficients::load(p).with_context(|| format!("--start {}", p.display()))?,
         None => Coefficients::default(),
     };
@@ -119,21 +127,44 @@ pub fn calibrate(args: &Args) -> anyhow::Result<Outcome> {
     })
 }
 
-/// Writes FIT.toml atomically.
+/// The dataset rows of `path` (`-`: standard input).
+pub fn read_rows(path: &Path) -> anyhow::Result<Vec<crate::calibrate::dataset::DataRow>> {
+    if is_stdio(path) {
+        Ok(parse_csv(&read_text(path)?, Path::new("<stdin>"))?)
+    } else {
+        Ok(read_csv(path)?)
+    }
+}
+
+/// Writes FIT.toml atomically (`-`: to standard output).
 pub fn write_fit(out: &Path, report: &FitReport, data: &Path) -> anyhow::Result<()> {
+    let text = report.to_toml(&input_name(data));
+    if is_stdio(out) {
+        print!("{text}");
+        return Ok(());
+    }
     if let Some(dir) = out.parent()
         && !dir.as_os_str().is_empty()
     {
         std::fs::create_dir_all(dir).with_context(|| format!("{}", dir.display()))?;
     }
-    let text = report.to_toml(&data.display().to_string());
     crate::util::atomic::write_atomic(out, text.as_bytes())
         .with_context(|| format!("writing {}", out.display()))
 }
 
 /// Runs `gtab calibrate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    if args.json && is_stdio(&args.out) {
+        bail!("--out - and --json both write standard output: give --out a file with --json");
+    }
     let o = calibrate(&args)?;
+    if is_stdio(&args.out) {
+        eprint!("{}", o.report.summary());
+        for p in &o.plots {
+            eprintln!("figure: {}", p.display());
+        }
+        return Ok(());
+    }
     if args.json {
         let mut j = o.report.to_json();
         j["fit_file"] = serde_json::json!(args.out.display().to_string());

@@ -40,7 +40,7 @@ pub struct Args {
     /// folder, DIR/checkpoint.vti or DIR/checkpoint.h5).
     #[arg(long, alias = "output")]
     pub out: Option<PathBuf>,
-    /// Case file whose [flow] nu and rho to use (the field files do not store them).
+    /// Case file whose `[fluid]` density and kinematic viscosity to use (the field files do not store them).
     #[arg(long, conflicts_with_all = ["nu", "density"])]
     pub case: Option<PathBuf>,
     /// Kinematic viscosity nu (m^2/s) for the statistics; default that of the solver, 1.5e-5.
@@ -64,8 +64,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut props = FluidProperties::default();
     if let Some(c) = &args.case {
         let case = Case::load(c).map_err(anyhow::Error::new)?;
-        props.nu = case.flow.nu;
-        props.rho = case.flow.rho;
+        props.nu = case.fluid.kinematic_viscosity;
+        props.rho = case.fluid.density;
     }
     if let Some(nu) = args.nu {
         props.nu = nu;

@@ -14,6 +14,7 @@ pub mod predict;
 pub mod progress;
 pub mod sensitivity;
 pub mod simulate;
+pub mod stdio;
 pub mod sweep;
 pub mod turbulence;
 

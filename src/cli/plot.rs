@@ -10,7 +10,6 @@
 //!
 //! STEM is a path without extension: STEM.png and STEM.svg are written.
 
-use crate::calibrate::dataset::read_csv;
 use crate::model::Coefficients;
 use crate::plot::chart::{render, render_panels};
 use crate::plot::figures;
@@ -20,7 +19,7 @@ use std::path::{Path, PathBuf};
 /// A dataset figure's inputs.
 #[derive(clap::Args, Debug, Clone)]
 pub struct DataArgs {
-    /// The dataset CSV.
+    /// The dataset CSV (`-`: standard input).
     pub data: PathBuf,
     /// Coefficients for the model curves (default: the paper's).
     #[arg(long, value_name = "FIT.toml")]
@@ -103,8 +102,17 @@ type Loaded = (
 );
 
 fn load(a: &DataArgs) -> anyhow::Result<Loaded> {
-    let rows = read_csv(&a.data)?;
+    super::stdio::one_stdin(&[
+        ("DATA", Some(a.data.as_path())),
+        ("--coefficients", a.coefficients.as_deref()),
+    ])?;
+    let rows = super::calibrate::read_rows(&a.data)?;
     let (c, sigma) = match &a.coefficients {
+        Some(p) if super::stdio::is_stdio(p) => {
+            let text = super::stdio::read_text(p)?;
+            let c = Coefficients::from_toml_str(&text).context("--coefficients <stdin>")?;
+            (c, figures::Sigma::from_toml(&text))
+        }
         Some(p) => {
             let c =
                 Coefficients::load(p).with_context(|| format!("--coefficients {}", p.display()))?;

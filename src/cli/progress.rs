@@ -64,12 +64,12 @@ fn hms(s: f64) -> String {
 
 impl Bar {
     /// A display whose units are labelled `unit` (e.g. "steps", "tau_f") until a phase names
-    /// its own: a bar on a terminal, log lines on stderr otherwise, nothing when `quiet`
-    /// (`--json`).
+    /// its own: a bar on a terminal (none when `quiet`, `--json`), log lines on stderr
+    /// otherwise, `--json` or not (the JSON goes to stdout, so a batch job's log still shows
+    /// the run's life).
     pub fn new(quiet: bool, unit: &str) -> Self {
         let terminal = std::io::stderr().is_terminal();
-        let log =
-            (!quiet && !terminal).then(|| Box::new(std::io::stderr()) as Box<dyn Write + Send>);
+        let log = (!terminal).then(|| Box::new(std::io::stderr()) as Box<dyn Write + Send>);
         Self::with(quiet || !terminal, log, log_interval(), unit)
     }
 

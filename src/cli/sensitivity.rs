@@ -8,16 +8,17 @@
 //!   [--samples N] [--seed S] [--qoi t_br|rate|regime] [--json] [--plot DIR]`: the G-TAB model's
 //!   indices over the inputs of RANGES.toml (see [`crate::calibrate::sensitivity::model`]).
 
+use super::stdio::{input_name, is_stdio, read_text};
 use crate::calibrate::sensitivity::{
     GroupResult, JansenIndices, ModelRanges, ModelSensitivity, Qoi, Scale, analyse,
-    model_sensitivity, read_sensitivity_csv,
+    model_sensitivity, parse_sensitivity_csv, read_sensitivity_csv,
 };
 use crate::model::Coefficients;
 use crate::model::case_file::CaseFile;
 use crate::plot::sensitivity::{dataset_figure, model_figure, render_bars};
 use anyhow::{Context, Result, bail};
 use serde_json::{Map, Value, json};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The QoI of `--qoi`.
 #[derive(clap::ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
@@ -35,7 +36,8 @@ pub enum QoiArg {
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
     /// The appendix-A dataset (CSV: cohesion, stiffness, restitution, coupling, fluid_torque,
-    /// ad, realisation, outcome, t_br_over_tau_f, breakup_rate_tau_p, end_tau_f, ...).
+    /// ad, realisation, outcome, t_br_over_tau_f, breakup_rate_tau_p, end_tau_f, ...); `-`
+    /// reads standard input.
     #[arg(
         value_name = "DATA.csv",
         required_unless_present = "model",
@@ -54,7 +56,8 @@ pub struct Args {
     /// The G-TAB model's indices over the ranges of --ranges around the case of --input.
     #[arg(long, requires_all = ["input", "ranges"])]
     pub model: bool,
-    /// The case file (as `gtab predict --input`).
+    /// The case file (as `gtab predict --input`); `-` reads standard input (as may
+    /// `--ranges` or `--coefficients`, one of them at a time).
     #[arg(long, value_name = "CASE.toml", requires = "model")]
     pub input: Option<PathBuf>,
     /// The ranges file (TOML: a table [NAME] with min, max and scale per input that varies).
@@ -92,7 +95,11 @@ pub fn run(args: Args) -> Result<()> {
     let Some(data) = &args.data else {
         bail!("give DATA.csv, or --model with --input and --ranges");
     };
-    let rows = read_sensitivity_csv(data)?;
+    let rows = if is_stdio(data) {
+        parse_sensitivity_csv(&read_text(data)?, Path::new("<stdin>"))?
+    } else {
+        read_sensitivity_csv(data)?
+    };
     let results = analyse(&rows, &qois(args.qoi, false)?)?;
     let plots = match &args.plot {
         Some(dir) => {
@@ -104,7 +111,7 @@ pub fn run(args: Args) -> Result<()> {
     if args.json {
         let groups: Vec<Value> = results.iter().map(group_json).collect();
         let out = json!({
-            "data": data.display().to_string(),
+            "data": input_name(data),
             "rows": rows.len(),
             "groups": groups,
             "plots": plots.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
@@ -222,14 +229,28 @@ fn run_model(args: &Args) -> Result<()> {
     let (Some(input), Some(ranges_path)) = (&args.input, &args.ranges) else {
         bail!("--model needs --input CASE.toml and --ranges RANGES.toml");
     };
-    let base = CaseFile::load(input)?;
+    super::stdio::one_stdin(&[
+        ("--input", Some(input.as_path())),
+        ("--ranges", Some(ranges_path.as_path())),
+        ("--coefficients", args.coefficients.as_deref()),
+    ])?;
+    let base = if is_stdio(input) {
+        CaseFile::from_toml_str(&read_text(input)?, "<stdin>")?
+    } else {
+        CaseFile::load(input)?
+    };
     base.resolve()
         .with_context(|| format!("invalid case ({})", input.display()))?;
     let c = match &args.coefficients {
+        Some(p) if is_stdio(p) => Coefficients::from_toml_str(&read_text(p)?)?,
         Some(p) => Coefficients::load(p)?,
         None => base.coefficients.unwrap_or_default(),
     };
-    let ranges = ModelRanges::load(ranges_path)?;
+    let ranges = if is_stdio(ranges_path) {
+        ModelRanges::from_toml_str(&read_text(ranges_path)?, "<stdin>")?
+    } else {
+        ModelRanges::load(ranges_path)?
+    };
     let samples = args.samples.or(ranges.samples).unwrap_or(4096);
     if samples < 2 {
         bail!("--samples {samples}: must be at least 2");

@@ -19,7 +19,8 @@ use std::path::PathBuf;
 /// Arguments of `gtab simulate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The case file (TOML); omitted = the embedded default small case.
+    /// The case file (TOML); omitted = the embedded default small case; `-` reads it from
+    /// standard input (its relative paths then start from the working folder).
     pub case: Option<PathBuf>,
     /// Output folder (timeseries.csv, result.json, VTK files, checkpoints).
     #[arg(long, alias = "output", default_value = "simulate-out")]
@@ -113,6 +114,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Ok(());
     }
     let case = match &args.case {
+        Some(p) if super::stdio::is_stdio(p) => {
+            Case::from_toml(&super::stdio::read_text(p)?, "<stdin>")?
+        }
         Some(p) => Case::load(p)?,
         None => Case::default_small(),
     };

@@ -99,7 +99,8 @@ impl Preset {
     }
 }
 
-/// `[flow]`: the gas phase.
+/// `[flow]`: the flow solver's grid, box and time step (the numerics of the gas phase; the gas
+/// itself is `[fluid]`, its turbulence `[turbulence]`, as in the model's case file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FlowSection {
@@ -107,18 +108,52 @@ pub struct FlowSection {
     pub grid: Option<usize>,
     /// Box side L / d_p (paper: 400).
     pub box_over_dp: f64,
-    /// Target Taylor-microscale Reynolds number (default: from the preset, else 30).
-    pub re_lambda: Option<f64>,
-    /// Kinematic viscosity nu, m^2/s (1.5e-5).
-    pub nu: f64,
-    /// Fluid density rho, kg/m^3 (1.2).
-    pub rho: f64,
     /// Convective CFL number (0.5).
     pub cfl: f64,
     /// How the CFL number measures the flow speed: "pointwise" (default; the largest cell
     /// speed) or "component_maxima" (max|u| + max|v| + max|w|, the earlier default). See
     /// [`crate::dns::fluid::CflMeasure`].
     pub cfl_measure: CflMeasure,
+}
+
+impl Default for FlowSection {
+    fn default() -> Self {
+        FlowSection {
+            grid: None,
+            box_over_dp: 400.0,
+            cfl: 0.5,
+            cfl_measure: CflMeasure::Pointwise,
+        }
+    }
+}
+
+/// `[fluid]`: the gas, with the key names of the model's case file (air by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FluidSection {
+    /// Density rho, kg/m^3 (1.2).
+    pub density: f64,
+    /// Kinematic viscosity nu, m^2/s (1.5e-5).
+    pub kinematic_viscosity: f64,
+}
+
+impl Default for FluidSection {
+    fn default() -> Self {
+        FluidSection {
+            density: 1.2,
+            kinematic_viscosity: 1.5e-5,
+        }
+    }
+}
+
+/// `[turbulence]`: the turbulence the aggregate meets, what the linear forcing (2.3) holds and
+/// where the field starts. The model's case file names the local turbulence in the same table
+/// (`epsilon` is the same dissipation rate in both).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TurbulenceSection {
+    /// Target Taylor-microscale Reynolds number (default: from the preset, else 30).
+    pub re_lambda: Option<f64>,
     /// What the linear forcing (2.3) holds, during the hold and after release: "re_lambda"
     /// (default: `re_lambda` or the preset's), "epsilon" (the dissipation `epsilon`, e.g.
     /// table 1's 8640 m^2/s^3 at Re_lambda = 64, whose d_p/eta = 0.80 the Re_lambda controller
@@ -130,35 +165,29 @@ pub struct FlowSection {
     /// Seed of the initial random field (1).
     pub seed: u64,
     /// A saved turbulence field (`gtab turbulence --out`) to start from instead of spinning up.
-    pub turbulence: Option<PathBuf>,
+    pub field: Option<PathBuf>,
 }
 
-impl Default for FlowSection {
+impl Default for TurbulenceSection {
     fn default() -> Self {
-        FlowSection {
-            grid: None,
-            box_over_dp: 400.0,
+        TurbulenceSection {
             re_lambda: None,
-            nu: 1.5e-5,
-            rho: 1.2,
-            cfl: 0.5,
-            cfl_measure: CflMeasure::Pointwise,
             forcing: FlowForcing::ReLambda,
             epsilon: None,
             seed: 1,
-            turbulence: None,
+            field: None,
         }
     }
 }
 
-/// What the forcing of the coupled run holds (`flow.forcing`).
+/// What the forcing of the coupled run holds (`turbulence.forcing`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum FlowForcing {
     /// The Taylor-microscale Reynolds number (the controller of [`crate::dns::fluid::forcing`]).
     #[default]
     ReLambda,
-    /// The dissipation rate `flow.epsilon`.
+    /// The dissipation rate `turbulence.epsilon`.
     Epsilon,
     /// No forcing (Q_t = 0; the mean interphase force is still removed).
     None,
@@ -548,12 +577,15 @@ impl Default for OutputSection {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Case {
-    /// Flow preset (sets `flow.grid` and `flow.re_lambda` where they are not given).
+    /// Flow preset (sets `flow.grid` and `turbulence.re_lambda` where they are not given).
     pub preset: Option<Preset>,
     /// `[flow]`.
     pub flow: FlowSection,
+    /// `[fluid]`.
+    pub fluid: FluidSection,
+    /// `[turbulence]`.
+    pub turbulence: TurbulenceSection,
     /// `[particle]` (read from `[particles]` too, with a deprecation message).
-    #[serde(alias = "particles")]
     pub particle: ParticleSection,
     /// `[aggregate]`.
     pub aggregate: AggregateSection,
@@ -585,6 +617,72 @@ pub const DEFAULT_CASE: &str = include_str!("default_case.toml");
 /// The deprecation message of the `[particles]` spelling of `[particle]`.
 pub const PARTICLES_DEPRECATED: &str = "the table `[particles]` is deprecated: write `[particle]` (the model's name); `[particles]` is still read in this release";
 
+/// Keys of the earlier `[flow]` table that moved, as (old key, new key): the gas to `[fluid]`
+/// and the turbulence to `[turbulence]`, the names of the model's case file. Read in this
+/// release with a deprecation message ([`Case::parse`]).
+pub const MOVED_KEYS: &[(&str, &str)] = &[
+    ("flow.nu", "fluid.kinematic_viscosity"),
+    ("flow.rho", "fluid.density"),
+    ("flow.re_lambda", "turbulence.re_lambda"),
+    ("flow.forcing", "turbulence.forcing"),
+    ("flow.epsilon", "turbulence.epsilon"),
+    ("flow.seed", "turbulence.seed"),
+    ("flow.turbulence", "turbulence.field"),
+];
+
+/// The deprecation message of a moved key.
+pub fn moved_key_message(old: &str, new: &str) -> String {
+    format!("the key `{old}` is deprecated: write `{new}`; `{old}` is still read in this release")
+}
+
+/// The earlier spelling of a key of this release (for the line of an error in an old file).
+fn legacy_spelling(key: &str) -> Option<String> {
+    if let Some(rest) = key.strip_prefix("particle.") {
+        return Some(format!("particles.{rest}"));
+    }
+    MOVED_KEYS
+        .iter()
+        .find(|(_, new)| *new == key)
+        .map(|(old, _)| old.to_string())
+}
+
+/// Moves the earlier spellings (`[particles]`, [`MOVED_KEYS`]) of a parsed case to this
+/// release's tables and returns one deprecation message each; a value given in both spellings
+/// is an error naming both.
+fn migrate_legacy(t: &mut toml::Table) -> Result<Vec<String>, String> {
+    let mut warnings = Vec::new();
+    if let Some(old) = t.remove("particles") {
+        if t.contains_key("particle") {
+            return Err("both `[particles]` and `[particle]` are given: keep `[particle]`".into());
+        }
+        t.insert("particle".into(), old);
+        warnings.push(PARTICLES_DEPRECATED.to_string());
+    }
+    for (old, new) in MOVED_KEYS {
+        let (ot, ok) = old.split_once('.').expect("dotted");
+        let (nt, nk) = new.split_once('.').expect("dotted");
+        let Some(v) = t
+            .get_mut(ot)
+            .and_then(|x| x.as_table_mut())
+            .and_then(|x| x.remove(ok))
+        else {
+            continue;
+        };
+        let dest = t
+            .entry(nt)
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let Some(dest) = dest.as_table_mut() else {
+            return Err(format!("`{nt}` must be a table"));
+        };
+        if dest.contains_key(nk) {
+            return Err(format!("both `{old}` and `{new}` are given: keep `{new}`"));
+        }
+        dest.insert(nk.into(), v);
+        warnings.push(moved_key_message(old, new));
+    }
+    Ok(warnings)
+}
+
 impl Case {
     /// Parses TOML text (`origin` names the file in errors) and validates it. Deprecation
     /// messages go to stderr ([`Case::parse`] returns them instead).
@@ -598,19 +696,25 @@ impl Case {
 
     /// [`Case::from_toml`] returning the deprecation messages.
     pub fn parse(text: &str, origin: &str) -> Result<(Case, Vec<String>), CaseError> {
-        let case: Case = toml::from_str(text).map_err(|e| CaseError::Parse {
+        let parse_err = |msg: String| CaseError::Parse {
             path: origin.to_string(),
-            msg: crate::model::error::clip(e.to_string().trim_end(), 2000).into_owned(),
-        })?;
-        // The alias took `[particles]`; the top-level keys say which spelling it was.
-        let legacy = toml::from_str::<toml::Table>(text)
-            .is_ok_and(|t| t.contains_key("particles") && !t.contains_key("particle"));
+            msg: crate::model::error::clip(msg.trim_end(), 2000).into_owned(),
+        };
+        // The earlier spellings are moved to this release's tables first; a file without them
+        // is read straight from its text, so parse errors keep their line and column.
+        let mut table: toml::Table = toml::from_str(text).map_err(|e| parse_err(e.to_string()))?;
+        let warnings = migrate_legacy(&mut table).map_err(parse_err)?;
+        let case: Case = if warnings.is_empty() {
+            toml::from_str(text).map_err(|e| parse_err(e.to_string()))?
+        } else {
+            table
+                .try_into()
+                .map_err(|e: toml::de::Error| parse_err(e.to_string()))?
+        };
         case.validate().map_err(|e| match e {
             CaseError::Invalid { key, .. } => {
-                let at = crate::model::ranges::locate(text, key).or_else(|| {
-                    let old = key.strip_prefix("particle.")?;
-                    crate::model::ranges::locate(text, &format!("particles.{old}"))
-                });
+                let at = crate::model::ranges::locate(text, key)
+                    .or_else(|| crate::model::ranges::locate(text, &legacy_spelling(key)?));
                 CaseError::At {
                     path: origin.to_string(),
                     at,
@@ -619,11 +723,6 @@ impl Case {
             }
             e => e,
         })?;
-        let warnings = if legacy {
-            vec![PARTICLES_DEPRECATED.to_string()]
-        } else {
-            Vec::new()
-        };
         Ok((case, warnings))
     }
 
@@ -632,7 +731,7 @@ impl Case {
     pub fn resolved(&self) -> Case {
         let mut c = self.clone();
         c.flow.grid = Some(self.grid());
-        c.flow.re_lambda = Some(self.re_lambda());
+        c.turbulence.re_lambda = Some(self.re_lambda());
         c.output.vtk_every_tau_f = Some(self.output.vtk_interval(self.protocol.end_tau_f));
         let a = &self.aggregate;
         let packed_or_auto = a.file.is_none() && a.builtin.as_deref().is_none_or(|b| b == "auto");
@@ -650,7 +749,7 @@ impl Case {
         })?;
         let mut case = Case::from_toml(&text, &path.display().to_string())?;
         let base = path.parent().unwrap_or(Path::new("."));
-        for p in [&mut case.flow.turbulence, &mut case.aggregate.file]
+        for p in [&mut case.turbulence.field, &mut case.aggregate.file]
             .into_iter()
             .flatten()
         {
@@ -676,7 +775,7 @@ impl Case {
 
     /// Target Re_lambda.
     pub fn re_lambda(&self) -> f64 {
-        self.flow
+        self.turbulence
             .re_lambda
             .or(self.preset.map(|p| p.values().1))
             .unwrap_or(30.0)
@@ -735,30 +834,36 @@ mod tests {
     #[test]
     fn forcing_choice_and_its_epsilon_are_checked_together() {
         let ok = Case::from_toml(
-            "[particle]\nhamaker = 1e-20\n[flow]\nforcing = \"epsilon\"\nepsilon = 8640\n",
+            "[particle]\nhamaker = 1e-20\n[turbulence]\nforcing = \"epsilon\"\nepsilon = 8640\n",
             "c.toml",
         )
         .unwrap();
-        assert_eq!(ok.flow.forcing, FlowForcing::Epsilon);
-        assert_eq!(ok.flow.epsilon, Some(8640.0));
+        assert_eq!(ok.turbulence.forcing, FlowForcing::Epsilon);
+        assert_eq!(ok.turbulence.epsilon, Some(8640.0));
         let err = |t: &str| {
             Case::from_toml(
-                &format!("[particle]\nhamaker = 1e-20\n[flow]\n{t}\n"),
+                &format!("[particle]\nhamaker = 1e-20\n[turbulence]\n{t}\n"),
                 "c.toml",
             )
             .unwrap_err()
             .to_string()
         };
         let e = err("forcing = \"epsilon\"");
-        assert!(e.contains("flow.epsilon") && e.contains("required"), "{e}");
+        assert!(
+            e.contains("turbulence.epsilon") && e.contains("required"),
+            "{e}"
+        );
         let e = err("epsilon = 8640");
-        assert!(e.contains("flow.epsilon") && e.contains("only with"), "{e}");
+        assert!(
+            e.contains("turbulence.epsilon") && e.contains("only with"),
+            "{e}"
+        );
         let e = err("forcing = \"epsilon\"\nepsilon = -1");
-        assert!(e.contains("flow.epsilon") && e.contains("> 0"), "{e}");
+        assert!(e.contains("turbulence.epsilon") && e.contains("> 0"), "{e}");
         let e = err("forcing = \"hold\"");
         assert!(e.contains("re_lambda") && e.contains("none"), "{e}");
         let none = Case::from_toml(
-            "[particle]\nhamaker = 1e-20\n[flow]\nforcing = \"none\"\n",
+            "[particle]\nhamaker = 1e-20\n[turbulence]\nforcing = \"none\"\n",
             "c.toml",
         )
         .unwrap();
@@ -904,7 +1009,7 @@ mod tests {
         let c = Case::default_small();
         let r = c.resolved();
         assert_eq!(
-            (r.flow.grid, r.flow.re_lambda, r.aggregate.n_p),
+            (r.flow.grid, r.turbulence.re_lambda, r.aggregate.n_p),
             (Some(32), Some(30.0), None)
         );
         let back = Case::from_toml(&toml::to_string(&r).unwrap(), "r").unwrap();
@@ -914,6 +1019,51 @@ mod tests {
             .unwrap()
             .resolved();
         assert_eq!(packed.aggregate.n_p, Some(682));
+    }
+
+    #[test]
+    fn the_earlier_flow_keys_are_read_into_fluid_and_turbulence_with_messages() {
+        let old = "[flow]\ngrid = 16\nnu = 1.6e-5\nrho = 1.1\nre_lambda = 20\nforcing = \"epsilon\"\n\
+                   epsilon = 100\nseed = 4\nturbulence = \"f.chk\"\n[particle]\nhamaker = 1e-20\n";
+        let new = "[flow]\ngrid = 16\n[fluid]\nkinematic_viscosity = 1.6e-5\ndensity = 1.1\n\
+                   [turbulence]\nre_lambda = 20\nforcing = \"epsilon\"\nepsilon = 100\nseed = 4\n\
+                   field = \"f.chk\"\n[particle]\nhamaker = 1e-20\n";
+        let (a, warnings) = Case::parse(old, "old.toml").unwrap();
+        let (b, none) = Case::parse(new, "new.toml").unwrap();
+        assert!(none.is_empty(), "{none:?}");
+        assert_eq!(a, b);
+        assert_eq!(warnings.len(), MOVED_KEYS.len(), "{warnings:?}");
+        for (o, n) in MOVED_KEYS {
+            assert!(warnings.contains(&moved_key_message(o, n)), "{o}");
+        }
+        assert_eq!(
+            (b.fluid.kinematic_viscosity, b.fluid.density, b.re_lambda()),
+            (1.6e-5, 1.1, 20.0)
+        );
+        assert_eq!(b.turbulence.field.as_deref(), Some(Path::new("f.chk")));
+        // Both spellings at once is an error naming both; a bad old value is found on its line.
+        let e = Case::from_toml(
+            "[flow]\nnu = 1e-5\n[fluid]\nkinematic_viscosity = 1e-5\n[particle]\nhamaker = 1e-20\n",
+            "both.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("flow.nu")
+                && e.contains("fluid.kinematic_viscosity")
+                && e.contains("both.toml"),
+            "{e}"
+        );
+        let e = Case::from_toml(
+            "[particle]\nhamaker = 1e-20\n[flow]\nrho = -1\n",
+            "bad.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("fluid.density") && e.contains("bad.toml, line 4"),
+            "{e}"
+        );
     }
 
     #[test]

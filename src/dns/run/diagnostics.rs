@@ -401,7 +401,7 @@ pub fn measure(
             u
         })
         .collect();
-    let stress = surface_stress(case.flow.rho, &at, umean);
+    let stress = surface_stress(case.fluid.density, &at, umean);
     let vel: Vec<[f64; 3]> = members.iter().map(|&i| particles.vel[i]).collect();
     let slip = slip_by_depth(&x, &at, &vel, case.diagnostics.surface_depth_over_dp * d_p);
     // shell stress about the clump's centre of mass (the unwrapped positions' mean, back in the box)
@@ -412,7 +412,7 @@ pub fn measure(
         let centre: [f64; 3] =
             std::array::from_fn(|d| (x.iter().map(|p| p[d]).sum::<f64>() / m).rem_euclid(l));
         shell_stress(
-            case.flow.rho,
+            case.fluid.density,
             n,
             dx,
             [&fluid.u, &fluid.v, &fluid.w],

@@ -3,7 +3,7 @@
 //! checkpoints. The coupling physics it drives is [`crate::dns::coupling`].
 //!
 //! Protocol:
-//! 1. The flow: a saved turbulence field (`flow.turbulence`) or a seeded random solenoidal field
+//! 1. The flow: a saved turbulence field (`turbulence.field`) or a seeded random solenoidal field
 //!    with the estimated stationary energy (forcing (2.3) towards the target Re_lambda).
 //! 2. The aggregate: loaded (`aggregate.file`) or made by centripetal packing (`dem::packing`),
 //!    its centre of mass placed at the box centre, all particles held.

@@ -174,6 +174,13 @@ pub struct RunResult {
     /// and the hold ("re64_eps+hold0.5"), else the spin-up seed ("seed1+hold3").
     #[serde(default)]
     pub realisation: Option<String>,
+    /// Release to the first loss of the bonded structure, / tau_f: the first sample where the
+    /// largest cluster (linked at `diagnostics.link_over_dp`) has lost the share of particles
+    /// of the breakup rule (`diagnostics.outcome`), null if it never does. Unlike t_br from
+    /// N_c, whose alpha < 0.75 volume also shrinks when the intact aggregate deforms or
+    /// dilates, this counts only particles that have left; absent in files of earlier versions.
+    #[serde(default)]
+    pub t_br_bonded_over_tau_f: Option<f64>,
 }
 
 /// Writes `result` to `path` as pretty JSON, atomically.
@@ -444,13 +451,16 @@ pub fn result_of(case: &Case, st: &CoupledState) -> RunResult {
     let u_rms = s.iter().map(|x| x.u_rms).sum::<f64>() / m;
     let eps = s.iter().map(|x| x.epsilon).sum::<f64>() / m;
     let re_lambda = s.iter().map(|x| x.re_lambda).sum::<f64>() / m;
-    let nu = case.flow.nu;
+    let nu = case.fluid.kinematic_viscosity;
     let eta = (nu * nu * nu / eps).powf(0.25);
     let tau_f = (nu / eps).sqrt();
     let p = &case.particle;
-    let tau_p = crate::dns::coupling::drag::response_time(p.density, p.diameter, case.flow.rho, nu);
+    let tau_p =
+        crate::dns::coupling::drag::response_time(p.density, p.diameter, case.fluid.density, nu);
     let series: Vec<(f64, usize)> = s.iter().map(|x| (x.t, x.n_c)).collect();
     let o: Outcome = outcome::analyse(&series, tau_f, &case.diagnostics.outcome);
+    let bonded: Vec<(f64, usize)> = s.iter().map(|x| (x.t, x.largest_cluster)).collect();
+    let t_bonded = outcome::analyse(&bonded, tau_f, &case.diagnostics.outcome).t_first_drop;
     let ad = adhesion_number(st.record.hamaker, p.density, u_rms, p.diameter);
     let d_agg = case.aggregate.diameter_over_dp * p.diameter;
     let n_p = st.particles.len();
@@ -488,7 +498,7 @@ pub fn result_of(case: &Case, st: &CoupledState) -> RunResult {
         particle_diameter: p.diameter,
         particle_density: p.density,
         aggregate_diameter: d_agg,
-        fluid_density: case.flow.rho,
+        fluid_density: case.fluid.density,
         kinematic_viscosity: nu,
         restitution: p.restitution,
         solid_fraction: n_p as f64 * (p.diameter / d_agg).powi(3),
@@ -523,6 +533,7 @@ pub fn result_of(case: &Case, st: &CoupledState) -> RunResult {
         fluid_torque: Some(case.coupling.fluid_torque),
         ad_nominal: Some(p.adhesion_number.unwrap_or(ad)),
         realisation: Some(realisation_label(case)),
+        t_br_bonded_over_tau_f: t_bonded.map(|t| t / tau_f),
     }
 }
 
@@ -532,7 +543,7 @@ fn realisation_label(case: &Case) -> String {
     if let Some(r) = &case.protocol.realisation {
         return r.clone();
     }
-    match &case.flow.turbulence {
+    match &case.turbulence.field {
         Some(f) => format!(
             "{}+hold{}",
             f.file_stem()
@@ -541,7 +552,7 @@ fn realisation_label(case: &Case) -> String {
         ),
         None => format!(
             "seed{}+hold{}",
-            case.flow.seed, case.protocol.hold_eddy_times
+            case.turbulence.seed, case.protocol.hold_eddy_times
         ),
     }
 }

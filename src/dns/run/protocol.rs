@@ -173,8 +173,12 @@ impl Loop<'_> {
         self.wall.coupling += rep.times.coupling;
         self.wall.particles += rep.times.particles;
         let tdiag = Instant::now();
-        let stats =
-            FlowStats::from_k_epsilon(&self.grid, case.flow.nu, rep.fluid.tke, rep.fluid.epsilon);
+        let stats = FlowStats::from_k_epsilon(
+            &self.grid,
+            case.fluid.kinematic_viscosity,
+            rep.fluid.tke,
+            rep.fluid.epsilon,
+        );
         if !(stats.tke.is_finite() && stats.epsilon.is_finite()) {
             return Err(CouplingError::Failure(format!(
                 "non-finite kinetic energy or dissipation at t = {:e} s (step {})",
@@ -184,7 +188,7 @@ impl Loop<'_> {
         if !case.coupling.two_way {
             stepper.volume_fraction_into(&st.particles, &mut self.diag_alpha);
         }
-        let domain_stress = 3.0 * case.flow.rho * stats.u_rms * stats.u_rms;
+        let domain_stress = 3.0 * case.fluid.density * stats.u_rms * stats.u_rms;
         match st.record.phase {
             Phase::Hold => {
                 if self.release_due(st, &stats, domain_stress, progress) {

@@ -14,15 +14,15 @@ use crate::util::progress::Progress;
 /// The fluid parameters of a case.
 pub fn fluid_params(case: &Case) -> FluidParams {
     FluidParams {
-        nu: case.flow.nu,
-        rho: case.flow.rho,
+        nu: case.fluid.kinematic_viscosity,
+        rho: case.fluid.density,
         cfl: case.flow.cfl,
         cfl_measure: case.flow.cfl_measure,
         forcing: ForcingParams {
-            target: match case.flow.forcing {
+            target: match case.turbulence.forcing {
                 FlowForcing::ReLambda => ForcingTarget::ReLambda(case.re_lambda()),
                 FlowForcing::Epsilon => {
-                    ForcingTarget::Dissipation(case.flow.epsilon.unwrap_or(0.0))
+                    ForcingTarget::Dissipation(case.turbulence.epsilon.unwrap_or(0.0))
                 }
                 FlowForcing::None => ForcingTarget::None,
             },
@@ -165,7 +165,7 @@ pub fn initial_state(
     progress: &mut dyn Progress,
 ) -> Result<CoupledState, CouplingError> {
     let grid = *stepper.fluid.grid();
-    let (mut fluid, from_field) = match &case.flow.turbulence {
+    let (mut fluid, from_field) = match &case.turbulence.field {
         Some(path) => {
             let f = FluidState::load(path)?;
             if f.grid.n != grid.n || (f.grid.l - grid.l).abs() > 1e-12 * grid.l {
@@ -180,7 +180,7 @@ pub fn initial_state(
             (f, true)
         }
         None => (
-            crate::dns::fluid::spinup::initial_state(&mut stepper.fluid, case.flow.seed, 2.0),
+            crate::dns::fluid::spinup::initial_state(&mut stepper.fluid, case.turbulence.seed, 2.0),
             false,
         ),
     };

@@ -10,6 +10,8 @@ impl Case {
     /// Checks every value; the error names the key, its value and the allowed range.
     pub fn validate(&self) -> Result<(), CaseError> {
         flow(self)?;
+        fluid(self)?;
+        turbulence(self)?;
         particle(self)?;
         aggregate(self)?;
         coupling(self)?;
@@ -62,25 +64,40 @@ fn flow(case: &Case) -> Result<(), CaseError> {
         f.box_over_dp >= 20.0,
         ">= 20",
     )?;
+    check("flow.cfl", f.cfl, f.cfl > 0.0 && f.cfl <= 1.0, "(0, 1]")
+}
+
+/// `[fluid]`: the gas.
+fn fluid(case: &Case) -> Result<(), CaseError> {
+    let f = &case.fluid;
+    check(
+        "fluid.kinematic_viscosity",
+        f.kinematic_viscosity,
+        f.kinematic_viscosity > 0.0,
+        "> 0 m^2/s",
+    )?;
+    check("fluid.density", f.density, f.density > 0.0, "> 0 kg/m^3")
+}
+
+/// `[turbulence]`: the target of the forcing (one quantity held).
+fn turbulence(case: &Case) -> Result<(), CaseError> {
     let re = case.re_lambda();
     check(
-        "flow.re_lambda",
+        "turbulence.re_lambda",
         re,
         re > 0.0 && re <= 1000.0,
         "0 < Re_lambda <= 1000",
     )?;
-    check("flow.nu", f.nu, f.nu > 0.0, "> 0 m^2/s")?;
-    check("flow.rho", f.rho, f.rho > 0.0, "> 0 kg/m^3")?;
-    check("flow.cfl", f.cfl, f.cfl > 0.0 && f.cfl <= 1.0, "(0, 1]")?;
-    match (f.forcing, f.epsilon) {
-        (FlowForcing::Epsilon, Some(e)) => check("flow.epsilon", e, e > 0.0, "> 0 m^2/s^3"),
+    let t = &case.turbulence;
+    match (t.forcing, t.epsilon) {
+        (FlowForcing::Epsilon, Some(e)) => check("turbulence.epsilon", e, e > 0.0, "> 0 m^2/s^3"),
         (FlowForcing::Epsilon, None) => Err(CaseError::Invalid {
-            key: "flow.epsilon",
+            key: "turbulence.epsilon",
             value: "missing".into(),
             allowed: "a dissipation rate > 0 m^2/s^3 (required by forcing = \"epsilon\")".into(),
         }),
         (_, Some(e)) => Err(CaseError::Invalid {
-            key: "flow.epsilon",
+            key: "turbulence.epsilon",
             value: crate::model::ranges::fmt_bound(e),
             allowed: "only with forcing = \"epsilon\" (the forcing holds one quantity)".into(),
         }),
