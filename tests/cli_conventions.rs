@@ -270,6 +270,24 @@ fn calibrate_sensitivity_plot_and_simulate_read_dash_as_stdin() {
     );
     assert!(ok, "{err}");
     assert!(dir.path().join("regime.png").exists());
+    // sweep: the campaign from stdin, saved in the folder; its dataset then feeds calibrate
+    let campaign = "name = \"stdin\"\nrunner = \"model\"\n[product]\n\
+                    \"turbulence.re_lambda\" = [30.0, 64.0]\n\
+                    \"aggregate.diameter_over_dp\" = [10.0]\n\"particle.ad_eta\" = [0.3, 1.0]\n";
+    let sweep = dir.path().join("sweep");
+    let (ok, _, err) = piped(&["sweep", "-", "--out", sweep.to_str().unwrap()], campaign);
+    assert!(ok, "{err}");
+    assert_eq!(
+        std::fs::read_to_string(sweep.join("campaign.toml")).unwrap(),
+        campaign
+    );
+    assert_eq!(
+        std::fs::read_to_string(sweep.join("dataset.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        5
+    );
     // simulate --check: the case from stdin, resolved
     let (ok, out, err) = piped(
         &["simulate", "-", "--check"],

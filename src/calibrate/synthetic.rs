@@ -186,7 +186,9 @@ impl SyntheticCase {
                 ad_eta * p.density * turb.u_rms.powi(2) * turb.eta * gamma_unit
             }
             _ => {
-                return Err("particle: give exactly one of hamaker, adhesion_number, ad_eta".into());
+                return Err(
+                    "particle: give exactly one of hamaker, adhesion_number, ad_eta".into(),
+                );
             }
         };
         let d = match (self.aggregate.diameter, self.aggregate.diameter_over_dp) {

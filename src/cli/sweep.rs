@@ -21,7 +21,8 @@ pub enum Emit {
 /// Arguments of `gtab sweep`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// The campaign file (TOML).
+    /// The campaign file (TOML); `-` reads it from standard input (it is saved as
+    /// DIR/campaign.toml either way).
     #[arg(required_unless_present = "model_case")]
     pub campaign: Option<PathBuf>,
     /// The sweep folder (cases, results, dataset.csv).
@@ -65,8 +66,7 @@ pub fn sweep_local(
     threads_per_case: usize,
     quiet: bool,
 ) -> anyhow::Result<SweepReport> {
-    let text = std::fs::read_to_string(campaign_path)
-        .with_context(|| format!("reading {}", campaign_path.display()))?;
+    let text = super::stdio::read_text(campaign_path)?;
     sweep_local_text(&text, campaign_path, out, jobs, threads_per_case, quiet)
 }
 
@@ -122,8 +122,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         bail!("give a CAMPAIGN.toml");
     };
     if args.emit == Some(Emit::Slurm) {
-        let text = std::fs::read_to_string(cpath)
-            .with_context(|| format!("reading {}", cpath.display()))?;
+        let text = super::stdio::read_text(cpath)?;
         let campaign = Campaign::from_toml_str(&text, cpath)?;
         std::fs::create_dir_all(&args.out).with_context(|| format!("{}", args.out.display()))?;
         let _lock = crate::util::lock::DirLock::acquire(&args.out).map_err(anyhow::Error::msg)?;

@@ -232,7 +232,7 @@ pub fn plain_text(s: &str) -> String {
 
 /// Draws rich text `s` of font size `size` (px). `at` is the centre of the text's line for
 /// `center`, else its left end (top end when `vertical`: read bottom to top).
-fn draw_rich<DB: DrawingBackend>(
+pub(crate) fn draw_rich<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     s: &str,
     at: BackendCoord,

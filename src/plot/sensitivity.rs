@@ -1,12 +1,11 @@
 //! Figure 12: total-effect Sobol indices as bars, one panel per QoI and Ad (one bar per input,
 //! grouped by cohesion law), or per QoI for the model's inputs; PNG and SVG.
 
-use super::chart::{PlotError, register_fonts};
-use crate::calibrate::sensitivity::{GroupResult, ModelSensitivity, Qoi};
+use super::chart::{PlotError, draw_rich, register_fonts};
+use crate::calibrate::sensitivity::{GroupResult, ModelInput, ModelSensitivity, Qoi};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::FontTransform;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 use std::path::{Path, PathBuf};
 
 /// One bar.
@@ -71,7 +70,46 @@ pub const BAR_COLOURS: [RGBColor; 8] = [
 ];
 
 const PANEL_HEIGHT: u32 = 430;
-const HEADER: u32 = 90;
+/// Height of the title band, and of the title with the legend under it.
+const HEADER: u32 = 44;
+const HEADER_LEGEND: u32 = 90;
+/// Height of a panel's caption.
+const CAPTION: u32 = 34;
+
+/// The header's height for `f`.
+fn header_height(f: &BarFigure) -> u32 {
+    if f.legend.is_empty() {
+        HEADER
+    } else {
+        HEADER_LEGEND
+    }
+}
+
+/// A QoI as rich text (`_{}` subscripts, Greek), for captions.
+pub fn qoi_label(q: Qoi) -> &'static str {
+    match q {
+        Qoi::TBr => "t_{br} / τ_{f} through (A3)",
+        Qoi::Rate => "Ṅ_{c} τ_{p}",
+        Qoi::Regime => "regime (0, 1, 2)",
+    }
+}
+
+/// A model input's symbol as rich text, for the bar labels.
+pub fn input_symbol(i: ModelInput) -> &'static str {
+    match i {
+        ModelInput::CF => "C_{F}",
+        ModelInput::CK => "C_{k}",
+        ModelInput::CD => "C_{d}",
+        ModelInput::CB => "C_{b}",
+        ModelInput::Hamaker => "A",
+        ModelInput::URms => "u_{rms}",
+        ModelInput::Eta => "η",
+        ModelInput::ParticleDiameter => "d_{p}",
+        ModelInput::ParticleDensity => "ρ_{p}",
+        ModelInput::AggregateDiameter => "D",
+        ModelInput::SolidFraction => "φ",
+    }
+}
 
 fn value_text(v: f64) -> String {
     if v == 0.0 {
@@ -96,34 +134,56 @@ where
         .filter(|v| v.is_finite())
         .fold(1.0f64, f64::max);
     let y_max = 1.3 * top;
-    let mut ctx = ChartBuilder::on(area)
-        .caption(&p.title, ("sans-serif", 20))
+    // Caption, y label and group labels are rich text (subscripts, Greek), drawn by hand.
+    let (caption, area) = area.split_vertically(CAPTION);
+    let (w, _) = caption.dim_in_pixel();
+    draw_rich(
+        &caption,
+        &p.title,
+        (w as i32 / 2, CAPTION as i32 / 2),
+        20.0,
+        true,
+        false,
+        &BLACK,
+    )?;
+    let (_, h) = area.dim_in_pixel();
+    draw_rich(
+        &area,
+        &p.y_label,
+        (14, h as i32 / 2),
+        17.0,
+        true,
+        true,
+        &BLACK,
+    )?;
+    let mut ctx = ChartBuilder::on(&area)
         .margin(12)
+        .margin_left(28)
         .x_label_area_size(36)
-        .y_label_area_size(64)
+        .y_label_area_size(52)
         .build_cartesian_2d(-0.5..n as f64 - 0.5, 0.0..y_max)
         .map_err(err)?;
     ctx.configure_mesh()
         .disable_x_mesh()
         .x_labels(0)
-        .y_desc(&p.y_label)
-        .axis_desc_style(("sans-serif", 17))
         .label_style(("sans-serif", 14))
         .y_labels(6)
         .light_line_style(RGBColor(235, 235, 235))
         .draw()
         .map_err(err)?;
     // The group labels under the axis, centred on their groups.
-    let group_font = ("sans-serif", 15)
-        .into_font()
-        .color(&BLACK)
-        .pos(Pos::new(HPos::Center, VPos::Top));
+    let base = area.get_base_pixel();
     for (c, g) in p.groups.iter().enumerate() {
-        ctx.draw_series(std::iter::once(
-            EmptyElement::at((c as f64, 0.0))
-                + Text::new(g.label.clone(), (0, 8), group_font.clone()),
-        ))
-        .map_err(err)?;
+        let (x, y) = ctx.backend_coord(&(c as f64, 0.0));
+        draw_rich(
+            &area,
+            &g.label,
+            (x - base.0, y - base.1 + 16),
+            15.0,
+            true,
+            false,
+            &BLACK,
+        )?;
     }
     let label_font = ("sans-serif", 12)
         .into_font()
@@ -174,7 +234,7 @@ where
 {
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     root.fill(&WHITE).map_err(err)?;
-    let (header, body) = root.split_vertically(HEADER);
+    let (header, body) = root.split_vertically(header_height(f));
     header
         .draw(&Text::new(
             f.title.clone(),
@@ -222,7 +282,10 @@ pub fn render_bars(fig: &BarFigure, stem: &Path) -> Result<(PathBuf, PathBuf), P
     }
     let cols = fig.columns.max(1);
     let rows = fig.panels.len().div_ceil(cols).max(1) as u32;
-    let size = (fig.panel_width * cols as u32, HEADER + rows * PANEL_HEIGHT);
+    let size = (
+        fig.panel_width * cols as u32,
+        header_height(fig) + rows * PANEL_HEIGHT,
+    );
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
     {
@@ -280,8 +343,8 @@ pub fn dataset_figure(results: &[GroupResult]) -> BarFigure {
                 })
                 .collect();
             panels.push(BarPanel {
-                title: format!("({letter}) {}, Ad = {ad}", q.label()),
-                y_label: "total-effect index S_T".into(),
+                title: format!("({letter}) {}, Ad = {ad}", qoi_label(q)),
+                y_label: "total-effect index S_{T}".into(),
                 groups,
             });
         }
@@ -307,14 +370,14 @@ pub fn model_figure(m: &ModelSensitivity) -> BarFigure {
         .iter()
         .enumerate()
         .map(|(k, (q, r))| BarPanel {
-            title: format!("({}) {}", (b'a' + k as u8 % 26) as char, q.label()),
-            y_label: "total-effect index S_T".into(),
+            title: format!("({}) {}", (b'a' + k as u8 % 26) as char, qoi_label(*q)),
+            y_label: "total-effect index S_{T}".into(),
             groups: m
                 .inputs
                 .iter()
                 .enumerate()
                 .map(|(i, (input, range))| BarGroup {
-                    label: input.symbol().to_string(),
+                    label: input_symbol(*input).to_string(),
                     bars: vec![Bar {
                         value: r.total[i],
                         error: Some(r.standard_error[i]),
@@ -373,8 +436,29 @@ mod tests {
         };
         let (png, svg) = render_bars(&fig, &dir.path().join("f")).unwrap();
         let (w, h) = crate::plot::chart::decode_png(&std::fs::read(png).unwrap());
-        assert_eq!((w, h), (1000, HEADER + PANEL_HEIGHT));
+        assert_eq!((w, h), (1000, HEADER_LEGEND + PANEL_HEIGHT));
         let s = std::fs::read_to_string(svg).unwrap();
         assert!(s.contains("(a) one") && s.contains("coupling") && s.contains("3.0e-4"));
+        // without a legend the header is the title's band only
+        let bare = BarFigure {
+            legend: vec![],
+            ..fig
+        };
+        let (png, _) = render_bars(&bare, &dir.path().join("g")).unwrap();
+        let (_, h) = crate::plot::chart::decode_png(&std::fs::read(png).unwrap());
+        assert_eq!(h, HEADER + PANEL_HEIGHT);
+    }
+
+    #[test]
+    fn labels_are_rich_text_with_greek_and_subscripts() {
+        assert_eq!(input_symbol(ModelInput::URms), "u_{rms}");
+        assert_eq!(input_symbol(ModelInput::Eta), "η");
+        assert_eq!(
+            crate::plot::chart::plain_text(qoi_label(Qoi::Rate)),
+            "Ṅc τp"
+        );
+        for i in ModelInput::ALL {
+            assert!(!input_symbol(i).is_empty());
+        }
     }
 }
