@@ -22,23 +22,8 @@ const CELLS: &str = "id,k,epsilon\nleft,1.0,5000\nright,2.0,6000\n";
 
 #[test]
 fn predict_reads_stdin_and_writes_stdout_with_the_id_column_named_as_given() {
-    let mut child = gtab()
-        .args(["predict", "--cells", "-", "--output", "-"])
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(CELLS.as_bytes())
-        .unwrap();
-    let out = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8(out.stdout).unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success(), "{stderr}");
+    let (success, stdout, stderr) = piped(&["predict", "--cells", "-", "--output", "-"], CELLS);
+    assert!(success, "{stderr}");
     let mut lines = stdout.lines();
     let header = lines.next().unwrap();
     assert!(header.starts_with("id,regime,t_br,"), "{stdout}");
