@@ -506,6 +506,22 @@ pub enum ClumpMeasure {
     Cluster,
 }
 
+/// Where alpha is read to place a particle in V_c = {x : alpha(x) < alpha_c} (section 3.2).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ClumpAlpha {
+    /// alpha interpolated (trilinearly, from the cell centres) to the particle's centre: the
+    /// paper's alpha(x) at x = x_p. The default: a rigid aggregate moving and turning across
+    /// the 128^3 mesh keeps its N_c to +-0.3 % (VALIDATION, "Ad = 3: what the early drop of
+    /// N_c is").
+    #[default]
+    Interpolated,
+    /// The value of the cell holding the particle (the earlier measure): a rigid aggregate
+    /// crossing the mesh changes N_c by +-3 % as surface cells of ~35 particles cross
+    /// alpha_c, more than the 1 % that dates breakup.
+    Cell,
+}
+
 /// `[diagnostics]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -514,6 +530,8 @@ pub struct DiagnosticsSection {
     pub alpha_threshold: f64,
     /// N_c measure (auto).
     pub clump_measure: ClumpMeasure,
+    /// Where the alpha measure reads alpha for a particle (interpolated).
+    pub clump_alpha: ClumpAlpha,
     /// Cluster link distance, centre to centre, over d_p: contact or cohesion range (1.25).
     pub link_over_dp: f64,
     /// Width of the shell of the shell stress, over d_p (8, the filter width delta_f); at
@@ -531,6 +549,7 @@ impl Default for DiagnosticsSection {
         DiagnosticsSection {
             alpha_threshold: 0.75,
             clump_measure: ClumpMeasure::Auto,
+            clump_alpha: ClumpAlpha::Interpolated,
             link_over_dp: 1.25,
             shell_width_over_dp: 8.0,
             surface_depth_over_dp: 2.0,

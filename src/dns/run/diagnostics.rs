@@ -2,8 +2,10 @@
 //!
 //! * The clump volume V_c = {x : alpha(x, t) < alpha_c} (alpha_c = 0.75 in the paper). Defined
 //!   here as the *connected* region of cells with alpha < alpha_c (6-connected, periodic) that holds
-//!   the most particles; the particles whose cell lies in it are the clump, N_c their number.
-//!   Satellite fragments that still reach alpha < alpha_c elsewhere are therefore not counted.
+//!   the most particles; a particle is in the clump when alpha interpolated to its centre is below
+//!   alpha_c next to that region (the paper's alpha(x) at x = x_p; `diagnostics.clump_alpha`,
+//!   [`ClumpAlpha`]), N_c their number. Satellite fragments that still reach alpha < alpha_c
+//!   elsewhere are therefore not counted.
 //! * R_g (3.1) about the clump's centre of mass (minimum-image unwrapped on the periodic box) and
 //!   D_f from (3.2)-(3.3) solved as a nonlinear equation.
 //! * The surface stress rho <|u'|^2>_c: the mean of rho |u'[x_p]|^2 over the clump's particles,
@@ -24,7 +26,7 @@
 //! [`measure`] evaluates them all for one instant, [`resolve_measure`] picks the N_c measure at
 //! release.
 
-use super::case::{Case, ClumpMeasure};
+use super::case::{Case, ClumpAlpha, ClumpMeasure};
 use super::output::Sample;
 use super::state::{CoupledState, MeasureUsed};
 use crate::dns::coupling::transfer::{Staggering, Stencil};
@@ -126,13 +128,15 @@ pub fn cell_of(x: [f64; 3], n: usize, dx: f64) -> usize {
 }
 
 /// Indices of the particles in the clump V_c (see the module docs); empty when no cell has
-/// alpha below the threshold.
+/// alpha below the threshold. `at` says where alpha is read for a particle: its cell's value,
+/// or alpha interpolated to its centre (see [`ClumpAlpha`]).
 pub fn clump_members(
     alpha: &[f64],
     n: usize,
     dx: f64,
     threshold: f64,
     pos: &[[f64; 3]],
+    at: ClumpAlpha,
 ) -> Vec<usize> {
     let label = label_regions(alpha, n, threshold);
     let count = label.count;
@@ -153,7 +157,17 @@ pub fn clump_members(
     if tally[best as usize] == 0 {
         return Vec::new();
     }
-    (0..pos.len()).filter(|&p| cells[p] == best).collect()
+    match at {
+        ClumpAlpha::Cell => (0..pos.len()).filter(|&p| cells[p] == best).collect(),
+        // alpha(x_p) < threshold, x_p next to the region (one of its eight interpolation cells
+        // in it): the region's connectivity as before, the boundary where alpha crosses.
+        ClumpAlpha::Interpolated => (0..pos.len())
+            .filter(|&p| {
+                let st = Stencil::new(n, dx, Staggering::Cell, pos[p]);
+                st.interpolate(alpha) < threshold && st.idx.iter().any(|&c| label.get(c) == best)
+            })
+            .collect(),
+    }
 }
 
 /// Positions of `members` unwrapped to one periodic image around the first member (the clump
@@ -377,6 +391,7 @@ pub fn measure(
             dx,
             case.diagnostics.alpha_threshold,
             &particles.pos,
+            case.diagnostics.clump_alpha,
         ),
         // label 0: the largest cluster, ties by the smallest member index
         MeasureUsed::Cluster if clusters.largest() > 0 => (0..particles.len())
@@ -531,6 +546,75 @@ mod tests {
         assert!(fractal_dimension(1, 1e-5, d_p).is_none());
     }
 
+    /// A smooth ball of alpha (0.4 inside, 1 outside, alpha = 0.75 at r = 6 cells) and the
+    /// particles of a fixed cloud, moved together by fractions of a cell: the exact count
+    /// (alpha of the analytic profile at each particle) does not change, the interpolated
+    /// measure follows it, the cell measure jumps as surface cells cross the threshold.
+    #[test]
+    fn interpolated_alpha_keeps_n_c_of_a_moving_ball_where_the_cell_value_jumps() {
+        let (n, dx) = (32usize, 1.0);
+        let profile = |r: f64| 0.4 + 0.6 / (1.0 + (-(r - 6.0 - 0.5) / 0.6).exp());
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let cloud: Vec<[f64; 3]> = (0..20_000)
+            .map(|_| {
+                [
+                    next() * 16.0 - 8.0,
+                    next() * 16.0 - 8.0,
+                    next() * 16.0 - 8.0,
+                ]
+            })
+            .collect();
+        let (mut cell, mut interp, mut exact) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..8 {
+            let c = [
+                16.0 + 0.13 * k as f64,
+                16.0 + 0.29 * k as f64,
+                16.0 + 0.07 * k as f64,
+            ];
+            let r = |x: [f64; 3]| {
+                ((x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2) + (x[2] - c[2]).powi(2)).sqrt()
+            };
+            let alpha: Vec<f64> = (0..n * n * n)
+                .map(|m| {
+                    let (i, j, l) = (m % n, (m / n) % n, m / (n * n));
+                    profile(r([i as f64 + 0.5, j as f64 + 0.5, l as f64 + 0.5]))
+                })
+                .collect();
+            let pos: Vec<[f64; 3]> = cloud
+                .iter()
+                .map(|p| [p[0] + c[0], p[1] + c[1], p[2] + c[2]])
+                .collect();
+            exact.push(pos.iter().filter(|&&x| profile(r(x)) < 0.75).count() as f64);
+            cell.push(clump_members(&alpha, n, dx, 0.75, &pos, ClumpAlpha::Cell).len() as f64);
+            interp.push(
+                clump_members(&alpha, n, dx, 0.75, &pos, ClumpAlpha::Interpolated).len() as f64,
+            );
+        }
+        let spread = |v: &[f64]| {
+            let (lo, hi) = v
+                .iter()
+                .fold((f64::MAX, f64::MIN), |a, &x| (a.0.min(x), a.1.max(x)));
+            (hi - lo) / exact[0]
+        };
+        assert_eq!(spread(&exact), 0.0, "{exact:?}");
+        let worst = interp
+            .iter()
+            .zip(&exact)
+            .map(|(a, b)| (a - b).abs() / b)
+            .fold(0.0, f64::max);
+        assert!(worst < 0.005, "interpolated {interp:?} against {exact:?}");
+        assert!(
+            spread(&cell) > 4.0 * spread(&interp),
+            "cell {cell:?}, interpolated {interp:?}"
+        );
+    }
+
     #[test]
     fn regions_connect_across_the_periodic_boundary() {
         let n = 6;
@@ -551,7 +635,10 @@ mod tests {
             [3.5, 3.5, 3.5],
             [2.0, 2.0, 2.0],
         ];
-        assert_eq!(clump_members(&a, n, dx, 0.75, &pos), vec![0, 1]);
+        assert_eq!(
+            clump_members(&a, n, dx, 0.75, &pos, ClumpAlpha::Cell),
+            vec![0, 1]
+        );
     }
 
     #[test]
