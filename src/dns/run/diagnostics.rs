@@ -546,6 +546,16 @@ mod tests {
         assert!(fractal_dimension(1, 1e-5, d_p).is_none());
     }
 
+    /// A reproducible uniform [0, 1) sequence (a 64-bit LCG) for the tests' particle clouds.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     /// A smooth ball of alpha (0.4 inside, 1 outside, alpha = 0.75 at r = 6 cells) and the
     /// particles of a fixed cloud, moved together by fractions of a cell: the exact count
     /// (alpha of the analytic profile at each particle) does not change, the interpolated
@@ -554,13 +564,7 @@ mod tests {
     fn interpolated_alpha_keeps_n_c_of_a_moving_ball_where_the_cell_value_jumps() {
         let (n, dx) = (32usize, 1.0);
         let profile = |r: f64| 0.4 + 0.6 / (1.0 + (-(r - 6.0 - 0.5) / 0.6).exp());
-        let mut seed = 7u64;
-        let mut next = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(7);
         let cloud: Vec<[f64; 3]> = (0..20_000)
             .map(|_| {
                 [
@@ -651,13 +655,7 @@ mod tests {
 
     #[test]
     fn particle_clusters_equal_brute_force() {
-        let mut seed = 3u64;
-        let mut r = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut r = uniform(3);
         let l = 1.0;
         let pos: Vec<[f64; 3]> = (0..400).map(|_| [r(), r(), r()]).collect();
         let (link_over_dp, d_p) = (1.25, 0.064);
