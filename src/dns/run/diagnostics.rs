@@ -483,7 +483,17 @@ pub fn resolve_measure(
         ClumpMeasure::Alpha => MeasureUsed::Alpha,
         ClumpMeasure::Cluster => MeasureUsed::Cluster,
         ClumpMeasure::Auto => {
-            let m_alpha = measure(case, fluid, alpha, particles, MeasureUsed::Alpha).members;
+            // only the alpha clump's size decides: not the whole measure of that instant
+            let g = fluid.grid;
+            let d = &case.diagnostics;
+            let m_alpha = clump_members(
+                alpha,
+                g.n,
+                g.dx(),
+                d.alpha_threshold,
+                &particles.pos,
+                d.clump_alpha,
+            );
             if 2 * m_alpha.len() >= particles.len() {
                 MeasureUsed::Alpha
             } else {
