@@ -1,5 +1,6 @@
-//! Two-way exchange of the coupled step: momentum conservation, the drag time constant, and the
-//! shielding inside a held aggregate (two-way against one-way coupling).
+//! Two-way exchange of the coupled step: momentum conservation, the drag time constant, the
+//! exponential mean mode against the explicit one in a dense cluster, and the shielding inside a
+//! held aggregate (two-way against one-way coupling).
 
 use gtab::dns::coupling::drag::response_time;
 use gtab::dns::coupling::step::CoupledStepper;
@@ -58,9 +59,18 @@ fn fluid_momentum(f: &FluidState, rho: f64) -> [f64; 3] {
 
 #[test]
 fn fluid_plus_particles_momentum_changes_only_by_the_forcing_impulse() {
-    let c = case(
-        "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n",
-    );
+    momentum_changes_only_by_the_forcing_impulse("explicit");
+}
+
+#[test]
+fn with_the_exponential_mean_mode_momentum_changes_only_by_the_forcing_impulse() {
+    momentum_changes_only_by_the_forcing_impulse("exponential");
+}
+
+fn momentum_changes_only_by_the_forcing_impulse(mean_mode: &str) {
+    let c = case(&format!(
+        "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n[coupling]\nmean_mode = \"{mean_mode}\"\n",
+    ));
     let mut st = stepper(&c, None);
     let grid = *st.fluid.grid();
     let mut fluid = random_solenoidal(
@@ -272,4 +282,76 @@ fn a_hold_without_exchange_leaves_the_stream_through_the_aggregate() {
     );
     let (si2, _, _, _) = shielding(true, 30);
     assert!(si2 < 0.1 * si, "with exchange {si2:e} vs without {si:e}");
+}
+
+/// A released dense cube of 10^3 touching particles in a uniform stream: the particles' mean
+/// velocity after `steps` coupled steps, the largest relative mismatch over the steps between
+/// the particles' momentum gain, the impulse they report and what the mesh source takes from
+/// the fluid, and the sub-steps taken.
+fn dense_cube_in_a_stream(mean_mode: &str, steps: usize) -> (f64, f64, u64) {
+    // soft contacts (k = 0.1 N/m): tau_col / 20 is then above the explicit mean mode's bound
+    let c = case(&format!(
+        "[flow]\ngrid = 16\nbox_over_dp = 48\n[particle]\ncohesion = \"none\"\nreal_stiffness = 70\n[coupling]\nmean_mode = \"{mean_mode}\"\n"
+    ));
+    let mut st = stepper(&c, Some(ForcingTarget::None));
+    let grid = *st.fluid.grid();
+    let mut fluid = FluidState::at_rest(grid);
+    let u0 = 0.3;
+    fluid.u.iter_mut().for_each(|u| *u = u0);
+    let d_p = c.particle.diameter;
+    let mut pos = Vec::new();
+    for k in 0..10 {
+        for j in 0..10 {
+            for i in 0..10 {
+                let x = [i as f64, j as f64, k as f64].map(|q| 0.4 * grid.l + q * d_p);
+                pos.push(x);
+            }
+        }
+    }
+    let mut parts = ParticleSet::equal_spheres(pos, d_p, 2650.0).unwrap();
+    let mut alpha = vec![1.0; grid.cells()];
+    st.volume_fraction(&parts, &mut alpha);
+    fluid.alpha = alpha;
+    let rho = c.fluid.density;
+    let cell = grid.dx().powi(3);
+    let mut substeps = 0;
+    let mut mismatch = 0.0f64;
+    for _ in 0..steps {
+        let pp0 = parts.momentum();
+        let rep = st.step(&mut fluid, &mut parts, true).unwrap();
+        substeps += rep.substeps;
+        let gain = parts.momentum()[0] - pp0[0];
+        let j = rep.particle_impulse[0];
+        let source = -rho * cell * rep.fluid.dt * st.interphase_source()[0].iter().sum::<f64>();
+        mismatch = mismatch
+            .max(((gain - j) / j).abs())
+            .max(((source - j) / j).abs());
+    }
+    let mean = parts.vel.iter().map(|v| v[0]).sum::<f64>() / parts.len() as f64;
+    (mean, mismatch, substeps)
+}
+
+#[test]
+fn exponential_mean_mode_follows_the_explicit_one_with_fewer_substeps() {
+    let steps = 12;
+    let (v_exp, drift_exp, n_exp) = dense_cube_in_a_stream("exponential", steps);
+    let (v_ref, drift_ref, n_ref) = dense_cube_in_a_stream("explicit", steps);
+    // what the particles gain the fluid loses, to round-off, either way
+    assert!(
+        drift_exp < 1e-10 && drift_ref < 1e-10,
+        "{drift_exp:e} {drift_ref:e}"
+    );
+    // the cube has been dragged part of the way to the stream, and the two integrations of its
+    // mean mode agree (the explicit one resolves the coupled rate: with coupled_rate_step = 0.1
+    // instead of 1 its mean moves by 2e-4 relative; the exponential one is 7e-4 from that)
+    assert!(v_ref > 1e-3 && v_ref < 0.3, "{v_ref}");
+    assert!(
+        (v_exp - v_ref).abs() < 3e-3 * v_ref,
+        "exponential {v_exp} vs explicit {v_ref}"
+    );
+    // and the exponential one is not held to the coupled rate (108 against 192 sub-steps)
+    assert!(
+        n_exp * 3 < n_ref * 2,
+        "sub-steps: exponential {n_exp}, explicit {n_ref}"
+    );
 }

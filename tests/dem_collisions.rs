@@ -291,3 +291,64 @@ fn non_finite_external_force_stops_the_run_with_its_place() {
         );
     }
 }
+
+#[test]
+fn external_relaxation_is_exact_conserves_its_impulse_and_ignores_the_threads() {
+    // A force whose whole effect is its exact relaxation towards a stream u at rate a (the
+    // shape of the coupled drag's exponential mean mode): two free particles far apart must
+    // end at u + (v0 - u) exp(-a t) whatever the sub-steps, gain exactly the impulse the DEM
+    // reports, and come out the same on one thread and on a team of two.
+    struct Relax {
+        u: [f64; 3],
+        a: f64,
+    }
+    impl ExternalForce for Relax {
+        fn forces(&self, _p: &ParticleSet, _out: &mut [[f64; 3]]) {}
+        fn relaxes(&self) -> bool {
+            true
+        }
+        fn relax(&self, p: &ParticleSet, dt: f64, dv: &mut [[f64; 3]]) -> bool {
+            for (d, v) in dv.iter_mut().zip(&p.vel) {
+                *d = std::array::from_fn(|k| -(-self.a * dt).exp_m1() * (self.u[k] - v[k]));
+            }
+            true
+        }
+    }
+    let f = Relax {
+        u: [0.2, -0.1, 0.05],
+        a: 3e6,
+    };
+    let dt_outer = 2e-6;
+    let run = |threads: usize| {
+        gtab::util::threads::with_threads(threads, || {
+            let mut s = pair(5.0 * D, [0.0; 3]);
+            s.vel[0] = [0.01, 0.0, -0.02];
+            s.vel[1] = [-0.03, 0.04, 0.0];
+            let q0 = s.momentum();
+            let mut solver = DemSolver::new(no_cohesion(), &s, None).unwrap();
+            solver.set_parallel_min_pairs(0);
+            let rep = solver.advance(&mut s, dt_outer, &f).unwrap();
+            assert!(rep.substeps > 1);
+            let q1 = s.momentum();
+            for k in 0..3 {
+                let imp: f64 = solver.ext_impulse().iter().map(|x| x[k]).sum();
+                assert!(
+                    ((q1[k] - q0[k]) - imp).abs() <= 1e-12 * imp.abs(),
+                    "component {k}"
+                );
+            }
+            s
+        })
+    };
+    let one = run(1);
+    let decay = (-f.a * dt_outer).exp();
+    for (v, v0) in one.vel.iter().zip([[0.01, 0.0, -0.02], [-0.03, 0.04, 0.0]]) {
+        for k in 0..3 {
+            let want = f.u[k] + (v0[k] - f.u[k]) * decay;
+            assert!((v[k] - want).abs() < 1e-12, "{} vs {want}", v[k]);
+        }
+    }
+    let two = run(2);
+    assert_eq!(one.vel, two.vel);
+    assert_eq!(one.pos, two.pos);
+}

@@ -16,6 +16,7 @@
 //! tau_f the aggregate took to lose half its particles (capped at 1000): the cost of a
 //! paper-length run that breaks like this one.
 
+use crate::dns::coupling::MeanMode;
 use crate::dns::coupling::step::{CoupledStepReport, CoupledStepper};
 use crate::dns::dem::Cohesion;
 use crate::dns::fluid::{FlowStats, FluidSolver, Grid};
@@ -56,6 +57,11 @@ pub struct Args {
     /// Simulation spring stiffness k (N/m; default k_r / 700 = 10 N/m, the paper's).
     #[arg(long)]
     pub stiffness: Option<f64>,
+    /// How the two-way drag's mean mode is integrated (`[coupling] mean_mode`): "exponential"
+    /// (its exact exponential after each sub-step, so the collisions set the sub-step) or
+    /// "explicit" (the simulate default, in the Heun stages at the coupled rate).
+    #[arg(long = "mean-mode", default_value = "exponential", value_parser = parse_mean_mode)]
+    pub mean_mode: MeanMode,
     /// Seed of the synthetic field.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -142,6 +148,7 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
         ..Case::default()
     };
     case.turbulence.seed = args.seed;
+    case.coupling.mean_mode = args.mean_mode;
     case.aggregate.diameter_over_dp = d_over_dp;
     case.aggregate.builtin = Some(builtin.into());
     if args.ad > 0.0 {
@@ -161,6 +168,14 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
     Ok(case)
 }
 
+fn parse_mean_mode(s: &str) -> Result<MeanMode, String> {
+    match s {
+        "explicit" => Ok(MeanMode::Explicit),
+        "exponential" => Ok(MeanMode::Exponential),
+        _ => Err(format!("{s:?}: allowed \"explicit\" or \"exponential\"")),
+    }
+}
+
 /// What the bench measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct CoupledBench {
@@ -174,6 +189,8 @@ pub struct CoupledBench {
     pub ad: f64,
     /// Simulation stiffness k, N/m.
     pub stiffness: f64,
+    /// The mean mode's integration ("explicit" or "exponential").
+    pub mean_mode: MeanMode,
     /// Held phase.
     pub held: PhaseTiming,
     /// The first tau_f after release.
@@ -271,6 +288,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
             threads: rayon::current_num_threads(),
             ad: args.ad,
             stiffness: case.particle.real_stiffness / case.particle.stiffness_ratio,
+            mean_mode: case.coupling.mean_mode,
             held,
             before,
             after,

@@ -20,6 +20,16 @@
 //! (u_mix - v_i) with a frozen u_mix has the same mean mode but also damps every relative motion
 //! (1 + Lambda) times too fast, which on a coarse mesh makes an aggregate move as a rigid body and
 //! its breakup independent of cohesion.) In dilute regions Lambda -> 0 and the correction vanishes.
+//!
+//! The same drag splits exactly into the mean mode and the relative motion:
+//!
+//! ```text
+//! f_i = gamma_i sum_k w_ik (1 + Lambda_k) (umix_k - vbar_k)  +  gamma_i (vbar_i - v_i),
+//! umix_k = (u_k(t^n) + Lambda_k vbar_k(t^n)) / (1 + Lambda_k),   vbar_i = sum_k w_ik vbar_k
+//! ```
+//!
+//! (umix_k is the point's mixture velocity, constant through the step). The first term is the
+//! stiff one; [`PointValue`] gives each of the point values the force needs in either form.
 
 use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::ParticleSet;
@@ -27,6 +37,24 @@ use std::sync::Mutex;
 
 /// No compact point yet for this mesh index.
 const UNSET: u32 = u32::MAX;
+
+/// Which value of each balance point a force evaluation needs (from the particles' current
+/// velocities; vbar_k = sum w m v / sum w m over the point's stencil entries).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum PointValue {
+    /// The fluid's velocity change Lambda_k (vbar_k(t) - vbar_k(t^n)) (the explicit drag).
+    Response,
+    /// The local mean particle velocity vbar_k(t) (the relative drag).
+    MeanVelocity,
+    /// The mean mode's slip over a sub-step `dt`, q_k (umix_k - vbar_k(t)) with q_k =
+    /// (1 - exp(-gbar_k (1 + Lambda_k) dt)) / gbar_k and gbar_k the point's mass-weighted drag
+    /// rate gamma / m of the step's start ([`LocalBalance::set_rates`]): a particle of drag rate
+    /// g relaxes by g sum_k w_ik q_k (umix_k - vbar_k), the exact exponential where g = gbar.
+    MeanSlip {
+        /// The sub-step, s.
+        dt: f64,
+    },
+}
 
 /// The frozen part of the balance for one fluid step: for each velocity component, the compact
 /// list of face points that some particle's stencil touches, with their particle mass, Lambda and
@@ -43,6 +71,12 @@ pub struct LocalBalance {
     lambda: [Vec<f64>; 3],
     /// Per component and compact point: vbar at the step's start (m/s).
     vbar0: [Vec<f64>; 3],
+    /// Per component and compact point: the mixture velocity (u + Lambda vbar0) / (1 + Lambda)
+    /// of the step's start (m/s).
+    umix: [Vec<f64>; 3],
+    /// Per component and compact point: the mass-weighted drag rate gamma / m of the step's
+    /// start (1/s; [`LocalBalance::set_rates`]).
+    rate: [Vec<f64>; 3],
     /// Per component: mesh index -> compact index (UNSET elsewhere); reset after each build.
     map: [Vec<u32>; 3],
     /// Per component: the mesh index of each compact point (to reset `map`).
@@ -64,13 +98,15 @@ pub struct LocalBalance {
 
 impl LocalBalance {
     /// Builds the balance for the particles' current state on an `n`^3 mesh of spacing `dx`;
-    /// `lambda(c, k)` gives Lambda on face k of component c.
+    /// `lambda(c, k)` gives Lambda on face k of component c, `u(c, k)` the frozen fluid velocity
+    /// there (for the mixture velocity of the mean mode).
     pub fn build(
         &mut self,
         n: usize,
         dx: f64,
         particles: &ParticleSet,
         lambda: impl Fn(usize, usize) -> f64,
+        u: impl Fn(usize, usize) -> f64,
     ) {
         let np = particles.len();
         for (c, stag) in Staggering::FACES.into_iter().enumerate() {
@@ -84,6 +120,7 @@ impl LocalBalance {
             self.cells[c].clear();
             self.mass[c].clear();
             self.vbar0[c].clear();
+            self.umix[c].clear();
             self.lambda[c].clear();
             self.idx[c].resize(np, [0; 8]);
             self.w[c].resize(np, [0.0; 8]);
@@ -110,6 +147,13 @@ impl LocalBalance {
             for (mom, &m) in self.vbar0[c].iter_mut().zip(&self.mass[c]) {
                 *mom = if m > 0.0 { *mom / m } else { 0.0 };
             }
+            let (cells, lam, vb) = (&self.cells[c], &self.lambda[c], &self.vbar0[c]);
+            self.umix[c].extend(
+                cells
+                    .iter()
+                    .zip(lam.iter().zip(vb))
+                    .map(|(&k, (&l, &v))| (u(c, k) + l * v) / (1.0 + l)),
+            );
         }
         // The contributions of each point, in particle order (a counting sort).
         for c in 0..3 {
@@ -153,6 +197,17 @@ impl LocalBalance {
     /// the particles' current velocities, vbar_k summed over the point's stencil entries in
     /// particle order (the same bits however the points are split).
     pub fn moments_into(&self, particles: &ParticleSet, first: usize, out: &mut [f64]) {
+        self.values_into(particles, PointValue::Response, first, out)
+    }
+
+    /// [`Self::moments_into`] for any [`PointValue`].
+    pub fn values_into(
+        &self,
+        particles: &ParticleSet,
+        kind: PointValue,
+        first: usize,
+        out: &mut [f64],
+    ) {
         let mut c = 0;
         for (k, o) in out.iter_mut().enumerate() {
             let g = first + k;
@@ -167,7 +222,34 @@ impl LocalBalance {
                 let i = i as usize;
                 mom += w * (particles.mass[i] * particles.vel[i][c]);
             }
-            *o = self.point_response(c, p, mom);
+            *o = self.point_value(kind, c, p, mom);
+        }
+    }
+
+    /// The [`PointValue`] `kind` at compact point `p` of component `c` from its summed momentum
+    /// `mom` = sum w m v.
+    #[inline]
+    fn point_value(&self, kind: PointValue, c: usize, p: usize, mom: f64) -> f64 {
+        match kind {
+            PointValue::Response => self.point_response(c, p, mom),
+            PointValue::MeanVelocity => {
+                let m = self.mass[c][p];
+                if m > 0.0 { mom / m } else { 0.0 }
+            }
+            PointValue::MeanSlip { dt } => {
+                let m = self.mass[c][p];
+                if m > 0.0 {
+                    let (g, l) = (self.rate[c][p], 1.0 + self.lambda[c][p]);
+                    let q = if g > 0.0 {
+                        -(-g * l * dt).exp_m1() / g
+                    } else {
+                        l * dt
+                    };
+                    q * (self.umix[c][p] - mom / m)
+                } else {
+                    0.0
+                }
+            }
         }
     }
 
@@ -198,6 +280,26 @@ impl LocalBalance {
         })
     }
 
+    /// Sets each point's mass-weighted drag rate gbar_k = sum w gamma / sum w m from the
+    /// particles' rates `rate` = gamma / m (1/s) of the step's start (for
+    /// [`PointValue::MeanSlip`]; summed in particle order).
+    pub fn set_rates(&mut self, particles: &ParticleSet, rate: &[f64]) {
+        for c in 0..3 {
+            let g = &mut self.rate[c];
+            g.clear();
+            g.resize(self.mass[c].len(), 0.0);
+            for (i, (idx, w)) in self.idx[c].iter().zip(&self.w[c]).enumerate() {
+                let q = particles.mass[i] * rate[i];
+                for corner in 0..8 {
+                    g[idx[corner] as usize] += w[corner] * q;
+                }
+            }
+            for (g, &m) in g.iter_mut().zip(&self.mass[c]) {
+                *g = if m > 0.0 { *g / m } else { 0.0 };
+            }
+        }
+    }
+
     /// Number of particles the balance was built for.
     pub fn len(&self) -> usize {
         self.idx[0].len()
@@ -217,9 +319,20 @@ impl LocalBalance {
         particles: &ParticleSet,
         f: impl FnOnce(&[[f64; 3]]) -> R,
     ) -> R {
+        self.with_values(particles, PointValue::Response, f)
+    }
+
+    /// [`Self::with_fluid_response`] for any [`PointValue`]: `f` gets sum_k w_ik value_k at
+    /// each particle.
+    pub fn with_values<R>(
+        &self,
+        particles: &ParticleSet,
+        kind: PointValue,
+        f: impl FnOnce(&[[f64; 3]]) -> R,
+    ) -> R {
         let mut guard = self.scratch.lock().unwrap_or_else(|e| e.into_inner());
         let (mom, out) = &mut *guard;
-        self.response_into(particles, mom, out);
+        self.response_into(particles, kind, mom, out);
         f(out)
     }
 
@@ -227,7 +340,13 @@ impl LocalBalance {
     /// order, which adds into every point in the order of its contribution list, so the point
     /// values are those of [`Self::moments_into`] bit for bit (a scatter reads each particle
     /// once, cheaper on one thread than the per-point gather a team needs).
-    fn response_into(&self, particles: &ParticleSet, mom: &mut Vec<f64>, out: &mut Vec<[f64; 3]>) {
+    fn response_into(
+        &self,
+        particles: &ParticleSet,
+        kind: PointValue,
+        mom: &mut Vec<f64>,
+        out: &mut Vec<[f64; 3]>,
+    ) {
         mom.clear();
         mom.resize(self.points(), 0.0);
         for c in 0..3 {
@@ -239,7 +358,7 @@ impl LocalBalance {
                 }
             }
             for (p, x) in base.iter_mut().enumerate() {
-                *x = self.point_response(c, p, *x);
+                *x = self.point_value(kind, c, p, *x);
             }
         }
         out.clear();
@@ -267,7 +386,7 @@ mod tests {
         let far = [6.1e-4, 1.2e-4, 0.4e-4];
         let mut p = set(&[x, x, far], &[[0.1, 0.0, 0.0], [0.3, 0.0, 0.0], [0.0; 3]]);
         let mut b = LocalBalance::default();
-        b.build(n, dx, &p, |_, _| 50.0);
+        b.build(n, dx, &p, |_, _| 50.0, |_, _| 0.0);
         let response = |p: &ParticleSet| b.with_fluid_response(p, |r| r.to_vec());
         let r = response(&p);
         assert!(r.iter().flatten().all(|x| x.abs() < 1e-13), "{r:?}");

@@ -26,6 +26,28 @@
 //! Held particles cannot move, so their impulse over the step is integrated exactly with the fluid
 //! relaxing towards rest: J = gamma u (1 - exp(-r dt)) / r, r = Lambda gamma / m.
 //!
+//! ## The mean mode, explicit or exponential (`[coupling] mean_mode`)
+//! The drag above is the sum of a mean mode, gamma_i sum_k w_ik (1 + Lambda_k) (umix_k - vbar_k),
+//! relaxing at the coupled rate (1 + Lambda) gamma / m, and the relative motion
+//! gamma_i (vbar_i - v_i) at the particle rate ([`super::balance`]). `explicit` (the default) integrates
+//! both in the DEM's Heun stages, so the sub-step must resolve the coupled rate
+//! (`coupling.coupled_rate_step`), about 3x below tau_col/20 in a packed aggregate at 128^3.
+//! `exponential` keeps only the relative motion (and the stress force) in the stages and
+//! relaxes the mean mode after each sub-step by its exact exponential,
+//!
+//! ```text
+//! dv_i = g_i sum_k w_ik q_k (umix_k - vbar_k),   q_k = (1 - exp(-gbar_k (1 + Lambda_k) dt_p)) / gbar_k
+//! ```
+//!
+//! per component, with g_i = gamma_i / m_i the particle's drag rate now, gbar_k the point's
+//! mass-weighted rate of the step's start and vbar_k of the state after the corrector. For small
+//! dt_p it is dt_p times the mean-mode force above; where the particles of a point share its rate
+//! it is the exact exponential of the mean mode, however large (1 + Lambda) gbar dt_p, so it
+//! neither overshoots nor limits the sub-step. It is a Lie splitting, of first order in dt_p,
+//! with the contact forces. The fluid receives minus m_i dv_i, so the coupled momentum is conserved to
+//! round-off as before; the sub-step bound then takes the particle rate gamma / m, and the
+//! collisions (tau_col / 20) set the sub-step. One-way coupling has no balance and stays as it is.
+//!
 //! ## Cost (one evaluation per particle per RK stage)
 //! The frozen face fields are interleaved into one [`FacePoint`] per face (u, Lambda, div(tau)),
 //! built only in the blocks the particles can reach ([`super::region`]; NaN elsewhere), so one
@@ -36,7 +58,7 @@
 //! particle's force depends on that particle and the point momenta only, each summed in a fixed
 //! order, so the result does not depend on the number of threads.
 
-use super::balance::LocalBalance;
+use super::balance::{LocalBalance, PointValue};
 use super::drag::DragLaw;
 use super::transfer::{Axis, Stencil};
 use crate::dns::dem::team::{SharedSlice, Team};
@@ -44,6 +66,17 @@ use crate::dns::dem::{ExternalForce, ParticleSet};
 
 /// Three face fields (u, v, w staggering).
 pub type FaceFields<'a> = [&'a [f64]; 3];
+
+/// How the two-way drag's mean mode is integrated (`[coupling] mean_mode`, module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MeanMode {
+    /// In the DEM's Heun stages with the rest of the drag (sub-step bound by the coupled rate).
+    #[default]
+    Explicit,
+    /// Its exact exponential after each sub-step; the stages keep the relative motion.
+    Exponential,
+}
 
 /// The frozen fluid data at one face storage point, for the velocity component of that face.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -114,6 +147,8 @@ pub struct FluidForce<'a> {
     /// Apply the fluid torque (A1), M_f = -pi mu d_p^3 (omega_p - omega), omega = curl(u)/2
     /// of the frozen face velocities at the particle (appendix A; off in the paper's runs).
     pub fluid_torque: bool,
+    /// How the mean mode of the two-way drag is integrated (with a balance only).
+    pub mean_mode: MeanMode,
 }
 
 /// What [`FluidForce::particle`] returns for one particle.
@@ -187,6 +222,95 @@ impl FluidForce<'_> {
             f[c] = p.gamma * (p.u[c] - response[c] - v[c]) + p.stress_force[c];
         }
         f
+    }
+
+    /// The relative-motion part of the force (N) with the exponential mean mode:
+    /// gamma (vbar - v) plus the stress force, `vbar` the local mean particle velocity at the
+    /// particle.
+    #[inline]
+    fn force_relative(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64, vbar: [f64; 3]) -> [f64; 3] {
+        let p = self.particle(x, v, m, d);
+        std::array::from_fn(|c| p.gamma * (vbar[c] - v[c]) + p.stress_force[c])
+    }
+
+    /// The mean mode's relaxation of a particle whose interpolated point values
+    /// [`PointValue::MeanSlip`] are `slip`: the velocity increment (module docs).
+    #[inline]
+    fn relaxation(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64, slip: [f64; 3]) -> [f64; 3] {
+        let g = self.particle(x, v, m, d).gamma / m;
+        std::array::from_fn(|c| g * slip[c])
+    }
+
+    /// Whether the exponential mean mode acts on `particles` (two-way, with its balance).
+    fn exponential_for(&self, particles: &ParticleSet) -> Option<&LocalBalance> {
+        match self.balance {
+            Some(b) if self.mean_mode == MeanMode::Exponential && b.len() == particles.len() => {
+                Some(b)
+            }
+            _ => None,
+        }
+    }
+
+    fn relative_from(
+        &self,
+        particles: &ParticleSet,
+        vbar: &[[f64; 3]],
+        first: usize,
+        out: &mut [[f64; 3]],
+    ) {
+        for (k, o) in out.iter_mut().enumerate() {
+            let i = first + k;
+            *o = self.force_relative(
+                particles.pos[i],
+                particles.vel[i],
+                particles.mass[i],
+                particles.diameter[i],
+                vbar[k],
+            );
+        }
+    }
+
+    fn relax_from(
+        &self,
+        particles: &ParticleSet,
+        slip: &[[f64; 3]],
+        first: usize,
+        out: &mut [[f64; 3]],
+    ) {
+        for (k, o) in out.iter_mut().enumerate() {
+            let i = first + k;
+            if particles.held[i] {
+                continue;
+            }
+            *o = self.relaxation(
+                particles.pos[i],
+                particles.vel[i],
+                particles.mass[i],
+                particles.diameter[i],
+                slip[k],
+            );
+        }
+    }
+
+    /// The team's point values of `kind` (each member its share of the points into `scratch`,
+    /// a barrier) interpolated to this member's particles `mine`.
+    fn team_values(
+        &self,
+        b: &LocalBalance,
+        particles: &ParticleSet,
+        kind: PointValue,
+        scratch: &SharedSlice<f64>,
+        team: &Team,
+        mine: &std::ops::Range<usize>,
+    ) -> Vec<[f64; 3]> {
+        let points = team.range(b.points());
+        // SAFETY: own range of the point values; all are read after the barrier.
+        b.values_into(particles, kind, points.start, unsafe {
+            scratch.part_mut(points)
+        });
+        team.barrier();
+        let values = unsafe { scratch.all() };
+        mine.clone().map(|i| b.response_of(i, values)).collect()
     }
 
     /// The impulse (N s) over `dt` on a particle held at rest (see the module docs).
@@ -264,6 +388,11 @@ impl ExternalForce for FluidForce<'_> {
     /// On the calling thread; large sets are split over the threads by [`Self::forces_team`]
     /// (the DEM's team, [`crate::dns::dem::team`]).
     fn forces(&self, particles: &ParticleSet, out: &mut [[f64; 3]]) {
+        if let Some(b) = self.exponential_for(particles) {
+            return b.with_values(particles, PointValue::MeanVelocity, |vbar| {
+                self.relative_from(particles, vbar, 0, out)
+            });
+        }
         match self.balance {
             Some(b) if b.len() == particles.len() => {
                 b.with_fluid_response(particles, |r| self.forces_from(particles, r, 0, out))
@@ -286,6 +415,48 @@ impl ExternalForce for FluidForce<'_> {
         self.response
     }
 
+    fn relaxes(&self) -> bool {
+        self.mean_mode == MeanMode::Exponential && self.balance.is_some()
+    }
+
+    fn relax(&self, particles: &ParticleSet, dt: f64, dv: &mut [[f64; 3]]) -> bool {
+        let Some(b) = self.exponential_for(particles) else {
+            return false;
+        };
+        b.with_values(particles, PointValue::MeanSlip { dt }, |slip| {
+            self.relax_from(particles, slip, 0, dv)
+        });
+        true
+    }
+
+    /// The point slips split over the team, a barrier, then each member's particles: the same
+    /// bits as [`Self::relax`].
+    fn relax_team(
+        &self,
+        particles: &ParticleSet,
+        dt: f64,
+        dv: &SharedSlice<[f64; 3]>,
+        scratch: &SharedSlice<f64>,
+        team: &Team,
+    ) {
+        let mine = team.range(particles.len());
+        // SAFETY: own range of the increments.
+        let o = unsafe { dv.part_mut(mine.clone()) };
+        o.fill([0.0; 3]);
+        let Some(b) = self.exponential_for(particles) else {
+            return;
+        };
+        let slip = self.team_values(
+            b,
+            particles,
+            PointValue::MeanSlip { dt },
+            scratch,
+            team,
+            &mine,
+        );
+        self.relax_from(particles, &slip, mine.start, o);
+    }
+
     fn substep_bound(&self) -> Option<f64> {
         self.substep_bound
     }
@@ -304,6 +475,14 @@ impl ExternalForce for FluidForce<'_> {
         team: &Team,
     ) {
         let mine = team.range(particles.len());
+        if let Some(b) = self.exponential_for(particles) {
+            let vbar =
+                self.team_values(b, particles, PointValue::MeanVelocity, scratch, team, &mine);
+            // SAFETY: own range of the forces.
+            let o = unsafe { out.part_mut(mine.clone()) };
+            self.relative_from(particles, &vbar, mine.start, o);
+            return;
+        }
         match self.balance {
             Some(b) if b.len() == particles.len() => {
                 let points = team.range(b.points());
@@ -357,6 +536,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: false,
+            mean_mode: MeanMode::Explicit,
         };
         let d: f64 = 20e-6;
         let m = 2650.0 * std::f64::consts::PI * d.powi(3) / 6.0;
@@ -410,6 +590,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: false,
+            mean_mode: MeanMode::Explicit,
         };
         let (d, m) = (20e-6, 1.1e-11);
         let vol = std::f64::consts::PI * d * d * d / 6.0;
@@ -460,7 +641,13 @@ mod tests {
         p.vel[0][0] = 0.1;
         p.vel[1][0] = 0.3;
         let mut balance = LocalBalance::default();
-        balance.build(n, 1e-4, &p, |_, _| lam);
+        balance.build(
+            n,
+            1e-4,
+            &p,
+            |_, _| lam,
+            |c, _| if c == 0 { u0 } else { 0.0 },
+        );
         let force = FluidForce {
             n,
             dx: 1e-4,
@@ -473,6 +660,7 @@ mod tests {
             substep_bound: None,
             balance: Some(&balance),
             fluid_torque: false,
+            mean_mode: MeanMode::Explicit,
         };
         let m = p.mass[0];
         let rate = force.particle(x, [0.0; 3], m, 20e-6).gamma / m;
@@ -507,6 +695,79 @@ mod tests {
     }
 
     #[test]
+    fn exponential_mean_mode_relaxes_a_dense_region_exactly_and_keeps_its_deviations() {
+        // The pair of the test above with the exponential mean mode: the stages see only the
+        // relative drag (equal and opposite: no net force, the pair's difference relaxing at
+        // gamma/m), and each relaxation moves the mean exactly by exp(-(1 + Lambda) gamma dt/m)
+        // towards u_mix, however long the step, and leaves the difference alone.
+        let (n, u0, lam) = (4, 0.5, 300.0);
+        let (faces, a) = uniform_dense_region(n, u0, lam);
+        let mut p = ParticleSet::default();
+        let x = [1.3e-4, 2.2e-4, 0.7e-4];
+        p.push_sphere(x, 20e-6, 2650.0);
+        p.push_sphere(x, 20e-6, 2650.0);
+        p.vel[0][0] = 0.1;
+        p.vel[1][0] = 0.3;
+        let mut balance = LocalBalance::default();
+        balance.build(
+            n,
+            1e-4,
+            &p,
+            |_, _| lam,
+            |c, _| if c == 0 { u0 } else { 0.0 },
+        );
+        let mut force = FluidForce {
+            n,
+            dx: 1e-4,
+            faces: [&faces[0], &faces[1], &faces[2]],
+            alpha: Some(&a),
+            law: DragLaw::Stokes,
+            rho: 1.2,
+            nu: 1.5e-5,
+            response: None,
+            substep_bound: None,
+            balance: None,
+            fluid_torque: false,
+            mean_mode: MeanMode::Exponential,
+        };
+        let rates: Vec<f64> = (0..2)
+            .map(|i| force.particle(p.pos[i], p.vel[i], p.mass[i], 20e-6).gamma / p.mass[i])
+            .collect();
+        balance.set_rates(&p, &rates);
+        force.balance = Some(&balance);
+        assert!(force.relaxes());
+        let m = p.mass[0];
+        let rate = force.particle(x, [0.0; 3], m, 20e-6).gamma / m;
+        let mut f = vec![[0.0; 3]; 2];
+        force.forces(&p, &mut f);
+        assert!((f[0][0] + f[1][0]).abs() < 1e-12 * f[0][0].abs(), "{f:?}");
+        assert_relative_eq!(f[0][0], rate * m * 0.1, max_relative = 1e-12);
+        let u_mix = (u0 + lam * 0.2) / (1.0 + lam);
+        // three relaxations of 2/((1 + Lambda) rate) each: exp(-6) in all
+        let dt = 2.0 / ((1.0 + lam) * rate);
+        let mut dv = vec![[0.0; 3]; 2];
+        for step in 1..=3 {
+            dv.iter_mut().for_each(|d| *d = [0.0; 3]);
+            assert!(force.relax(&p, dt, &mut dv));
+            for (v, d) in p.vel.iter_mut().zip(&dv) {
+                v[0] += d[0];
+                assert_eq!((d[1], d[2]), (0.0, 0.0));
+            }
+            let mean = 0.5 * (p.vel[0][0] + p.vel[1][0]);
+            let want = u_mix + (0.2 - u_mix) * (-2.0 * step as f64).exp();
+            assert_relative_eq!(mean, want, max_relative = 1e-12);
+            assert_relative_eq!(p.vel[1][0] - p.vel[0][0], 0.2, max_relative = 1e-12);
+        }
+        // explicit mode: no relaxation
+        let explicit = FluidForce {
+            mean_mode: MeanMode::Explicit,
+            ..force
+        };
+        assert!(!explicit.relaxes());
+        assert!(!explicit.relax(&p, dt, &mut dv));
+    }
+
+    #[test]
     fn fluid_torque_follows_a1_with_the_shear_flows_rotation() {
         // u = U sin(2 pi y / L) on the x faces: omega_z = -(U pi / L) cos(2 pi y / L); the
         // one-cell central difference of the trilinear interpolant is second order, so on 32
@@ -538,6 +799,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: true,
+            mean_mode: MeanMode::Explicit,
         };
         let d = 20e-6;
         for y in [0.1 * l, 0.37 * l, 0.8 * l] {
@@ -587,6 +849,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: false,
+            mean_mode: MeanMode::Explicit,
         };
         let (d, m) = (20e-6, 1e-11);
         let x = [1.3e-4, 2.2e-4, 0.7e-4];
@@ -630,8 +893,15 @@ mod tests {
             p.vel[k as usize] = [r(4) - 0.5, r(5) - 0.5, r(6) - 0.5];
         }
         let mut balance = LocalBalance::default();
-        balance.build(n, dx, &p, |_, k| lam[k]);
-        for with_balance in [true, false] {
+        balance.build(n, dx, &p, |_, k| lam[k], |c, k| [&ux, &uy, &uz][c][k]);
+        let rates: Vec<f64> = (0..p.len()).map(|i| 1e3 * (1.0 + (i % 7) as f64)).collect();
+        balance.set_rates(&p, &rates);
+        let modes = [
+            (true, MeanMode::Explicit),
+            (true, MeanMode::Exponential),
+            (false, MeanMode::Explicit),
+        ];
+        for (with_balance, mean_mode) in modes {
             let force = FluidForce {
                 n,
                 dx,
@@ -644,6 +914,7 @@ mod tests {
                 substep_bound: None,
                 balance: with_balance.then_some(&balance),
                 fluid_torque: false,
+                mean_mode,
             };
             let mut serial = vec![[0.0; 3]; p.len()];
             force.forces(&p, &mut serial);
@@ -660,6 +931,17 @@ mod tests {
                     team::run(threads, |t| force.forces_team(&p, &o, &s, t));
                 });
                 assert_eq!(out, serial, "{threads} threads, balance {with_balance}");
+                if force.relaxes() {
+                    let mut dv = vec![[0.0; 3]; p.len()];
+                    assert!(force.relax(&p, 3e-7, &mut dv));
+                    assert!(dv.iter().flatten().all(|x| x.is_finite() && *x != 0.0));
+                    let mut out = vec![[f64::NAN; 3]; p.len()];
+                    pool.install(|| {
+                        let (o, s) = (SharedSlice::new(&mut out), SharedSlice::new(&mut scratch));
+                        team::run(threads, |t| force.relax_team(&p, 3e-7, &o, &s, t));
+                    });
+                    assert_eq!(out, dv, "relaxation, {threads} threads");
+                }
             }
         }
     }

@@ -23,4 +23,5 @@ pub mod region;
 pub mod step;
 pub mod transfer;
 
+pub use force::MeanMode;
 pub use step::{CoupledStepper, CouplingError, CouplingParams};

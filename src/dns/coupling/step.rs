@@ -18,7 +18,7 @@
 use super::balance::LocalBalance;
 use super::drag::DragLaw;
 use super::filter::FilterKernel;
-use super::force::{FacePoint, FluidForce};
+use super::force::{FacePoint, FluidForce, MeanMode};
 use super::projection::{ProjectedField, Projector};
 use super::region::{MARGIN, Region};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
@@ -109,8 +109,11 @@ pub struct CouplingParams {
     pub fluid_torque: bool,
     /// Fluid step bound dt <= `particle_cfl` dx / max|v_p| (section 2.5).
     pub particle_cfl: f64,
-    /// Sub-step bound dt_p max_i gamma_i (1 + Lambda_i) / m_i <= this of the two-way drag.
+    /// Sub-step bound dt_p max_i gamma_i (1 + Lambda_i) / m_i <= this of the two-way drag
+    /// (with the exponential mean mode: dt_p max_i gamma_i / m_i <= this).
     pub coupled_rate_step: f64,
+    /// How the two-way drag's mean mode is integrated ([`MeanMode`]).
+    pub mean_mode: MeanMode,
     /// Held particles exchange momentum with the fluid (true) or only displace it (false).
     pub hold_exchange: bool,
 }
@@ -129,6 +132,8 @@ pub struct CoupledStepper {
     div_tau: [Vec<f64>; 3],
     faces: [Vec<FacePoint>; 3],
     balance: LocalBalance,
+    /// Each particle's drag rate gamma / m at the step's start (1/s).
+    rates: Vec<f64>,
     f_inter: [ProjectedField; 3],
     alpha_new: ProjectedField,
     impulse: Vec<[f64; 3]>,
@@ -172,6 +177,7 @@ impl CoupledStepper {
             div_tau: zeros3(c),
             faces: [Vec::new(), Vec::new(), Vec::new()],
             balance: LocalBalance::default(),
+            rates: Vec::new(),
             f_inter: std::array::from_fn(|_| ProjectedField::new(c, 0.0)),
             alpha_new: ProjectedField::new(c, 1.0),
             impulse: Vec::new(),
@@ -279,7 +285,8 @@ impl CoupledStepper {
         };
         // one-way coupling never reads the balance
         if two_way {
-            self.balance.build(n, self.dx, particles, lambda);
+            self.balance
+                .build(n, self.dx, particles, lambda, |d, idx| uvw[d][idx]);
         }
         // Only where the particles can reach during this step (`region`); elsewhere NaN.
         let region = Region::around(n, self.dx, &particles.pos, MARGIN);
@@ -357,10 +364,18 @@ impl CoupledStepper {
             nu: self.fluid.params().nu,
             response: None,
             substep_bound: None,
-            balance: two_way.then_some(&self.balance),
+            balance: None,
             fluid_torque: self.params.fluid_torque,
+            mean_mode: self.params.mean_mode,
         };
-        let (rate_max, tau_min) = substep_hints(&force, particles);
+        let (rate_max, tau_min) = substep_hints(&force, particles, &mut self.rates);
+        if two_way {
+            if self.params.mean_mode == MeanMode::Exponential {
+                // the points' mean drag rates of the step's start, for the mean mode's exponential
+                self.balance.set_rates(particles, &self.rates);
+            }
+            force.balance = Some(&self.balance);
+        }
         force.response = tau_min.is_finite().then_some(tau_min);
         force.substep_bound = (rate_max > 0.0).then(|| self.params.coupled_rate_step / rate_max);
         times.coupling += t1.elapsed().as_secs_f64();
@@ -505,11 +520,13 @@ impl CoupledStepper {
 }
 
 /// The DEM's step hints from the fluid force at the start of the step: the largest coupled
-/// drag rate gamma (1 + Lambda) / m and the smallest Stokes response time rho_p d^2/(18 rho nu).
-fn substep_hints(force: &FluidForce, particles: &ParticleSet) -> (f64, f64) {
+/// drag rate gamma (1 + Lambda) / m (gamma / m with the exponential mean mode) and the smallest
+/// Stokes response time rho_p d^2/(18 rho nu); each particle's drag rate gamma / m into `rates`.
+fn substep_hints(force: &FluidForce, particles: &ParticleSet, rates: &mut Vec<f64>) -> (f64, f64) {
     let np = particles.len();
     let mut rate_max = 0.0f64;
     let mut tau_min = f64::INFINITY;
+    rates.clear();
     for i in 0..np {
         let p = force.particle(
             particles.pos[i],
@@ -517,7 +534,12 @@ fn substep_hints(force: &FluidForce, particles: &ParticleSet) -> (f64, f64) {
             particles.mass[i],
             particles.diameter[i],
         );
-        let lmax = p.lambda.iter().copied().fold(0.0, f64::max);
+        rates.push(p.gamma / particles.mass[i]);
+        // the exponential mean mode leaves only the relative motion, at the particle rate
+        let lmax = match force.mean_mode {
+            MeanMode::Explicit => p.lambda.iter().copied().fold(0.0, f64::max),
+            MeanMode::Exponential => 0.0,
+        };
         rate_max = rate_max.max(p.gamma * (1.0 + lmax) / particles.mass[i]);
         let d = particles.diameter[i];
         let rho_p = particles.mass[i] / (std::f64::consts::PI * d * d * d / 6.0);

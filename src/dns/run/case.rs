@@ -19,6 +19,7 @@
 //! `[particles]` is still read, with a deprecation message on stderr.
 
 use super::outcome::OutcomeRules;
+use crate::dns::coupling::MeanMode;
 use crate::dns::coupling::drag::DragLaw;
 use crate::dns::coupling::filter::FilterKernel;
 use crate::dns::dem::cohesion::jkr::{DEFAULT_POISSON_RATIO, DEFAULT_YOUNGS_MODULUS};
@@ -400,6 +401,12 @@ pub struct CouplingSection {
     /// VALIDATION, coupled runs.) In a packed aggregate on the 128^3 grid this, not tau_col / 20,
     /// sets the sub-step.
     pub coupled_rate_step: f64,
+    /// How the two-way drag's mean mode (the dense region's motion relative to the mixture,
+    /// at the coupled rate) is integrated: "explicit" (default: in the Heun stages, bounded by
+    /// `coupled_rate_step`) or "exponential" (its exact exponential after each sub-step, the
+    /// stages keeping the motion relative to the local mean; the collisions then set the
+    /// sub-step, [`crate::dns::coupling::force`]).
+    pub mean_mode: MeanMode,
 }
 
 impl Default for CouplingSection {
@@ -414,6 +421,7 @@ impl Default for CouplingSection {
             fluid_torque: false,
             particle_cfl: 1.0,
             coupled_rate_step: 1.0,
+            mean_mode: MeanMode::Explicit,
         }
     }
 }

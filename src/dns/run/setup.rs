@@ -45,6 +45,7 @@ pub fn coupling_params(case: &Case) -> CouplingParams {
         fluid_torque: c.fluid_torque,
         particle_cfl: c.particle_cfl,
         coupled_rate_step: c.coupled_rate_step,
+        mean_mode: c.mean_mode,
         hold_exchange: case.protocol.hold_exchange,
     }
 }

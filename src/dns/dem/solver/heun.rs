@@ -5,6 +5,7 @@
 //! stage 1: x1 = x0 + dt v0,              v1 = v0 + dt F0/m,           w1 = w0 + dt T0/I
 //! stage 2: x = x0 + dt/2 (v0 + v1),      v = v0 + dt/2 (F0 + F1)/m,   w = w0 + dt/2 (T0 + T1)/I
 //! impulse: J += dt/2 (F0_ext + F1_ext)
+//! relaxation (when the external force has one): v += dv, J += m dv
 //! ```
 
 /// A particle's state S0 at the start of the sub-step, its stage-1 force and torque and its
@@ -57,5 +58,14 @@ pub(super) fn correct(
 pub(super) fn add_impulse(imp: &mut [f64; 3], e0: &[f64; 3], e1: &[f64; 3], h: f64) {
     for k in 0..3 {
         imp[k] += h * (e0[k] + e1[k]);
+    }
+}
+
+/// The external force's exact relaxation after the corrector: v += dv and J += m dv.
+#[inline(always)]
+pub(super) fn relax(v: &mut [f64; 3], imp: &mut [f64; 3], dv: &[f64; 3], mass: f64) {
+    for k in 0..3 {
+        v[k] += dv[k];
+        imp[k] += mass * dv[k];
     }
 }

@@ -53,6 +53,39 @@ pub trait ExternalForce: Sync {
         None
     }
 
+    /// The exact relaxation of a stiff linear part of the force that [`Self::forces`] leaves
+    /// out (the coupled drag's mean mode, [`crate::dns::coupling::balance`]), applied after
+    /// each sub-step (a Lie splitting): the velocity increments over `dt` from the current
+    /// state into `dv` (zeroed), whose impulse m dv the fluid receives back. False (the
+    /// default): there is none, and `dv` is not touched.
+    fn relax(&self, _particles: &ParticleSet, _dt: f64, _dv: &mut [[f64; 3]]) -> bool {
+        false
+    }
+
+    /// Whether [`Self::relax`] acts (asked once per advance).
+    fn relaxes(&self) -> bool {
+        false
+    }
+
+    /// The team form of [`Self::relax`]: every member calls it for the same state and, when
+    /// all have returned (the caller meets them at a barrier), `dv` holds every particle's
+    /// increment, bit for bit what `relax` gives. The default lets the leader do it all.
+    fn relax_team(
+        &self,
+        particles: &ParticleSet,
+        dt: f64,
+        dv: &SharedSlice<[f64; 3]>,
+        _scratch: &SharedSlice<f64>,
+        team: &Team,
+    ) {
+        if team.is_leader() {
+            // SAFETY: the leader alone writes all of `dv` (read after the caller's barrier).
+            let out = unsafe { dv.part_mut(0..dv.len()) };
+            out.fill([0.0; 3]);
+            self.relax(particles, dt, out);
+        }
+    }
+
     /// Length of the shared scratch (f64 values) that [`Self::forces_team`] uses.
     fn team_scratch_len(&self) -> usize {
         0
@@ -144,6 +177,8 @@ pub struct DemSolver {
     t0: Vec<[f64; 3]>,
     ext0: Vec<[f64; 3]>,
     ext_impulse: Vec<[f64; 3]>,
+    /// Velocity increments of the external force's exact relaxation ([`ExternalForce::relax`]).
+    relax_dv: Vec<[f64; 3]>,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
     total_substeps: u64,
@@ -239,6 +274,7 @@ impl DemSolver {
             t0: Vec::new(),
             ext0: Vec::new(),
             ext_impulse: Vec::new(),
+            relax_dv: Vec::new(),
             inv_mass: Vec::new(),
             inv_inertia: Vec::new(),
             total_substeps: 0,
@@ -463,6 +499,7 @@ impl DemSolver {
             &mut self.t0,
             &mut self.ext0,
             &mut self.ext_impulse,
+            &mut self.relax_dv,
         ] {
             v.resize(n, [0.0; 3]);
         }

@@ -101,6 +101,33 @@ impl DemSolver {
                 time: time + dt,
             });
         }
+        if ext.relaxes() {
+            self.relax_dv.fill([0.0; 3]);
+            ext.relax(particles, dt, &mut self.relax_dv);
+            let it = particles
+                .vel
+                .iter_mut()
+                .zip(&particles.held)
+                .zip(self.ext_impulse.iter_mut().zip(&self.relax_dv))
+                .zip(&particles.mass);
+            for (((v, &held), (imp, dv)), &m) in it {
+                if !held {
+                    heun::relax(v, imp, dv, m);
+                }
+            }
+            if let Some(i) = particles
+                .vel
+                .iter()
+                .position(|v| !v.iter().all(|c| c.is_finite()))
+            {
+                return Err(DemError::NonFinite {
+                    quantity: "velocity after the external force's relaxation",
+                    particle: i,
+                    substep,
+                    time: time + dt,
+                });
+            }
+        }
         Ok(())
     }
 

@@ -41,12 +41,13 @@ impl DemSolver {
                 // SAFETY: `pp` comes from the exclusive borrow `particles`, which outlives the
                 // team; the state vectors are shared as SharedSlices, the rest read through
                 // `ParticlesPtr` (see its docs).
-                let (pos, vel, omega, held): (_, _, _, &[bool]) = unsafe {
+                let (pos, vel, omega, held, mass): (_, _, _, &[bool], &[f64]) = unsafe {
                     (
                         SharedSlice::new(&mut (*pp).pos),
                         SharedSlice::new(&mut (*pp).vel),
                         SharedSlice::new(&mut (*pp).omega),
                         &(*pp).held,
+                        &(*pp).mass,
                     )
                 };
                 let ctx = TeamCtx {
@@ -55,6 +56,7 @@ impl DemSolver {
                     vel,
                     omega,
                     held,
+                    mass,
                     x0: SharedSlice::new(&mut self.x0),
                     v0: SharedSlice::new(&mut self.v0),
                     w0: SharedSlice::new(&mut self.w0),
@@ -66,6 +68,8 @@ impl DemSolver {
                     ext_f: SharedSlice::new(&mut self.ext_f),
                     ext_t: SharedSlice::new(&mut self.ext_t),
                     ext_impulse: SharedSlice::new(&mut self.ext_impulse),
+                    relax_dv: SharedSlice::new(&mut self.relax_dv),
+                    relaxes: ext.relaxes(),
                     pair_out: SharedSlice::new(&mut self.pair_out),
                     bonded: SharedSlice::new(&mut self.bonded),
                     scratch: SharedSlice::new(&mut scratch),
@@ -181,6 +185,8 @@ struct TeamCtx<'a> {
     vel: SharedSlice<'a, [f64; 3]>,
     omega: SharedSlice<'a, [f64; 3]>,
     held: &'a [bool],
+    /// The particles' masses (never written during a run).
+    mass: &'a [f64],
     x0: SharedSlice<'a, [f64; 3]>,
     v0: SharedSlice<'a, [f64; 3]>,
     w0: SharedSlice<'a, [f64; 3]>,
@@ -192,6 +198,10 @@ struct TeamCtx<'a> {
     ext_f: SharedSlice<'a, [f64; 3]>,
     ext_t: SharedSlice<'a, [f64; 3]>,
     ext_impulse: SharedSlice<'a, [f64; 3]>,
+    /// The external force's relaxation increments ([`ExternalForce::relax`]).
+    relax_dv: SharedSlice<'a, [f64; 3]>,
+    /// Whether the external force relaxes after each sub-step.
+    relaxes: bool,
     pair_out: SharedSlice<'a, PairOutput>,
     bonded: SharedSlice<'a, bool>,
     scratch: SharedSlice<'a, f64>,
@@ -263,6 +273,11 @@ impl TeamCtx<'_> {
             at.dt_max = at.dt_max.max(dt);
             at.resume = Resume::Start;
             at.v2 = Some(s.v2);
+            if self.relaxes {
+                self.relax(team, &mine, dt);
+                // the velocities changed: the next bound takes the team's |v|^2 afresh
+                at.v2 = None;
+            }
             if last {
                 return Ok(TeamExit::Done(at));
             }
@@ -426,6 +441,28 @@ impl TeamCtx<'_> {
             });
         }
         Ok(s)
+    }
+
+    /// The external force's relaxation after the corrector ([`heun::relax`]): its increments
+    /// split over the team, a barrier (all reads of the velocities done), then each member's
+    /// particles.
+    fn relax(&self, team: &Team, mine: &std::ops::Range<usize>, dt: f64) {
+        let ps = self.read_particles();
+        self.ext
+            .relax_team(ps, dt, &self.relax_dv, &self.scratch, team);
+        team.barrier();
+        // SAFETY: own range of the velocities and impulses; the increments are all written
+        // (barrier above) and every read of the velocities is done.
+        unsafe {
+            let dv = self.relax_dv.all();
+            let v = self.vel.part_mut(mine.clone());
+            let imp = self.ext_impulse.part_mut(mine.clone());
+            for (k, p) in mine.clone().enumerate() {
+                if !self.held[p] {
+                    heun::relax(&mut v[k], &mut imp[k], &dv[p], self.mass[p]);
+                }
+            }
+        }
     }
 
     /// The largest |v|^2 of the free particles over the team (every member gets it).
