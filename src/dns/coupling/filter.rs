@@ -236,10 +236,15 @@ impl GaussianFilter {
         let mut slot = vec![usize::MAX; n];
         let mut src = std::mem::take(&mut self.scratch);
         src.clear();
+        // which rows of each copied plane hold anything: after breakup the box spans most of the
+        // mesh while the data are still patchy, and an all-zero row adds only zeros
+        let mut live: Vec<bool> = Vec::new();
         for k in 0..n {
             if mz[k] {
                 slot[k] = src.len() / (n * n);
-                src.extend_from_slice(&field[n * n * k..n * n * (k + 1)]);
+                let plane = &field[n * n * k..n * n * (k + 1)];
+                src.extend_from_slice(plane);
+                live.extend(plane.chunks(n).map(|row| row.iter().any(|&x| x != 0.0)));
             }
         }
         let rows: Vec<usize> = (0..n).filter(|&j| ry[j]).collect();
@@ -258,7 +263,11 @@ impl GaussianFilter {
                         continue;
                     }
                     let inp = &src[n * n * slot[ks]..n * n * (slot[ks] + 1)];
+                    let live = &live[n * slot[ks]..n * (slot[ks] + 1)];
                     for &j in &rows {
+                        if !live[j] {
+                            continue;
+                        }
                         let o = &mut out[n * j..n * (j + 1)];
                         for (o, x) in o.iter_mut().zip(&inp[n * j..n * (j + 1)]) {
                             *o += h * x;
