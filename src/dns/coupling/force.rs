@@ -627,13 +627,9 @@ mod tests {
         (faces, vec![0.6; c])
     }
 
-    #[test]
-    fn dense_region_mean_relaxes_at_the_coupled_rate_and_deviations_at_the_particle_rate() {
-        // Two particles at one point in a uniform dense region (Lambda = 300): integrated with
-        // small explicit steps, their mean relaxes to u_mix = (u + Lambda vbar)/(1 + Lambda) at
-        // (1 + Lambda) gamma/m, their difference decays at gamma/m only, as in (2.20).
-        let (n, u0, lam) = (4, 0.5, 300.0);
-        let (faces, a) = uniform_dense_region(n, u0, lam);
+    /// Two equal particles at one point x of an `n`^3 mesh of spacing 1e-4 m, at 0.1 and 0.3 m/s
+    /// along x, with their balance in a region of uniform Lambda `lam` and stream `u0` along x.
+    fn pair_at_one_point(n: usize, u0: f64, lam: f64) -> ([f64; 3], ParticleSet, LocalBalance) {
         let mut p = ParticleSet::default();
         let x = [1.3e-4, 2.2e-4, 0.7e-4];
         p.push_sphere(x, 20e-6, 2650.0);
@@ -641,13 +637,19 @@ mod tests {
         p.vel[0][0] = 0.1;
         p.vel[1][0] = 0.3;
         let mut balance = LocalBalance::default();
-        balance.build(
-            n,
-            1e-4,
-            &p,
-            |_, _| lam,
-            |c, _| if c == 0 { u0 } else { 0.0 },
-        );
+        let u = |c: usize, _| if c == 0 { u0 } else { 0.0 };
+        balance.build(n, 1e-4, &p, |_, _| lam, u);
+        (x, p, balance)
+    }
+
+    #[test]
+    fn dense_region_mean_relaxes_at_the_coupled_rate_and_deviations_at_the_particle_rate() {
+        // Two particles at one point in a uniform dense region (Lambda = 300): integrated with
+        // small explicit steps, their mean relaxes to u_mix = (u + Lambda vbar)/(1 + Lambda) at
+        // (1 + Lambda) gamma/m, their difference decays at gamma/m only, as in (2.20).
+        let (n, u0, lam) = (4, 0.5, 300.0);
+        let (faces, a) = uniform_dense_region(n, u0, lam);
+        let (x, mut p, balance) = pair_at_one_point(n, u0, lam);
         let force = FluidForce {
             n,
             dx: 1e-4,
@@ -702,20 +704,7 @@ mod tests {
         // towards u_mix, however long the step, and leaves the difference alone.
         let (n, u0, lam) = (4, 0.5, 300.0);
         let (faces, a) = uniform_dense_region(n, u0, lam);
-        let mut p = ParticleSet::default();
-        let x = [1.3e-4, 2.2e-4, 0.7e-4];
-        p.push_sphere(x, 20e-6, 2650.0);
-        p.push_sphere(x, 20e-6, 2650.0);
-        p.vel[0][0] = 0.1;
-        p.vel[1][0] = 0.3;
-        let mut balance = LocalBalance::default();
-        balance.build(
-            n,
-            1e-4,
-            &p,
-            |_, _| lam,
-            |c, _| if c == 0 { u0 } else { 0.0 },
-        );
+        let (x, mut p, mut balance) = pair_at_one_point(n, u0, lam);
         let mut force = FluidForce {
             n,
             dx: 1e-4,
