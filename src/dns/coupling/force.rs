@@ -224,21 +224,11 @@ impl FluidForce<'_> {
         f
     }
 
-    /// The relative-motion part of the force (N) with the exponential mean mode:
-    /// gamma (vbar - v) plus the stress force, `vbar` the local mean particle velocity at the
-    /// particle.
+    /// [`Self::particle`] for particle `i` of `particles`.
     #[inline]
-    fn force_relative(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64, vbar: [f64; 3]) -> [f64; 3] {
-        let p = self.particle(x, v, m, d);
-        std::array::from_fn(|c| p.gamma * (vbar[c] - v[c]) + p.stress_force[c])
-    }
-
-    /// The mean mode's relaxation of a particle whose interpolated point values
-    /// [`PointValue::MeanSlip`] are `slip`: the velocity increment (module docs).
-    #[inline]
-    fn relaxation(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64, slip: [f64; 3]) -> [f64; 3] {
-        let g = self.particle(x, v, m, d).gamma / m;
-        std::array::from_fn(|c| g * slip[c])
+    fn particle_at(&self, particles: &ParticleSet, i: usize) -> ParticleForcing {
+        let (x, v) = (particles.pos[i], particles.vel[i]);
+        self.particle(x, v, particles.mass[i], particles.diameter[i])
     }
 
     /// Whether the exponential mean mode acts on `particles` (two-way, with its balance).
@@ -251,6 +241,9 @@ impl FluidForce<'_> {
         }
     }
 
+    /// The relative-motion part of the force (N) with the exponential mean mode,
+    /// gamma (vbar - v) plus the stress force, for particles `first..` into `out`, `vbar` the
+    /// local mean particle velocity at each.
     fn relative_from(
         &self,
         particles: &ParticleSet,
@@ -259,17 +252,14 @@ impl FluidForce<'_> {
         out: &mut [[f64; 3]],
     ) {
         for (k, o) in out.iter_mut().enumerate() {
-            let i = first + k;
-            *o = self.force_relative(
-                particles.pos[i],
-                particles.vel[i],
-                particles.mass[i],
-                particles.diameter[i],
-                vbar[k],
-            );
+            let (i, vb) = (first + k, vbar[k]);
+            let (p, v) = (self.particle_at(particles, i), particles.vel[i]);
+            *o = std::array::from_fn(|c| p.gamma * (vb[c] - v[c]) + p.stress_force[c]);
         }
     }
 
+    /// The mean mode's relaxation (velocity increments, module docs) of the free particles
+    /// `first..` into `out`, `slip` their interpolated [`PointValue::MeanSlip`] values.
     fn relax_from(
         &self,
         particles: &ParticleSet,
@@ -279,16 +269,10 @@ impl FluidForce<'_> {
     ) {
         for (k, o) in out.iter_mut().enumerate() {
             let i = first + k;
-            if particles.held[i] {
-                continue;
+            if !particles.held[i] {
+                let g = self.particle_at(particles, i).gamma / particles.mass[i];
+                *o = std::array::from_fn(|c| g * slip[k][c]);
             }
-            *o = self.relaxation(
-                particles.pos[i],
-                particles.vel[i],
-                particles.mass[i],
-                particles.diameter[i],
-                slip[k],
-            );
         }
     }
 
