@@ -319,36 +319,102 @@ fn external_relaxation_is_exact_conserves_its_impulse_and_ignores_the_threads() 
         a: 3e6,
     };
     let dt_outer = 2e-6;
-    let run = |threads: usize| {
+    // relaxing after every sub-step or once per group of 4 (the multi-rate step): the same
+    // exact decay
+    for every in [1, 4] {
+        let run = |threads: usize| {
+            gtab::util::threads::with_threads(threads, || {
+                let mut s = pair(5.0 * D, [0.0; 3]);
+                s.vel[0] = [0.01, 0.0, -0.02];
+                s.vel[1] = [-0.03, 0.04, 0.0];
+                let q0 = s.momentum();
+                let mut solver = DemSolver::new(no_cohesion(), &s, None).unwrap();
+                solver.set_parallel_min_pairs(0);
+                solver.set_external_force_every(every);
+                let rep = solver.advance(&mut s, dt_outer, &f).unwrap();
+                assert!(rep.substeps > 1);
+                let q1 = s.momentum();
+                for k in 0..3 {
+                    let imp: f64 = solver.ext_impulse().iter().map(|x| x[k]).sum();
+                    assert!(
+                        ((q1[k] - q0[k]) - imp).abs() <= 1e-12 * imp.abs(),
+                        "component {k}"
+                    );
+                }
+                s
+            })
+        };
+        let one = run(1);
+        let decay = (-f.a * dt_outer).exp();
+        for (v, v0) in one.vel.iter().zip([[0.01, 0.0, -0.02], [-0.03, 0.04, 0.0]]) {
+            for k in 0..3 {
+                let want = f.u[k] + (v0[k] - f.u[k]) * decay;
+                assert!((v[k] - want).abs() < 1e-12, "{} vs {want}", v[k]);
+            }
+        }
+        let two = run(2);
+        assert_eq!(one.vel, two.vel);
+        assert_eq!(one.pos, two.pos);
+    }
+}
+
+#[test]
+fn multi_rate_step_holds_the_external_force_and_ignores_the_threads() {
+    // A stiff (k = 7000 N/m) head-on collision under a force the DEM evaluates once per group
+    // of sub-steps. A constant force gives the same bits held or not; a force that depends on
+    // the state (a drag towards rest) held over groups of 8 stays close to the one evaluated at
+    // every stage; in both, one thread and a team of two agree bit for bit and the impulse
+    // reported is the momentum gained.
+    struct Drag(f64);
+    impl ExternalForce for Drag {
+        fn forces(&self, p: &ParticleSet, out: &mut [[f64; 3]]) {
+            for ((o, v), m) in out.iter_mut().zip(&p.vel).zip(&p.mass) {
+                *o = std::array::from_fn(|k| -self.0 * m * v[k]);
+            }
+        }
+    }
+    let stiff = DemParams {
+        cohesion: Cohesion::None,
+        stiffness_ratio: 1.0,
+        ..DemParams::default()
+    };
+    let run = |ext: &dyn ExternalForce, every: u32, threads: usize| {
         gtab::util::threads::with_threads(threads, || {
-            let mut s = pair(5.0 * D, [0.0; 3]);
-            s.vel[0] = [0.01, 0.0, -0.02];
-            s.vel[1] = [-0.03, 0.04, 0.0];
+            let mut s = pair(0.001 * D, [0.4, 0.05, 0.0]);
             let q0 = s.momentum();
-            let mut solver = DemSolver::new(no_cohesion(), &s, None).unwrap();
+            let mut solver = DemSolver::new(stiff.clone(), &s, None).unwrap();
             solver.set_parallel_min_pairs(0);
-            let rep = solver.advance(&mut s, dt_outer, &f).unwrap();
-            assert!(rep.substeps > 1);
+            solver.set_external_force_every(every);
+            let rep = solver.advance(&mut s, 3e-7, ext).unwrap();
+            assert!(rep.substeps > 40, "{}", rep.substeps);
             let q1 = s.momentum();
             for k in 0..3 {
                 let imp: f64 = solver.ext_impulse().iter().map(|x| x[k]).sum();
-                assert!(
-                    ((q1[k] - q0[k]) - imp).abs() <= 1e-12 * imp.abs(),
-                    "component {k}"
-                );
+                // to the round-off of the momenta themselves
+                let scale = imp.abs() + s.mass[0] * 0.4;
+                assert!(((q1[k] - q0[k]) - imp).abs() <= 1e-12 * scale);
             }
             s
         })
     };
-    let one = run(1);
-    let decay = (-f.a * dt_outer).exp();
-    for (v, v0) in one.vel.iter().zip([[0.01, 0.0, -0.02], [-0.03, 0.04, 0.0]]) {
+    let push = Push([1e-9, -2e-9, 5e-10]);
+    let every_stage = run(&push, 1, 1);
+    for threads in [1, 2] {
+        let held = run(&push, 8, threads);
+        assert_eq!(held.vel, every_stage.vel, "{threads} threads");
+        assert_eq!(held.pos, every_stage.pos, "{threads} threads");
+    }
+    let drag = Drag(2e4);
+    let fine = run(&drag, 1, 1);
+    let held = run(&drag, 8, 1);
+    assert_eq!(held.vel, run(&drag, 8, 2).vel);
+    // the collision has reversed the approach; the drag's share differs by its held value
+    // only (rate x group length = 2e4 x 8 dt_p << 1)
+    assert!(fine.vel[0][0] < 0.0, "{:?}", fine.vel);
+    for (a, b) in held.vel.iter().zip(&fine.vel) {
         for k in 0..3 {
-            let want = f.u[k] + (v0[k] - f.u[k]) * decay;
-            assert!((v[k] - want).abs() < 1e-12, "{} vs {want}", v[k]);
+            assert!((a[k] - b[k]).abs() < 1e-4 * 0.4, "{a:?} vs {b:?}");
         }
     }
-    let two = run(2);
-    assert_eq!(one.vel, two.vel);
-    assert_eq!(one.pos, two.pos);
+    assert_ne!(held.vel, fine.vel);
 }

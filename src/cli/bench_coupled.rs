@@ -62,6 +62,10 @@ pub struct Args {
     /// "explicit" (the simulate default, in the Heun stages at the coupled rate).
     #[arg(long = "mean-mode", default_value = "exponential", value_parser = parse_mean_mode)]
     pub mean_mode: MeanMode,
+    /// DEM sub-steps per evaluation of the fluid force (`[coupling] fluid_force_every`, the
+    /// multi-rate step for stiff contacts; 1 = every RK stage).
+    #[arg(long = "fluid-force-every", default_value_t = 1)]
+    pub fluid_force_every: u32,
     /// Seed of the synthetic field.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -149,6 +153,7 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
     };
     case.turbulence.seed = args.seed;
     case.coupling.mean_mode = args.mean_mode;
+    case.coupling.fluid_force_every = args.fluid_force_every;
     case.aggregate.diameter_over_dp = d_over_dp;
     case.aggregate.builtin = Some(builtin.into());
     if args.ad > 0.0 {
@@ -191,6 +196,8 @@ pub struct CoupledBench {
     pub stiffness: f64,
     /// The mean mode's integration ("explicit" or "exponential").
     pub mean_mode: MeanMode,
+    /// DEM sub-steps per fluid-force evaluation.
+    pub fluid_force_every: u32,
     /// Held phase.
     pub held: PhaseTiming,
     /// The first tau_f after release.
@@ -289,6 +296,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
             ad: args.ad,
             stiffness: case.particle.real_stiffness / case.particle.stiffness_ratio,
             mean_mode: case.coupling.mean_mode,
+            fluid_force_every: case.coupling.fluid_force_every,
             held,
             before,
             after,

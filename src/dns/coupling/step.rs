@@ -114,6 +114,9 @@ pub struct CouplingParams {
     pub coupled_rate_step: f64,
     /// How the two-way drag's mean mode is integrated ([`MeanMode`]).
     pub mean_mode: MeanMode,
+    /// DEM sub-steps per evaluation of the fluid force (a multi-rate step for stiff contacts,
+    /// [`DemSolver::set_external_force_every`]; 1 = every RK stage).
+    pub fluid_force_every: u32,
     /// Held particles exchange momentum with the fluid (true) or only displace it (false).
     pub hold_exchange: bool,
 }
@@ -388,7 +391,9 @@ impl CoupledStepper {
                 let params = self.dem_params.clone().ok_or_else(|| {
                     CouplingError::Failure("particle parameters not set before release".into())
                 })?;
-                self.dem = Some(DemSolver::new(params, particles, Some(fluid.grid.l))?);
+                let mut dem = DemSolver::new(params, particles, Some(fluid.grid.l))?;
+                dem.set_external_force_every(self.params.fluid_force_every);
+                self.dem = Some(dem);
             }
             let dem = self.dem.as_mut().expect("made above");
             let rep = dem.advance(particles, dt, &force)?;

@@ -407,6 +407,13 @@ pub struct CouplingSection {
     /// stages keeping the motion relative to the local mean; the collisions then set the
     /// sub-step, [`crate::dns::coupling::force`]).
     pub mean_mode: MeanMode,
+    /// DEM sub-steps per evaluation of the fluid force (1): a multi-rate step for stiff
+    /// contacts. The fluid force is evaluated at the first RK stage of every
+    /// `fluid_force_every`-th sub-step and held over the group, the contacts at every stage as
+    /// always (the exponential mean mode relaxes once per group). About sqrt(k / 10 N/m) keeps
+    /// the fluid force's own step where the k = 10 N/m runs have it
+    /// ([`crate::dns::dem::DemSolver::set_external_force_every`]).
+    pub fluid_force_every: u32,
 }
 
 impl Default for CouplingSection {
@@ -422,6 +429,7 @@ impl Default for CouplingSection {
             particle_cfl: 1.0,
             coupled_rate_step: 1.0,
             mean_mode: MeanMode::Explicit,
+            fluid_force_every: 1,
         }
     }
 }

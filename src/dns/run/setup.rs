@@ -46,6 +46,7 @@ pub fn coupling_params(case: &Case) -> CouplingParams {
         particle_cfl: c.particle_cfl,
         coupled_rate_step: c.coupled_rate_step,
         mean_mode: c.mean_mode,
+        fluid_force_every: c.fluid_force_every,
         hold_exchange: case.protocol.hold_exchange,
     }
 }

@@ -223,6 +223,12 @@ fn coupling(case: &Case) -> Result<(), CaseError> {
         c.coupled_rate_step,
         c.coupled_rate_step > 0.0 && c.coupled_rate_step < 2.0,
         "(0, 2): Heun's method is unstable beyond 2",
+    )?;
+    check(
+        "coupling.fluid_force_every",
+        f64::from(c.fluid_force_every),
+        (1..=1000).contains(&c.fluid_force_every),
+        "an integer from 1 to 1000 (DEM sub-steps per fluid-force evaluation)",
     )
 }
 

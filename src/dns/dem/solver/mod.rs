@@ -179,6 +179,10 @@ pub struct DemSolver {
     ext_impulse: Vec<[f64; 3]>,
     /// Velocity increments of the external force's exact relaxation ([`ExternalForce::relax`]).
     relax_dv: Vec<[f64; 3]>,
+    /// The external force held over a group of sub-steps (see [`Self::set_external_force_every`]).
+    ext_held: Vec<[f64; 3]>,
+    /// Sub-steps per evaluation of the external force (1: every RK stage).
+    external_force_every: u32,
     inv_mass: Vec<f64>,
     inv_inertia: Vec<f64>,
     total_substeps: u64,
@@ -275,6 +279,8 @@ impl DemSolver {
             ext0: Vec::new(),
             ext_impulse: Vec::new(),
             relax_dv: Vec::new(),
+            ext_held: Vec::new(),
+            external_force_every: 1,
             inv_mass: Vec::new(),
             inv_inertia: Vec::new(),
             total_substeps: 0,
@@ -287,6 +293,16 @@ impl DemSolver {
     /// than one thread, as tests of thread independence on small sets do).
     pub fn set_parallel_min_pairs(&mut self, pairs: usize) {
         self.parallel_min_pairs = pairs;
+    }
+
+    /// A multi-rate step for stiff contacts: the external force (the fluid's) is evaluated at
+    /// the first stage of every `every`-th sub-step and held over that group of sub-steps, whose
+    /// contact forces are evaluated at every stage as always; its relaxation
+    /// ([`ExternalForce::relax`]) acts once per group, over the group's length. 1 (the default)
+    /// evaluates it at every RK stage. For k above the k = 10 N/m that the coupled runs were
+    /// made with, about sqrt(k / 10 N/m) keeps the fluid force's own rate where it was.
+    pub fn set_external_force_every(&mut self, every: u32) {
+        self.external_force_every = every.max(1);
     }
 
     /// The parameters.
@@ -456,6 +472,7 @@ impl DemSolver {
             }
         }
         let mut t = 0.0;
+        let mut group = Group::default();
         while !teamed && dt_outer > 0.0 && t < dt_outer {
             let remaining = dt_outer - t;
             let bound = self.step_bound(particles, ext);
@@ -465,10 +482,14 @@ impl DemSolver {
             } else {
                 remaining / n_left
             };
-            self.substep(particles, dt, ext, report.substeps, t)?;
+            let held = group.holds(self.external_force_every);
+            self.substep(particles, dt, ext, held, report.substeps, t)?;
             report.substeps += 1;
             report.dt_min = report.dt_min.min(dt);
             report.dt_max = report.dt_max.max(dt);
+            if group.ends(dt, self.external_force_every, n_left <= 1.0) {
+                self.relax(particles, ext, group.take(), report.substeps, t + dt)?;
+            }
             if n_left <= 1.0 {
                 break;
             }
@@ -500,6 +521,7 @@ impl DemSolver {
             &mut self.ext0,
             &mut self.ext_impulse,
             &mut self.relax_dv,
+            &mut self.ext_held,
         ] {
             v.resize(n, [0.0; 3]);
         }
@@ -646,5 +668,38 @@ fn bound_from(fixed: f64, advection: f64, v2: f64) -> f64 {
         fixed.min(advection / v2.sqrt())
     } else {
         fixed
+    }
+}
+
+/// Where a sub-step stands in its group of the multi-rate step
+/// ([`DemSolver::set_external_force_every`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct Group {
+    /// Sub-steps done in the current group.
+    done: u32,
+    /// Their total length, s.
+    length: f64,
+}
+
+impl Group {
+    /// Whether the coming sub-step uses the held external force (all but a group's first
+    /// stage, when the force is held over more than one sub-step).
+    fn holds(&self, every: u32) -> Option<bool> {
+        (every > 1).then_some(self.done > 0)
+    }
+
+    /// Counts a finished sub-step of length `dt`; whether the group ends with it (full, or the
+    /// advance's last sub-step).
+    fn ends(&mut self, dt: f64, every: u32, last: bool) -> bool {
+        self.done += 1;
+        self.length += dt;
+        self.done >= every || last
+    }
+
+    /// The group's length, the group reset.
+    fn take(&mut self) -> f64 {
+        let l = self.length;
+        *self = Group::default();
+        l
     }
 }

@@ -6,11 +6,15 @@ use super::*;
 impl DemSolver {
     /// One Heun sub-step of length `dt` on the calling thread (the stages of the module docs),
     /// the external impulse accumulated with the weights that update the velocity.
+    /// `held`: None evaluates the external force at both stages; Some(false) at stage 1 only,
+    /// keeping it for the group (both stages use it); Some(true) uses the kept one at both
+    /// ([`DemSolver::set_external_force_every`]).
     pub(super) fn substep(
         &mut self,
         particles: &mut ParticleSet,
         dt: f64,
         ext: &dyn ExternalForce,
+        held: Option<bool>,
         substep: u64,
         time: f64,
     ) -> Result<(), DemError> {
@@ -18,7 +22,10 @@ impl DemSolver {
         self.v0.copy_from_slice(&particles.vel);
         self.w0.copy_from_slice(&particles.omega);
         // Stage 1 at S0; keep its forces (buffer swap, no copy).
-        self.evaluate(particles, ext, substep, time)?;
+        self.evaluate(particles, ext, held == Some(true), substep, time)?;
+        if held == Some(false) {
+            self.ext_held.copy_from_slice(&self.ext_f);
+        }
         std::mem::swap(&mut self.force, &mut self.f0);
         std::mem::swap(&mut self.torque, &mut self.t0);
         std::mem::swap(&mut self.ext_f, &mut self.ext0);
@@ -49,7 +56,7 @@ impl DemSolver {
             }
         }
         // Stage 2 at S1.
-        self.evaluate(particles, ext, substep, time + dt)?;
+        self.evaluate(particles, ext, held.is_some(), substep, time + dt)?;
         let h = 0.5 * dt;
         for ((imp, e0), e1) in self.ext_impulse.iter_mut().zip(&self.ext0).zip(&self.ext_f) {
             heun::add_impulse(imp, e0, e1, h);
@@ -101,32 +108,46 @@ impl DemSolver {
                 time: time + dt,
             });
         }
-        if ext.relaxes() {
-            self.relax_dv.fill([0.0; 3]);
-            ext.relax(particles, dt, &mut self.relax_dv);
-            let it = particles
-                .vel
-                .iter_mut()
-                .zip(&particles.held)
-                .zip(self.ext_impulse.iter_mut().zip(&self.relax_dv))
-                .zip(&particles.mass);
-            for (((v, &held), (imp, dv)), &m) in it {
-                if !held {
-                    heun::relax(v, imp, dv, m);
-                }
+        Ok(())
+    }
+
+    /// The external force's relaxation over `dt` (one sub-step, or a group of them) on the
+    /// calling thread ([`heun::relax`]); nothing when the force has none.
+    pub(super) fn relax(
+        &mut self,
+        particles: &mut ParticleSet,
+        ext: &dyn ExternalForce,
+        dt: f64,
+        substep: u64,
+        time: f64,
+    ) -> Result<(), DemError> {
+        if !ext.relaxes() {
+            return Ok(());
+        }
+        self.relax_dv.fill([0.0; 3]);
+        ext.relax(particles, dt, &mut self.relax_dv);
+        let it = particles
+            .vel
+            .iter_mut()
+            .zip(&particles.held)
+            .zip(self.ext_impulse.iter_mut().zip(&self.relax_dv))
+            .zip(&particles.mass);
+        for (((v, &held), (imp, dv)), &m) in it {
+            if !held {
+                heun::relax(v, imp, dv, m);
             }
-            if let Some(i) = particles
-                .vel
-                .iter()
-                .position(|v| !v.iter().all(|c| c.is_finite()))
-            {
-                return Err(DemError::NonFinite {
-                    quantity: "velocity after the external force's relaxation",
-                    particle: i,
-                    substep,
-                    time: time + dt,
-                });
-            }
+        }
+        if let Some(i) = particles
+            .vel
+            .iter()
+            .position(|v| !v.iter().all(|c| c.is_finite()))
+        {
+            return Err(DemError::NonFinite {
+                quantity: "velocity after the external force's relaxation",
+                particle: i,
+                substep,
+                time,
+            });
         }
         Ok(())
     }
@@ -136,17 +157,23 @@ impl DemSolver {
         &mut self,
         particles: &ParticleSet,
         ext: &dyn ExternalForce,
+        held: bool,
         substep: u64,
         time: f64,
     ) -> Result<(), DemError> {
         if self.list.needs_rebuild(&particles.pos, self.domain) {
             self.rebuild(particles);
         }
-        // External forces and torques at this stage state (they start the per-particle sums).
-        for e in &mut self.ext_f {
-            *e = [0.0; 3];
+        // External forces and torques at this stage state (they start the per-particle sums),
+        // or the force kept for the group.
+        if held {
+            self.ext_f.copy_from_slice(&self.ext_held);
+        } else {
+            for e in &mut self.ext_f {
+                *e = [0.0; 3];
+            }
+            ext.forces(particles, &mut self.ext_f);
         }
-        ext.forces(particles, &mut self.ext_f);
         for e in &mut self.ext_t {
             *e = [0.0; 3];
         }

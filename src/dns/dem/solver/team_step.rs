@@ -25,6 +25,7 @@ impl DemSolver {
             dt_max: 0.0,
             resume: Resume::Start,
             v2: None,
+            group: Group::default(),
         };
         let bound_fixed = self.fixed_bound(ext);
         let advection = self.params.advection_fraction * self.d_min;
@@ -70,6 +71,8 @@ impl DemSolver {
                     ext_impulse: SharedSlice::new(&mut self.ext_impulse),
                     relax_dv: SharedSlice::new(&mut self.relax_dv),
                     relaxes: ext.relaxes(),
+                    ext_held: SharedSlice::new(&mut self.ext_held),
+                    every: self.external_force_every,
                     pair_out: SharedSlice::new(&mut self.pair_out),
                     bonded: SharedSlice::new(&mut self.bonded),
                     scratch: SharedSlice::new(&mut scratch),
@@ -160,6 +163,8 @@ struct Progress {
     resume: Resume,
     /// The largest |v|^2 of the free particles now, if known.
     v2: Option<f64>,
+    /// The multi-rate group the sub-step is in.
+    group: Group,
 }
 
 /// Why a team stopped.
@@ -200,8 +205,12 @@ struct TeamCtx<'a> {
     ext_impulse: SharedSlice<'a, [f64; 3]>,
     /// The external force's relaxation increments ([`ExternalForce::relax`]).
     relax_dv: SharedSlice<'a, [f64; 3]>,
-    /// Whether the external force relaxes after each sub-step.
+    /// Whether the external force relaxes after each sub-step (group).
     relaxes: bool,
+    /// The external force kept for a group of sub-steps, and the group's size
+    /// ([`DemSolver::set_external_force_every`]).
+    ext_held: SharedSlice<'a, [f64; 3]>,
+    every: u32,
     pair_out: SharedSlice<'a, PairOutput>,
     bonded: SharedSlice<'a, bool>,
     scratch: SharedSlice<'a, f64>,
@@ -273,10 +282,13 @@ impl TeamCtx<'_> {
             at.dt_max = at.dt_max.max(dt);
             at.resume = Resume::Start;
             at.v2 = Some(s.v2);
-            if self.relaxes {
-                self.relax(team, &mine, dt);
-                // the velocities changed: the next bound takes the team's |v|^2 afresh
-                at.v2 = None;
+            if at.group.ends(dt, self.every, last) {
+                let length = at.group.take();
+                if self.relaxes {
+                    self.relax(team, &mine, length);
+                    // the velocities changed: the next bound takes the team's |v|^2 afresh
+                    at.v2 = None;
+                }
             }
             if last {
                 return Ok(TeamExit::Done(at));
@@ -326,7 +338,8 @@ impl TeamCtx<'_> {
                 .part_mut(mine.clone())
                 .copy_from_slice(&self.omega.all()[mine.clone()]);
         }
-        let bad_ext = self.evaluate(team, mine, blk, &self.f0, &self.t0, &self.ext0);
+        let held = at.group.holds(self.every);
+        let bad_ext = self.evaluate(team, mine, blk, held, &self.f0, &self.t0, &self.ext0);
         let mut slot = Slot {
             bad_ext,
             ..Slot::CLEAR
@@ -380,7 +393,17 @@ impl TeamCtx<'_> {
         at: &Progress,
     ) -> Result<Slot, DemError> {
         // Stage 2 at S1; outputs to force, torque, ext_f; then the step's end state.
-        let bad_ext = self.evaluate(team, mine, blk, &self.force, &self.torque, &self.ext_f);
+        // the group's kept force (if any) at stage 2
+        let held = at.group.holds(self.every).map(|_| true);
+        let bad_ext = self.evaluate(
+            team,
+            mine,
+            blk,
+            held,
+            &self.force,
+            &self.torque,
+            &self.ext_f,
+        );
         let mut slot = Slot {
             bad_ext,
             ..Slot::CLEAR
@@ -499,12 +522,23 @@ impl TeamCtx<'_> {
         team: &Team,
         mine: &std::ops::Range<usize>,
         blk: &mut PairBlock,
+        held: Option<bool>,
         f_out: &SharedSlice<[f64; 3]>,
         t_out: &SharedSlice<[f64; 3]>,
         e_out: &SharedSlice<[f64; 3]>,
     ) -> usize {
         let ps = self.read_particles();
-        self.ext.forces_team(ps, e_out, &self.scratch, team);
+        if held == Some(true) {
+            // SAFETY: own range of the stage's external force; the kept force is written only
+            // at a group's first stage, never while it is read.
+            unsafe {
+                e_out
+                    .part_mut(mine.clone())
+                    .copy_from_slice(&self.ext_held.all()[mine.clone()]);
+            }
+        } else {
+            self.ext.forces_team(ps, e_out, &self.scratch, team);
+        }
         if team.is_leader() {
             // SAFETY: only the leader writes the external torques (read after the barrier).
             let t = unsafe { self.ext_t.part_mut(0..self.ext_t.len()) };
@@ -571,6 +605,12 @@ impl TeamCtx<'_> {
                 }
                 (f[k], t[k]) =
                     gather_particle(self.list, po, p, ef[p], et[p], 0.5 * ps.diameter[p]);
+            }
+            if held == Some(false) {
+                // a group's first stage: keep the force for the group
+                self.ext_held
+                    .part_mut(mine.clone())
+                    .copy_from_slice(&ef[mine.clone()]);
             }
         }
         bad
