@@ -943,6 +943,21 @@ mod tests {
             e.contains("coupling.coupled_rate_step") && e.contains("2.5") && e.contains("(0, 2)"),
             "{e}"
         );
+        // a held fluid force needs the exponential mean mode
+        let held = "[particle]\nhamaker = 1e-20\n[coupling]\nfluid_force_every = 8\n";
+        let e = Case::from_toml(held, "x.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("coupling.fluid_force_every") && e.contains("exponential"),
+            "{e}"
+        );
+        let ok = format!("{held}mean_mode = \"exponential\"\n");
+        assert_eq!(
+            Case::from_toml(&ok, "x.toml")
+                .unwrap()
+                .coupling
+                .fluid_force_every,
+            8
+        );
         let e = Case::from_toml(
             "[particle]\nhamaker = 1e-20\n[flow]\ncfl_measure = \"max\"\n",
             "x.toml",

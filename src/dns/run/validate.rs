@@ -4,6 +4,7 @@
 //! cohesion law's own file, `dem::cohesion`); d_p, rho_p and A by the model's ranges.
 
 use super::case::{BUILTIN_AGGREGATES, Case, CaseError, FlowForcing, particle_key};
+use crate::dns::coupling::MeanMode;
 use crate::dns::dem::{Cohesion, DemError};
 
 impl Case {
@@ -229,7 +230,19 @@ fn coupling(case: &Case) -> Result<(), CaseError> {
         f64::from(c.fluid_force_every),
         (1..=1000).contains(&c.fluid_force_every),
         "an integer from 1 to 1000 (DEM sub-steps per fluid-force evaluation)",
-    )
+    )?;
+    // held over several sub-steps, the explicit mean mode's coupled drag is unstable in a
+    // dense region (its rate resolved by one sub-step, not by a group of them)
+    if c.fluid_force_every > 1 && c.two_way && c.mean_mode == MeanMode::Explicit {
+        return Err(CaseError::Invalid {
+            key: "coupling.fluid_force_every",
+            value: c.fluid_force_every.to_string(),
+            allowed: "1 with coupling.mean_mode = \"explicit\" in two-way coupling (a held \
+                      coupled drag is unstable); more needs mean_mode = \"exponential\""
+                .into(),
+        });
+    }
+    Ok(())
 }
 
 /// `[protocol]`.

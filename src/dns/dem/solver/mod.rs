@@ -298,8 +298,8 @@ impl DemSolver {
     /// A multi-rate step for stiff contacts: the external force (the fluid's) is evaluated at
     /// the first stage of every `every`-th sub-step and held over that group of sub-steps, whose
     /// contact forces are evaluated at every stage as always; its relaxation
-    /// ([`ExternalForce::relax`]) acts once per group, over the group's length. 1 (the default)
-    /// evaluates it at every RK stage. For k above the k = 10 N/m that the coupled runs were
+    /// ([`ExternalForce::relax`]) still acts after every sub-step. 1 (the default) evaluates the
+    /// force at every RK stage. For k above the k = 10 N/m that the coupled runs were
     /// made with, about sqrt(k / 10 N/m) keeps the fluid force's own rate where it was.
     pub fn set_external_force_every(&mut self, every: u32) {
         self.external_force_every = every.max(1);
@@ -487,9 +487,11 @@ impl DemSolver {
             report.substeps += 1;
             report.dt_min = report.dt_min.min(dt);
             report.dt_max = report.dt_max.max(dt);
-            if group.ends(dt, self.external_force_every, n_left <= 1.0) {
-                self.relax(particles, ext, group.take(), report.substeps, t + dt)?;
-            }
+            // the relaxation acts at every sub-step: once per group, its kicks would come at
+            // intervals of order tau_col and excite the contacts (unstable on the 128^3 case
+            // at k = 7000 N/m with groups of 13 and 26, stable with 4)
+            self.relax(particles, ext, dt, report.substeps, t + dt)?;
+            group.count(self.external_force_every, n_left <= 1.0);
             if n_left <= 1.0 {
                 break;
             }
@@ -672,34 +674,23 @@ fn bound_from(fixed: f64, advection: f64, v2: f64) -> f64 {
 }
 
 /// Where a sub-step stands in its group of the multi-rate step
-/// ([`DemSolver::set_external_force_every`]).
+/// ([`DemSolver::set_external_force_every`]): the sub-steps done in the current group.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
-struct Group {
-    /// Sub-steps done in the current group.
-    done: u32,
-    /// Their total length, s.
-    length: f64,
-}
+struct Group(u32);
 
 impl Group {
     /// Whether the coming sub-step uses the held external force (all but a group's first
-    /// stage, when the force is held over more than one sub-step).
+    /// stage, when the force is held over more than one sub-step); None: no holding.
     fn holds(&self, every: u32) -> Option<bool> {
-        (every > 1).then_some(self.done > 0)
+        (every > 1).then_some(self.0 > 0)
     }
 
-    /// Counts a finished sub-step of length `dt`; whether the group ends with it (full, or the
-    /// advance's last sub-step).
-    fn ends(&mut self, dt: f64, every: u32, last: bool) -> bool {
-        self.done += 1;
-        self.length += dt;
-        self.done >= every || last
-    }
-
-    /// The group's length, the group reset.
-    fn take(&mut self) -> f64 {
-        let l = self.length;
-        *self = Group::default();
-        l
+    /// Counts a finished sub-step; the next one starts a new group when this one filled the
+    /// group or ended the advance.
+    fn count(&mut self, every: u32, last: bool) {
+        self.0 += 1;
+        if self.0 >= every || last {
+            self.0 = 0;
+        }
     }
 }

@@ -282,13 +282,11 @@ impl TeamCtx<'_> {
             at.dt_max = at.dt_max.max(dt);
             at.resume = Resume::Start;
             at.v2 = Some(s.v2);
-            if at.group.ends(dt, self.every, last) {
-                let length = at.group.take();
-                if self.relaxes {
-                    self.relax(team, &mine, length);
-                    // the velocities changed: the next bound takes the team's |v|^2 afresh
-                    at.v2 = None;
-                }
+            at.group.count(self.every, last);
+            if self.relaxes {
+                self.relax(team, &mine, dt);
+                // the velocities changed: the next bound takes the team's |v|^2 afresh
+                at.v2 = None;
             }
             if last {
                 return Ok(TeamExit::Done(at));
