@@ -111,6 +111,22 @@ impl Region {
     pub fn cells(&self) -> impl Iterator<Item = usize> + '_ {
         self.blocks.iter().flat_map(move |&b| self.block_cells(b))
     }
+
+    /// The member blocks of slab `bk`, the z-planes bk BLOCK .. (bk + 1) BLOCK (contiguous in
+    /// the increasing block order, whose slowest index is the slab's).
+    pub fn slab_blocks(&self, bk: usize) -> &[usize] {
+        let per = self.nb * self.nb;
+        let lo = self.blocks.partition_point(|&b| b < bk * per);
+        let hi = self.blocks.partition_point(|&b| b < (bk + 1) * per);
+        &self.blocks[lo..hi]
+    }
+
+    /// The cell indices of the region in slab `bk` ([`Self::slab_blocks`]).
+    pub fn slab_cells(&self, bk: usize) -> impl Iterator<Item = usize> + '_ {
+        self.slab_blocks(bk)
+            .iter()
+            .flat_map(move |&b| self.block_cells(b))
+    }
 }
 
 #[cfg(test)]
@@ -155,6 +171,16 @@ mod tests {
             );
             let cells: Vec<usize> = r.cells().collect();
             assert_eq!(cells.len(), r.cell_count());
+            // slab by slab: the same cells, each inside its slab's z-planes
+            let slabs = n.div_ceil(BLOCK);
+            let by_slab: Vec<usize> = (0..slabs).flat_map(|s| r.slab_cells(s)).collect();
+            assert_eq!(by_slab, cells);
+            for s in 0..slabs {
+                assert!(
+                    r.slab_cells(s)
+                        .all(|c| (s * BLOCK..(s + 1) * BLOCK).contains(&(c / (n * n))))
+                );
+            }
             let mut sorted = cells.clone();
             sorted.sort_unstable();
             sorted.dedup();

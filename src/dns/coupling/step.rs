@@ -20,7 +20,7 @@ use super::drag::DragLaw;
 use super::filter::FilterKernel;
 use super::force::{FacePoint, FluidForce, MeanMode};
 use super::projection::{ProjectedField, Projector};
-use super::region::{MARGIN, Region};
+use super::region::{BLOCK, MARGIN, Region};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
 use crate::dns::fluid::{
     CouplingSource, FlowSpeeds, FluidSolver, FluidState, InterphaseScheme, StepReport,
@@ -296,34 +296,38 @@ impl CoupledStepper {
         if stress {
             let [a, b, e] = &mut self.div_tau;
             self.fluid
-                .stress_divergence_at(fluid, region.cells(), [a, b, e]);
+                .stress_divergence_at(fluid, BLOCK, |s| region.slab_cells(s), [a, b, e]);
         }
         let nan = FacePoint {
             u: f64::NAN,
             lambda: f64::NAN,
             div_tau: f64::NAN,
         };
-        // The three components are written independently (one task each: after breakup the
-        // region spans much of the grid); each element is written once, so the bits do not
-        // depend on the threads.
+        // Each component slab by slab (BLOCK z-planes) in parallel: after breakup the region
+        // spans much of the grid; each element is written once, so the bits do not depend on
+        // the threads.
         let (old, div_tau) = (&self.region, &self.div_tau);
-        self.faces.par_iter_mut().enumerate().for_each(|(d, face)| {
+        let slab = n * n * BLOCK;
+        for (d, face) in self.faces.iter_mut().enumerate() {
             face.resize(c, nan);
-            for &b in old.blocks() {
-                if !region.contains_block(b) {
-                    for idx in old.block_cells(b) {
-                        face[idx] = nan;
+            face.par_chunks_mut(slab).enumerate().for_each(|(s, face)| {
+                let first = s * slab;
+                for &b in old.slab_blocks(s) {
+                    if !region.contains_block(b) {
+                        for idx in old.block_cells(b) {
+                            face[idx - first] = nan;
+                        }
                     }
                 }
-            }
-            for idx in region.cells() {
-                face[idx] = FacePoint {
-                    u: uvw[d][idx],
-                    lambda: if two_way { lambda(d, idx) } else { 0.0 },
-                    div_tau: if stress { div_tau[d][idx] } else { 0.0 },
-                };
-            }
-        });
+                for idx in region.slab_cells(s) {
+                    face[idx - first] = FacePoint {
+                        u: uvw[d][idx],
+                        lambda: if two_way { lambda(d, idx) } else { 0.0 },
+                        div_tau: if stress { div_tau[d][idx] } else { 0.0 },
+                    };
+                }
+            });
+        }
         self.region = region;
     }
 

@@ -874,15 +874,18 @@ impl FluidSolver {
         );
     }
 
-    /// [`FluidSolver::stress_divergence`] on the three faces of each cell in `cells` only
-    /// (the lower x, y and z faces, which share the cell's index); `out` elsewhere is left
-    /// as it is. Bit for bit the values of the whole-grid pass: the same sums in the same
-    /// order, evaluated face by face. For the coupling, which needs div(tau) only where the
+    /// [`FluidSolver::stress_divergence`] on the three faces of each cell that `cells_of`
+    /// lists (the lower x, y and z faces, which share the cell's index); `out` elsewhere is left
+    /// as it is. The mesh is cut into slabs of `slab_planes` z-planes, done in parallel:
+    /// `cells_of(s)` gives the cells of slab s (z-planes s slab_planes .. (s + 1) slab_planes).
+    /// Bit for bit the values of the whole-grid pass: the same sums in the same order, evaluated
+    /// face by face, whatever the threads. For the coupling, which needs div(tau) only where the
     /// particles are.
-    pub fn stress_divergence_at(
+    pub fn stress_divergence_at<I: Iterator<Item = usize>>(
         &self,
         state: &FluidState,
-        cells: impl Iterator<Item = usize>,
+        slab_planes: usize,
+        cells_of: impl Fn(usize) -> I + Sync,
         out: [&mut [f64]; 3],
     ) {
         let n = self.grid.n;
@@ -905,36 +908,44 @@ impl FluidSolver {
                 + f[2][at(i, j, kp)]
                 - f[2][c])
         };
+        let slab = n * n * slab_planes.max(1);
         let [ox, oy, oz] = out;
-        for c in cells {
-            let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
-            let (ip, im) = (w.plus[i], w.minus[i]);
-            let (jp, jm) = (w.plus[j], w.minus[j]);
-            let (kp, km) = (w.plus[k], w.minus[k]);
-            let lower = [at(im, j, k), at(i, jm, k), at(i, j, km)];
-            let d0 = if var { divu(i, j, k) } else { 0.0 };
-            let lower_div = |d: usize| match d {
-                0 => divu(im, j, k),
-                1 => divu(i, jm, k),
-                _ => divu(i, j, km),
-            };
-            for (d, o) in [&mut *ox, &mut *oy, &mut *oz].into_iter().enumerate() {
-                let a = f[d];
-                let mut v = lap
-                    * (a[at(ip, j, k)]
-                        + a[at(im, j, k)]
-                        + a[at(i, jp, k)]
-                        + a[at(i, jm, k)]
-                        + a[at(i, j, kp)]
-                        + a[at(i, j, km)]
-                        - 6.0 * a[c]);
-                if var {
-                    v += gd * (d0 - lower_div(d));
+        ox.par_chunks_mut(slab)
+            .zip(oy.par_chunks_mut(slab))
+            .zip(oz.par_chunks_mut(slab))
+            .enumerate()
+            .for_each(|(s, ((ox, oy), oz))| {
+                let first = s * slab;
+                for c in cells_of(s) {
+                    let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
+                    let (ip, im) = (w.plus[i], w.minus[i]);
+                    let (jp, jm) = (w.plus[j], w.minus[j]);
+                    let (kp, km) = (w.plus[k], w.minus[k]);
+                    let lower = [at(im, j, k), at(i, jm, k), at(i, j, km)];
+                    let d0 = if var { divu(i, j, k) } else { 0.0 };
+                    let lower_div = |d: usize| match d {
+                        0 => divu(im, j, k),
+                        1 => divu(i, jm, k),
+                        _ => divu(i, j, km),
+                    };
+                    for (d, o) in [&mut *ox, &mut *oy, &mut *oz].into_iter().enumerate() {
+                        let a = f[d];
+                        let mut v = lap
+                            * (a[at(ip, j, k)]
+                                + a[at(im, j, k)]
+                                + a[at(i, jp, k)]
+                                + a[at(i, jm, k)]
+                                + a[at(i, j, kp)]
+                                + a[at(i, j, km)]
+                                - 6.0 * a[c]);
+                        if var {
+                            v += gd * (d0 - lower_div(d));
+                        }
+                        v -= cp * (p[c] - p[lower[d]]);
+                        o[c - first] = v;
+                    }
                 }
-                v -= cp * (p[c] - p[lower[d]]);
-                o[c] = v;
-            }
-        }
+            });
     }
 
     /// Statistics of `state` (see [`super::stats`]), the integral length from the spectrum.
@@ -1189,8 +1200,13 @@ mod tests {
             let cells: Vec<usize> = (0..c).filter(|s| s % 7 == 0 || s % 11 == 3).collect();
             let mut part = zeros3(c);
             {
+                // slabs of 3 planes (the last one partial), each listing its own cells
                 let [a, b, e] = &mut part;
-                solver.stress_divergence_at(&state, cells.iter().copied(), [a, b, e]);
+                let slab = |s: usize| {
+                    let range = s * 3 * n * n..(s + 1) * 3 * n * n;
+                    cells.iter().copied().filter(move |c| range.contains(c))
+                };
+                solver.stress_divergence_at(&state, 3, slab, [a, b, e]);
             }
             for d in 0..3 {
                 for &s in &cells {
