@@ -56,11 +56,15 @@ for so in "$FOAM_USER_LIBBIN/libgtabFunctionObjects.so" "$FOAM_USER_LIBBIN/libgt
     || { echo "$so does not link libgtab.so" >&2; exit 1; }
   grep -q "R\(UN\)\?PATH.*\[$prefix/lib\]" <<<"$dyn" \
     || { echo "$so has no rpath to $prefix/lib" >&2; exit 1; }
-  if nm -D --defined-only "$so" | grep -q " gtab_"; then
+  # The listings are read into variables first: `cmd | grep -q` under pipefail fails when grep
+  # exits at its first match before cmd has written everything (SIGPIPE), which happens under load.
+  syms="$(nm -D --defined-only "$so")"
+  if grep -q " gtab_" <<<"$syms"; then
     echo "$so defines gtab_ symbols itself (an embedded copy of the library)" >&2; exit 1
   fi
-  [ "$(ldd "$so" | grep -c 'libgtab\.so')" = 1 ] && ldd "$so" | grep -q "$prefix/lib/libgtab.so" \
-    || { ldd "$so" >&2; echo "$so does not load $prefix/lib/libgtab.so" >&2; exit 1; }
+  deps="$(ldd "$so")"
+  [ "$(grep -c 'libgtab\.so' <<<"$deps")" = 1 ] && grep -q "$prefix/lib/libgtab.so" <<<"$deps" \
+    || { echo "$deps" >&2; echo "$so does not load $prefix/lib/libgtab.so" >&2; exit 1; }
 done
 echo "== both adapter libraries load the one $prefix/lib/libgtab.so"
 
