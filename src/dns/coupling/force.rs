@@ -242,59 +242,62 @@ impl FluidForce<'_> {
     }
 
     /// The relative-motion part of the force (N) with the exponential mean mode,
-    /// gamma (vbar - v) plus the stress force, for particles `first..` into `out`, `vbar` the
-    /// local mean particle velocity at each.
+    /// gamma (vbar - v) plus the stress force, for particles `first..` into `out`; `vbar(i)` is
+    /// the local mean particle velocity at particle i.
     fn relative_from(
         &self,
         particles: &ParticleSet,
-        vbar: &[[f64; 3]],
+        vbar: impl Fn(usize) -> [f64; 3],
         first: usize,
         out: &mut [[f64; 3]],
     ) {
         for (k, o) in out.iter_mut().enumerate() {
-            let (i, vb) = (first + k, vbar[k]);
-            let (p, v) = (self.particle_at(particles, i), particles.vel[i]);
+            let i = first + k;
+            let (p, v, vb) = (self.particle_at(particles, i), particles.vel[i], vbar(i));
             *o = std::array::from_fn(|c| p.gamma * (vb[c] - v[c]) + p.stress_force[c]);
         }
     }
 
     /// The mean mode's relaxation (velocity increments, module docs) of the free particles
-    /// `first..` into `out`, `slip` their interpolated [`PointValue::MeanSlip`] values.
+    /// `first..` into `out`; `slip(i)` is particle i's interpolated [`PointValue::MeanSlip`].
     fn relax_from(
         &self,
         particles: &ParticleSet,
-        slip: &[[f64; 3]],
+        slip: impl Fn(usize) -> [f64; 3],
         first: usize,
         out: &mut [[f64; 3]],
     ) {
         for (k, o) in out.iter_mut().enumerate() {
             let i = first + k;
             if !particles.held[i] {
-                let g = self.particle_at(particles, i).gamma / particles.mass[i];
-                *o = std::array::from_fn(|c| g * slip[k][c]);
+                let (g, s) = (
+                    self.particle_at(particles, i).gamma / particles.mass[i],
+                    slip(i),
+                );
+                *o = std::array::from_fn(|c| g * s[c]);
             }
         }
     }
 
-    /// The team's point values of `kind` (each member its share of the points into `scratch`,
-    /// a barrier) interpolated to this member's particles `mine`.
-    fn team_values(
+    /// The team's point values of `kind`: each member its share of the points into `scratch`,
+    /// then a barrier; the caller interpolates them with [`LocalBalance::response_of`].
+    fn team_values<'s>(
         &self,
         b: &LocalBalance,
         particles: &ParticleSet,
         kind: PointValue,
-        scratch: &SharedSlice<f64>,
+        scratch: &'s SharedSlice<f64>,
         team: &Team,
-        mine: &std::ops::Range<usize>,
-    ) -> Vec<[f64; 3]> {
+    ) -> &'s [f64] {
         let points = team.range(b.points());
         // SAFETY: own range of the point values; all are read after the barrier.
         b.values_into(particles, kind, points.start, unsafe {
             scratch.part_mut(points)
         });
         team.barrier();
-        let values = unsafe { scratch.all() };
-        mine.clone().map(|i| b.response_of(i, values)).collect()
+        // SAFETY: every member's range is written (barrier above), and nothing writes them
+        // again before the caller's next barrier.
+        unsafe { scratch.all() }
     }
 
     /// The impulse (N s) over `dt` on a particle held at rest (see the module docs).
@@ -374,7 +377,7 @@ impl ExternalForce for FluidForce<'_> {
     fn forces(&self, particles: &ParticleSet, out: &mut [[f64; 3]]) {
         if let Some(b) = self.exponential_for(particles) {
             return b.with_values(particles, PointValue::MeanVelocity, |vbar| {
-                self.relative_from(particles, vbar, 0, out)
+                self.relative_from(particles, |i| vbar[i], 0, out)
             });
         }
         match self.balance {
@@ -408,7 +411,7 @@ impl ExternalForce for FluidForce<'_> {
             return false;
         };
         b.with_values(particles, PointValue::MeanSlip { dt }, |slip| {
-            self.relax_from(particles, slip, 0, dv)
+            self.relax_from(particles, |i| slip[i], 0, dv)
         });
         true
     }
@@ -430,15 +433,8 @@ impl ExternalForce for FluidForce<'_> {
         let Some(b) = self.exponential_for(particles) else {
             return;
         };
-        let slip = self.team_values(
-            b,
-            particles,
-            PointValue::MeanSlip { dt },
-            scratch,
-            team,
-            &mine,
-        );
-        self.relax_from(particles, &slip, mine.start, o);
+        let values = self.team_values(b, particles, PointValue::MeanSlip { dt }, scratch, team);
+        self.relax_from(particles, |i| b.response_of(i, values), mine.start, o);
     }
 
     fn substep_bound(&self) -> Option<f64> {
@@ -460,11 +456,10 @@ impl ExternalForce for FluidForce<'_> {
     ) {
         let mine = team.range(particles.len());
         if let Some(b) = self.exponential_for(particles) {
-            let vbar =
-                self.team_values(b, particles, PointValue::MeanVelocity, scratch, team, &mine);
+            let values = self.team_values(b, particles, PointValue::MeanVelocity, scratch, team);
             // SAFETY: own range of the forces.
             let o = unsafe { out.part_mut(mine.clone()) };
-            self.relative_from(particles, &vbar, mine.start, o);
+            self.relative_from(particles, |i| b.response_of(i, values), mine.start, o);
             return;
         }
         match self.balance {

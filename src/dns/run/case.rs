@@ -410,7 +410,7 @@ pub struct CouplingSection {
     /// DEM sub-steps per evaluation of the fluid force (1): a multi-rate step for stiff
     /// contacts. The fluid force is evaluated at the first RK stage of every
     /// `fluid_force_every`-th sub-step and held over the group, the contacts at every stage as
-    /// always (the exponential mean mode relaxes once per group). About sqrt(k / 10 N/m) keeps
+    /// always (the exponential mean mode still relaxes after every sub-step). About sqrt(k / 10 N/m) keeps
     /// the fluid force's own step where the k = 10 N/m runs have it
     /// ([`crate::dns::dem::DemSolver::set_external_force_every`]).
     pub fluid_force_every: u32,

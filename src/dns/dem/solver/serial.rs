@@ -132,16 +132,16 @@ impl DemSolver {
             .zip(&particles.held)
             .zip(self.ext_impulse.iter_mut().zip(&self.relax_dv))
             .zip(&particles.mass);
-        for (((v, &held), (imp, dv)), &m) in it {
+        let mut bad = None;
+        for (i, (((v, &held), (imp, dv)), &m)) in it.enumerate() {
             if !held {
                 heun::relax(v, imp, dv, m);
+                if bad.is_none() && !v.iter().all(|c| c.is_finite()) {
+                    bad = Some(i);
+                }
             }
         }
-        if let Some(i) = particles
-            .vel
-            .iter()
-            .position(|v| !v.iter().all(|c| c.is_finite()))
-        {
+        if let Some(i) = bad {
             return Err(DemError::NonFinite {
                 quantity: "velocity after the external force's relaxation",
                 particle: i,
