@@ -22,8 +22,11 @@
 //! periodic lattice) decays like a Gaussian, so it is truncated where |h_j| < 1e-15 h_0 and
 //! renormalised to sum to one (changing its variance by far less than 1e-12 relative), and applied
 //! as three direct periodic convolutions along x, y and z. Lanes, rows and planes that are exactly
-//! zero stay zero, so the cost follows the region the particles occupy, not the mesh. Each output
-//! value is a fixed-order sum: parallel with rayon and independent of the thread count.
+//! zero stay zero, and within a row only the x-runs the data reach are touched, so the cost
+//! follows the region the particles occupy, not the mesh. Each output value is a fixed-order sum
+//! (x: over the inputs in increasing position; y: over the input rows in increasing j; z: over
+//! the taps in order), whatever the threads, the vector width (a multiply and an add, never
+//! fused) or the loop blocking: parallel with rayon and independent of the thread count.
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -72,7 +75,11 @@ pub struct GaussianFilter {
     sigma: f64,
     /// Kernel taps h_{-r..=r} (index r is the centre).
     taps: Vec<f64>,
+    /// The field between the y and z passes.
     scratch: Vec<f64>,
+    /// Which rows of `scratch` the y pass wrote, per plane.
+    live: Vec<bool>,
+    isa: Isa,
 }
 
 impl GaussianFilter {
@@ -126,6 +133,8 @@ impl GaussianFilter {
             sigma,
             taps,
             scratch: Vec::new(),
+            live: Vec::new(),
+            isa: Isa::detect(),
         }
     }
 
@@ -170,112 +179,266 @@ impl GaussianFilter {
         assert_eq!(field.len(), n * n * n, "filter: field of the wrong size");
         let reach = self.reach(m);
         let taps = &self.taps;
-        let r = (taps.len() / 2) as i64;
-        let ni = n as i64;
-        let [_, my, mz] = &m.m;
-        let ry = &reach.m[1];
-        let rz = &reach.m[2];
+        let r = taps.len() / 2;
+        let [mx, my, mz] = &m.m;
+        let input_runs = runs_of(mx);
+        let (ry, rz) = (&reach.m[1], &reach.m[2]);
+        let box_rows: Vec<usize> = (0..n).filter(|&j| my[j]).collect();
+        let reach_rows: Vec<usize> = (0..n).filter(|&j| ry[j]).collect();
+        // after the x pass every row holds data only in the x-runs of the reach: the y and z
+        // passes work on those runs (the same sums per element, none of the zeros beside)
+        let runs = runs_of(&reach.m[0]);
+        let isa = self.isa;
         // x: along contiguous lanes (only the lanes of the box can hold data)
         field
             .par_chunks_mut(n * n)
             .enumerate()
-            .for_each(|(k, plane)| {
-                if !mz[k] {
-                    return;
-                }
-                let mut buf = vec![0.0; n];
-                for (j, lane) in plane.chunks_mut(n).enumerate() {
-                    if !my[j] || lane.iter().all(|&x| x == 0.0) {
-                        continue;
-                    }
-                    buf.copy_from_slice(lane);
-                    lane.iter_mut().for_each(|x| *x = 0.0);
-                    for (m, &x) in buf.iter().enumerate() {
-                        if x == 0.0 {
+            .filter(|(k, _)| mz[*k])
+            .for_each_init(
+                || vec![0.0; n],
+                |buf, (_, plane)| {
+                    for &j in &box_rows {
+                        let lane = &mut plane[n * j..n * (j + 1)];
+                        if input_runs
+                            .iter()
+                            .all(|&(a, b)| lane[a..b].iter().all(|&x| x == 0.0))
+                        {
                             continue;
                         }
-                        for (t, h) in taps.iter().enumerate() {
-                            let i = (m as i64 + t as i64 - r).rem_euclid(ni) as usize;
-                            lane[i] += h * x;
+                        for &(a, b) in &input_runs {
+                            buf[a..b].copy_from_slice(&lane[a..b]);
+                            lane[a..b].fill(0.0);
                         }
+                        scatter_lane(lane, buf, &input_runs, taps, r);
                     }
-                }
-            });
-        // y: rows within each z-plane of the box (the other rows are zero)
-        field
-            .par_chunks_mut(n * n)
+                },
+            );
+        // y: each z-plane of the box into the scratch plane, rows of the reach only; `live`
+        // marks the scratch rows that received anything (the z pass reads no other)
+        let (mut tmp, mut live) = (
+            std::mem::take(&mut self.scratch),
+            std::mem::take(&mut self.live),
+        );
+        tmp.resize(n * n * n, 0.0);
+        live.clear();
+        live.resize(n * n, false);
+        tmp.par_chunks_mut(n * n)
+            .zip(live.par_chunks_mut(n))
+            .zip(field.par_chunks(n * n))
             .enumerate()
-            .for_each(|(k, plane)| {
-                if !mz[k] {
-                    return;
-                }
-                let rows: Vec<usize> = (0..n).filter(|&j| my[j]).collect();
-                let mut src = Vec::with_capacity(rows.len() * n);
-                for &j in &rows {
-                    let row = &mut plane[n * j..n * (j + 1)];
-                    src.extend_from_slice(row);
-                    row.iter_mut().for_each(|x| *x = 0.0);
-                }
-                for (s, &j) in rows.iter().enumerate() {
-                    let row = &src[n * s..n * (s + 1)];
-                    if row.iter().all(|&x| x == 0.0) {
-                        continue;
+            .filter(|(k, _)| mz[*k])
+            .for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(full, srcs), (_, ((out, live), plane))| {
+                    full.clear();
+                    full.extend((0..n).map(|j| {
+                        my[j]
+                            && runs.iter().any(|&(a, b)| {
+                                plane[n * j + a..n * j + b].iter().any(|&x| x != 0.0)
+                            })
+                    }));
+                    for &jo in &reach_rows {
+                        // output row jo sums its input rows in increasing j, as the scatter
+                        // from each input row in turn did
+                        srcs.clear();
+                        srcs.extend(
+                            (0..taps.len())
+                                .map(|t| (wrap(jo + n + r - t, n), taps[t]))
+                                .filter(|&(j, _)| full[j]),
+                        );
+                        if srcs.is_empty() {
+                            continue;
+                        }
+                        srcs.sort_unstable_by_key(|&(j, _)| j);
+                        live[jo] = true;
+                        let o = &mut out[n * jo..n * (jo + 1)];
+                        for &(a, b) in &runs {
+                            gather(isa, &mut o[a..b], srcs, |j| &plane[n * j + a..n * j + b]);
+                        }
                     }
-                    for (t, h) in taps.iter().enumerate() {
-                        let jo = (j as i64 + t as i64 - r).rem_euclid(ni) as usize;
-                        let out = &mut plane[n * jo..n * (jo + 1)];
-                        for (o, x) in out.iter_mut().zip(row) {
-                            *o += h * x;
+                },
+            );
+        // z: each output row (j, k) of the reach gathers the scratch rows (j, k - (t - r)) in
+        // tap order (the same sums as plane by plane). Tiles of a few j, all their planes, per
+        // task: a tile's column of scratch rows stays in cache while its planes are filtered.
+        let planes: Vec<usize> = (0..n).filter(|&k| rz[k]).collect();
+        let out = DisjointRows(field.as_mut_ptr(), field.len());
+        reach_rows
+            .par_chunks(Z_TILE_ROWS)
+            .for_each_init(Vec::new, |srcs, tile| {
+                for &k in &planes {
+                    for &j in tile {
+                        srcs.clear();
+                        srcs.extend(
+                            (0..taps.len())
+                                .map(|t| (wrap(k + n + r - t, n), taps[t]))
+                                .filter(|&(ks, _)| mz[ks] && live[n * ks + j]),
+                        );
+                        // SAFETY: row (j, k) belongs to this tile only, and nothing else touches
+                        // `field` during this pass.
+                        let o = unsafe { out.row(n * (j + n * k), n) };
+                        for &(a, b) in &runs {
+                            gather(isa, &mut o[a..b], srcs, |ks| {
+                                &tmp[n * (j + n * ks) + a..n * (j + n * ks) + b]
+                            });
                         }
                     }
                 }
             });
-        // z: planes. Only the input planes of the box are copied (compactly, `slot`), and only
-        // the rows of the reach of the output planes within the kernel's reach are written;
-        // the others are zero already.
-        let mut slot = vec![usize::MAX; n];
-        let mut src = std::mem::take(&mut self.scratch);
-        src.clear();
-        // which rows of each copied plane hold anything: after breakup the box spans most of the
-        // mesh while the data are still patchy, and an all-zero row adds only zeros
-        let mut live: Vec<bool> = Vec::new();
-        for k in 0..n {
-            if mz[k] {
-                slot[k] = src.len() / (n * n);
-                let plane = &field[n * n * k..n * n * (k + 1)];
-                src.extend_from_slice(plane);
-                live.extend(plane.chunks(n).map(|row| row.iter().any(|&x| x != 0.0)));
+        self.scratch = tmp;
+        self.live = live;
+    }
+}
+
+/// Rows of the z pass per task: 4 rows of all 128 planes of a 128^3 mesh are 512 KB of scratch.
+const Z_TILE_ROWS: usize = 8;
+
+/// A field whose rows tasks write concurrently, each row by one task only.
+struct DisjointRows(*mut f64, usize);
+
+// SAFETY: every use hands out rows that no other task touches (see `row`).
+unsafe impl Sync for DisjointRows {}
+
+impl DisjointRows {
+    /// The `len` values from `offset`.
+    ///
+    /// # Safety
+    /// No other reference to these values may exist while the returned one lives.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn row(&self, offset: usize, len: usize) -> &mut [f64] {
+        assert!(offset + len <= self.1, "filter: row outside the field");
+        // SAFETY: in bounds (checked), exclusive by the caller's guarantee.
+        unsafe { std::slice::from_raw_parts_mut(self.0.add(offset), len) }
+    }
+}
+
+/// `x` mod `n` for 0 <= x < 3 n (two compares rather than a division in the hot loops).
+#[inline(always)]
+fn wrap(mut x: usize, n: usize) -> usize {
+    if x >= n {
+        x -= n;
+    }
+    if x >= n {
+        x -= n;
+    }
+    debug_assert!(x < n);
+    x
+}
+
+/// The maximal runs [a, b) of members of `mask`.
+fn runs_of(mask: &[bool]) -> Vec<(usize, usize)> {
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < mask.len() {
+        if mask[i] {
+            let a = i;
+            while i < mask.len() && mask[i] {
+                i += 1;
+            }
+            runs.push((a, i));
+        } else {
+            i += 1;
+        }
+    }
+    runs
+}
+
+/// o = sum over `srcs` (in their order) of h times the row `row(index)`: for each element the
+/// sum ((0 + h_1 x_1) + h_2 x_2) + ..., a multiply and an add each, never fused, so every
+/// instruction set gives the same bits. Empty `srcs` gives zeros. Four sources per sweep over
+/// `o` (the same order per element, a quarter of the loads and stores of `o`).
+#[inline]
+fn gather<'a>(isa: Isa, o: &mut [f64], srcs: &[(usize, f64)], row: impl Fn(usize) -> &'a [f64]) {
+    o.fill(0.0);
+    let mut quads = srcs.chunks_exact(4);
+    for q in &mut quads {
+        let x = [row(q[0].0), row(q[1].0), row(q[2].0), row(q[3].0)];
+        let h = [q[0].1, q[1].1, q[2].1, q[3].1];
+        match isa {
+            // SAFETY: the feature was detected on this CPU.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { axpy4_avx2(o, h, x) },
+            Isa::Baseline => axpy4_inline(o, h, x),
+        }
+    }
+    for &(idx, h) in quads.remainder() {
+        let x = row(idx);
+        match isa {
+            // SAFETY: as above.
+            #[cfg(target_arch = "x86_64")]
+            Isa::Avx2 => unsafe { axpy_avx2(o, h, x) },
+            Isa::Baseline => axpy_inline(o, h, x),
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn axpy4_avx2(o: &mut [f64], h: [f64; 4], x: [&[f64]; 4]) {
+    axpy4_inline(o, h, x)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn axpy_avx2(o: &mut [f64], h: f64, x: &[f64]) {
+    axpy_inline(o, h, x)
+}
+
+#[inline(always)]
+fn axpy4_inline(o: &mut [f64], h: [f64; 4], x: [&[f64]; 4]) {
+    let len = o.len();
+    let (x0, x1, x2, x3) = (&x[0][..len], &x[1][..len], &x[2][..len], &x[3][..len]);
+    for e in 0..len {
+        o[e] = (((o[e] + h[0] * x0[e]) + h[1] * x1[e]) + h[2] * x2[e]) + h[3] * x3[e];
+    }
+}
+
+#[inline(always)]
+fn axpy_inline(o: &mut [f64], h: f64, x: &[f64]) {
+    let x = &x[..o.len()];
+    for (o, x) in o.iter_mut().zip(x) {
+        *o += h * x;
+    }
+}
+
+/// The widest vector instructions the row updates may use on this CPU.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Isa {
+    Baseline,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+}
+
+impl Isa {
+    fn detect() -> Self {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            return Isa::Avx2;
+        }
+        Isa::Baseline
+    }
+}
+
+/// Adds the taps times each non-zero value of `src` within `runs` (increasing, disjoint) into
+/// the periodic `lane`, value by value in increasing position (the order every output element
+/// sums in).
+fn scatter_lane(lane: &mut [f64], src: &[f64], runs: &[(usize, usize)], taps: &[f64], r: usize) {
+    let n = lane.len();
+    let len = taps.len();
+    for m in runs.iter().flat_map(|&(a, b)| a..b) {
+        let x = src[m];
+        if x == 0.0 {
+            continue;
+        }
+        if m >= r && m - r + len <= n {
+            for (o, h) in lane[m - r..m - r + len].iter_mut().zip(taps) {
+                *o += h * x;
+            }
+        } else {
+            for (t, h) in taps.iter().enumerate() {
+                lane[wrap(m + n + t - r, n)] += h * x;
             }
         }
-        let rows: Vec<usize> = (0..n).filter(|&j| ry[j]).collect();
-        field
-            .par_chunks_mut(n * n)
-            .enumerate()
-            .filter(|(k, _)| rz[*k])
-            .for_each(|(k, out)| {
-                for &j in &rows {
-                    out[n * j..n * (j + 1)].iter_mut().for_each(|x| *x = 0.0);
-                }
-                // output plane k gathers input planes k - (t - r), in tap order
-                for (t, h) in taps.iter().enumerate() {
-                    let ks = (k as i64 - (t as i64 - r)).rem_euclid(ni) as usize;
-                    if !mz[ks] {
-                        continue;
-                    }
-                    let inp = &src[n * n * slot[ks]..n * n * (slot[ks] + 1)];
-                    let live = &live[n * slot[ks]..n * (slot[ks] + 1)];
-                    for &j in &rows {
-                        if !live[j] {
-                            continue;
-                        }
-                        let o = &mut out[n * j..n * (j + 1)];
-                        for (o, x) in o.iter_mut().zip(&inp[n * j..n * (j + 1)]) {
-                            *o += h * x;
-                        }
-                    }
-                }
-            });
-        self.scratch = src;
     }
 }
 
@@ -316,13 +479,16 @@ impl AxisMasks {
         }
     }
 
-    /// Calls `f` with the flat offset of the first cell of every x-row (j, k) in the box's
-    /// y and z members (the whole row: rows are the unit of the filter's passes).
-    pub fn for_each_row(&self, mut f: impl FnMut(usize)) {
+    /// Calls `f(offset, len)` for every run of the box's consecutive x members in every x-row
+    /// (j, k) of its y and z members: the flat offset of the run's first cell and its length.
+    pub fn for_each_run(&self, mut f: impl FnMut(usize, usize)) {
         let n = self.m[0].len();
+        let runs = runs_of(&self.m[0]);
         for k in (0..n).filter(|&k| self.m[2][k]) {
             for j in (0..n).filter(|&j| self.m[1][j]) {
-                f(n * (j + n * k));
+                for &(a, b) in &runs {
+                    f(n * (j + n * k) + a, b - a);
+                }
             }
         }
     }
@@ -455,6 +621,104 @@ mod tests {
         for off in [4, 6] {
             let (a, b) = (f[id(c + off, c, c)], gauss[id(c + off, c, c)]);
             assert!(a > 3.0 * b, "exponential tails at {off} cells: {a} vs {b}");
+        }
+    }
+
+    /// The documented fixed-order sums, written out naively: x, per output, over the inputs in
+    /// increasing position; y over the input rows in increasing j; z over the taps in order.
+    fn reference(filt: &GaussianFilter, f: &[f64]) -> Vec<f64> {
+        let n = filt.n;
+        let (taps, r) = (&filt.taps, filt.taps.len() / 2);
+        let tap = |out: usize, inp: usize| {
+            let t = (out + r + n - inp) % n;
+            (t < taps.len()).then(|| taps[t])
+        };
+        let id = |i: usize, j: usize, k: usize| i + n * (j + n * k);
+        let mut a = vec![0.0; n * n * n];
+        let mut b = vec![0.0; n * n * n];
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let mut acc = 0.0;
+                    for m in 0..n {
+                        if let Some(h) = tap(i, m) {
+                            acc += h * f[id(m, j, k)];
+                        }
+                    }
+                    a[id(i, j, k)] = acc;
+                }
+            }
+        }
+        for k in 0..n {
+            for jo in 0..n {
+                for i in 0..n {
+                    let mut acc = 0.0;
+                    for j in 0..n {
+                        if let Some(h) = tap(jo, j) {
+                            acc += h * a[id(i, j, k)];
+                        }
+                    }
+                    b[id(i, jo, k)] = acc;
+                }
+            }
+        }
+        for k in 0..n {
+            for j in 0..n {
+                for i in 0..n {
+                    let mut acc = 0.0;
+                    for (t, h) in taps.iter().enumerate() {
+                        let ks = (k + n + r - t) % n;
+                        acc += h * b[id(i, j, ks)];
+                    }
+                    a[id(i, j, k)] = acc;
+                }
+            }
+        }
+        a
+    }
+
+    /// The optimised passes (x-runs, row skipping, register blocks, z tiles, wide vectors) sum
+    /// exactly what the reference sums in the same order: equal values, for a box that wraps
+    /// around the periodic boundary on a mesh the kernel nearly spans and on one it wraps.
+    #[test]
+    fn box_passes_give_the_fixed_order_sums() {
+        for (n, fwhm) in [(24usize, 3.0), (12, 3.0), (20, 1.2)] {
+            let mut filt = GaussianFilter::new(n, 1.0, fwhm);
+            let mut m = AxisMasks::empty(n);
+            let members = [
+                vec![n - 2, n - 1, 0, 1, 5, 6],
+                vec![3, 4, 5, n - 1],
+                vec![0, 2, 3, 4, n / 2],
+            ];
+            for (mask, cells) in m.m.iter_mut().zip(&members) {
+                for &c in cells {
+                    mask[c] = true;
+                }
+            }
+            let mut f = vec![0.0; n * n * n];
+            let mut seed = 0.61f64;
+            for (q, &i) in members[0].iter().enumerate() {
+                for (w, &j) in members[1].iter().enumerate() {
+                    for &k in members[2].iter().skip((q + w) % 3) {
+                        seed = (seed * 7919.3 + 0.113).fract();
+                        f[i + n * (j + n * k)] = seed - 0.3;
+                    }
+                }
+            }
+            let want = reference(&filt, &f);
+            filt.apply_within(&mut f, &m);
+            for (c, (a, b)) in f.iter().zip(&want).enumerate() {
+                assert!(a == b, "n {n}: cell {c}: {a:e} vs {b:e}");
+            }
+            // a second call reuses the scratch of the first
+            let mut g = vec![0.0; n * n * n];
+            g[1 + n * (3 + n * 2)] = 1.0;
+            let want = reference(&filt, &g);
+            filt.apply_within(&mut g, &m);
+            assert!(
+                g.iter().zip(&want).all(|(a, b)| a == b),
+                "n {n}: second call"
+            );
         }
     }
 

@@ -47,11 +47,10 @@ impl ProjectedField {
     pub fn find_bad(&self, ok: impl Fn(f64) -> bool) -> Option<usize> {
         match &self.written {
             Some(b) => {
-                let n = b.m[0].len();
                 let mut bad = None;
-                b.for_each_row(|o| {
+                b.for_each_run(|o, len| {
                     if bad.is_none() {
-                        bad = self.data[o..o + n]
+                        bad = self.data[o..o + len]
                             .iter()
                             .position(|x| !ok(*x))
                             .map(|i| o + i);
@@ -117,9 +116,9 @@ impl Projector {
     }
 
     /// Sets `field` to `value` inside `last` (everywhere for None).
-    fn clear(n: usize, field: &mut [f64], last: Option<&AxisMasks>, value: f64) {
+    fn clear(field: &mut [f64], last: Option<&AxisMasks>, value: f64) {
         match last {
-            Some(b) => b.for_each_row(|o| field[o..o + n].iter_mut().for_each(|a| *a = value)),
+            Some(b) => b.for_each_run(|o, len| field[o..o + len].fill(value)),
             None => field.iter_mut().for_each(|a| *a = value),
         }
     }
@@ -156,7 +155,7 @@ impl Projector {
         assert_eq!(alpha.len(), n * n * n);
         let inv_cell = 1.0 / (self.dx * self.dx * self.dx);
         let mut solid = std::mem::replace(&mut self.solid, ProjectedField::new(0, 0.0));
-        Self::clear(n, &mut solid.data, solid.written.as_ref(), 0.0);
+        Self::clear(&mut solid.data, solid.written.as_ref(), 0.0);
         let input = self.deposit_box(pos);
         for (x, &v) in pos.iter().zip(volume) {
             Stencil::new(n, self.dx, Staggering::Cell, *x)
@@ -170,8 +169,8 @@ impl Projector {
             }
         };
         match last {
-            Some(b) => b.union(&out).for_each_row(|o| {
-                one_minus(&mut alpha[o..o + n], &solid.data[o..o + n]);
+            Some(b) => b.union(&out).for_each_run(|o, len| {
+                one_minus(&mut alpha[o..o + len], &solid.data[o..o + len]);
             }),
             None => one_minus(alpha, &solid.data),
         }
@@ -228,7 +227,7 @@ impl Projector {
         let n = self.n;
         assert_eq!(field.len(), n * n * n);
         let scale = -1.0 / (rho * self.dx * self.dx * self.dx);
-        Self::clear(n, field, last, 0.0);
+        Self::clear(field, last, 0.0);
         let stag = Staggering::FACES[d];
         for (x, f) in pos.iter().zip(force) {
             Stencil::new(n, self.dx, stag, *x).extrapolate(field, f[d] * scale);
@@ -289,7 +288,7 @@ mod tests {
             if call == 0 {
                 let b = alpha.written.as_ref().unwrap();
                 let mut cells = 0;
-                b.for_each_row(|_| cells += n);
+                b.for_each_run(|_, len| cells += len);
                 assert!(cells < c / 4, "box {cells} of {c} cells");
             }
         }

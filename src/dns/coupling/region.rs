@@ -112,6 +112,26 @@ impl Region {
         self.blocks.iter().flat_map(move |&b| self.block_cells(b))
     }
 
+    /// The cell indices of block `b` in z-plane `k` (none when the block does not span it),
+    /// j slowest.
+    pub fn block_plane_cells(&self, b: usize, k: usize) -> impl Iterator<Item = usize> + '_ {
+        let (n, nb) = (self.n, self.nb);
+        let (bi, bj, bk) = (b % nb, (b / nb) % nb, b / (nb * nb));
+        let span = move |bl: usize| bl * BLOCK..((bl + 1) * BLOCK).min(n);
+        let planes = if k / BLOCK == bk { k..k + 1 } else { 0..0 };
+        planes.flat_map(move |k| {
+            span(bj).flat_map(move |j| span(bi).map(move |i| i + n * (j + n * k)))
+        })
+    }
+
+    /// The cell indices of the region in z-plane `k`, block by block: finer pieces than a slab
+    /// for the threads when the region is a few blocks.
+    pub fn plane_cells(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
+        self.slab_blocks(k / BLOCK)
+            .iter()
+            .flat_map(move |&b| self.block_plane_cells(b, k))
+    }
+
     /// The member blocks of slab `bk`, the z-planes bk BLOCK .. (bk + 1) BLOCK (contiguous in
     /// the increasing block order, whose slowest index is the slab's).
     pub fn slab_blocks(&self, bk: usize) -> &[usize] {
@@ -175,6 +195,13 @@ mod tests {
             let slabs = n.div_ceil(BLOCK);
             let by_slab: Vec<usize> = (0..slabs).flat_map(|s| r.slab_cells(s)).collect();
             assert_eq!(by_slab, cells);
+            // plane by plane: the same cells, each in its plane
+            let mut by_plane: Vec<usize> = (0..n).flat_map(|k| r.plane_cells(k)).collect();
+            assert!((0..n).all(|k| r.plane_cells(k).all(|c| c / (n * n) == k)));
+            by_plane.sort_unstable();
+            let mut sorted_cells = cells.clone();
+            sorted_cells.sort_unstable();
+            assert_eq!(by_plane, sorted_cells);
             for s in 0..slabs {
                 assert!(
                     r.slab_cells(s)

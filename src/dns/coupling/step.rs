@@ -296,37 +296,39 @@ impl CoupledStepper {
         if stress {
             let [a, b, e] = &mut self.div_tau;
             self.fluid
-                .stress_divergence_at(fluid, BLOCK, |s| region.slab_cells(s), [a, b, e]);
+                .stress_divergence_at(fluid, 1, |k| region.plane_cells(k), [a, b, e]);
         }
         let nan = FacePoint {
             u: f64::NAN,
             lambda: f64::NAN,
             div_tau: f64::NAN,
         };
-        // Each component slab by slab (BLOCK z-planes) in parallel: after breakup the region
-        // spans much of the grid; each element is written once, so the bits do not depend on
-        // the threads.
+        // Each component plane by plane in parallel (a packed aggregate spans a few slabs of
+        // blocks but a dozen planes): each element is written once, so the bits do not depend
+        // on the threads.
         let (old, div_tau) = (&self.region, &self.div_tau);
-        let slab = n * n * BLOCK;
+        let plane = n * n;
         for (d, face) in self.faces.iter_mut().enumerate() {
             face.resize(c, nan);
-            face.par_chunks_mut(slab).enumerate().for_each(|(s, face)| {
-                let first = s * slab;
-                for &b in old.slab_blocks(s) {
-                    if !region.contains_block(b) {
-                        for idx in old.block_cells(b) {
-                            face[idx - first] = nan;
+            face.par_chunks_mut(plane)
+                .enumerate()
+                .for_each(|(k, face)| {
+                    let first = k * plane;
+                    for &b in old.slab_blocks(k / BLOCK) {
+                        if !region.contains_block(b) {
+                            for idx in old.block_plane_cells(b, k) {
+                                face[idx - first] = nan;
+                            }
                         }
                     }
-                }
-                for idx in region.slab_cells(s) {
-                    face[idx - first] = FacePoint {
-                        u: uvw[d][idx],
-                        lambda: if two_way { lambda(d, idx) } else { 0.0 },
-                        div_tau: if stress { div_tau[d][idx] } else { 0.0 },
-                    };
-                }
-            });
+                    for idx in region.plane_cells(k) {
+                        face[idx - first] = FacePoint {
+                            u: uvw[d][idx],
+                            lambda: if two_way { lambda(d, idx) } else { 0.0 },
+                            div_tau: if stress { div_tau[d][idx] } else { 0.0 },
+                        };
+                    }
+                });
         }
         self.region = region;
     }

@@ -895,7 +895,10 @@ impl FluidSolver {
         let gd = nu * idx / 3.0;
         let cdiv = 1.0 / self.grid.dx();
         let cp = (1.0 / self.params.rho) / self.grid.dx();
-        let var = !all_one(&state.alpha);
+        // whether alpha differs from 1 anywhere: where the cells asked for are, typically
+        let var = (0..n.div_ceil(slab_planes.max(1)))
+            .any(|s| cells_of(s).any(|c| state.alpha[c] != 1.0))
+            || !all_one(&state.alpha);
         let w = &self.wrap;
         let at = |i: usize, j: usize, k: usize| i + n * (j + n * k);
         let f = [&state.u, &state.v, &state.w];
