@@ -291,7 +291,7 @@ impl GaussianFilter {
 }
 
 /// Rows of the z pass per task: 4 rows of all 128 planes of a 128^3 mesh are 512 KB of scratch.
-const Z_TILE_ROWS: usize = 8;
+const Z_TILE_ROWS: usize = 4;
 
 /// A field whose rows tasks write concurrently, each row by one task only.
 struct DisjointRows(*mut f64, usize);

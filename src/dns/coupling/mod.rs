@@ -8,7 +8,7 @@
 //! * [`projection`]: alpha (2.17) and F_inter (2.18) from the particles, written only in the box
 //!   that the particle data and the filter reach.
 //! * [`force`]: the fluid force on the particles (2.19)-(2.20) as the DEM's external force.
-//! * [`region`]: the mesh blocks the particles can reach in a step, where the frozen face
+//! * [`region`]: the mesh cells the particles can reach in a step, where the frozen face
 //!   data are built.
 //! * [`balance`]: the local two-phase momentum balance that keeps the two-way drag stable.
 //! * [`step`]: one coupled fluid step with particle sub-steps ([`CoupledStepper`], configured by

@@ -1,151 +1,165 @@
-//! The part of the mesh the particles can reach during one fluid step: blocks of
-//! [`BLOCK`]^3 cells within `margin` cells of a particle's cell. The frozen face data the
-//! particles interpolate (fluid velocity, Lambda, div(tau)) are needed only there, and a packed
-//! aggregate covers a few thousand of the 2 million cells of a 128^3 mesh, so the per-step
-//! work of building them shrinks with it.
+//! The part of the mesh the particles can reach during one fluid step: the cells within
+//! `margin` cells (per axis) of a particle's cell. The frozen face data the particles
+//! interpolate (fluid velocity, Lambda, div(tau)) are needed only there: a packed aggregate
+//! covers a few thousand of the 2 million cells of a 128^3 mesh, and a particle shed from it
+//! only the (2 margin + 1)^3 cells around it, so the per-step work of building them follows
+//! the particles rather than the box around them.
 //!
 //! The margin covers the interpolation stencil (one cell either side of the particle's cell)
 //! and the particle's motion during the step (at most `particle_cfl` <= 1 cell, section 2.5),
 //! with one cell to spare for the acceleration within the step. Faces outside the region
 //! hold NaN, so a read outside it could not go unnoticed: it would stop the run with a
 //! non-finite force.
-
-/// Cells per block edge.
-pub const BLOCK: usize = 8;
+//!
+//! The set is one bit per cell, a row of bits per x-row (j, k), so that marking a particle's
+//! neighbourhood is (2 margin + 1)^2 word operations and the cells of a plane come out in
+//! increasing index order.
 
 /// Cells of margin around each particle's cell (stencil 1 + motion 1 + spare 1).
 pub const MARGIN: usize = 3;
 
-/// A set of blocks of the n^3 mesh.
+/// A set of cells of the n^3 mesh.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Region {
     n: usize,
-    /// Blocks per axis (the last may be partial).
-    nb: usize,
-    /// Membership per block, index bi + nb (bj + nb bk).
-    mask: Vec<bool>,
-    /// The member blocks in increasing index order.
-    blocks: Vec<usize>,
+    /// 64-bit words per x-row.
+    words: usize,
+    /// Membership bits, row (j, k) at words (j + n k) words ..; bit i % 64 of word i / 64.
+    bits: Vec<u64>,
 }
 
 impl Region {
     /// The empty region of an `n`^3 mesh.
     pub fn empty(n: usize) -> Self {
-        let nb = n.div_ceil(BLOCK);
+        let words = n.div_ceil(64);
         Region {
             n,
-            nb,
-            mask: vec![false; nb * nb * nb],
-            blocks: Vec::new(),
+            words,
+            bits: vec![0; words * n * n],
         }
     }
 
-    /// The blocks within `margin` cells of the cell of any position in `pos` (periodic box of
-    /// side n dx).
+    /// The cells within `margin` cells per axis of the cell of any position in `pos` (periodic
+    /// box of side n dx).
     pub fn around(n: usize, dx: f64, pos: &[[f64; 3]], margin: usize) -> Self {
         let mut r = Region::empty(n);
-        let nb = r.nb;
-        let m = margin.min(n) as i64;
         let ni = n as i64;
-        for x in pos {
-            let c: [i64; 3] = std::array::from_fn(|d| ((x[d] / dx).floor() as i64).rem_euclid(ni));
-            // The block range of each axis: the blocks of cells c - m ..= c + m (wrapped).
-            let range = |d: usize| {
-                let mut b: Vec<usize> = Vec::with_capacity(3);
-                for cell in c[d] - m..=c[d] + m {
-                    let bl = cell.rem_euclid(ni) as usize / BLOCK;
-                    if !b.contains(&bl) {
-                        b.push(bl);
+        // each distinct particle cell once (a packed aggregate has a few per cell)
+        let mut cells: Vec<[usize; 3]> = pos
+            .iter()
+            .map(|x| std::array::from_fn(|d| ((x[d] / dx).floor() as i64).rem_euclid(ni) as usize))
+            .collect();
+        cells.sort_unstable_by_key(|c| (c[2], c[1], c[0]));
+        cells.dedup();
+        let m = margin.min(n / 2) as i64;
+        let whole = 2 * m + 1 >= ni;
+        for c in &cells {
+            for dk in -m..=m {
+                let k = (c[2] as i64 + dk).rem_euclid(ni) as usize;
+                for dj in -m..=m {
+                    let j = (c[1] as i64 + dj).rem_euclid(ni) as usize;
+                    let row = r.row_mut(j, k);
+                    if whole {
+                        set_bits(row, 0, n);
+                        continue;
                     }
-                }
-                b
-            };
-            let (bx, by, bz) = (range(0), range(1), range(2));
-            for &k in &bz {
-                for &j in &by {
-                    for &i in &bx {
-                        r.mask[i + nb * (j + nb * k)] = true;
+                    // the x-interval c - m ..= c + m, split where it wraps
+                    let lo = c[0] as i64 - m;
+                    let hi = c[0] as i64 + m + 1;
+                    if lo < 0 {
+                        set_bits(row, (lo + ni) as usize, n);
+                        set_bits(row, 0, hi as usize);
+                    } else if hi > ni {
+                        set_bits(row, lo as usize, n);
+                        set_bits(row, 0, (hi - ni) as usize);
+                    } else {
+                        set_bits(row, lo as usize, hi as usize);
                     }
                 }
             }
         }
-        r.blocks = (0..r.mask.len()).filter(|&b| r.mask[b]).collect();
         r
     }
 
-    /// Whether block `b` is a member.
-    pub fn contains_block(&self, b: usize) -> bool {
-        self.mask.get(b).copied().unwrap_or(false)
+    fn row(&self, j: usize, k: usize) -> &[u64] {
+        let o = (j + self.n * k) * self.words;
+        &self.bits[o..o + self.words]
     }
 
-    /// Whether the cell (i, j, k) lies in a member block.
+    fn row_mut(&mut self, j: usize, k: usize) -> &mut [u64] {
+        let o = (j + self.n * k) * self.words;
+        &mut self.bits[o..o + self.words]
+    }
+
+    /// Whether the cell (i, j, k) is a member.
     pub fn contains_cell(&self, i: usize, j: usize, k: usize) -> bool {
-        let nb = self.nb;
-        self.contains_block(i / BLOCK + nb * (j / BLOCK + nb * (k / BLOCK)))
-    }
-
-    /// The member blocks, in increasing index order.
-    pub fn blocks(&self) -> &[usize] {
-        &self.blocks
+        self.row(j, k)[i / 64] >> (i % 64) & 1 == 1
     }
 
     /// Number of cells in the region.
     pub fn cell_count(&self) -> usize {
-        self.blocks
-            .iter()
-            .map(|&b| self.block_cells(b).count())
-            .sum()
+        self.bits.iter().map(|w| w.count_ones() as usize).sum()
     }
 
-    /// The cell indices i + n (j + n k) of block `b`, k slowest.
-    pub fn block_cells(&self, b: usize) -> impl Iterator<Item = usize> + '_ {
-        let (n, nb) = (self.n, self.nb);
-        let (bi, bj, bk) = (b % nb, (b / nb) % nb, b / (nb * nb));
-        let span = move |bl: usize| bl * BLOCK..((bl + 1) * BLOCK).min(n);
-        span(bk).flat_map(move |k| {
-            span(bj).flat_map(move |j| span(bi).map(move |i| i + n * (j + n * k)))
-        })
-    }
-
-    /// All cell indices of the region, block by block.
-    pub fn cells(&self) -> impl Iterator<Item = usize> + '_ {
-        self.blocks.iter().flat_map(move |&b| self.block_cells(b))
-    }
-
-    /// The cell indices of block `b` in z-plane `k` (none when the block does not span it),
-    /// j slowest.
-    pub fn block_plane_cells(&self, b: usize, k: usize) -> impl Iterator<Item = usize> + '_ {
-        let (n, nb) = (self.n, self.nb);
-        let (bi, bj, bk) = (b % nb, (b / nb) % nb, b / (nb * nb));
-        let span = move |bl: usize| bl * BLOCK..((bl + 1) * BLOCK).min(n);
-        let planes = if k / BLOCK == bk { k..k + 1 } else { 0..0 };
-        planes.flat_map(move |k| {
-            span(bj).flat_map(move |j| span(bi).map(move |i| i + n * (j + n * k)))
-        })
-    }
-
-    /// The cell indices of the region in z-plane `k`, block by block: finer pieces than a slab
-    /// for the threads when the region is a few blocks.
+    /// The cell indices i + n (j + n k) of the region in z-plane `k`, increasing.
     pub fn plane_cells(&self, k: usize) -> impl Iterator<Item = usize> + '_ {
-        self.slab_blocks(k / BLOCK)
-            .iter()
-            .flat_map(move |&b| self.block_plane_cells(b, k))
+        self.plane_cells_without(k, None)
     }
 
-    /// The member blocks of slab `bk`, the z-planes bk BLOCK .. (bk + 1) BLOCK (contiguous in
-    /// the increasing block order, whose slowest index is the slab's).
-    pub fn slab_blocks(&self, bk: usize) -> &[usize] {
-        let per = self.nb * self.nb;
-        let lo = self.blocks.partition_point(|&b| b < bk * per);
-        let hi = self.blocks.partition_point(|&b| b < (bk + 1) * per);
-        &self.blocks[lo..hi]
+    /// The cells of [`Self::plane_cells`] that are not in `other` (all with `None`).
+    pub fn plane_cells_without<'a>(
+        &'a self,
+        k: usize,
+        other: Option<&'a Region>,
+    ) -> impl Iterator<Item = usize> + 'a {
+        let (n, words) = (self.n, self.words);
+        (0..n).flat_map(move |j| {
+            let here = self.row(j, k);
+            let there = other.map(|o| o.row(j, k));
+            (0..words).flat_map(move |w| {
+                let bits = here[w] & !there.map_or(0, |t| t[w]);
+                let base = n * (j + n * k) + 64 * w;
+                BitIter(bits).map(move |b| base + b)
+            })
+        })
     }
 
-    /// The cell indices of the region in slab `bk` ([`Self::slab_blocks`]).
-    pub fn slab_cells(&self, bk: usize) -> impl Iterator<Item = usize> + '_ {
-        self.slab_blocks(bk)
-            .iter()
-            .flat_map(move |&b| self.block_cells(b))
+    /// All cell indices of the region, increasing.
+    pub fn cells(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.n).flat_map(move |k| self.plane_cells(k))
+    }
+}
+
+/// Sets bits a..b of a row.
+fn set_bits(row: &mut [u64], a: usize, b: usize) {
+    let mut i = a;
+    while i < b {
+        let (w, o) = (i / 64, i % 64);
+        let len = (b - i).min(64 - o);
+        let mask = if len == 64 {
+            u64::MAX
+        } else {
+            ((1u64 << len) - 1) << o
+        };
+        row[w] |= mask;
+        i += len;
+    }
+}
+
+/// The positions of the set bits of a word, increasing.
+struct BitIter(u64);
+
+impl Iterator for BitIter {
+    type Item = usize;
+
+    #[inline]
+    fn next(&mut self) -> Option<usize> {
+        if self.0 == 0 {
+            return None;
+        }
+        let b = self.0.trailing_zeros() as usize;
+        self.0 &= self.0 - 1;
+        Some(b)
     }
 }
 
@@ -153,12 +167,13 @@ impl Region {
 mod tests {
     use super::*;
 
-    /// Every cell within the margin of a particle (periodic distance per axis) is in the
-    /// region, for particles near a corner of the box and on an n that is not a multiple of
-    /// the block; and a far cell is not.
+    /// The region is exactly the cells within the margin of a particle's cell (periodic
+    /// distance per axis), for particles near a corner of the box, on meshes that are and are
+    /// not multiples of 64 and one the margin spans; plane by plane in increasing order, and
+    /// the difference of two regions is the cells of one that the other lacks.
     #[test]
-    fn region_covers_the_margin_across_the_periodic_boundary() {
-        for n in [20usize, 32] {
+    fn region_is_the_margin_around_the_particles_across_the_periodic_boundary() {
+        for n in [5usize, 20, 64, 70] {
             let dx = 0.5;
             let l = n as f64 * dx;
             let pos = [[0.1, l - 0.2, 0.3 * l], [0.5 * l, 0.5 * l, 0.5 * l]];
@@ -168,50 +183,46 @@ mod tests {
                 let d = (a - b).rem_euclid(n as i64);
                 d.min(n as i64 - d)
             };
-            let mut inside = 0;
+            let near_any = |pos: &[[f64; 3]], i: usize, j: usize, k: usize| {
+                pos.iter().any(|x| {
+                    dist(i as i64, cell(x[0])) <= MARGIN as i64
+                        && dist(j as i64, cell(x[1])) <= MARGIN as i64
+                        && dist(k as i64, cell(x[2])) <= MARGIN as i64
+                })
+            };
+            let mut want = Vec::new();
             for k in 0..n {
                 for j in 0..n {
                     for i in 0..n {
-                        let near = pos.iter().any(|x| {
-                            dist(i as i64, cell(x[0])) <= MARGIN as i64
-                                && dist(j as i64, cell(x[1])) <= MARGIN as i64
-                                && dist(k as i64, cell(x[2])) <= MARGIN as i64
-                        });
+                        let near = near_any(&pos, i, j, k);
+                        assert_eq!(r.contains_cell(i, j, k), near, "n {n}: ({i},{j},{k})");
                         if near {
-                            assert!(r.contains_cell(i, j, k), "n {n}: ({i},{j},{k})");
-                            inside += 1;
+                            want.push(i + n * (j + n * k));
                         }
                     }
                 }
             }
-            assert!(inside > 0);
-            assert!(
-                r.cell_count() < n * n * n,
-                "n {n}: the region is not everything"
-            );
             let cells: Vec<usize> = r.cells().collect();
-            assert_eq!(cells.len(), r.cell_count());
-            // slab by slab: the same cells, each inside its slab's z-planes
-            let slabs = n.div_ceil(BLOCK);
-            let by_slab: Vec<usize> = (0..slabs).flat_map(|s| r.slab_cells(s)).collect();
-            assert_eq!(by_slab, cells);
-            // plane by plane: the same cells, each in its plane
-            let mut by_plane: Vec<usize> = (0..n).flat_map(|k| r.plane_cells(k)).collect();
+            assert_eq!(cells, want, "n {n}: the cells in increasing order");
+            assert_eq!(r.cell_count(), want.len());
             assert!((0..n).all(|k| r.plane_cells(k).all(|c| c / (n * n) == k)));
-            by_plane.sort_unstable();
-            let mut sorted_cells = cells.clone();
-            sorted_cells.sort_unstable();
-            assert_eq!(by_plane, sorted_cells);
-            for s in 0..slabs {
+            if n > 2 * MARGIN + 1 {
                 assert!(
-                    r.slab_cells(s)
-                        .all(|c| (s * BLOCK..(s + 1) * BLOCK).contains(&(c / (n * n))))
+                    want.len() < n * n * n,
+                    "n {n}: the region is not everything"
                 );
             }
-            let mut sorted = cells.clone();
-            sorted.sort_unstable();
-            sorted.dedup();
-            assert_eq!(sorted.len(), cells.len(), "no cell twice");
+            // the cells of the first particle's region that the second one's lacks
+            let a = Region::around(n, dx, &pos[..1], MARGIN);
+            let b = Region::around(n, dx, &pos[1..], MARGIN);
+            let diff: Vec<usize> = (0..n)
+                .flat_map(|k| a.plane_cells_without(k, Some(&b)))
+                .collect();
+            let want_diff: Vec<usize> = a
+                .cells()
+                .filter(|&c| !b.contains_cell(c % n, (c / n) % n, c / (n * n)))
+                .collect();
+            assert_eq!(diff, want_diff, "n {n}");
         }
     }
 }

@@ -20,7 +20,7 @@ use super::drag::DragLaw;
 use super::filter::FilterKernel;
 use super::force::{FacePoint, FluidForce, MeanMode};
 use super::projection::{ProjectedField, Projector};
-use super::region::{BLOCK, MARGIN, Region};
+use super::region::{MARGIN, Region};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
 use crate::dns::fluid::{
     CouplingSource, FlowSpeeds, FluidSolver, FluidState, InterphaseScheme, StepReport,
@@ -141,7 +141,7 @@ pub struct CoupledStepper {
     alpha_new: ProjectedField,
     impulse: Vec<[f64; 3]>,
     volume: Vec<f64>,
-    /// The blocks whose face data `faces` holds (see [`super::region`]).
+    /// The cells whose face data `faces` holds (see [`super::region`]).
     region: Region,
     /// The k-planes outside which alpha (old and new) is 1 and F_inter 0, this step.
     porous_planes: Option<Vec<bool>>,
@@ -303,9 +303,8 @@ impl CoupledStepper {
             lambda: f64::NAN,
             div_tau: f64::NAN,
         };
-        // Each component plane by plane in parallel (a packed aggregate spans a few slabs of
-        // blocks but a dozen planes): each element is written once, so the bits do not depend
-        // on the threads.
+        // Each component plane by plane in parallel: each element is written once, so the
+        // bits do not depend on the threads.
         let (old, div_tau) = (&self.region, &self.div_tau);
         let plane = n * n;
         for (d, face) in self.faces.iter_mut().enumerate() {
@@ -314,12 +313,8 @@ impl CoupledStepper {
                 .enumerate()
                 .for_each(|(k, face)| {
                     let first = k * plane;
-                    for &b in old.slab_blocks(k / BLOCK) {
-                        if !region.contains_block(b) {
-                            for idx in old.block_plane_cells(b, k) {
-                                face[idx - first] = nan;
-                            }
-                        }
+                    for idx in old.plane_cells_without(k, Some(&region)) {
+                        face[idx - first] = nan;
                     }
                     for idx in region.plane_cells(k) {
                         face[idx - first] = FacePoint {
