@@ -633,44 +633,39 @@ mod tests {
             let t = (out + r + n - inp) % n;
             (t < taps.len()).then(|| taps[t])
         };
-        let id = |i: usize, j: usize, k: usize| i + n * (j + n * k);
+        let id = |c: [usize; 3]| c[0] + n * (c[1] + n * c[2]);
+        // along `axis`, each output sums the inputs in increasing position
+        let increasing = |src: &[f64], axis: usize| {
+            let mut out = vec![0.0; n * n * n];
+            for k in 0..n {
+                for j in 0..n {
+                    for i in 0..n {
+                        let mut c = [i, j, k];
+                        let o = c[axis];
+                        let mut acc = 0.0;
+                        for m in 0..n {
+                            c[axis] = m;
+                            if let Some(h) = tap(o, m) {
+                                acc += h * src[id(c)];
+                            }
+                        }
+                        out[id([i, j, k])] = acc;
+                    }
+                }
+            }
+            out
+        };
+        let b = increasing(&increasing(f, 0), 1);
         let mut a = vec![0.0; n * n * n];
-        let mut b = vec![0.0; n * n * n];
-        for k in 0..n {
-            for j in 0..n {
-                for i in 0..n {
-                    let mut acc = 0.0;
-                    for m in 0..n {
-                        if let Some(h) = tap(i, m) {
-                            acc += h * f[id(m, j, k)];
-                        }
-                    }
-                    a[id(i, j, k)] = acc;
-                }
-            }
-        }
-        for k in 0..n {
-            for jo in 0..n {
-                for i in 0..n {
-                    let mut acc = 0.0;
-                    for j in 0..n {
-                        if let Some(h) = tap(jo, j) {
-                            acc += h * a[id(i, j, k)];
-                        }
-                    }
-                    b[id(i, jo, k)] = acc;
-                }
-            }
-        }
         for k in 0..n {
             for j in 0..n {
                 for i in 0..n {
                     let mut acc = 0.0;
                     for (t, h) in taps.iter().enumerate() {
                         let ks = (k + n + r - t) % n;
-                        acc += h * b[id(i, j, ks)];
+                        acc += h * b[id([i, j, ks])];
                     }
-                    a[id(i, j, k)] = acc;
+                    a[id([i, j, k])] = acc;
                 }
             }
         }
