@@ -4,7 +4,7 @@
 
 mod common;
 
-use std::io::Write;
+use std::io::{ErrorKind, Write};
 use std::process::{Command, Stdio};
 
 fn gtab() -> Command {
@@ -181,12 +181,11 @@ fn piped(args: &[&str], input: &str) -> (bool, String, String) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    child
-        .stdin
-        .take()
-        .unwrap()
-        .write_all(input.as_bytes())
-        .unwrap();
+    // a command refused before it reads its input may exit before the write ends: the pipe is
+    // then closed, which is no failure of the command
+    if let Err(e) = child.stdin.take().unwrap().write_all(input.as_bytes()) {
+        assert_eq!(e.kind(), ErrorKind::BrokenPipe, "writing gtab's stdin: {e}");
+    }
     let out = child.wait_with_output().unwrap();
     (
         out.status.success(),
