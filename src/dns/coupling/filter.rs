@@ -79,6 +79,8 @@ pub struct GaussianFilter {
     scratch: Vec<f64>,
     /// Which rows of `scratch` the y pass wrote, per plane.
     live: Vec<bool>,
+    /// Which x-lanes held data for the x pass, per plane.
+    lanes: Vec<bool>,
     isa: Isa,
 }
 
@@ -134,6 +136,7 @@ impl GaussianFilter {
             taps,
             scratch: Vec::new(),
             live: Vec::new(),
+            lanes: Vec::new(),
             isa: Isa::detect(),
         }
     }
@@ -189,14 +192,23 @@ impl GaussianFilter {
         // passes work on those runs (the same sums per element, none of the zeros beside)
         let runs = runs_of(&reach.m[0]);
         let isa = self.isa;
-        // x: along contiguous lanes (only the lanes of the box can hold data)
+        // x: along contiguous lanes (only the lanes of the box can hold data); `lanes` marks
+        // those that hold any, the y pass's input rows
+        let (mut tmp, mut live, mut lanes) = (
+            std::mem::take(&mut self.scratch),
+            std::mem::take(&mut self.live),
+            std::mem::take(&mut self.lanes),
+        );
+        lanes.clear();
+        lanes.resize(n * n, false);
         field
             .par_chunks_mut(n * n)
+            .zip(lanes.par_chunks_mut(n))
             .enumerate()
             .filter(|(k, _)| mz[*k])
             .for_each_init(
                 || vec![0.0; n],
-                |buf, (_, plane)| {
+                |buf, (_, (plane, lanes))| {
                     for &j in &box_rows {
                         let lane = &mut plane[n * j..n * (j + 1)];
                         if input_runs
@@ -205,6 +217,7 @@ impl GaussianFilter {
                         {
                             continue;
                         }
+                        lanes[j] = true;
                         for &(a, b) in &input_runs {
                             buf[a..b].copy_from_slice(&lane[a..b]);
                             lane[a..b].fill(0.0);
@@ -215,49 +228,35 @@ impl GaussianFilter {
             );
         // y: each z-plane of the box into the scratch plane, rows of the reach only; `live`
         // marks the scratch rows that received anything (the z pass reads no other)
-        let (mut tmp, mut live) = (
-            std::mem::take(&mut self.scratch),
-            std::mem::take(&mut self.live),
-        );
         tmp.resize(n * n * n, 0.0);
         live.clear();
         live.resize(n * n, false);
         tmp.par_chunks_mut(n * n)
             .zip(live.par_chunks_mut(n))
-            .zip(field.par_chunks(n * n))
+            .zip(field.par_chunks(n * n).zip(lanes.par_chunks(n)))
             .enumerate()
             .filter(|(k, _)| mz[*k])
-            .for_each_init(
-                || (Vec::new(), Vec::new()),
-                |(full, srcs), (_, ((out, live), plane))| {
-                    full.clear();
-                    full.extend((0..n).map(|j| {
-                        my[j]
-                            && runs.iter().any(|&(a, b)| {
-                                plane[n * j + a..n * j + b].iter().any(|&x| x != 0.0)
-                            })
-                    }));
-                    for &jo in &reach_rows {
-                        // output row jo sums its input rows in increasing j, as the scatter
-                        // from each input row in turn did
-                        srcs.clear();
-                        srcs.extend(
-                            (0..taps.len())
-                                .map(|t| (wrap(jo + n + r - t, n), taps[t]))
-                                .filter(|&(j, _)| full[j]),
-                        );
-                        if srcs.is_empty() {
-                            continue;
-                        }
-                        srcs.sort_unstable_by_key(|&(j, _)| j);
-                        live[jo] = true;
-                        let o = &mut out[n * jo..n * (jo + 1)];
-                        for &(a, b) in &runs {
-                            gather(isa, &mut o[a..b], srcs, |j| &plane[n * j + a..n * j + b]);
-                        }
+            .for_each_init(Vec::new, |srcs, (_, ((out, live), (plane, full)))| {
+                for &jo in &reach_rows {
+                    // output row jo sums its input rows in increasing j, as the scatter
+                    // from each input row in turn did
+                    srcs.clear();
+                    srcs.extend(
+                        (0..taps.len())
+                            .map(|t| (wrap(jo + n + r - t, n), taps[t]))
+                            .filter(|&(j, _)| full[j]),
+                    );
+                    if srcs.is_empty() {
+                        continue;
                     }
-                },
-            );
+                    srcs.sort_unstable_by_key(|&(j, _)| j);
+                    live[jo] = true;
+                    let o = &mut out[n * jo..n * (jo + 1)];
+                    for &(a, b) in &runs {
+                        gather(isa, &mut o[a..b], srcs, |j| &plane[n * j + a..n * j + b]);
+                    }
+                }
+            });
         // z: each output row (j, k) of the reach gathers the scratch rows (j, k - (t - r)) in
         // tap order (the same sums as plane by plane). Tiles of a few j, all their planes, per
         // task: a tile's column of scratch rows stays in cache while its planes are filtered.
@@ -287,6 +286,7 @@ impl GaussianFilter {
             });
         self.scratch = tmp;
         self.live = live;
+        self.lanes = lanes;
     }
 }
 
