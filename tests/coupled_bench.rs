@@ -51,6 +51,19 @@ fn bench_coupled_reports_the_phases_it_timed() {
     assert!(sum("before", "tau_f") >= 0.2 && sum("held", "tau_f") >= 0.1);
     let released = sum("before", "particle_seconds") + sum("after", "particle_seconds");
     assert!((f("particle_seconds") - released).abs() < 1e-9);
+    // Per fluid step: the phase's wall time over its steps; the steps the particles' bound set
+    // are some of the steps.
+    let per_step = sum("before", "seconds") / sum("before", "steps");
+    assert!((f("seconds_per_fluid_step_before") - per_step).abs() <= 1e-12 * per_step);
+    let limited: u64 = ["held", "before", "after"]
+        .iter()
+        .map(|p| {
+            let l = phases[p]["particle_limited_steps"].as_u64().unwrap();
+            assert!(l <= phases[p]["steps"].as_u64().unwrap(), "{p}");
+            l
+        })
+        .sum();
+    assert_eq!(j["particle_limited_steps"].as_u64(), Some(limited));
     // These keys are always there; "after" and the projection only once N_c fell to half.
     for k in [
         "seconds_per_tau_f_after",

@@ -252,3 +252,57 @@ fn jkr_history_restored_into_a_new_solver_continues_bit_for_bit() {
         .unwrap();
     assert_ne!(forgetful_set.vel, set.vel, "the history made no difference");
 }
+
+/// The neighbour-list skin is a numerical choice only: listed pairs beyond the interaction
+/// range add exact zeros, so an agitated cohesive aggregate (Gu et al. and JKR, whose contact
+/// history crosses rebuilds) takes the same path bit for bit with skins that rebuild the list at
+/// different sub-steps, on one thread and on two.
+#[test]
+fn the_neighbour_skin_changes_no_bit() {
+    use gtab::dns::dem::Cohesion;
+    let mut start = packed_682();
+    agitate(&mut start, 2e-2, 5);
+    let gamma =
+        gtab::model::groups::surface_energy(1e-20, gtab::model::groups::SURFACE_ENERGY_DISTANCE);
+    let laws = [
+        DemParams {
+            cohesion: Cohesion::Gu,
+            hamaker: 1e-20,
+            ..DemParams::default()
+        },
+        DemParams {
+            cohesion: Cohesion::Jkr,
+            surface_energy: Some(gamma),
+            youngs_modulus: 7e10,
+            poisson_ratio: 0.25,
+            ..DemParams::default()
+        },
+    ];
+    for law in laws {
+        let run = |skin: f64, threads: usize| {
+            with_threads(threads, || {
+                let mut set = start.clone();
+                let params = DemParams {
+                    skin_over_dp: skin,
+                    ..law.clone()
+                };
+                let mut solver = DemSolver::new(params, &set, None).unwrap();
+                solver.set_parallel_min_pairs(0);
+                let dt = 40.0 * solver.collision_time();
+                let rep = solver.advance(&mut set, dt, &NoExternalForce).unwrap();
+                (set, rep.neighbour_builds, solver.bonded_pairs())
+            })
+        };
+        let (thin, thin_builds, thin_bonds) = run(0.002, 1);
+        let (thick, thick_builds, thick_bonds) = run(0.6, 2);
+        assert!(
+            thin_builds > thick_builds + 2,
+            "{:?}: builds {thin_builds} and {thick_builds}",
+            law.cohesion
+        );
+        assert_eq!(thin.pos, thick.pos, "{:?}", law.cohesion);
+        assert_eq!(thin.vel, thick.vel);
+        assert_eq!(thin.omega, thick.omega);
+        assert_eq!(thin_bonds, thick_bonds);
+    }
+}

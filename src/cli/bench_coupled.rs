@@ -66,6 +66,9 @@ pub struct Args {
     /// multi-rate step for stiff contacts; 1 = every RK stage).
     #[arg(long = "fluid-force-every", default_value_t = 1)]
     pub fluid_force_every: u32,
+    /// Neighbour-list skin over d_p (`[particle] skin_over_dp`; the bits do not depend on it).
+    #[arg(long = "skin-over-dp")]
+    pub skin_over_dp: Option<f64>,
     /// Seed of the synthetic field.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -91,6 +94,9 @@ pub struct PhaseTiming {
     pub particle_seconds: f64,
     /// Particle sub-steps.
     pub substeps: u64,
+    /// Fluid steps whose size the particles' bound (`particle_cfl` dx / max|v_p|) set rather
+    /// than the flow's CFL and viscous bounds: the rest follow the turbulence alone.
+    pub particle_limited_steps: u64,
 }
 
 impl PhaseTiming {
@@ -103,12 +109,23 @@ impl PhaseTiming {
         self.particle_seconds += t.particles;
         self.seconds += t.fluid + t.coupling + t.particles + diag;
         self.substeps += rep.substeps;
+        self.particle_limited_steps += u64::from(rep.particle_limited);
     }
 
     /// Wall seconds per tau_f (NaN for an empty phase).
     pub fn seconds_per_tau_f(&self) -> f64 {
         if self.tau_f > 0.0 {
             self.seconds / self.tau_f
+        } else {
+            f64::NAN
+        }
+    }
+
+    /// Wall seconds per fluid step (NaN for an empty phase): the cost without the number of
+    /// steps per tau_f, which the flow's own CFL bound sets (see `particle_limited_steps`).
+    pub fn seconds_per_fluid_step(&self) -> f64 {
+        if self.steps > 0 {
+            self.seconds / self.steps as f64
         } else {
             f64::NAN
         }
@@ -160,6 +177,9 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
         case.particle.adhesion_number = Some(args.ad);
     } else {
         case.particle.cohesion = Cohesion::None;
+    }
+    if let Some(s) = args.skin_over_dp {
+        case.particle.skin_over_dp = s;
     }
     if let Some(k) = args.stiffness {
         anyhow::ensure!(
@@ -333,6 +353,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "seconds_per_tau_f_before": finite(b.before.seconds_per_tau_f()),
             "seconds_per_tau_f_after": finite(b.after.seconds_per_tau_f()),
             "after_over_before": finite(b.after.seconds_per_tau_f() / b.before.seconds_per_tau_f()),
+            "seconds_per_fluid_step_before": finite(b.before.seconds_per_fluid_step()),
+            "seconds_per_fluid_step_after": finite(b.after.seconds_per_fluid_step()),
+            "after_over_before_per_fluid_step": finite(
+                b.after.seconds_per_fluid_step() / b.before.seconds_per_fluid_step()
+            ),
+            "particle_limited_steps": b.held.particle_limited_steps
+                + b.before.particle_limited_steps
+                + b.after.particle_limited_steps,
             "projected_seconds_1000_tau_f": finite(b.projected_seconds_1000_tau_f()),
             "tau_f_to_half": finite(b.tau_f_to_half),
             "n_c_release": b.n_c.0,
@@ -355,10 +383,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
         for (name, p) in [("held", b.held), ("before", b.before), ("after", b.after)] {
             println!(
-                "  {name:6}: {:.3} s/tau_f over {:.2} tau_f ({} steps; fluid {:.1} s, coupling {:.1} s, particles {:.1} s; {:.1} sub-steps/step)",
+                "  {name:6}: {:.3} s/tau_f over {:.2} tau_f ({} steps, {} set by the particles; fluid {:.1} s, coupling {:.1} s, particles {:.1} s; {:.1} sub-steps/step)",
                 p.seconds_per_tau_f(),
                 p.tau_f,
                 p.steps,
+                p.particle_limited_steps,
                 p.fluid_seconds,
                 p.coupling_seconds,
                 p.particle_seconds,

@@ -83,6 +83,8 @@ pub struct CoupledStepReport {
     pub fluid: StepReport,
     /// Particle sub-steps taken.
     pub substeps: u64,
+    /// Whether the particles' bound `particle_cfl` dx / max|v_p| set dt (not the flow's).
+    pub particle_limited: bool,
     /// Total impulse the particles received from the fluid (N s).
     pub particle_impulse: [f64; 3],
     /// Wall time split.
@@ -348,11 +350,16 @@ impl CoupledStepper {
             .map(|(v, _)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
             .fold(0.0f64, f64::max);
         let bound = (vmax > 0.0).then(|| self.params.particle_cfl * self.dx / vmax);
-        let dt = match self.last_max {
+        let own = match self.last_max {
             Some((step, time, m)) if step == fluid.step && time == fluid.time => {
-                self.fluid.stable_dt_from_speeds(m, bound)
+                self.fluid.stable_dt_from_speeds(m, None)
             }
-            _ => self.fluid.stable_dt(fluid, bound),
+            _ => self.fluid.stable_dt(fluid, None),
+        };
+        // (the min of the two as `stable_dt_from_speeds` takes it, so the same dt)
+        let (dt, particle_limited) = match bound {
+            Some(b) if b > 0.0 => (own.min(b), b < own),
+            _ => (own, false),
         };
         self.frozen_faces(fluid, particles);
         let np = particles.len();
@@ -442,6 +449,7 @@ impl CoupledStepper {
         Ok(CoupledStepReport {
             fluid: rep,
             substeps,
+            particle_limited,
             particle_impulse: total,
             times,
         })

@@ -212,6 +212,11 @@ pub struct ParticleSection {
     pub stiffness_ratio: f64,
     /// Particle steps per collision time tau_col (20).
     pub collision_steps: f64,
+    /// Neighbour-list skin as a fraction of d_p (0.1): pairs are listed up to the interaction
+    /// range plus the skin, and the list is rebuilt once a particle has moved half of it. A
+    /// numerical choice only: the forces, and so the run's bits, do not depend on it (pairs
+    /// beyond the range add exact zeros); larger skins rebuild less often and list more pairs.
+    pub skin_over_dp: f64,
     /// Cohesion law: "gu" (default, Gu, Ozel & Sundaresan 2016, the paper's), "hamaker"
     /// (unmodified (2.13)), "jkr" (Chen, Li & Marshall 2019) or "none"
     /// ([`crate::dns::dem::cohesion`]).
@@ -239,6 +244,7 @@ impl Default for ParticleSection {
             real_stiffness: 7000.0,
             stiffness_ratio: 700.0,
             collision_steps: 20.0,
+            skin_over_dp: DemParams::default().skin_over_dp,
             cohesion: Cohesion::Gu,
             hamaker: None,
             adhesion_number: None,
@@ -279,6 +285,7 @@ impl ParticleSection {
             real_stiffness: self.real_stiffness,
             stiffness_ratio: self.stiffness_ratio,
             collision_steps: self.collision_steps,
+            skin_over_dp: self.skin_over_dp,
             cohesion: if hamaker > 0.0 || explicit_gamma {
                 self.cohesion
             } else {
@@ -831,6 +838,7 @@ pub(super) fn particle_key(name: &'static str) -> &'static str {
         "stiffness_ratio" => "particle.stiffness_ratio",
         "stiffness" => "particle.stiffness_ratio",
         "collision_steps" => "particle.collision_steps",
+        "skin_over_dp" => "particle.skin_over_dp",
         "hamaker" => "particle.hamaker",
         "surface_energy" => "particle.surface_energy",
         "youngs_modulus" => "particle.youngs_modulus",
