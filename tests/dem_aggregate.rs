@@ -193,23 +193,27 @@ fn stored_5484_aggregate_meets_the_paper_morphology() {
     assert!(s.coordination_number > 5.0, "{s:?}");
 }
 
+/// JKR with the surface energy of A = 1e-20 J and a silica glass.
+fn jkr_params() -> DemParams {
+    let gamma =
+        gtab::model::groups::surface_energy(1e-20, gtab::model::groups::SURFACE_ENERGY_DISTANCE);
+    DemParams {
+        cohesion: gtab::dns::dem::Cohesion::Jkr,
+        surface_energy: Some(gamma),
+        youngs_modulus: 7e10,
+        poisson_ratio: 0.25,
+        ..DemParams::default()
+    }
+}
+
 /// A coupled checkpoint carries the JKR contact history: a solver made afresh from the saved
 /// particle state and `bonded_pairs` continues bit for bit like the one that kept running, and
 /// one made without the history does not.
 #[test]
 fn jkr_history_restored_into_a_new_solver_continues_bit_for_bit() {
-    use gtab::dns::dem::Cohesion;
     let mut set = packed_682();
     agitate(&mut set, 5e-3, 21);
-    let gamma =
-        gtab::model::groups::surface_energy(1e-20, gtab::model::groups::SURFACE_ENERGY_DISTANCE);
-    let params = DemParams {
-        cohesion: Cohesion::Jkr,
-        surface_energy: Some(gamma),
-        youngs_modulus: 7e10,
-        poisson_ratio: 0.25,
-        ..DemParams::default()
-    };
+    let params = jkr_params();
     let mut solver = DemSolver::new(params.clone(), &set, None).unwrap();
     let dt_outer = 5.0 * solver.collision_time();
     solver
@@ -262,21 +266,13 @@ fn the_neighbour_skin_changes_no_bit() {
     use gtab::dns::dem::Cohesion;
     let mut start = packed_682();
     agitate(&mut start, 2e-2, 5);
-    let gamma =
-        gtab::model::groups::surface_energy(1e-20, gtab::model::groups::SURFACE_ENERGY_DISTANCE);
     let laws = [
         DemParams {
             cohesion: Cohesion::Gu,
             hamaker: 1e-20,
             ..DemParams::default()
         },
-        DemParams {
-            cohesion: Cohesion::Jkr,
-            surface_energy: Some(gamma),
-            youngs_modulus: 7e10,
-            poisson_ratio: 0.25,
-            ..DemParams::default()
-        },
+        jkr_params(),
     ];
     for law in laws {
         let run = |skin: f64, threads: usize| {

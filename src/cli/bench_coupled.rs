@@ -66,7 +66,8 @@ pub struct Args {
     /// multi-rate step for stiff contacts; 1 = every RK stage).
     #[arg(long = "fluid-force-every", default_value_t = 1)]
     pub fluid_force_every: u32,
-    /// Neighbour-list skin over d_p (`[particle] skin_over_dp`; the bits do not depend on it).
+    /// Neighbour-list skin over d_p (`[particle] skin_over_dp`, default 0.3; the bits do not
+    /// depend on it).
     #[arg(long = "skin-over-dp")]
     pub skin_over_dp: Option<f64>,
     /// Seed of the synthetic field.
@@ -97,6 +98,8 @@ pub struct PhaseTiming {
     /// Fluid steps whose size the particles' bound (`particle_cfl` dx / max|v_p|) set rather
     /// than the flow's CFL and viscous bounds: the rest follow the turbulence alone.
     pub particle_limited_steps: u64,
+    /// Neighbour-list builds of the DEM (each sub-step after a particle moved half the skin).
+    pub neighbour_builds: u64,
 }
 
 impl PhaseTiming {
@@ -110,6 +113,7 @@ impl PhaseTiming {
         self.seconds += t.fluid + t.coupling + t.particles + diag;
         self.substeps += rep.substeps;
         self.particle_limited_steps += u64::from(rep.particle_limited);
+        self.neighbour_builds += rep.neighbour_builds;
     }
 
     /// Wall seconds per tau_f (NaN for an empty phase).

@@ -85,6 +85,8 @@ pub struct CoupledStepReport {
     pub substeps: u64,
     /// Whether the particles' bound `particle_cfl` dx / max|v_p| set dt (not the flow's).
     pub particle_limited: bool,
+    /// Neighbour-list builds of the sub-steps.
+    pub neighbour_builds: u64,
     /// Total impulse the particles received from the fluid (N s).
     pub particle_impulse: [f64; 3],
     /// Wall time split.
@@ -394,6 +396,7 @@ impl CoupledStepper {
         let t2 = Instant::now();
         self.impulse.resize(np, [0.0; 3]);
         let mut substeps = 0;
+        let mut neighbour_builds = 0;
         if released {
             if self.dem.is_none() {
                 let params = self.dem_params.clone().ok_or_else(|| {
@@ -406,6 +409,7 @@ impl CoupledStepper {
             let dem = self.dem.as_mut().expect("made above");
             let rep = dem.advance(particles, dt, &force)?;
             substeps = rep.substeps;
+            neighbour_builds = rep.neighbour_builds;
             self.impulse.copy_from_slice(dem.ext_impulse());
         } else if self.params.hold_exchange {
             for i in 0..np {
@@ -450,6 +454,7 @@ impl CoupledStepper {
             fluid: rep,
             substeps,
             particle_limited,
+            neighbour_builds,
             particle_impulse: total,
             times,
         })

@@ -172,7 +172,10 @@ impl PairList {
             let mut c = [0u64; 3];
             for k in 0..3 {
                 let mut u = x[k] - origin[k];
-                if let Domain::Periodic(l) = domain {
+                // (inside the box rem_euclid is the identity: skip its libm fmod there)
+                if let Domain::Periodic(l) = domain
+                    && !(0.0..l).contains(&u)
+                {
                     u = u.rem_euclid(l);
                 }
                 c[k] = ((u / h).floor().max(0.0) as u64).min(nc[k] - 1);
@@ -197,6 +200,12 @@ impl PairList {
         }
         self.cell_start.push(n as u32);
         let ncells = self.cell_keys.len();
+        // Per forward offset, a cursor into the sorted cell keys: the key of a neighbour that
+        // does not wrap is the cell's key plus a constant of the offset, so over the cells in
+        // key order it only grows, and the cursor finds it by moving forward (amortised O(1)
+        // where a binary search per look-up cost most of a build with dispersed particles).
+        // Wrapped neighbours are looked up by binary search; the same cells are found either way.
+        let mut cursor = [0usize; HALF_STENCIL.len()];
         for c in 0..ncells {
             let key = self.cell_keys[c];
             let cz = key % nc[2];
@@ -213,15 +222,19 @@ impl PairList {
                     }
                 }
             }
-            for off in HALF_STENCIL {
+            for (off, cur) in HALF_STENCIL.iter().zip(cursor.iter_mut()) {
                 let mut nb = [0u64; 3];
                 let mut inside = true;
+                let mut wrapped = false;
                 for (k, &ck) in [cx, cy, cz].iter().enumerate() {
                     let v = ck as i64 + off[k];
-                    if periodic {
-                        nb[k] = v.rem_euclid(nc[k] as i64) as u64;
-                    } else if v < 0 || v >= nc[k] as i64 {
-                        inside = false;
+                    if v < 0 || v >= nc[k] as i64 {
+                        if periodic {
+                            nb[k] = v.rem_euclid(nc[k] as i64) as u64;
+                            wrapped = true;
+                        } else {
+                            inside = false;
+                        }
                     } else {
                         nb[k] = v as u64;
                     }
@@ -229,7 +242,16 @@ impl PairList {
                 if !inside {
                     continue;
                 }
-                let Ok(cn) = self.cell_keys.binary_search(&key_of(nb)) else {
+                let target = key_of(nb);
+                let found = if wrapped {
+                    self.cell_keys.binary_search(&target).ok()
+                } else {
+                    while *cur < ncells && self.cell_keys[*cur] < target {
+                        *cur += 1;
+                    }
+                    (*cur < ncells && self.cell_keys[*cur] == target).then_some(*cur)
+                };
+                let Some(cn) = found else {
                     continue;
                 };
                 let there =
@@ -407,6 +429,8 @@ mod tests {
         ParticleSet::equal_spheres(pos, 1.0, 1.0).unwrap()
     }
 
+    /// The cell list finds every pair the O(N^2) search finds, interacting and listed (within
+    /// the skin), in open and periodic boxes, with coordinates inside and outside the box.
     #[test]
     fn cell_list_equals_brute_force_open_and_periodic() {
         let range = GapFraction(0.25);
@@ -434,6 +458,17 @@ mod tests {
                 let len = all.len();
                 all.dedup();
                 assert_eq!(all.len(), len);
+                // Listed: exactly the pairs within the range plus the skin.
+                let skin_listed: Vec<[u32; 2]> = (0..n)
+                    .flat_map(|i| (i + 1..n).map(move |j| (i, j)))
+                    .filter(|&(i, j)| {
+                        let d = domain.separation(set.pos[i], set.pos[j]);
+                        let c = 1.0 + range.gap(1.0, 1.0) + 0.1;
+                        d[0] * d[0] + d[1] * d[1] + d[2] * d[2] < c * c
+                    })
+                    .map(|(i, j)| [i as u32, j as u32])
+                    .collect();
+                assert_eq!(all, skin_listed, "n={n} side={side} {domain:?}");
             }
         }
     }

@@ -212,10 +212,13 @@ pub struct ParticleSection {
     pub stiffness_ratio: f64,
     /// Particle steps per collision time tau_col (20).
     pub collision_steps: f64,
-    /// Neighbour-list skin as a fraction of d_p (0.1): pairs are listed up to the interaction
+    /// Neighbour-list skin as a fraction of d_p (0.3): pairs are listed up to the interaction
     /// range plus the skin, and the list is rebuilt once a particle has moved half of it. A
     /// numerical choice only: the forces, and so the run's bits, do not depend on it (pairs
     /// beyond the range add exact zeros); larger skins rebuild less often and list more pairs.
+    /// 0.3 (the DEM's own default is 0.1, for a packed aggregate alone): shed particles carried
+    /// by the flow rebuild the list every few sub-steps, 144 builds in 2 tau_f after breakup at
+    /// 128^3 with 0.1 against 53 with 0.3 and the same cost while packed (BENCHMARKS).
     pub skin_over_dp: f64,
     /// Cohesion law: "gu" (default, Gu, Ozel & Sundaresan 2016, the paper's), "hamaker"
     /// (unmodified (2.13)), "jkr" (Chen, Li & Marshall 2019) or "none"
@@ -244,7 +247,7 @@ impl Default for ParticleSection {
             real_stiffness: 7000.0,
             stiffness_ratio: 700.0,
             collision_steps: 20.0,
-            skin_over_dp: DemParams::default().skin_over_dp,
+            skin_over_dp: 0.3,
             cohesion: Cohesion::Gu,
             hamaker: None,
             adhesion_number: None,
