@@ -223,35 +223,9 @@ impl PairList {
                 }
             }
             for (off, cur) in HALF_STENCIL.iter().zip(cursor.iter_mut()) {
-                let mut nb = [0u64; 3];
-                let mut inside = true;
-                let mut wrapped = false;
-                for (k, &ck) in [cx, cy, cz].iter().enumerate() {
-                    let v = ck as i64 + off[k];
-                    if v < 0 || v >= nc[k] as i64 {
-                        if periodic {
-                            nb[k] = v.rem_euclid(nc[k] as i64) as u64;
-                            wrapped = true;
-                        } else {
-                            inside = false;
-                        }
-                    } else {
-                        nb[k] = v as u64;
-                    }
-                }
-                if !inside {
-                    continue;
-                }
-                let target = key_of(nb);
-                let found = if wrapped {
-                    self.cell_keys.binary_search(&target).ok()
-                } else {
-                    while *cur < ncells && self.cell_keys[*cur] < target {
-                        *cur += 1;
-                    }
-                    (*cur < ncells && self.cell_keys[*cur] == target).then_some(*cur)
-                };
-                let Some(cn) = found else {
+                let Some(cn) =
+                    forward_neighbour(&self.cell_keys, [cx, cy, cz], *off, nc, periodic, cur)
+                else {
                     continue;
                 };
                 let there =
@@ -318,6 +292,44 @@ impl PairList {
         out.sort_unstable();
         out
     }
+}
+
+/// The index in the sorted `keys` of the cell at offset `off` from cell `c` of a grid of `nc`
+/// cells (wrapped in a periodic box, none past an open box's faces), if it is occupied. A
+/// neighbour that does not wrap is found by moving `cur`, this offset's cursor, forward: its key
+/// only grows over the cells in key order (see [`PairList::build`]); one that wraps by binary
+/// search.
+#[inline]
+fn forward_neighbour(
+    keys: &[u64],
+    c: [u64; 3],
+    off: [i64; 3],
+    nc: [u64; 3],
+    periodic: bool,
+    cur: &mut usize,
+) -> Option<usize> {
+    let mut nb = [0u64; 3];
+    let mut wrapped = false;
+    for k in 0..3 {
+        let v = c[k] as i64 + off[k];
+        if v < 0 || v >= nc[k] as i64 {
+            if !periodic {
+                return None;
+            }
+            nb[k] = v.rem_euclid(nc[k] as i64) as u64;
+            wrapped = true;
+        } else {
+            nb[k] = v as u64;
+        }
+    }
+    let target = (nb[0] * nc[1] + nb[1]) * nc[2] + nb[2];
+    if wrapped {
+        return keys.binary_search(&target).ok();
+    }
+    while *cur < keys.len() && keys[*cur] < target {
+        *cur += 1;
+    }
+    (*cur < keys.len() && keys[*cur] == target).then_some(*cur)
 }
 
 /// The 13 forward neighbour-cell offsets (half of the 26).
