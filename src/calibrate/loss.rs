@@ -19,7 +19,7 @@
 //! never towards "no breakup at all" (the paper needs 1000 tau_f for that, which a calibration
 //! campaign on a laptop cannot afford). Rows without `end_time` keep t^ = 1.
 //!
-//! The predicted t_br is that of [`crate::model::predict`]: 0 at or below Ad_eta,instant, none
+//! The predicted t_br is that of [`crate::model::predict()`]: 0 at or below Ad_eta,instant, none
 //! above Ad_eta,crit, and the oscillator's first crossing (4.14) in between, where the oscillator
 //! itself may also say "no breakup" (max y < 1, (4.13)). So at the true coefficients the residual
 //! of data made by the model is exactly zero, and in the delayed window measured instantaneous

@@ -60,7 +60,7 @@ pub struct Args {
     /// `--ranges` or `--coefficients`, one of them at a time).
     #[arg(long, value_name = "CASE.toml", requires = "model")]
     pub input: Option<PathBuf>,
-    /// The ranges file (TOML: a table [NAME] with min, max and scale per input that varies).
+    /// The ranges file (TOML: a table `[NAME]` with min, max and scale per input that varies).
     #[arg(long, value_name = "RANGES.toml", requires = "model")]
     pub ranges: Option<PathBuf>,
     /// Coefficient file; overrides the case's `[coefficients]`.

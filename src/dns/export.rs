@@ -268,7 +268,7 @@ impl Snapshot {
     }
 }
 
-/// `v` (one value per cell, x fastest: i + n (j + n k)) reordered to [i][j][k] (C order with
+/// `v` (one value per cell, x fastest: i + n (j + n k)) reordered to `[i][j][k]` (C order with
 /// k fastest), the order in which h5py and numpy index `a[i, j, k]`; `c` components per cell.
 pub fn to_ijk(n: usize, v: &[f64], c: usize) -> Vec<f64> {
     let mut out = vec![0.0; v.len()];

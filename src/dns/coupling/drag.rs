@@ -1,4 +1,4 @@
-//! The drag law of (2.20): f_drag / m_p = F(alpha, Re_p) / tau_p * alpha * (u[x_p] - v_p).
+//! The drag law of (2.20): `f_drag / m_p = F(alpha, Re_p) / tau_p * alpha * (u[x_p] - v_p)`.
 //!
 //! `F` is the dimensionless drag of Tenneti, Garg & Subramaniam (2011, Int. J. Multiphase Flow
 //! 37, 1072), fitted to particle-resolved simulations of random fixed arrays of spheres, in terms

@@ -1,6 +1,6 @@
 //! The fluid force on each particle, f_inter of (2.19)-(2.20), as the DEM's [`ExternalForce`]:
 //! drag from the fluid velocity interpolated to the particle plus the resolved-stress force
-//! rho V_p div(tau)[x_p].
+//! `rho V_p div(tau)[x_p]`.
 //!
 //! ## Stability of the two-way exchange (a choice of this crate)
 //! Inside a packed aggregate the particle mass per unit volume is up to ~1000 times the fluid's,

@@ -3,8 +3,11 @@
 //!
 //! Cells are at least as wide as the longest listed centre distance, so each pair is found in
 //! its own or one of the 13 "forward" neighbour cells. Only occupied cells are stored (sorted
-//! keys, looked up by binary search), so a sparse periodic domain of side 400 d_p costs
-//! nothing for its empty cells. In a periodic cube the domain needs at least three cells per
+//! keys; a neighbour cell is found by a cursor per forward offset that moves forward through
+//! them, by binary search where it wraps round the box), so a sparse periodic domain of side
+//! 400 d_p costs nothing for its empty cells. The skin changes which pairs are listed and when
+//! the list is rebuilt, never a force: a listed pair beyond the interaction range adds exact
+//! zeros. In a periodic cube the domain needs at least three cells per
 //! side (then every neighbour cell and every minimum image is unique); a smaller one is listed
 //! by brute force.
 

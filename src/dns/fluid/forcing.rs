@@ -1,11 +1,11 @@
 //! The controller of the linear forcing coefficient Q_t of the modified linear forcing (2.3),
-//! F_t = Q_t (alpha u - <alpha u>) - <F_inter>.
+//! `F_t = Q_t (alpha u - <alpha u>) - <F_inter>`.
 //!
 //! It works from the kinetic-energy budget, as NGA2's HIT forcing does. With k = <|u|^2>/2,
 //! every step measures the rate at which all non-forcing terms change k,
 //! P_other = <u . (C + V + F_inter - <F_inter>)> (convection, the exact discrete viscous
 //! dissipation, the interphase work), and the forcing work per unit Q_t,
-//! W = <u . (alpha u - <alpha u>)>. Then
+//! `W = <u . (alpha u - <alpha u>)>`. Then
 //!
 //! * target Re_lambda: Q_t = (-G (k - k_target)/tau - P_other) / W, so that the budget becomes
 //!   dk/dt = -G (k - k_target)/tau: a first-order relaxation, which cannot oscillate (no

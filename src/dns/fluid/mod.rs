@@ -4,7 +4,7 @@
 //! * [`grid`]: the staggered MAC grid and its indexing.
 //! * [`state`]: the [`FluidState`] the caller owns, and its checkpoint file.
 //! * [`params`]: [`FluidParams`] with the paper's values as defaults.
-//! * [`momentum`] (private): the fused convection and viscous-stress kernel.
+//! * `momentum` (private): the fused convection and viscous-stress kernel.
 //! * [`pressure`]: the exact FFT Poisson solve of the projection.
 //! * [`forcing`]: the controller of Q_t.
 //! * [`solver`]: [`FluidSolver`], one time step (AB2 + projection; see its docs).

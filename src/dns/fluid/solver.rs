@@ -16,8 +16,8 @@
 //! with q = alpha u on the faces. F_inter is the particles' impulse over this very step divided
 //! by dt, so it enters once, outside the AB2 history ([`InterphaseScheme`]). Q_t is the controller's choice from the budget of the previous
 //! step ([`super::forcing`], "When"). The predictor (everything up to the Poisson right-hand
-//! side) is one fused pass over memory ([`super::predictor`]), and so are the projection and
-//! its checks ([`super::projection`]); the step is bound by memory traffic at 128^3. Why explicit: on the paper's grids
+//! side) is one fused pass over memory (`predictor`), and so are the projection and
+//! its checks (`projection`); the step is bound by memory traffic at 128^3. Why explicit: on the paper's grids
 //! the explicit viscous limit dt < dx^2/(12 nu) is about seven times the convective CFL step,
 //! so the implicit viscous treatment of the paper's Crank-Nicolson scheme buys nothing, while
 //! one projection per step keeps the cost at one forward and one inverse FFT. For periodic
@@ -107,9 +107,9 @@ impl CouplingSource<'_> {
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct PhaseTimes {
     /// Face alpha, mass flux and div u (only where alpha varies), and the means the
-    /// predictor needs (<q>, <F_inter>).
+    /// predictor needs (`<q>`, `<F_inter>`).
     pub setup: f64,
-    /// The fused predictor ([`super::predictor`]): convection + viscous stress kernel,
+    /// The fused predictor (`predictor`): convection + viscous stress kernel,
     /// forcing, AB2 update and the divergence of q* (the Poisson right-hand side).
     pub momentum: f64,
     /// Budget sums and the forcing controller.
@@ -118,7 +118,7 @@ pub struct PhaseTimes {
     pub poisson_rhs: f64,
     /// FFT Poisson solve (forward, divide, inverse).
     pub fft: f64,
-    /// The fused projection ([`super::projection`]): pressure-gradient correction,
+    /// The fused projection (`projection`): pressure-gradient correction,
     /// u = q / alpha, constraint residual, NaN check and velocity maxima.
     pub projection: f64,
 }
@@ -147,7 +147,7 @@ pub struct StepReport {
     pub q_t: f64,
     /// Kinetic-energy target of the controller (m^2/s^2; 0 without a Re_lambda target).
     pub k_target: f64,
-    /// Power of the forcing Q_t <u.(q - <q>)> (m^2/s^3).
+    /// Power of the forcing `Q_t <u.(q - <q>)>` (m^2/s^3).
     pub forcing_power: f64,
     /// Rate of change of k by all other terms (m^2/s^3).
     pub other_power: f64,
@@ -199,7 +199,7 @@ pub struct FluidSolver {
     next: [Vec<f64>; 3],
     /// The predictor's z-flux carries, one per slab.
     carries: Vec<momentum::ZCarry>,
-    /// <q>, <u> and sum u.q of the state the last step left, from the projection pass.
+    /// `<q>`, `<u>` and sum u.q of the state the last step left, from the projection pass.
     means: Option<(MeansKey, Means)>,
     /// Planes where the last hinted step wrote d alpha/dt into `rhs[1]` (elsewhere it is zero);
     /// None: unknown (after a step without `porous_planes`).

@@ -8,7 +8,7 @@
 //!   elsewhere are therefore not counted.
 //! * R_g (3.1) about the clump's centre of mass (minimum-image unwrapped on the periodic box) and
 //!   D_f from (3.2)-(3.3) solved as a nonlinear equation.
-//! * The surface stress rho <|u'|^2>_c: the mean of rho |u'[x_p]|^2 over the clump's particles,
+//! * The surface stress rho <|u'|^2>_c: the mean of `rho |u'[x_p]|^2` over the clump's particles,
 //!   with u' the fluid velocity less its domain mean (section 3.2 defines it over all N_p
 //!   particles while they are held, when both definitions coincide).
 //! * The shell stress rho <|u'|^2>_shell: the same stress over the cells whose centres lie in a

@@ -44,10 +44,10 @@ pub struct Sample {
     /// rho <|u'|^2> over the shell of cells around the clump, Pa
     /// ([`super::diagnostics::shell_stress`]); NaN where the clump is empty.
     pub shell_stress: f64,
-    /// Mean slip |u[x_p] - v_p| of the clump's surface particles (outermost layers), m/s
+    /// Mean slip `|u[x_p] - v_p|` of the clump's surface particles (outermost layers), m/s
     /// ([`super::diagnostics::slip_by_depth`]); NaN where none.
     pub slip_surface: f64,
-    /// Mean slip |u[x_p] - v_p| of the clump's interior particles, m/s; NaN where none.
+    /// Mean slip `|u[x_p] - v_p|` of the clump's interior particles, m/s; NaN where none.
     pub slip_interior: f64,
 }
 
@@ -191,7 +191,7 @@ pub fn write_result(path: &Path, result: &RunResult) -> std::io::Result<()> {
 }
 
 /// Face values of a MAC field (`faces[d][idx]` on the lower d-face of cell idx) averaged to the
-/// cell centres: tuple c is (0.5 (f0[c] + f0[c + x]), 0.5 (f1[c] + f1[c + y]), 0.5 (f2[c] + f2[c + z])).
+/// cell centres: tuple c is `(0.5 (f0[c] + f0[c + x]), 0.5 (f1[c] + f1[c + y]), 0.5 (f2[c] + f2[c + z]))`.
 pub fn face_to_cell_centres(n: usize, faces: [&[f64]; 3]) -> Vec<f64> {
     let mut out = Vec::with_capacity(3 * n * n * n);
     for k in 0..n {
