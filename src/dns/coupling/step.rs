@@ -352,17 +352,14 @@ impl CoupledStepper {
             .map(|(v, _)| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())
             .fold(0.0f64, f64::max);
         let bound = (vmax > 0.0).then(|| self.params.particle_cfl * self.dx / vmax);
-        let own = match self.last_max {
+        let dt = match self.last_max {
             Some((step, time, m)) if step == fluid.step && time == fluid.time => {
-                self.fluid.stable_dt_from_speeds(m, None)
+                self.fluid.stable_dt_from_speeds(m, bound)
             }
-            _ => self.fluid.stable_dt(fluid, None),
+            _ => self.fluid.stable_dt(fluid, bound),
         };
-        // (the min of the two as `stable_dt_from_speeds` takes it, so the same dt)
-        let (dt, particle_limited) = match bound {
-            Some(b) if b > 0.0 => (own.min(b), b < own),
-            _ => (own, false),
-        };
+        // the bound is taken as it is when it is the smallest (a tie counts as the particles')
+        let particle_limited = bound == Some(dt);
         self.frozen_faces(fluid, particles);
         let np = particles.len();
         // the DEM's step hints: the smallest tau_p (it takes a fraction of it), and the coupled

@@ -185,12 +185,11 @@ impl PairList {
             }
             c
         };
-        let key_of = |c: [u64; 3]| (c[0] * nc[1] + c[1]) * nc[2] + c[2];
         self.keyed.clear();
         self.keyed.extend(
             pos.iter()
                 .enumerate()
-                .map(|(i, x)| (key_of(coord(*x)), i as u32)),
+                .map(|(i, x)| (cell_key(coord(*x), nc), i as u32)),
         );
         self.keyed.sort_unstable();
         self.cell_keys.clear();
@@ -297,6 +296,12 @@ impl PairList {
     }
 }
 
+/// The key of cell `c` of a grid of `nc` cells (z fastest): the cell order of the sorted list.
+#[inline]
+fn cell_key(c: [u64; 3], nc: [u64; 3]) -> u64 {
+    (c[0] * nc[1] + c[1]) * nc[2] + c[2]
+}
+
 /// The index in the sorted `keys` of the cell at offset `off` from cell `c` of a grid of `nc`
 /// cells (wrapped in a periodic box, none past an open box's faces), if it is occupied. A
 /// neighbour that does not wrap is found by moving `cur`, this offset's cursor, forward: its key
@@ -325,7 +330,7 @@ fn forward_neighbour(
             nb[k] = v as u64;
         }
     }
-    let target = (nb[0] * nc[1] + nb[1]) * nc[2] + nb[2];
+    let target = cell_key(nb, nc);
     if wrapped {
         return keys.binary_search(&target).ok();
     }
