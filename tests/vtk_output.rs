@@ -92,6 +92,8 @@ fn written_fields_and_particles_read_back_with_the_solvers_values() {
     raw(&d.join("pos.f64"), pos.as_flattened());
     raw(&d.join("vel.f64"), vel.as_flattened());
     raw(&d.join("omega.f64"), omega.as_flattened());
+    let force = [[1e-9, -2e-9, 3e-10], [0.0; 3], [-4e-12, 5e-11, 6e-8]];
+    raw(&d.join("force.f64"), force.as_flattened());
     let ints: Vec<u8> = cluster_id
         .iter()
         .chain(&coordination)
@@ -110,6 +112,7 @@ fn written_fields_and_particles_read_back_with_the_solvers_values() {
             cluster_id: &cluster_id,
             coordination_number: &coordination,
             in_aggregate: &in_aggregate,
+            fluid_force: &force,
         },
     )
     .unwrap();
@@ -198,7 +201,9 @@ fn a_run_writes_a_pvd_of_the_periodic_box_with_times_and_restarts_keep_it() {
         std::fs::read_to_string(a.join(PVD_NAME)).unwrap()
     );
     let Some(py) = python() else { return };
-    read_back(&py, &["run", &a.display().to_string(), "16", "27"]);
+    // the fluid density of the case (the default 1.2 kg/m^3): the frames' momentum balance
+    let rho = case.fluid.density.to_string();
+    read_back(&py, &["run", &a.display().to_string(), "16", "27", &rho]);
 }
 
 #[test]

@@ -121,6 +121,7 @@ def mode_values(dirp, n, dx):
     pos = np.fromfile(dirp / "pos.f64", dtype="<f8").reshape(-1, 3)
     vel = np.fromfile(dirp / "vel.f64", dtype="<f8").reshape(-1, 3)
     omega = np.fromfile(dirp / "omega.f64", dtype="<f8").reshape(-1, 3)
+    force = np.fromfile(dirp / "force.f64", dtype="<f8").reshape(-1, 3)
     ints = np.fromfile(dirp / "ints.i32", dtype="<i4").reshape(3, -1)
     g, pts, pa = vtk_vertices(dirp / "particles.vtu")
     if g.GetNumberOfCells() != len(pos) or not np.array_equal(pts, pos):
@@ -133,6 +134,7 @@ def mode_values(dirp, n, dx):
     for name, want in (
         ("velocity", vel),
         ("omega", omega),
+        ("fluid_force", force),
         ("cluster_id", ints[0]),
         ("coordination_number", ints[1]),
         ("in_aggregate", ints[2]),
@@ -145,7 +147,7 @@ def mode_values(dirp, n, dx):
     print("values: ok")
 
 
-def mode_run(dirp, n, np_):
+def mode_run(dirp, n, np_, rho):
     import meshio
 
     pvd = ET.parse(dirp / "run.pvd").getroot()
@@ -182,9 +184,19 @@ def mode_run(dirp, n, np_):
             fail(f"{q}: {len(m.points)} points, expected {np_}")
         if float(m.field_data["TimeValue"][0]) != t:
             fail(f"{q}: TimeValue {m.field_data['TimeValue']} vs run.pvd {t}")
-        for name in ("velocity", "omega", "cluster_id", "coordination_number", "in_aggregate", "diameter"):
+        for name in ("velocity", "omega", "cluster_id", "coordination_number", "in_aggregate", "diameter", "fluid_force"):
             if name not in m.point_data:
                 fail(f"{q}: no point array {name}")
+        force = np.asarray(m.point_data["fluid_force"]).reshape(-1, 3)
+        if not np.all(np.isfinite(force)):
+            fail(f"{q}: fluid_force not finite")
+        # the particles' force is what the fluid receives back: sum f = -rho dx^3 sum F_inter
+        if t > 0.0:
+            dx = img.GetSpacing()[0]
+            back = -rho * dx**3 * np.asarray(arrays["F_inter"]).reshape(-1, 3).sum(axis=0)
+            scale = np.abs(force).sum()
+            if scale <= 0.0 or np.abs(force.sum(axis=0) - back).max() > 1e-9 * scale:
+                fail(f"{q}: sum of fluid_force {force.sum(axis=0)} vs -rho dx^3 sum F_inter {back} (scale {scale})")
     print(f"run: ok ({len(times)} frames, t = {times})")
 
 
@@ -198,6 +210,6 @@ if __name__ == "__main__":
     if sys.argv[1] == "values":
         mode_values(d, int(sys.argv[3]), float(sys.argv[4]))
     elif sys.argv[1] == "run":
-        mode_run(d, int(sys.argv[3]), int(sys.argv[4]))
+        mode_run(d, int(sys.argv[3]), int(sys.argv[4]), float(sys.argv[5]))
     else:
         fail(f"unknown mode {sys.argv[1]}")

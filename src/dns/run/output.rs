@@ -314,14 +314,18 @@ pub struct ParticleFrame<'a> {
     pub coordination_number: &'a [i32],
     /// 1 for the particles of the clump V_c that N_c counts, else 0.
     pub in_aggregate: &'a [u8],
+    /// The fluid's force on each particle (drag and resolved stress of (2.19)-(2.20), fluid
+    /// torque excluded), averaged over the last fluid step: its impulse over that step / dt, N.
+    pub fluid_force: &'a [[f64; 3]],
 }
 
 /// The particles as a VTK UnstructuredGrid of vertices ([`super::vtk`]) at time `time` (s),
 /// with point data `velocity` (m/s), `omega` (rad/s), `diameter` (m), `cluster_id`,
-/// `coordination_number` and `in_aggregate`.
+/// `coordination_number`, `in_aggregate` and `fluid_force` (N).
 pub fn write_particles_vtu(path: &Path, time: f64, p: &ParticleFrame) -> std::io::Result<()> {
     let v: Vec<f64> = p.vel.iter().flatten().copied().collect();
     let w: Vec<f64> = p.omega.iter().flatten().copied().collect();
+    let f: Vec<f64> = p.fluid_force.iter().flatten().copied().collect();
     let int = |name, v| Array {
         name,
         components: 1,
@@ -341,6 +345,7 @@ pub fn write_particles_vtu(path: &Path, time: f64, p: &ParticleFrame) -> std::io
                 components: 1,
                 values: vtk::Values::U8(p.in_aggregate),
             },
+            Array::vector("fluid_force", &f),
         ],
     )
     .map_err(|e| std::io::Error::other(format!("{}: {e}", path.display())))?;
@@ -376,6 +381,7 @@ pub(super) fn write_vtk(
     st: &CoupledState,
     alpha: &[f64],
     f_inter: [&[f64]; 3],
+    impulses: &[[f64; 3]],
     frames: &mut Collection,
 ) -> Result<(), CouplingError> {
     let k = st.record.steps;
@@ -422,6 +428,14 @@ pub(super) fn write_vtk(
     for i in measure(case, &st.fluid, alpha, p, st.record.measure).members {
         in_aggregate[i] = 1;
     }
+    // the last step's impulses over its dt (none yet before the first step)
+    let dt = st.fluid.dt_prev;
+    let fluid_force: Vec<[f64; 3]> = (0..p.len())
+        .map(|i| match impulses.get(i) {
+            Some(j) if dt > 0.0 => [j[0] / dt, j[1] / dt, j[2] / dt],
+            _ => [0.0; 3],
+        })
+        .collect();
     let pname = format!("particles_{k:08}.vtu");
     let pp = dir.join(&pname);
     write_particles_vtu(
@@ -435,6 +449,7 @@ pub(super) fn write_vtk(
             cluster_id: &cluster_id,
             coordination_number: &coordination,
             in_aggregate: &in_aggregate,
+            fluid_force: &fluid_force,
         },
     )
     .map_err(|e| io_err(&pp, e))?;
@@ -635,6 +650,7 @@ mod tests {
                 cluster_id: &[0, 1],
                 coordination_number: &[0, 0],
                 in_aggregate: &[1, 0],
+                fluid_force: &[[0.0; 3], [1e-9; 3]],
             },
         )
         .unwrap();
@@ -643,6 +659,7 @@ mod tests {
             text.contains("NumberOfPoints=\"2\" NumberOfCells=\"2\""),
             "{text}"
         );
+        assert!(text.contains("Name=\"fluid_force\" NumberOfComponents=\"3\""));
     }
 
     #[test]

@@ -299,7 +299,8 @@ impl Loop<'_> {
         if case.output.vtk_interval(case.protocol.end_tau_f) > 0.0 {
             let alpha = alpha_of(two_way, st, &self.diag_alpha);
             let f_inter = stepper.interphase_source();
-            write_vtk(self.out, case, st, alpha, f_inter, &mut self.frames)?;
+            let imp = stepper.impulses();
+            write_vtk(self.out, case, st, alpha, f_inter, imp, &mut self.frames)?;
         }
         Ok(())
     }
@@ -337,6 +338,7 @@ impl Loop<'_> {
                 st,
                 alpha,
                 stepper.interphase_source(),
+                stepper.impulses(),
                 &mut self.frames,
             )?;
         }
