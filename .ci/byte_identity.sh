@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 gtab=${1:-target/debug/gtab}
-expected=3ff4db7ded73977c0b5a40cce0958ff8f6e73bb3e7c28588102f366f46ec9d14
+expected=7c77dd07dc77f6167b7d2cc7840dec76c0ba7f326b7f8ad6a4f66be3b6c498a0
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 "$gtab" simulate --out "$out/run" --json >/dev/null

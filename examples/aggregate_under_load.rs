@@ -49,32 +49,48 @@ struct Args {
     report_tau_f: f64,
 }
 
+/// A frame's positions (m) and fluid forces (N), one triple per particle.
+type Frame = (Vec<[f64; 3]>, Vec<[f64; 3]>);
+
 /// The point arrays of a particles frame written by `gtab simulate` (VTK XML, raw appended
 /// data with UInt64 headers): positions and `fluid_force`.
-fn read_frame(path: &Path) -> (Vec<[f64; 3]>, Vec<[f64; 3]>) {
-    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+fn read_frame(path: &Path) -> Result<Frame, String> {
+    let bad = |what: &str| format!("{}: {what}", path.display());
+    let bytes = std::fs::read(path).map_err(|e| bad(&e.to_string()))?;
     let mark = b"<AppendedData encoding=\"raw\">";
     let at = bytes
         .windows(mark.len())
         .position(|w| w == mark)
-        .expect("raw appended data");
+        .ok_or_else(|| bad("no raw appended data (not a frame of gtab simulate)"))?;
     let head = String::from_utf8_lossy(&bytes[..at]).to_string();
-    let data = at + bytes[at..].iter().position(|&b| b == b'_').expect("'_'") + 1;
-    let array = |name: &str| -> Vec<[f64; 3]> {
+    let data = at + bytes[at..].iter().position(|&b| b == b'_').unwrap_or(0) + 1;
+    let array = |name: &str| -> Result<Vec<[f64; 3]>, String> {
         let key = format!("Name=\"{name}\" NumberOfComponents=\"3\" format=\"appended\" offset=\"");
-        let start = head.find(&key).unwrap_or_else(|| panic!("no array {name}")) + key.len();
-        let off: usize = head[start..start + head[start..].find('"').unwrap()]
-            .parse()
-            .unwrap();
+        let start = head.find(&key).ok_or_else(|| {
+            bad(&format!(
+                "no point array {name} (frames before fluid_force?)"
+            ))
+        })? + key.len();
+        let off: usize = head[start..]
+            .split('"')
+            .next()
+            .and_then(|o| o.parse().ok())
+            .ok_or_else(|| bad("bad offset"))?;
         let at = data + off;
-        let len = u64::from_le_bytes(bytes[at..at + 8].try_into().unwrap()) as usize;
-        let v: Vec<f64> = bytes[at + 8..at + 8 + len]
+        let len = bytes
+            .get(at..at + 8)
+            .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")) as usize)
+            .ok_or_else(|| bad("truncated"))?;
+        let raw = bytes
+            .get(at + 8..at + 8 + len)
+            .ok_or_else(|| bad("truncated"))?;
+        let v: Vec<f64> = raw
             .chunks_exact(8)
-            .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
             .collect();
-        v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+        Ok(v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
     };
-    (array("Points"), array("fluid_force"))
+    Ok((array("Points")?, array("fluid_force")?))
 }
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
@@ -136,9 +152,21 @@ impl ExternalForce for FrozenLoad {
 }
 
 fn main() {
-    let args = Args::parse();
+    if let Err(e) = run(Args::parse()) {
+        eprintln!("error: {e}");
+        std::process::exit(2);
+    }
+}
+
+fn run(args: Args) -> Result<(), String> {
+    if !["all", "surface", "core"].contains(&args.region.as_str()) {
+        return Err(format!(
+            "--region {}: expected all, surface or core",
+            args.region
+        ));
+    }
     let mut frames: Vec<PathBuf> = std::fs::read_dir(&args.run)
-        .expect("run folder")
+        .map_err(|e| format!("{}: {e}", args.run.display()))?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| {
             let name = p.file_name().unwrap().to_string_lossy().to_string();
@@ -146,28 +174,36 @@ fn main() {
         })
         .collect();
     frames.sort();
-    let (x0, _) = read_frame(&frames[0]);
-    let (_, mut load) = read_frame(&frames[args.frame]);
-    let result: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(args.run.join("result.json")).expect("result.json"),
-    )
-    .expect("result.json");
+    let frame = frames.get(args.frame).ok_or_else(|| {
+        format!(
+            "{}: --frame {}, but the run has {} particle frames",
+            args.run.display(),
+            args.frame,
+            frames.len()
+        )
+    })?;
+    let (x0, _) = read_frame(&frames[0])?;
+    let (_, mut load) = read_frame(frame)?;
+    let rpath = args.run.join("result.json");
+    let result: serde_json::Value = std::fs::read_to_string(&rpath)
+        .map_err(|e| format!("{}: {e} (is the run finished?)", rpath.display()))
+        .and_then(|t| serde_json::from_str(&t).map_err(|e| format!("{}: {e}", rpath.display())))?;
     let num = |k: &str| {
         result[k]
             .as_f64()
-            .unwrap_or_else(|| panic!("result.json: {k}"))
+            .ok_or_else(|| format!("{}: no number {k}", rpath.display()))
     };
     let (d, rho_p, tau_f) = (
-        num("particle_diameter"),
-        num("particle_density"),
-        num("tau_f"),
+        num("particle_diameter")?,
+        num("particle_density")?,
+        num("tau_f")?,
     );
-    let cohesion: Cohesion =
-        serde_json::from_value(result["cohesion"].clone()).expect("result.json: cohesion");
+    let cohesion: Cohesion = serde_json::from_value(result["cohesion"].clone())
+        .map_err(|e| format!("{}: cohesion: {e}", rpath.display()))?;
     let params = DemParams {
         cohesion,
-        hamaker: num("hamaker"),
-        restitution: num("restitution"),
+        hamaker: num("hamaker")?,
+        restitution: num("restitution")?,
         stiffness: result["stiffness"].as_f64(),
         friction: args.friction,
         skin_over_dp: 0.3,
@@ -195,12 +231,20 @@ fn main() {
     }
     deforming_part(&x0, &mut load);
     let mean_load = load.iter().map(|g| v3(*g).norm()).sum::<f64>() / load.len() as f64;
-    let mut set = ParticleSet::equal_spheres(x0.clone(), d, rho_p).expect("particles");
+    if x0.len() != load.len() {
+        return Err(format!(
+            "{}: {} forces for {} particles",
+            frame.display(),
+            load.len(),
+            x0.len()
+        ));
+    }
+    let mut set = ParticleSet::equal_spheres(x0.clone(), d, rho_p).map_err(|e| e.to_string())?;
     let contacts: Vec<(usize, usize)> = (0..x0.len())
         .flat_map(|i| (i + 1..x0.len()).map(move |j| (i, j)))
         .filter(|&(i, j)| (v3(x0[i]) - v3(x0[j])).norm() - d < 1e-3 * d)
         .collect();
-    let mut solver = DemSolver::new(params, &set, None).expect("DEM parameters");
+    let mut solver = DemSolver::new(params, &set, None).map_err(|e| e.to_string())?;
     let ext = FrozenLoad(load);
     println!(
         "# {} frame {} region {} x{}: mean |load| {:.3e} N on {} particles, {} release contacts",
@@ -217,7 +261,7 @@ fn main() {
     for k in 1..=steps {
         solver
             .advance(&mut set, args.report_tau_f * tau_f, &ext)
-            .expect("DEM step");
+            .map_err(|e| e.to_string())?;
         let na = non_affine(&x0, &set.pos, d);
         let core = median(
             na.iter()
@@ -245,4 +289,5 @@ fn main() {
             opened
         );
     }
+    Ok(())
 }

@@ -37,6 +37,9 @@ fn bench_coupled_reports_the_phases_it_timed() {
     assert_eq!(j["particles"].as_u64(), Some(682));
     assert_eq!(j["n_c_release"].as_u64(), Some(682));
     assert_eq!(j["threads"].as_u64(), Some(1));
+    // the simulate default kernel, and the mean mode the bench takes by default
+    assert_eq!(j["filter_kernel"].as_str(), Some("implicit_diffusion"));
+    assert_eq!(j["mean_mode"].as_str(), Some("exponential"));
     // The split adds up to the phases' wall time.
     let phases = &j["phases"];
     let sum = |p: &str, k: &str| phases[p][k].as_f64().unwrap();

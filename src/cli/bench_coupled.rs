@@ -17,6 +17,7 @@
 //! paper-length run that breaks like this one.
 
 use crate::dns::coupling::MeanMode;
+use crate::dns::coupling::filter::FilterKernel;
 use crate::dns::coupling::step::{CoupledStepReport, CoupledStepper};
 use crate::dns::dem::Cohesion;
 use crate::dns::fluid::{FlowStats, FluidSolver, Grid};
@@ -70,6 +71,10 @@ pub struct Args {
     /// depend on it).
     #[arg(long = "skin-over-dp")]
     pub skin_over_dp: Option<f64>,
+    /// Shape of the projection's filter kernel (`[coupling] filter_kernel`): "implicit_diffusion"
+    /// (the simulate default) or "gaussian" (the default before 2026-12-24).
+    #[arg(long = "filter-kernel", default_value = "implicit_diffusion", value_parser = parse_filter_kernel)]
+    pub filter_kernel: FilterKernel,
     /// Seed of the synthetic field.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -174,6 +179,7 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
     };
     case.turbulence.seed = args.seed;
     case.coupling.mean_mode = args.mean_mode;
+    case.coupling.filter_kernel = args.filter_kernel;
     case.coupling.fluid_force_every = args.fluid_force_every;
     case.aggregate.diameter_over_dp = d_over_dp;
     case.aggregate.builtin = Some(builtin.into());
@@ -195,6 +201,16 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
     }
     case.validate().context("gtab bench coupled")?;
     Ok(case)
+}
+
+fn parse_filter_kernel(s: &str) -> Result<FilterKernel, String> {
+    match s {
+        "gaussian" => Ok(FilterKernel::Gaussian),
+        "implicit_diffusion" => Ok(FilterKernel::ImplicitDiffusion),
+        _ => Err(format!(
+            "{s:?}: allowed \"implicit_diffusion\" or \"gaussian\""
+        )),
+    }
 }
 
 fn parse_mean_mode(s: &str) -> Result<MeanMode, String> {
@@ -220,6 +236,8 @@ pub struct CoupledBench {
     pub stiffness: f64,
     /// The mean mode's integration ("explicit" or "exponential").
     pub mean_mode: MeanMode,
+    /// The projection's filter kernel.
+    pub filter_kernel: FilterKernel,
     /// DEM sub-steps per fluid-force evaluation.
     pub fluid_force_every: u32,
     /// Held phase.
@@ -320,6 +338,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
             ad: args.ad,
             stiffness: case.particle.real_stiffness / case.particle.stiffness_ratio,
             mean_mode: case.coupling.mean_mode,
+            filter_kernel: case.coupling.filter_kernel,
             fluid_force_every: case.coupling.fluid_force_every,
             held,
             before,
@@ -353,6 +372,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "threads": b.threads,
             "ad": b.ad,
             "stiffness": b.stiffness,
+            "mean_mode": b.mean_mode,
+            "filter_kernel": b.filter_kernel,
             "seconds_per_tau_f_held": finite(b.held.seconds_per_tau_f()),
             "seconds_per_tau_f_before": finite(b.before.seconds_per_tau_f()),
             "seconds_per_tau_f_after": finite(b.after.seconds_per_tau_f()),

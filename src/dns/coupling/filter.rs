@@ -2,24 +2,28 @@
 //!
 //! The paper (after Capecelatro & Desjardins 2013) diffuses the trilinearly extrapolated field
 //! implicitly with a second-order ADI scheme so that the result resembles a Gaussian of
-//! characteristic size delta_f. On the periodic box this crate instead applies the *exact* solution
-//! of that diffusion problem with the mesh's own second-order Laplacian, in Fourier space:
+//! characteristic size delta_f. Two kernels of that diffusion are offered ([`FilterKernel`]), both
+//! with the mesh's own second-order Laplacian, applied per axis with the gains
 //!
 //! ```text
-//! phi_hat(k) <- phi_hat(k) * prod_d exp(-(sigma^2 / 2) * kt_d^2),  kt_d^2 = (2/dx^2)(1 - cos(k_d dx))
+//! implicit_diffusion (default): 1 / (1 + (sigma^2 / 2) kt_d^2)      one backward-Euler step (NGA2)
+//! gaussian:                     exp(-(sigma^2 / 2) kt_d^2)           the exact solution
+//! kt_d^2 = (2/dx^2)(1 - cos(k_d dx))
 //! ```
 //!
 //! i.e. diffusion to "time" sigma^2/2 with unit diffusivity (the same coefficient NGA2 uses,
-//! `0.5 (delta_f / (2 sqrt(2 ln 2)))^2`). This is the lattice Gaussian: its kernel is positive
+//! `0.5 (delta_f / (2 sqrt(2 ln 2)))^2`), in one implicit step or exactly. The Gaussian kernel is
+//! the lattice Gaussian: its kernel is positive
 //! (exp of the discrete Laplacian, which has non-negative off-diagonal entries), its k = 0 gain is
 //! exactly 1 so the mesh sum is preserved to round-off, and its variance per direction is exactly
-//! sigma^2 on any mesh (even when sigma < dx), which the tests measure.
+//! sigma^2 on any mesh (even when sigma < dx), which the tests measure; the implicit step's
+//! variance is sigma^2 too and its kernel positive, with exponential tails.
 //!
 //! Width convention: delta_f is the full width at half maximum (FWHM), as in NGA2, so
 //! `sigma = delta_f / (2 sqrt(2 ln 2)) = delta_f / 2.3548`.
 //!
-//! The kernel is separable. Its 1-D factor h_j (the inverse DFT of the per-axis gain on the
-//! periodic lattice) decays like a Gaussian, so it is truncated where |h_j| < 1e-15 h_0 and
+//! Either kernel is separable. Its 1-D factor h_j (the inverse DFT of the per-axis gain on the
+//! periodic lattice) decays like a Gaussian or exponentially, so it is truncated where |h_j| < 1e-15 h_0 and
 //! renormalised to sum to one (changing its variance by far less than 1e-12 relative), and applied
 //! as three direct periodic convolutions along x, y and z. Lanes, rows and planes that are exactly
 //! zero stay zero, and within a row only the x-runs the data reach are touched, so the cost
@@ -40,15 +44,19 @@ use serde::{Deserialize, Serialize};
 /// (1 - (sigma^2/2) d^2/dx^2)(1 - (sigma^2/2) d^2/dy^2)(1 - (sigma^2/2) d^2/dz^2) A* = A, whose
 /// per-axis gain 1/(1 + (sigma^2/2) kt^2) has exponential (Laplace-like) tails rather than
 /// Gaussian ones: more of the momentum exchange and of the solid volume reaches the cells
-/// around a dense aggregate. Which of the two the paper used is not stated, so it is a case
-/// parameter (`coupling.filter_kernel`).
+/// around a dense aggregate. Which scheme the paper's ADI was is not stated, so it is a case
+/// parameter (`coupling.filter_kernel`). The coupled run's default is the implicit step: it is
+/// the implicit, factorised diffusion the paper describes (an exact Gaussian is not what an
+/// implicit solve gives), and at Ad = 3 its load yields the packed aggregate about twice as
+/// late as the Gaussian's (VALIDATION, "Ad = 3: which load makes the packing yield").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum FilterKernel {
-    /// The exact lattice Gaussian (diffusion to time sigma^2/2 solved exactly), the default.
-    #[default]
+    /// The exact lattice Gaussian (diffusion to time sigma^2/2 solved exactly).
     Gaussian,
-    /// One backward-Euler step of the same diffusion by approximate factorisation (NGA2).
+    /// One backward-Euler step of the same diffusion by approximate factorisation (NGA2), the
+    /// coupled run's default.
+    #[default]
     ImplicitDiffusion,
 }
 

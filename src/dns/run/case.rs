@@ -383,9 +383,13 @@ pub struct CouplingSection {
     pub two_way: bool,
     /// Filter width delta_f / d_p, as a FWHM (8).
     pub filter_width_over_dp: f64,
-    /// Shape of the filter kernel: "gaussian" (default) or "implicit_diffusion" (NGA2's one
-    /// backward-Euler step, exponential tails), both of variance sigma^2 = (delta_f/2.3548)^2
-    /// ([`crate::dns::coupling::filter::FilterKernel`]).
+    /// Shape of the filter kernel: "implicit_diffusion" (default: one backward-Euler step of the
+    /// diffusion by approximate factorisation, the implicit solve the paper describes, as NGA2
+    /// writes it; exponential tails) or "gaussian" (the exact lattice Gaussian, the default
+    /// until 2026-12-24), both of variance sigma^2 = (delta_f/2.3548)^2
+    /// ([`crate::dns::coupling::filter::FilterKernel`]; VALIDATION, "Ad = 3: which load makes
+    /// the packing yield": at Ad = 3 the implicit step's load yields the packing about twice as
+    /// late).
     pub filter_kernel: FilterKernel,
     /// How F_inter enters the fluid's step: "step_impulse" (default: the particles' impulse
     /// of the step, once, so the two phases exchange exactly the same momentum in each step) or
@@ -431,7 +435,7 @@ impl Default for CouplingSection {
         CouplingSection {
             two_way: true,
             filter_width_over_dp: 8.0,
-            filter_kernel: FilterKernel::Gaussian,
+            filter_kernel: FilterKernel::ImplicitDiffusion,
             interphase_scheme: InterphaseScheme::StepImpulse,
             drag: DragLaw::Tenneti,
             resolved_stress: true,
