@@ -18,6 +18,8 @@
 //! ```
 
 use clap::Parser;
+use gtab::dns::dem::morphology::clusters_bonds;
+use gtab::dns::dem::neighbour::Domain;
 use gtab::dns::dem::{Cohesion, DemParams, DemSolver, ExternalForce, ParticleSet};
 use nalgebra::{Matrix3, Vector3};
 use std::path::{Path, PathBuf};
@@ -240,10 +242,8 @@ fn run(args: Args) -> Result<(), String> {
         ));
     }
     let mut set = ParticleSet::equal_spheres(x0.clone(), d, rho_p).map_err(|e| e.to_string())?;
-    let contacts: Vec<(usize, usize)> = (0..x0.len())
-        .flat_map(|i| (i + 1..x0.len()).map(move |j| (i, j)))
-        .filter(|&(i, j)| (v3(x0[i]) - v3(x0[j])).norm() - d < 1e-3 * d)
-        .collect();
+    // the release contacts (surface gap below 1e-3 d_p), by the solver's own cell-list search
+    let contacts = clusters_bonds(&set, 1e-3, Domain::Open);
     let mut solver = DemSolver::new(params, &set, None).map_err(|e| e.to_string())?;
     let ext = FrozenLoad(load);
     println!(
@@ -279,7 +279,10 @@ fn run(args: Args) -> Result<(), String> {
         );
         let opened = contacts
             .iter()
-            .filter(|&&(i, j)| (v3(set.pos[i]) - v3(set.pos[j])).norm() - d > 0.05 * d)
+            .filter(|b| {
+                let (i, j) = (b[0] as usize, b[1] as usize);
+                (v3(set.pos[i]) - v3(set.pos[j])).norm() - d > 0.05 * d
+            })
             .count();
         println!(
             "{:8.1} {:12.4} {:14.4} {:10}",

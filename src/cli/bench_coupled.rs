@@ -203,22 +203,20 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
     Ok(case)
 }
 
-fn parse_filter_kernel(s: &str) -> Result<FilterKernel, String> {
-    match s {
-        "gaussian" => Ok(FilterKernel::Gaussian),
-        "implicit_diffusion" => Ok(FilterKernel::ImplicitDiffusion),
-        _ => Err(format!(
-            "{s:?}: allowed \"implicit_diffusion\" or \"gaussian\""
-        )),
-    }
+/// A case-file choice by its case-file name (the enum's serde name), for `--mean-mode` and
+/// `--filter-kernel`.
+fn parse_named<T: serde::de::DeserializeOwned>(s: &str, allowed: &str) -> Result<T, String> {
+    use serde::de::IntoDeserializer;
+    let de: serde::de::value::StrDeserializer<serde::de::value::Error> = s.into_deserializer();
+    T::deserialize(de).map_err(|_| format!("{s:?}: allowed {allowed}"))
 }
 
 fn parse_mean_mode(s: &str) -> Result<MeanMode, String> {
-    match s {
-        "explicit" => Ok(MeanMode::Explicit),
-        "exponential" => Ok(MeanMode::Exponential),
-        _ => Err(format!("{s:?}: allowed \"explicit\" or \"exponential\"")),
-    }
+    parse_named(s, "\"explicit\" or \"exponential\"")
+}
+
+fn parse_filter_kernel(s: &str) -> Result<FilterKernel, String> {
+    parse_named(s, "\"implicit_diffusion\" or \"gaussian\"")
 }
 
 /// What the bench measured.
