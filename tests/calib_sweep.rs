@@ -147,3 +147,60 @@ fn bad_campaign_and_dataset_are_input_errors() {
     ]);
     assert_eq!(r.status.code(), Some(2));
 }
+
+#[test]
+fn a_case_selection_runs_only_those_cases_and_becomes_the_array_list() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfile = tmp.path().join("c.toml");
+    std::fs::write(&cfile, CAMPAIGN).unwrap();
+    let out = tmp.path().join("sweep");
+    let (c, o) = (cfile.to_str().unwrap(), out.to_str().unwrap());
+    let r = gtab(&["sweep", c, "--out", o, "--cases", "4,0-1", "--json"]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let ran: Vec<&str> = j["ran"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert_eq!(ran.len(), 3, "{j}");
+    for (name, idx) in ran.iter().zip(["0000_", "0001_", "0004_"]) {
+        assert!(name.starts_with(idx), "{ran:?}");
+    }
+    assert_eq!(j["rows"], 3);
+    // The rest of the campaign, later: the three finished cases are skipped.
+    let r = gtab(&["sweep", c, "--out", o, "--json"]);
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(j["ran"].as_array().unwrap().len(), 3, "{j}");
+    assert_eq!(j["skipped"].as_array().unwrap().len(), 3, "{j}");
+    // A selection outside the campaign is an input error naming what is allowed.
+    let r = gtab(&["sweep", c, "--out", o, "--cases", "2,6"]);
+    assert_eq!(r.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        err.contains("case 6 does not exist (the campaign has 6 cases, 0-5)"),
+        "{err}"
+    );
+    let r = gtab(&["sweep", c, "--out", o, "--cases", "3-1"]);
+    assert_eq!(r.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&r.stderr).contains("runs backwards"));
+    // With --emit slurm the selection is the job array's task list.
+    let s = tmp.path().join("slurm");
+    let r = gtab(&[
+        "sweep",
+        c,
+        "--out",
+        s.to_str().unwrap(),
+        "--emit",
+        "slurm",
+        "--cases",
+        "5,0,3-4",
+        "--json",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    assert_eq!(j["n_tasks"], 4);
+    let script = std::fs::read_to_string(s.join("sweep.sbatch")).unwrap();
+    assert!(script.contains("#SBATCH --array=0,3-5\n"), "{script}");
+}

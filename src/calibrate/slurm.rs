@@ -21,6 +21,8 @@ pub struct SlurmOptions {
     pub cpus_per_task: usize,
     /// `--array=...%N`: at most this many tasks at once (0 = no limit).
     pub max_concurrent: usize,
+    /// Only these case indices become array tasks (sorted; None = all cases).
+    pub cases: Option<Vec<usize>>,
 }
 
 impl Default for SlurmOptions {
@@ -30,6 +32,7 @@ impl Default for SlurmOptions {
             time_limit: "02:00:00".into(),
             cpus_per_task: 1,
             max_concurrent: 0,
+            cases: None,
         }
     }
 }
@@ -81,7 +84,11 @@ pub fn render_script(
     } else {
         String::new()
     };
-    let _ = writeln!(s, "#SBATCH --array=0-{}{limit}", n.saturating_sub(1));
+    let tasks = match &opts.cases {
+        Some(sel) => super::sweep::selection_to_array_list(sel),
+        None => format!("0-{}", n.saturating_sub(1)),
+    };
+    let _ = writeln!(s, "#SBATCH --array={tasks}{limit}");
     let _ = writeln!(s, "#SBATCH --cpus-per-task={}", opts.cpus_per_task);
     let _ = writeln!(s, "#SBATCH --ntasks=1");
     let _ = writeln!(s, "#SBATCH --time={}", opts.time_limit);

@@ -174,6 +174,74 @@ pub struct LocalOptions {
     pub exe: PathBuf,
     /// `RAYON_NUM_THREADS` given to each case (0 = cores / jobs, at least 1).
     pub threads_per_case: usize,
+    /// Only these case indices (their positions in the campaign, sorted; None = all), from
+    /// [`parse_case_selection`].
+    pub cases: Option<Vec<usize>>,
+}
+
+/// Reads a case selection such as `0,4-8,16` (indices into the campaign's `[[cases]]`, as in
+/// the case folders' `NNNN_` prefix; ranges inclusive) against a campaign of `n` cases: the
+/// sorted, distinct indices, or a message naming the item that is not one and what is allowed.
+pub fn parse_case_selection(text: &str, n: usize) -> Result<Vec<usize>, String> {
+    let allowed = || {
+        if n == 0 {
+            "the campaign has no cases".to_string()
+        } else {
+            format!("the campaign has {n} cases, 0-{}", n - 1)
+        }
+    };
+    let index = |item: &str, t: &str| -> Result<usize, String> {
+        let i: usize = t.trim().parse().map_err(|_| {
+            format!(
+                "--cases {text:?}: {item:?} is not a case index or a range A-B ({})",
+                allowed()
+            )
+        })?;
+        if i >= n {
+            return Err(format!(
+                "--cases {text:?}: case {i} does not exist ({})",
+                allowed()
+            ));
+        }
+        Ok(i)
+    };
+    let mut out = Vec::new();
+    for item in text.split(',') {
+        match item.split_once('-') {
+            Some((a, b)) => {
+                let (a, b) = (index(item, a)?, index(item, b)?);
+                if a > b {
+                    return Err(format!(
+                        "--cases {text:?}: the range {item:?} runs backwards"
+                    ));
+                }
+                out.extend(a..=b);
+            }
+            None => out.push(index(item, item)?),
+        }
+    }
+    out.sort_unstable();
+    out.dedup();
+    Ok(out)
+}
+
+/// The selection as Slurm's `--array` list: runs of consecutive indices as ranges (`0,4-8`).
+pub fn selection_to_array_list(sel: &[usize]) -> String {
+    let mut parts: Vec<String> = Vec::new();
+    let mut i = 0;
+    while i < sel.len() {
+        let mut j = i;
+        while j + 1 < sel.len() && sel[j + 1] == sel[j] + 1 {
+            j += 1;
+        }
+        parts.push(if j > i {
+            format!("{}-{}", sel[i], sel[j])
+        } else {
+            sel[i].to_string()
+        });
+        i = j + 1;
+    }
+    parts.join(",")
 }
 
 /// Runs every unfinished case of the campaign in `out` (after [`prepare`]), `jobs` at a time,
@@ -188,6 +256,13 @@ pub fn run_local(
     let mut report = SweepReport::default();
     let pending: Vec<&CasePaths> = cases
         .iter()
+        .enumerate()
+        .filter(|(i, _)| {
+            opts.cases
+                .as_ref()
+                .is_none_or(|sel| sel.binary_search(i).is_ok())
+        })
+        .map(|(_, c)| c)
         .filter(|c| {
             let done = c.is_finished();
             if done {
@@ -592,6 +667,26 @@ mod tests {
         "breakup_rate":-350.0,"particle_diameter":2e-5,"particle_density":2650,"hamaker":1e-20,
         "aggregate_diameter":2e-4,"fluid_density":1.2,"kinematic_viscosity":1.5e-5,"u_rms":0.3,
         "eta":4e-5,"re_lambda":30.5,"solid_fraction":0.6,"granular_temperature":null}"#;
+
+    #[test]
+    fn case_selections_read_as_sorted_distinct_indices() {
+        assert_eq!(
+            parse_case_selection("7,0-2,2,5", 8).unwrap(),
+            [0, 1, 2, 5, 7]
+        );
+        assert_eq!(parse_case_selection(" 3 ", 4).unwrap(), [3]);
+        let e = parse_case_selection("1,x", 4).unwrap_err();
+        assert!(e.contains("\"x\" is not a case index"), "{e}");
+        assert!(parse_case_selection("", 4).is_err());
+        assert!(parse_case_selection("4", 4).unwrap_err().contains("0-3"));
+        assert!(
+            parse_case_selection("0", 0)
+                .unwrap_err()
+                .contains("no cases")
+        );
+        assert_eq!(selection_to_array_list(&[0, 1, 2, 5, 7, 8]), "0-2,5,7-8");
+        assert_eq!(selection_to_array_list(&[3]), "3");
+    }
 
     #[test]
     fn result_json_maps_to_a_row() {

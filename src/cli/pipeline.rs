@@ -76,7 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             sweep_dir.display()
         );
     }
-    let sweep = sweep_local_text(&text, &cpath, &sweep_dir, args.jobs, 0, args.json)?;
+    let sweep = sweep_local_text(&text, &cpath, &sweep_dir, args.jobs, 0, None, args.json)?;
     let dataset = sweep_dir.join("dataset.csv");
     if sweep.rows == 0 {
         return Err(RunFailure(format!(

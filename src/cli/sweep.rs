@@ -4,7 +4,9 @@
 
 use crate::calibrate::campaign::Campaign;
 use crate::calibrate::slurm::{SlurmOptions, render_script};
-use crate::calibrate::sweep::{LocalOptions, SweepReport, prepare, run_local};
+use crate::calibrate::sweep::{
+    LocalOptions, SweepReport, parse_case_selection, prepare, run_local,
+};
 use crate::calibrate::synthetic::SyntheticCase;
 use crate::cli::progress::Bar;
 use crate::util::RunFailure;
@@ -34,6 +36,12 @@ pub struct Args {
     /// Threads per case (RAYON_NUM_THREADS; 0 = cores / jobs; at most 4 x the cores).
     #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads_per_case: usize,
+    /// Only these cases, by index into the campaign's `[[cases]]` (the case folders' NNNN_
+    /// prefix): a list of indices and inclusive ranges such as `0,4-8`. Locally the others are
+    /// left as they are (finished ones still join DIR/dataset.csv); with --emit slurm the array
+    /// has only these tasks.
+    #[arg(long, value_name = "LIST")]
+    pub cases: Option<String>,
     /// Write a scheduler script instead of running.
     #[arg(long, value_enum)]
     pub emit: Option<Emit>,
@@ -64,10 +72,25 @@ pub fn sweep_local(
     out: &Path,
     jobs: usize,
     threads_per_case: usize,
+    selection: Option<&str>,
     quiet: bool,
 ) -> anyhow::Result<SweepReport> {
     let text = super::stdio::read_text(campaign_path)?;
-    sweep_local_text(&text, campaign_path, out, jobs, threads_per_case, quiet)
+    sweep_local_text(
+        &text,
+        campaign_path,
+        out,
+        jobs,
+        threads_per_case,
+        selection,
+        quiet,
+    )
+}
+
+/// The `--cases` selection against the campaign's cases (None = all).
+fn selection(text: Option<&str>, n: usize) -> anyhow::Result<Option<Vec<usize>>> {
+    text.map(|t| parse_case_selection(t, n).map_err(anyhow::Error::msg))
+        .transpose()
 }
 
 /// As [`sweep_local`], with the campaign's text given (`path` names it in errors).
@@ -77,6 +100,7 @@ pub fn sweep_local_text(
     out: &Path,
     jobs: usize,
     threads_per_case: usize,
+    selection_text: Option<&str>,
     quiet: bool,
 ) -> anyhow::Result<SweepReport> {
     if jobs == 0 {
@@ -86,6 +110,7 @@ pub fn sweep_local_text(
     std::fs::create_dir_all(out).with_context(|| format!("{}", out.display()))?;
     let _lock = crate::util::lock::DirLock::acquire(out).map_err(anyhow::Error::msg)?;
     let cases = prepare(text, &campaign, out)?;
+    let cases_selected = selection(selection_text, cases.len())?;
     let exe = std::env::current_exe().context("locating the gtab executable")?;
     let mut bar = Bar::new(quiet, "cases");
     let report = run_local(
@@ -96,6 +121,7 @@ pub fn sweep_local_text(
             jobs,
             exe,
             threads_per_case,
+            cases: cases_selected,
         },
         &mut bar,
     )?;
@@ -137,18 +163,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             time_limit: args.time_limit.clone(),
             cpus_per_task: args.cpus_per_task.max(1),
             max_concurrent: args.max_concurrent,
+            cases: selection(args.cases.as_deref(), cases.len())?,
         };
         let script = render_script(&campaign, &cases, &out, &exe, &opts);
+        let n_tasks = opts.cases.as_ref().map_or(cases.len(), Vec::len);
         let path = out.join("sweep.sbatch");
         crate::util::atomic::write_atomic(&path, script.as_bytes())
             .with_context(|| format!("writing {}", path.display()))?;
         if args.json {
             println!(
                 "{}",
-                serde_json::json!({"script": path.display().to_string(), "n_cases": cases.len()})
+                serde_json::json!({"script": path.display().to_string(), "n_cases": cases.len(), "n_tasks": n_tasks})
             );
         } else {
-            println!("wrote {} ({} array tasks)", path.display(), cases.len());
+            println!("wrote {} ({n_tasks} array tasks)", path.display());
             println!("submit: sbatch {}", path.display());
             println!("then:   gtab collect {}", out.display());
         }
@@ -159,6 +187,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &args.out,
         args.jobs,
         args.threads_per_case,
+        args.cases.as_deref(),
         args.json,
     )?;
     let dataset = args.out.join("dataset.csv");
