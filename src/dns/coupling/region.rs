@@ -6,17 +6,39 @@
 //! the particles rather than the box around them.
 //!
 //! The margin covers the interpolation stencil (one cell either side of the particle's cell)
-//! and the particle's motion during the step (at most `particle_cfl` <= 1 cell, section 2.5),
-//! with one cell to spare for the acceleration within the step. Faces outside the region
-//! hold NaN, so a read outside it could not go unnoticed: it would stop the run with a
-//! non-finite force.
+//! and the particle's motion during the step. It is chosen per particle from its speed at the
+//! step's start ([`margin_for`]): a particle moves at most `particle_cfl` <= 1 cell in a step
+//! (section 2.5), so [`MARGIN`] (stencil 1 + motion 1 + 1 to spare for the acceleration within
+//! the step) covers every particle; one whose speed would carry it at most half a cell,
+//! [`SLOW_MARGIN`] = 2, which still leaves it a whole cell, twice its start speed over the
+//! step; held particles, which do not move, the stencil alone. Most particles of a packed or
+//! dispersed set are slow (the fluid step is bounded by the fastest), so a shed particle's
+//! neighbourhood is 5^3 cells rather than 7^3. Faces outside the region hold NaN, so a read
+//! outside it could not go unnoticed: it would stop the run with a non-finite force.
 //!
 //! The set is one bit per cell, a row of bits per x-row (j, k), so that marking a particle's
 //! neighbourhood is (2 margin + 1)^2 word operations and the cells of a plane come out in
 //! increasing index order.
 
-/// Cells of margin around each particle's cell (stencil 1 + motion 1 + spare 1).
+/// Cells of margin around a moving particle's cell (stencil 1 + motion 1 + spare 1).
 pub const MARGIN: usize = 3;
+/// Cells of margin around a particle that moves at most [`SLOW_FRACTION`] of a cell in the
+/// step at its start speed (stencil 1 + motion 1, half of it to spare).
+pub const SLOW_MARGIN: usize = 2;
+/// The motion in one step, in cells at the start speed, up to which [`SLOW_MARGIN`] is used.
+pub const SLOW_FRACTION: f64 = 0.5;
+
+/// The margin of one particle: the interpolation stencil alone if it is `held` (it does not
+/// move in the step), [`SLOW_MARGIN`] if `speed` dt <= [`SLOW_FRACTION`] dx, else [`MARGIN`].
+pub fn margin_for(speed: f64, dt: f64, dx: f64, held: bool) -> usize {
+    if held {
+        1
+    } else if speed * dt <= SLOW_FRACTION * dx {
+        SLOW_MARGIN
+    } else {
+        MARGIN
+    }
+}
 
 /// A set of cells of the n^3 mesh.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -42,18 +64,34 @@ impl Region {
     /// The cells within `margin` cells per axis of the cell of any position in `pos` (periodic
     /// box of side n dx).
     pub fn around(n: usize, dx: f64, pos: &[[f64; 3]], margin: usize) -> Self {
+        Self::around_each(n, dx, pos, |_| margin)
+    }
+
+    /// The cells within `margin(i)` cells per axis of the cell of each position `pos[i]`.
+    pub fn around_each(
+        n: usize,
+        dx: f64,
+        pos: &[[f64; 3]],
+        margin: impl Fn(usize) -> usize,
+    ) -> Self {
         let mut r = Region::empty(n);
         let ni = n as i64;
-        // each distinct particle cell once (a packed aggregate has a few per cell)
-        let mut cells: Vec<[usize; 3]> = pos
+        // each distinct particle cell once, with its largest margin (a packed aggregate has a
+        // few particles per cell)
+        let mut cells: Vec<([usize; 3], usize)> = pos
             .iter()
-            .map(|x| std::array::from_fn(|d| ((x[d] / dx).floor() as i64).rem_euclid(ni) as usize))
+            .enumerate()
+            .map(|(i, x)| {
+                let c =
+                    std::array::from_fn(|d| ((x[d] / dx).floor() as i64).rem_euclid(ni) as usize);
+                (c, margin(i))
+            })
             .collect();
-        cells.sort_unstable_by_key(|c| (c[2], c[1], c[0]));
-        cells.dedup();
-        let m = margin.min(n / 2) as i64;
-        let whole = 2 * m + 1 >= ni;
-        for c in &cells {
+        cells.sort_unstable_by_key(|(c, m)| (c[2], c[1], c[0], std::cmp::Reverse(*m)));
+        cells.dedup_by_key(|(c, _)| *c);
+        for (c, margin) in &cells {
+            let m = (*margin).min(n / 2) as i64;
+            let whole = 2 * m + 1 >= ni;
             for dk in -m..=m {
                 let k = (c[2] as i64 + dk).rem_euclid(ni) as usize;
                 for dj in -m..=m {
@@ -224,5 +262,24 @@ mod tests {
                 .collect();
             assert_eq!(diff, want_diff, "n {n}");
         }
+    }
+
+    /// Per-particle margins: each particle marks its own neighbourhood, two particles in one
+    /// cell the larger; the margin follows the speed and the hold.
+    #[test]
+    fn each_particle_marks_its_own_margin() {
+        let (n, dx) = (20usize, 1.0);
+        let pos = [[2.5, 2.5, 2.5], [2.7, 2.2, 2.9], [12.5, 12.5, 12.5]];
+        let margins = [1usize, 3, 1];
+        let r = Region::around_each(n, dx, &pos, |i| margins[i]);
+        let want = Region::around(n, dx, &pos[..1], 3).cell_count()
+            + Region::around(n, dx, &pos[2..], 1).cell_count();
+        assert_eq!(r.cell_count(), want);
+        assert_eq!(want, 7 * 7 * 7 + 27);
+        assert!(r.contains_cell(5, 5, 5) && !r.contains_cell(14, 12, 12));
+        assert!(r.contains_cell(13, 11, 13));
+        assert_eq!(margin_for(0.0, 1.0, 1.0, true), 1);
+        assert_eq!(margin_for(0.5, 1.0, 1.0, false), SLOW_MARGIN);
+        assert_eq!(margin_for(0.51, 1.0, 1.0, false), MARGIN);
     }
 }

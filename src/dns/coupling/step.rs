@@ -20,7 +20,7 @@ use super::drag::DragLaw;
 use super::filter::FilterKernel;
 use super::force::{FacePoint, FluidForce, MeanMode};
 use super::projection::{ProjectedField, Projector};
-use super::region::{MARGIN, Region};
+use super::region::{Region, margin_for};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
 use crate::dns::fluid::{
     CouplingSource, FlowSpeeds, FluidSolver, FluidState, InterphaseScheme, StepReport,
@@ -260,7 +260,14 @@ impl CoupledStepper {
     /// The frozen face data of the step ([`FacePoint`]): u, div(tau) (zero without the
     /// resolved-stress force) and, two-way, Lambda, with the local momentum balance built from
     /// the particles; one-way Lambda = 0 and no balance.
-    fn frozen_faces(&mut self, fluid: &FluidState, particles: &ParticleSet) {
+    /// Over a step of `dt`; `released`: the particles move (else all are held).
+    fn frozen_faces(
+        &mut self,
+        fluid: &FluidState,
+        particles: &ParticleSet,
+        dt: f64,
+        released: bool,
+    ) {
         let n = self.n;
         let c = n * n * n;
         let two_way = self.params.two_way;
@@ -302,7 +309,16 @@ impl CoupledStepper {
                 .build(n, self.dx, particles, lambda, |d, idx| uvw[d][idx]);
         }
         // Only where the particles can reach during this step (`region`); elsewhere NaN.
-        let region = Region::around(n, self.dx, &particles.pos, MARGIN);
+        let dx = self.dx;
+        let region = Region::around_each(n, dx, &particles.pos, |i| {
+            let v = particles.vel[i];
+            margin_for(
+                (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
+                dt,
+                dx,
+                !released,
+            )
+        });
         if stress {
             let [a, b, e] = &mut self.div_tau;
             self.fluid
@@ -367,7 +383,7 @@ impl CoupledStepper {
         // the bound is taken as it is when it is the smallest (a tie counts as the particles')
         let particle_limited = bound == Some(dt);
         let tf = Instant::now();
-        self.frozen_faces(fluid, particles);
+        self.frozen_faces(fluid, particles, dt, released);
         times.frozen_faces = tf.elapsed().as_secs_f64();
         let np = particles.len();
         // the DEM's step hints: the smallest tau_p (it takes a fraction of it), and the coupled
