@@ -1,7 +1,7 @@
 //! The local sweep: every case run as a subprocess of `gtab`, resumed without redoing finished
 //! cases, failures reported with the others still gathered.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 const CAMPAIGN: &str = r#"
@@ -26,12 +26,28 @@ fn dataset(dir: &Path) -> String {
     std::fs::read_to_string(dir.join("dataset.csv")).unwrap()
 }
 
-#[test]
-fn sweep_resumes_skipping_finished_cases_and_collect_gathers_them() {
+/// A temporary folder with the campaign written to c.toml, and the sweep folder's path.
+fn campaign_dir() -> (tempfile::TempDir, PathBuf, PathBuf) {
     let tmp = tempfile::tempdir().unwrap();
     let cfile = tmp.path().join("c.toml");
     std::fs::write(&cfile, CAMPAIGN).unwrap();
     let out = tmp.path().join("sweep");
+    (tmp, cfile, out)
+}
+
+/// The case names a sweep's JSON reply lists under `key` ("ran", "skipped").
+fn names<'a>(j: &'a serde_json::Value, key: &str) -> Vec<&'a str> {
+    j[key]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect()
+}
+
+#[test]
+fn sweep_resumes_skipping_finished_cases_and_collect_gathers_them() {
+    let (_tmp, cfile, out) = campaign_dir();
     let (c, o) = (cfile.to_str().unwrap(), out.to_str().unwrap());
     let r = gtab(&["sweep", c, "--out", o, "--jobs", "2", "--json"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
@@ -59,12 +75,7 @@ fn sweep_resumes_skipping_finished_cases_and_collect_gathers_them() {
     let r = gtab(&["sweep", c, "--out", o, "--jobs", "2", "--json"]);
     assert!(r.status.success());
     let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
-    let ran: Vec<&str> = j["ran"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_str().unwrap())
-        .collect();
+    let ran = names(&j, "ran");
     assert_eq!(ran.len(), 2, "{j}");
     assert!(
         ran[0].starts_with("0001_") && ran[1].starts_with("0004_"),
@@ -150,20 +161,12 @@ fn bad_campaign_and_dataset_are_input_errors() {
 
 #[test]
 fn a_case_selection_runs_only_those_cases_and_becomes_the_array_list() {
-    let tmp = tempfile::tempdir().unwrap();
-    let cfile = tmp.path().join("c.toml");
-    std::fs::write(&cfile, CAMPAIGN).unwrap();
-    let out = tmp.path().join("sweep");
+    let (tmp, cfile, out) = campaign_dir();
     let (c, o) = (cfile.to_str().unwrap(), out.to_str().unwrap());
     let r = gtab(&["sweep", c, "--out", o, "--cases", "4,0-1", "--json"]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let j: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
-    let ran: Vec<&str> = j["ran"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_str().unwrap())
-        .collect();
+    let ran = names(&j, "ran");
     assert_eq!(ran.len(), 3, "{j}");
     for (name, idx) in ran.iter().zip(["0000_", "0001_", "0004_"]) {
         assert!(name.starts_with(idx), "{ran:?}");
