@@ -61,19 +61,9 @@ impl Region {
         }
     }
 
-    /// The cells within `margin` cells per axis of the cell of any position in `pos` (periodic
-    /// box of side n dx).
-    pub fn around(n: usize, dx: f64, pos: &[[f64; 3]], margin: usize) -> Self {
-        Self::around_each(n, dx, pos, |_| margin)
-    }
-
-    /// The cells within `margin(i)` cells per axis of the cell of each position `pos[i]`.
-    pub fn around_each(
-        n: usize,
-        dx: f64,
-        pos: &[[f64; 3]],
-        margin: impl Fn(usize) -> usize,
-    ) -> Self {
+    /// The cells within `margin(i)` cells per axis of the cell of each position `pos[i]`
+    /// (periodic box of side n dx).
+    pub fn around(n: usize, dx: f64, pos: &[[f64; 3]], margin: impl Fn(usize) -> usize) -> Self {
         let mut r = Region::empty(n);
         let ni = n as i64;
         // each distinct particle cell once, with its largest margin (a packed aggregate has a
@@ -215,7 +205,7 @@ mod tests {
             let dx = 0.5;
             let l = n as f64 * dx;
             let pos = [[0.1, l - 0.2, 0.3 * l], [0.5 * l, 0.5 * l, 0.5 * l]];
-            let r = Region::around(n, dx, &pos, MARGIN);
+            let r = Region::around(n, dx, &pos, |_| MARGIN);
             let cell = |x: f64| ((x / dx).floor() as i64).rem_euclid(n as i64);
             let dist = |a: i64, b: i64| {
                 let d = (a - b).rem_euclid(n as i64);
@@ -251,8 +241,8 @@ mod tests {
                 );
             }
             // the cells of the first particle's region that the second one's lacks
-            let a = Region::around(n, dx, &pos[..1], MARGIN);
-            let b = Region::around(n, dx, &pos[1..], MARGIN);
+            let a = Region::around(n, dx, &pos[..1], |_| MARGIN);
+            let b = Region::around(n, dx, &pos[1..], |_| MARGIN);
             let diff: Vec<usize> = (0..n)
                 .flat_map(|k| a.plane_cells_without(k, Some(&b)))
                 .collect();
@@ -271,9 +261,9 @@ mod tests {
         let (n, dx) = (20usize, 1.0);
         let pos = [[2.5, 2.5, 2.5], [2.7, 2.2, 2.9], [12.5, 12.5, 12.5]];
         let margins = [1usize, 3, 1];
-        let r = Region::around_each(n, dx, &pos, |i| margins[i]);
-        let want = Region::around(n, dx, &pos[..1], 3).cell_count()
-            + Region::around(n, dx, &pos[2..], 1).cell_count();
+        let r = Region::around(n, dx, &pos, |i| margins[i]);
+        let want = Region::around(n, dx, &pos[..1], |_| 3).cell_count()
+            + Region::around(n, dx, &pos[2..], |_| 1).cell_count();
         assert_eq!(r.cell_count(), want);
         assert_eq!(want, 7 * 7 * 7 + 27);
         assert!(r.contains_cell(5, 5, 5) && !r.contains_cell(14, 12, 12));

@@ -310,7 +310,7 @@ impl CoupledStepper {
         }
         // Only where the particles can reach during this step (`region`); elsewhere NaN.
         let dx = self.dx;
-        let region = Region::around_each(n, dx, &particles.pos, |i| {
+        let region = Region::around(n, dx, &particles.pos, |i| {
             let v = particles.vel[i];
             margin_for(
                 (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
