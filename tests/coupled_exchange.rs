@@ -268,6 +268,31 @@ fn two_way_coupling_shields_the_inside_of_a_held_aggregate() {
 }
 
 #[test]
+fn a_one_way_drag_that_reads_the_particles_alpha_drags_the_packed_inside_harder() {
+    // one_way_drag_alpha = "filtered": the fluid still ignores the particles (full slip
+    // everywhere), but Tenneti's F at the aggregate's filtered solid fraction multiplies the
+    // drag, most where the packing is densest (the centre) and far less at the surface, where
+    // the filtered alpha is nearer 1.
+    let (si, so, di, d_o) = shielding_with(false, 3, "one_way_drag_alpha = \"filtered\"\n");
+    let (si1, so1, di1, do1) = shielding(false, 3);
+    eprintln!(
+        "filtered: slip {si:e} / {so:e}, drag {di:e} / {d_o:e}; unity drag {di1:e} / {do1:e}"
+    );
+    for (a, b) in [(si, si1), (so, so1)] {
+        assert!(
+            (a / b - 1.0).abs() < 1e-12,
+            "the one-way fluid changed: {a:e} vs {b:e}"
+        );
+    }
+    let (inner, outer) = (di / di1, d_o / do1);
+    assert!(inner > 6.0, "inner drag x{inner}");
+    assert!(
+        outer > 1.5 && outer < 0.5 * inner,
+        "outer drag x{outer}, inner x{inner}"
+    );
+}
+
+#[test]
 fn a_hold_without_exchange_leaves_the_stream_through_the_aggregate() {
     // protocol.hold_exchange = false: the held particles only displace the fluid (alpha), so
     // no impulse is exchanged and the fluid at the particles keeps most of the free stream

@@ -78,6 +78,25 @@ pub enum MeanMode {
     Exponential,
 }
 
+/// Which fluid volume fraction a one-way run's drag law F(alpha, Re_p) of (2.20) reads
+/// (`[coupling] one_way_drag_alpha`; two-way runs always read the fluid's filtered alpha).
+///
+/// The paper says only that with one-way coupling "the local flow remains unmodified in the
+/// presence of particles": alpha = 1 and F_inter = 0 in the fluid's equations. Whether its drag
+/// law still saw the particles' volume fraction it does not say. NGA2, its code's successor,
+/// computes the filtered volume fraction and interpolates it into the Tenneti correlation
+/// whatever the fluid does with it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum OneWayDragAlpha {
+    /// alpha = 1 in the drag: Tenneti's F reduces to its dilute limit (Schiller-Naumann).
+    #[default]
+    Unity,
+    /// The particles' filtered alpha (2.17), projected at the start of each fluid step and
+    /// kept from the fluid: a packed aggregate's particles feel the dense-suspension drag.
+    Filtered,
+}
+
 /// The frozen fluid data at one face storage point, for the velocity component of that face.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[repr(C)]

@@ -23,5 +23,5 @@ pub mod region;
 pub mod step;
 pub mod transfer;
 
-pub use force::MeanMode;
+pub use force::{MeanMode, OneWayDragAlpha};
 pub use step::{CoupledStepper, CouplingError, CouplingParams};

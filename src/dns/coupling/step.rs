@@ -18,7 +18,7 @@
 use super::balance::LocalBalance;
 use super::drag::DragLaw;
 use super::filter::FilterKernel;
-use super::force::{FacePoint, FluidForce, MeanMode};
+use super::force::{FacePoint, FluidForce, MeanMode, OneWayDragAlpha};
 use super::projection::{ProjectedField, Projector};
 use super::region::{Region, margin_for};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
@@ -113,6 +113,8 @@ pub struct CouplingParams {
     pub interphase_scheme: InterphaseScheme,
     /// Drag law F(alpha, Re_p) of (2.20).
     pub drag: DragLaw,
+    /// The alpha a one-way run's drag law reads ([`OneWayDragAlpha`]).
+    pub one_way_drag_alpha: OneWayDragAlpha,
     /// The resolved-stress force rho V_p div(tau) of (2.19).
     pub resolved_stress: bool,
     /// The fluid torque (A1) on the particles.
@@ -148,6 +150,8 @@ pub struct CoupledStepper {
     /// Each particle's drag rate gamma / m at the step's start (1/s).
     rates: Vec<f64>,
     f_inter: [ProjectedField; 3],
+    /// alpha^{n+1} for the fluid (two-way), or the particles' alpha of the step's start for a
+    /// one-way drag law that reads it ([`OneWayDragAlpha::Filtered`]).
     alpha_new: ProjectedField,
     impulse: Vec<[f64; 3]>,
     volume: Vec<f64>,
@@ -385,6 +389,12 @@ impl CoupledStepper {
         let tf = Instant::now();
         self.frozen_faces(fluid, particles, dt, released);
         times.frozen_faces = tf.elapsed().as_secs_f64();
+        let one_way_alpha = !two_way && self.params.one_way_drag_alpha == OneWayDragAlpha::Filtered;
+        if one_way_alpha {
+            let mut a = std::mem::replace(&mut self.alpha_new, ProjectedField::new(0, 1.0));
+            self.volume_fraction_into(particles, &mut a);
+            self.alpha_new = a;
+        }
         let np = particles.len();
         // the DEM's step hints: the smallest tau_p (it takes a fraction of it), and the coupled
         // drag rate gamma (1 + Lambda) / m resolved at rate dt_p <= coupling.coupled_rate_step
@@ -392,7 +402,11 @@ impl CoupledStepper {
             n: self.n,
             dx: self.dx,
             faces: [&self.faces[0], &self.faces[1], &self.faces[2]],
-            alpha: two_way.then_some(&fluid.alpha[..]),
+            alpha: if two_way {
+                Some(&fluid.alpha[..])
+            } else {
+                one_way_alpha.then_some(self.alpha_new.as_slice())
+            },
             law: self.params.drag,
             rho: self.fluid.params().rho,
             nu: self.fluid.params().nu,

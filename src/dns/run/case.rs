@@ -19,9 +19,9 @@
 //! `[particles]` is still read, with a deprecation message on stderr.
 
 use super::outcome::OutcomeRules;
-use crate::dns::coupling::MeanMode;
 use crate::dns::coupling::drag::DragLaw;
 use crate::dns::coupling::filter::FilterKernel;
+use crate::dns::coupling::{MeanMode, OneWayDragAlpha};
 use crate::dns::dem::cohesion::jkr::{DEFAULT_POISSON_RATIO, DEFAULT_YOUNGS_MODULUS};
 use crate::dns::dem::{Cohesion, DemError, DemParams};
 use crate::dns::fluid::{CflMeasure, InterphaseScheme};
@@ -399,6 +399,11 @@ pub struct CouplingSection {
     /// Drag law F(alpha, Re_p): "tenneti" (default, Tenneti et al. 2011 as published),
     /// "tenneti_nga2" (the same fit as NGA2 writes it), "schiller_naumann" or "stokes".
     pub drag: DragLaw,
+    /// With one-way coupling, the alpha the drag law reads: "unity" (default: alpha = 1, the
+    /// fluid's own value, so Tenneti's F is its dilute limit) or "filtered" (the particles'
+    /// filtered alpha (2.17), kept from the fluid, as NGA2's drag reads it;
+    /// [`crate::dns::coupling::force::OneWayDragAlpha`]). Two-way runs ignore it.
+    pub one_way_drag_alpha: OneWayDragAlpha,
     /// Include the resolved-stress force rho V_p div(tau) of (2.19) (true).
     pub resolved_stress: bool,
     /// Apply the fluid torque (A1) to the particles (false, as in the paper's runs; appendix A
@@ -438,6 +443,7 @@ impl Default for CouplingSection {
             filter_kernel: FilterKernel::ImplicitDiffusion,
             interphase_scheme: InterphaseScheme::StepImpulse,
             drag: DragLaw::Tenneti,
+            one_way_drag_alpha: OneWayDragAlpha::Unity,
             resolved_stress: true,
             fluid_torque: false,
             particle_cfl: 1.0,

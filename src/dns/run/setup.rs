@@ -41,6 +41,7 @@ pub fn coupling_params(case: &Case) -> CouplingParams {
         filter_kernel: c.filter_kernel,
         interphase_scheme: c.interphase_scheme,
         drag: c.drag,
+        one_way_drag_alpha: c.one_way_drag_alpha,
         resolved_stress: c.resolved_stress,
         fluid_torque: c.fluid_torque,
         particle_cfl: c.particle_cfl,
