@@ -43,6 +43,10 @@ struct Args {
     /// Coulomb friction coefficient mu_f of (2.11) (the paper's 0.1).
     #[arg(long, default_value_t = 0.1)]
     friction: f64,
+    /// Slip speed below which the friction is scaled linearly to zero (m/s; the DEM's default
+    /// 1e-6): smaller holds a sticking contact more nearly static.
+    #[arg(long, default_value_t = DemParams::default().slip_regularization)]
+    slip_regularization: f64,
     /// Duration in units of the run's tau_f.
     #[arg(long, default_value_t = 20.0)]
     duration_tau_f: f64,
@@ -208,6 +212,7 @@ fn run(args: Args) -> Result<(), String> {
         restitution: num("restitution")?,
         stiffness: result["stiffness"].as_f64(),
         friction: args.friction,
+        slip_regularization: args.slip_regularization,
         skin_over_dp: 0.3,
         ..DemParams::default()
     };
