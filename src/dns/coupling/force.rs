@@ -22,7 +22,8 @@
 //! Lambda) at the coupled rate, so the fluid, receiving minus the same impulse, does not
 //! overshoot; the motion of a particle relative to its neighbours keeps the single-particle rate
 //! of (2.20). In dilute regions Lambda -> 0 and it is (2.20) as written. One-way coupling uses
-//! (2.20) with the frozen u and alpha = 1. Re_p uses the actual slip alpha |u - v| d_p / nu.
+//! (2.20) with the frozen u and alpha = 1, or the particles' filtered alpha with
+//! [`OneWayDragAlpha::Filtered`]. Re_p uses the actual slip alpha |u - v| d_p / nu.
 //! Held particles cannot move, so their impulse over the step is integrated exactly with the fluid
 //! relaxing towards rest: J = gamma u (1 - exp(-r dt)) / r, r = Lambda gamma / m.
 //!
