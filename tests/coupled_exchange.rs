@@ -131,6 +131,85 @@ fn momentum_changes_only_by_the_forcing_impulse(mean_mode: &str) {
     }
 }
 
+/// A free, fast cloud in a turbulent field stepped with the frozen region built `reach_factor`
+/// times its start motion ahead: the particles' state and the fluid after `steps` steps, the
+/// largest region, and whether some particle changed cell within a step (so that, with no
+/// reach, its stencil read faces outside the region).
+#[allow(clippy::type_complexity)]
+fn cloud_with_reach(
+    reach_factor: f64,
+    steps: usize,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool) {
+    let c = case(
+        "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n",
+    );
+    let grid = Grid::new(c.grid(), c.box_length()).unwrap();
+    let solver = FluidSolver::new(&grid, &fluid_params(&c)).unwrap();
+    let mut params = coupling_params(&c);
+    params.region_reach_factor = reach_factor;
+    let mut st = CoupledStepper::new(params, solver);
+    st.set_particle_params(particle_params(&c, 0.0).unwrap());
+    let mut fluid = random_solenoidal(
+        &grid,
+        &InitialSpectrum {
+            tke: 0.5,
+            peak_mode: 2.0,
+        },
+        7,
+        &mut st.fluid,
+    );
+    let l = grid.l;
+    let mut seed = 3;
+    let pos: Vec<[f64; 3]> = (0..60)
+        .map(|_| std::array::from_fn(|_| l * lcg(&mut seed)))
+        .collect();
+    let mut parts = ParticleSet::equal_spheres(pos, 20e-6, 2650.0).unwrap();
+    for v in parts.vel.iter_mut() {
+        *v = std::array::from_fn(|_| 4.0 * (lcg(&mut seed) - 0.5));
+    }
+    let mut alpha = vec![1.0; grid.cells()];
+    st.volume_fraction(&parts, &mut alpha);
+    fluid.alpha = alpha;
+    let dx = grid.dx();
+    let cell = |x: &[f64; 3]| x.map(|q| (q / dx).floor() as i64);
+    let (mut largest, mut crossed) = (0, false);
+    for _ in 0..steps {
+        let before: Vec<[i64; 3]> = parts.pos.iter().map(cell).collect();
+        st.step(&mut fluid, &mut parts, true).unwrap();
+        largest = largest.max(st.region_cells());
+        crossed |= parts
+            .pos
+            .iter()
+            .map(cell)
+            .zip(&before)
+            .any(|(a, b)| a != *b);
+    }
+    (parts.pos, parts.vel, fluid.u, largest, crossed)
+}
+
+#[test]
+fn the_frozen_region_changes_the_cost_not_the_values() {
+    // faces outside the region are computed when a stencil reads them, by the same functions
+    let (p0, v0, u0, cells0, crossed) = cloud_with_reach(0.0, 40);
+    let (p2, v2, u2, cells2, _) = cloud_with_reach(2.0, 40);
+    let (p9, v9, u9, cells9, _) = cloud_with_reach(50.0, 40);
+    assert!(
+        crossed,
+        "no particle left its cell: the test reads no face outside the region"
+    );
+    assert!(
+        cells0 < cells2 && cells2 < cells9,
+        "regions {cells0} < {cells2} < {cells9}"
+    );
+    let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let flat = |a: &[[f64; 3]]| bits(&a.concat());
+    for (p, v, u) in [(&p0, &v0, &u0), (&p2, &v2, &u2)] {
+        assert_eq!(flat(p), flat(&p9));
+        assert_eq!(flat(v), flat(&v9));
+        assert_eq!(bits(u), bits(&u9));
+    }
+}
+
 #[test]
 fn single_particle_relaxes_with_the_stokes_time_constant() {
     let c = case(

@@ -61,6 +61,7 @@
 
 use super::balance::{LocalBalance, PointValue};
 use super::drag::DragLaw;
+use super::faces::FaceSource;
 use super::transfer::{Axis, Stencil};
 use crate::dns::dem::team::{SharedSlice, Team};
 use crate::dns::dem::{ExternalForce, ParticleSet};
@@ -148,8 +149,12 @@ pub struct FluidForce<'a> {
     pub n: usize,
     /// Cell size, m.
     pub dx: f64,
-    /// The interleaved frozen data on the u, v, w faces ([`FacePoint::interleave`]).
+    /// The interleaved frozen data on the u, v, w faces ([`FacePoint::interleave`]); a face
+    /// whose `u` is NaN is not held (outside the step's region).
     pub faces: [&'a [FacePoint]; 3],
+    /// Where a face that `faces` does not hold is read from (None: it stays NaN, and so does
+    /// the force).
+    pub source: Option<&'a FaceSource<'a>>,
     /// Cell-centred alpha for the drag law (two-way); None = 1.
     pub alpha: Option<&'a [f64]>,
     /// F(alpha, Re_p).
@@ -185,6 +190,25 @@ pub struct ParticleForcing {
 }
 
 impl FluidForce<'_> {
+    /// The data of face `i` of component `c`: the frozen copy, or the source's where the
+    /// region does not hold it.
+    #[inline]
+    fn face_point(&self, face: &[FacePoint], c: usize, i: usize) -> FacePoint {
+        let p = face[i];
+        if p.u.is_nan() {
+            self.missing_face(p, c, i)
+        } else {
+            p
+        }
+    }
+
+    /// A face outside the region: from the source, out of the hot loop (it is rare).
+    #[cold]
+    #[inline(never)]
+    fn missing_face(&self, p: FacePoint, c: usize, i: usize) -> FacePoint {
+        self.source.map_or(p, |s| s.point(c, i))
+    }
+
     /// The interpolated quantities for a particle at `x` with velocity `v`, mass `m`, diameter `d`.
     #[inline]
     pub fn particle(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64) -> ParticleForcing {
@@ -200,12 +224,22 @@ impl FluidForce<'_> {
             let pick = |k: usize| if k == c { on[k] } else { half[k] };
             let st = Stencil::from_axes(n, pick(0), pick(1), pick(2));
             let face = self.faces[c];
-            let mut acc = [0.0; 3];
-            for (&i, &w) in st.idx.iter().zip(&st.w) {
-                let p = &face[i];
-                acc[0] += w * p.u;
-                acc[1] += w * p.lambda;
-                acc[2] += w * p.div_tau;
+            // branch-free over the frozen copy; a face outside the region is NaN, which makes
+            // the sum NaN (whatever its weight): then the same sum with the missing faces read
+            // from the source
+            let sum = |read: &dyn Fn(usize) -> FacePoint| {
+                let mut acc = [0.0; 3];
+                for (&i, &w) in st.idx.iter().zip(&st.w) {
+                    let p = read(i);
+                    acc[0] += w * p.u;
+                    acc[1] += w * p.lambda;
+                    acc[2] += w * p.div_tau;
+                }
+                acc
+            };
+            let mut acc = sum(&|i| face[i]);
+            if acc.iter().any(|a| a.is_nan()) && self.source.is_some() {
+                acc = sum(&|i| self.face_point(face, c, i));
             }
             u[c] = acc[0];
             lambda[c] = acc[1];
@@ -348,7 +382,7 @@ impl FluidForce<'_> {
             st.idx
                 .iter()
                 .zip(&st.w)
-                .map(|(&i, &w)| w * self.faces[c][i].u)
+                .map(|(&i, &w)| w * self.face_point(self.faces[c], c, i).u)
                 .sum()
         };
         let grad = |c: usize, j: usize| -> f64 {
@@ -527,6 +561,7 @@ mod tests {
             n,
             dx: 1e-3,
             faces: [&faces[0], &faces[1], &faces[2]],
+            source: None,
             alpha: None,
             law: DragLaw::Stokes,
             rho: 1.2,
@@ -581,6 +616,7 @@ mod tests {
             n,
             dx,
             faces: [&faces[0], &faces[1], &faces[2]],
+            source: None,
             alpha: Some(&alpha),
             law: DragLaw::Tenneti,
             rho: 1.2,
@@ -653,6 +689,7 @@ mod tests {
             n,
             dx: 1e-4,
             faces: [&faces[0], &faces[1], &faces[2]],
+            source: None,
             alpha: Some(&a),
             law: DragLaw::Stokes,
             rho: 1.2,
@@ -708,6 +745,7 @@ mod tests {
             n,
             dx: 1e-4,
             faces: [&faces[0], &faces[1], &faces[2]],
+            source: None,
             alpha: Some(&a),
             law: DragLaw::Stokes,
             rho: 1.2,
@@ -779,6 +817,7 @@ mod tests {
             n,
             dx,
             faces: [&faces[0], &faces[1], &faces[2]],
+            source: None,
             alpha: None,
             law: DragLaw::Stokes,
             rho: 1.2,
@@ -829,6 +868,7 @@ mod tests {
             n,
             dx: 1e-4,
             faces: [&faces[0], &faces[1], &faces[2]],
+            source: None,
             alpha: Some(&a),
             law: DragLaw::Tenneti,
             rho: 1.2,
@@ -894,6 +934,7 @@ mod tests {
                 n,
                 dx,
                 faces: [&faces[0], &faces[1], &faces[2]],
+                source: None,
                 alpha: Some(&alpha),
                 law: DragLaw::Tenneti,
                 rho: 1.2,

@@ -16,6 +16,7 @@
 
 pub mod balance;
 pub mod drag;
+pub mod faces;
 pub mod filter;
 pub mod force;
 pub mod projection;

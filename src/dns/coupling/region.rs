@@ -1,43 +1,31 @@
-//! The part of the mesh the particles can reach during one fluid step: the cells within
-//! `margin` cells (per axis) of a particle's cell. The frozen face data the particles
-//! interpolate (fluid velocity, Lambda, div(tau)) are needed only there: a packed aggregate
-//! covers a few thousand of the 2 million cells of a 128^3 mesh, and a particle shed from it
-//! only the (2 margin + 1)^3 cells around it, so the per-step work of building them follows
-//! the particles rather than the box around them.
+//! The part of the mesh the particles reach during one fluid step, where the frozen face data
+//! they interpolate (fluid velocity, Lambda, div(tau)) are built ahead: a packed aggregate
+//! covers a few thousand of the 2 million cells of a 128^3 mesh, and a particle shed from it a
+//! few dozen cells, so the per-step work of building them follows the particles rather than the
+//! box around them.
 //!
-//! The margin covers the interpolation stencil (one cell either side of the particle's cell)
-//! and the particle's motion during the step. It is chosen per particle from its speed at the
-//! step's start ([`margin_for`]): a particle moves at most `particle_cfl` <= 1 cell in a step
-//! (section 2.5), so [`MARGIN`] (stencil 1 + motion 1 + 1 to spare for the acceleration within
-//! the step) covers every particle; one whose speed would carry it at most half a cell,
-//! [`SLOW_MARGIN`] = 2, which still leaves it a whole cell, twice its start speed over the
-//! step; held particles, which do not move, the stencil alone. Most particles of a packed or
-//! dispersed set are slow (the fluid step is bounded by the fastest), so a shed particle's
-//! neighbourhood is 5^3 cells rather than 7^3. Faces outside the region hold NaN, so a read
-//! outside it could not go unnoticed: it would stop the run with a non-finite force.
+//! The region is a cache, not a bound: a stencil point outside it is computed from the fluid
+//! state when read, by the same functions ([`super::faces`]), so where the region ends changes
+//! the cost, never a value. Each particle marks, per axis, the cells of every interpolation
+//! stencil (one cell either side of the cell holding the point) over the positions within
+//! `reach` cells of its own ([`reach_for`]: twice the distance its start speed carries it in
+//! the step; held particles, which do not move, only their stencil). Most particles of a
+//! packed or dispersed set move a few per cent of a cell in a step (the fluid step is bounded
+//! by the fastest), so a free particle marks 3^3 or 3^2 x 4 cells, 5^3 only near the speed
+//! bound; a particle that goes further than its reach reads its missing faces from the fluid.
 //!
 //! The set is one bit per cell, a row of bits per x-row (j, k), so that marking a particle's
-//! neighbourhood is (2 margin + 1)^2 word operations and the cells of a plane come out in
+//! neighbourhood is a few word operations per row and the cells of a plane come out in
 //! increasing index order.
 
-/// Cells of margin around a moving particle's cell (stencil 1 + motion 1 + spare 1).
-pub const MARGIN: usize = 3;
-/// Cells of margin around a particle that moves at most [`SLOW_FRACTION`] of a cell in the
-/// step at its start speed (stencil 1 + motion 1, half of it to spare).
-pub const SLOW_MARGIN: usize = 2;
-/// The motion in one step, in cells at the start speed, up to which [`SLOW_MARGIN`] is used.
-pub const SLOW_FRACTION: f64 = 0.5;
+/// The default reach, in multiples of the distance a particle's start speed carries it in the
+/// step (`CouplingParams::region_reach_factor`).
+pub const REACH_FACTOR: f64 = 2.0;
 
-/// The margin of one particle: the interpolation stencil alone if it is `held` (it does not
-/// move in the step), [`SLOW_MARGIN`] if `speed` dt <= [`SLOW_FRACTION`] dx, else [`MARGIN`].
-pub fn margin_for(speed: f64, dt: f64, dx: f64, held: bool) -> usize {
-    if held {
-        1
-    } else if speed * dt <= SLOW_FRACTION * dx {
-        SLOW_MARGIN
-    } else {
-        MARGIN
-    }
+/// The reach of one particle, in cells: 0 if it is `held` (it does not move in the step), else
+/// `factor` `speed` dt / dx.
+pub fn reach_for(speed: f64, dt: f64, dx: f64, held: bool, factor: f64) -> f64 {
+    if held { 0.0 } else { factor * speed * dt / dx }
 }
 
 /// A set of cells of the n^3 mesh.
@@ -61,47 +49,45 @@ impl Region {
         }
     }
 
-    /// The cells within `margin(i)` cells per axis of the cell of each position `pos[i]`
-    /// (periodic box of side n dx).
-    pub fn around(n: usize, dx: f64, pos: &[[f64; 3]], margin: impl Fn(usize) -> usize) -> Self {
+    /// The cells of every interpolation stencil within `reach(i)` cells of each position
+    /// `pos[i]`: per axis, from the cell below that of s - reach to the cell above that of
+    /// s + reach, s = x / dx (periodic box of side n dx).
+    pub fn around(n: usize, dx: f64, pos: &[[f64; 3]], reach: impl Fn(usize) -> f64) -> Self {
         let mut r = Region::empty(n);
         let ni = n as i64;
-        // each distinct particle cell once, with its largest margin (a packed aggregate has a
-        // few particles per cell)
-        let mut cells: Vec<([usize; 3], usize)> = pos
+        // each distinct box once (a packed aggregate has a few particles per cell, most of
+        // them marking the same cells)
+        let mut boxes: Vec<[[i64; 2]; 3]> = pos
             .iter()
             .enumerate()
             .map(|(i, x)| {
-                let c =
-                    std::array::from_fn(|d| ((x[d] / dx).floor() as i64).rem_euclid(ni) as usize);
-                (c, margin(i))
+                let q = reach(i).clamp(0.0, ni as f64);
+                std::array::from_fn(|d| {
+                    let s = x[d] / dx;
+                    let lo = (s - q).floor() as i64 - 1;
+                    let hi = (s + q).floor() as i64 + 1;
+                    // the lower end in 0..n, the upper end relative to it
+                    let w = lo.rem_euclid(ni);
+                    [w, w + (hi - lo)]
+                })
             })
             .collect();
-        cells.sort_unstable_by_key(|(c, m)| (c[2], c[1], c[0], std::cmp::Reverse(*m)));
-        cells.dedup_by_key(|(c, _)| *c);
-        for (c, margin) in &cells {
-            let m = (*margin).min(n / 2) as i64;
-            let whole = 2 * m + 1 >= ni;
-            for dk in -m..=m {
-                let k = (c[2] as i64 + dk).rem_euclid(ni) as usize;
-                for dj in -m..=m {
-                    let j = (c[1] as i64 + dj).rem_euclid(ni) as usize;
+        boxes.sort_unstable_by_key(|b| [b[2], b[1], b[0]]);
+        boxes.dedup();
+        for b in &boxes {
+            for k in wrapped(b[2], n)
+                .into_iter()
+                .flatten()
+                .flat_map(|(a, e)| a..e)
+            {
+                for j in wrapped(b[1], n)
+                    .into_iter()
+                    .flatten()
+                    .flat_map(|(a, e)| a..e)
+                {
                     let row = r.row_mut(j, k);
-                    if whole {
-                        set_bits(row, 0, n);
-                        continue;
-                    }
-                    // the x-interval c - m ..= c + m, split where it wraps
-                    let lo = c[0] as i64 - m;
-                    let hi = c[0] as i64 + m + 1;
-                    if lo < 0 {
-                        set_bits(row, (lo + ni) as usize, n);
-                        set_bits(row, 0, hi as usize);
-                    } else if hi > ni {
-                        set_bits(row, lo as usize, n);
-                        set_bits(row, 0, (hi - ni) as usize);
-                    } else {
-                        set_bits(row, lo as usize, hi as usize);
+                    for (a, e) in wrapped(b[0], n).into_iter().flatten() {
+                        set_bits(row, a, e);
                     }
                 }
             }
@@ -158,6 +144,19 @@ impl Region {
     }
 }
 
+/// The cells `a..=b` of a periodic axis of `n` cells (`a` in 0..n, `b >= a`) as at most two
+/// half-open intervals in 0..n: all of it when the span covers the axis.
+fn wrapped([a, b]: [i64; 2], n: usize) -> [Option<(usize, usize)>; 2] {
+    let ni = n as i64;
+    if b - a + 1 >= ni {
+        [Some((0, n)), None]
+    } else if b >= ni {
+        [Some((a as usize, n)), Some((0, (b - ni + 1) as usize))]
+    } else {
+        [Some((a as usize, b as usize + 1)), None]
+    }
+}
+
 /// Sets bits a..b of a row.
 fn set_bits(row: &mut [u64], a: usize, b: usize) {
     let mut i = a;
@@ -195,34 +194,44 @@ impl Iterator for BitIter {
 mod tests {
     use super::*;
 
-    /// The region is exactly the cells within the margin of a particle's cell (periodic
-    /// distance per axis), for particles near a corner of the box, on meshes that are and are
-    /// not multiples of 64 and one the margin spans; plane by plane in increasing order, and
+    /// Whether cell `c` lies in the periodic interval of cells `lo..=hi` of an axis of `n`.
+    fn in_span(c: i64, lo: i64, hi: i64, n: i64) -> bool {
+        hi - lo + 1 >= n || (c - lo).rem_euclid(n) <= hi - lo
+    }
+
+    /// The region is exactly the cells, per axis, from the cell below that of s - reach to the
+    /// cell above that of s + reach of some particle (periodic), for particles near a corner of
+    /// the box and reaches of none, a fraction of a cell and several cells, on meshes that are
+    /// and are not multiples of 64 and one a box spans; plane by plane in increasing order, and
     /// the difference of two regions is the cells of one that the other lacks.
     #[test]
-    fn region_is_the_margin_around_the_particles_across_the_periodic_boundary() {
+    fn region_is_the_stencils_within_reach_across_the_periodic_boundary() {
         for n in [5usize, 20, 64, 70] {
             let dx = 0.5;
             let l = n as f64 * dx;
-            let pos = [[0.1, l - 0.2, 0.3 * l], [0.5 * l, 0.5 * l, 0.5 * l]];
-            let r = Region::around(n, dx, &pos, |_| MARGIN);
-            let cell = |x: f64| ((x / dx).floor() as i64).rem_euclid(n as i64);
-            let dist = |a: i64, b: i64| {
-                let d = (a - b).rem_euclid(n as i64);
-                d.min(n as i64 - d)
-            };
-            let near_any = |pos: &[[f64; 3]], i: usize, j: usize, k: usize| {
-                pos.iter().any(|x| {
-                    dist(i as i64, cell(x[0])) <= MARGIN as i64
-                        && dist(j as i64, cell(x[1])) <= MARGIN as i64
-                        && dist(k as i64, cell(x[2])) <= MARGIN as i64
+            let pos = [
+                [0.1, l - 0.2, 0.3 * l],
+                [0.5 * l, 0.5 * l, 0.5 * l],
+                [0.76 * l, 0.02, l - 0.01],
+            ];
+            let reach = [0.0, 0.3, 2.6];
+            let r = Region::around(n, dx, &pos, |i| reach[i]);
+            let ni = n as i64;
+            let near_any = |i: usize, j: usize, k: usize| {
+                pos.iter().zip(reach).any(|(x, q)| {
+                    [i, j, k].iter().zip(x).all(|(&c, &xd)| {
+                        let s = xd / dx;
+                        let lo = (s - q).floor() as i64 - 1;
+                        let hi = (s + q).floor() as i64 + 1;
+                        in_span(c as i64, lo, hi, ni)
+                    })
                 })
             };
             let mut want = Vec::new();
             for k in 0..n {
                 for j in 0..n {
                     for i in 0..n {
-                        let near = near_any(&pos, i, j, k);
+                        let near = near_any(i, j, k);
                         assert_eq!(r.contains_cell(i, j, k), near, "n {n}: ({i},{j},{k})");
                         if near {
                             want.push(i + n * (j + n * k));
@@ -234,15 +243,15 @@ mod tests {
             assert_eq!(cells, want, "n {n}: the cells in increasing order");
             assert_eq!(r.cell_count(), want.len());
             assert!((0..n).all(|k| r.plane_cells(k).all(|c| c / (n * n) == k)));
-            if n > 2 * MARGIN + 1 {
+            if n >= 20 {
                 assert!(
                     want.len() < n * n * n,
                     "n {n}: the region is not everything"
                 );
             }
             // the cells of the first particle's region that the second one's lacks
-            let a = Region::around(n, dx, &pos[..1], |_| MARGIN);
-            let b = Region::around(n, dx, &pos[1..], |_| MARGIN);
+            let a = Region::around(n, dx, &pos[..1], |_| 0.0);
+            let b = Region::around(n, dx, &pos[1..2], |_| 0.3);
             let diff: Vec<usize> = (0..n)
                 .flat_map(|k| a.plane_cells_without(k, Some(&b)))
                 .collect();
@@ -254,22 +263,33 @@ mod tests {
         }
     }
 
-    /// Per-particle margins: each particle marks its own neighbourhood, two particles in one
-    /// cell the larger; the margin follows the speed and the hold.
+    /// Per-particle reaches: a particle at rest marks the 3^3 cells of its stencils, one whose
+    /// reach crosses a cell face one more layer there, two particles of one cell the union;
+    /// the reach follows the speed and the hold.
     #[test]
-    fn each_particle_marks_its_own_margin() {
+    fn each_particle_marks_its_own_reach() {
         let (n, dx) = (20usize, 1.0);
         let pos = [[2.5, 2.5, 2.5], [2.7, 2.2, 2.9], [12.5, 12.5, 12.5]];
-        let margins = [1usize, 3, 1];
-        let r = Region::around(n, dx, &pos, |i| margins[i]);
-        let want = Region::around(n, dx, &pos[..1], |_| 3).cell_count()
-            + Region::around(n, dx, &pos[2..], |_| 1).cell_count();
-        assert_eq!(r.cell_count(), want);
-        assert_eq!(want, 7 * 7 * 7 + 27);
-        assert!(r.contains_cell(5, 5, 5) && !r.contains_cell(14, 12, 12));
-        assert!(r.contains_cell(13, 11, 13));
-        assert_eq!(margin_for(0.0, 1.0, 1.0, true), 1);
-        assert_eq!(margin_for(0.5, 1.0, 1.0, false), SLOW_MARGIN);
-        assert_eq!(margin_for(0.51, 1.0, 1.0, false), MARGIN);
+        let alone = |x: [f64; 3], q: f64| Region::around(n, dx, &[x], |_| q).cell_count();
+        assert_eq!(alone(pos[0], 0.0), 27);
+        assert_eq!(alone(pos[0], 0.4), 27, "within its own cell");
+        assert_eq!(
+            alone(pos[0], 0.6),
+            5 * 5 * 5,
+            "both faces crossed on every axis"
+        );
+        assert_eq!(
+            alone(pos[1], 0.25),
+            3 * 4 * 4,
+            "y crosses the lower face, z the upper"
+        );
+        let reach = [0.0, 0.25, 0.0];
+        let r = Region::around(n, dx, &pos, |i| reach[i]);
+        // the first particle's box lies in the second's; the third is far from both
+        assert_eq!(r.cell_count(), 3 * 4 * 4 + 27);
+        assert!(r.contains_cell(3, 0, 4) && !r.contains_cell(4, 2, 2));
+        assert!(r.contains_cell(13, 11, 13) && !r.contains_cell(14, 12, 12));
+        assert_eq!(reach_for(3.0, 1.0, 1.0, true, REACH_FACTOR), 0.0);
+        assert_eq!(reach_for(0.25, 1.0, 2.0, false, 3.0), 0.375);
     }
 }

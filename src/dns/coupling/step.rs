@@ -17,10 +17,11 @@
 
 use super::balance::LocalBalance;
 use super::drag::DragLaw;
+use super::faces::{FaceLambda, FaceSource};
 use super::filter::FilterKernel;
 use super::force::{FacePoint, FluidForce, MeanMode, OneWayDragAlpha};
 use super::projection::{ProjectedField, Projector};
-use super::region::{Region, margin_for};
+use super::region::{Region, reach_for};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
 use crate::dns::fluid::{
     CouplingSource, FlowSpeeds, FluidSolver, FluidState, InterphaseScheme, StepReport,
@@ -131,6 +132,11 @@ pub struct CouplingParams {
     pub fluid_force_every: u32,
     /// Held particles exchange momentum with the fluid (true) or only displace it (false).
     pub hold_exchange: bool,
+    /// How far ahead the frozen face data are built around each free particle, in multiples
+    /// of the distance its start speed carries it in the step ([`super::region`]; default
+    /// [`super::region::REACH_FACTOR`]). A cost, not a value: faces outside are computed when
+    /// read.
+    pub region_reach_factor: f64,
 }
 
 /// Scratch for coupled steps: the fluid and particle solvers, the projector and buffers.
@@ -157,6 +163,10 @@ pub struct CoupledStepper {
     volume: Vec<f64>,
     /// The cells whose face data `faces` holds (see [`super::region`]).
     region: Region,
+    /// The particles' material density of the step's frozen Lambda (kg/m^3).
+    face_rho_p: f64,
+    /// Whether the fluid's alpha differs from 1 anywhere (the stress kernel's flag), this step.
+    alpha_varies: bool,
     /// The k-planes outside which alpha (old and new) is 1 and F_inter 0, this step.
     porous_planes: Option<Vec<bool>>,
     /// Velocity maxima the last fluid step measured, with the step count and time of the state
@@ -201,8 +211,15 @@ impl CoupledStepper {
             volume: Vec::new(),
             last_max: None,
             region: Region::empty(n),
+            face_rho_p: 0.0,
+            alpha_varies: false,
             porous_planes: None,
         }
+    }
+
+    /// Cells of the last step's frozen face region.
+    pub fn region_cells(&self) -> usize {
+        self.region.cell_count()
     }
 
     /// Sets the DEM parameters used once particles are free (at release).
@@ -289,24 +306,14 @@ impl CoupledStepper {
             0.0
         };
         let uvw = [&fluid.u, &fluid.v, &fluid.w];
-        let stride = [1usize, n, n * n];
-        // Lambda on face idx of component d: alpha on the face is the mean of the two
-        // neighbouring cells (the lower cell along d)
-        let lambda = |d: usize, idx: usize| {
-            let coord = (idx / stride[d]) % n;
-            let lower = if coord == 0 {
-                idx + (n - 1) * stride[d]
-            } else {
-                idx - stride[d]
-            };
-            let a = 0.5 * (fluid.alpha[idx] + fluid.alpha[lower]);
-            // most faces hold no particles: skip the division there (same value, 0)
-            if a >= 1.0 {
-                0.0
-            } else {
-                rho_p * (1.0 - a) / (rho * a)
-            }
+        self.face_rho_p = rho_p;
+        let lam = FaceLambda {
+            n,
+            alpha: &fluid.alpha,
+            rho_p,
+            rho,
         };
+        let lambda = |d: usize, idx: usize| lam.at(d, idx);
         // one-way coupling never reads the balance
         if two_way {
             self.balance
@@ -316,17 +323,19 @@ impl CoupledStepper {
         let dx = self.dx;
         let region = Region::around(n, dx, &particles.pos, |i| {
             let v = particles.vel[i];
-            margin_for(
+            reach_for(
                 (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
                 dt,
                 dx,
-                !released,
+                !released || particles.held[i],
+                self.params.region_reach_factor,
             )
         });
         if stress {
             let [a, b, e] = &mut self.div_tau;
             self.fluid
                 .stress_divergence_at(fluid, 1, |k| region.plane_cells(k), [a, b, e]);
+            self.alpha_varies = FluidSolver::alpha_varies(fluid, region.cells());
         }
         let nan = FacePoint {
             u: f64::NAN,
@@ -398,10 +407,18 @@ impl CoupledStepper {
         let np = particles.len();
         // the DEM's step hints: the smallest tau_p (it takes a fraction of it), and the coupled
         // drag rate gamma (1 + Lambda) / m resolved at rate dt_p <= coupling.coupled_rate_step
+        let source = face_source(
+            &self.params,
+            &self.fluid,
+            self.face_rho_p,
+            self.alpha_varies,
+            fluid,
+        );
         let mut force = FluidForce {
             n: self.n,
             dx: self.dx,
             faces: [&self.faces[0], &self.faces[1], &self.faces[2]],
+            source: Some(&source),
             alpha: if two_way {
                 Some(&fluid.alpha[..])
             } else {
@@ -571,6 +588,30 @@ impl CoupledStepper {
             src_alpha = false;
         }
         Ok((total, src_alpha, src_f))
+    }
+}
+
+/// What a particle's stencil reads on a face outside the step's frozen region: the values
+/// [`CoupledStepper::frozen_faces`] stores, from the fluid state of the step's start (`rho_p`
+/// and `alpha_varies` as it found them).
+fn face_source<'a>(
+    params: &CouplingParams,
+    solver: &'a FluidSolver,
+    rho_p: f64,
+    alpha_varies: bool,
+    fluid: &'a FluidState,
+) -> FaceSource<'a> {
+    FaceSource {
+        uvw: [&fluid.u, &fluid.v, &fluid.w],
+        lambda: params.two_way.then_some(FaceLambda {
+            n: fluid.grid.n,
+            alpha: &fluid.alpha,
+            rho_p,
+            rho: solver.params().rho,
+        }),
+        stress: params
+            .resolved_stress
+            .then(|| solver.stress_kernel(fluid, alpha_varies)),
     }
 }
 

@@ -26,6 +26,7 @@ pub mod solver;
 pub mod spinup;
 pub mod state;
 pub mod stats;
+pub mod stress;
 
 pub use fft::Fft3;
 pub use grid::Grid;
@@ -37,6 +38,7 @@ pub use solver::{
 pub use spinup::{Preset, SpinUpOptions, SpinUpReport, spin_up};
 pub use state::{FluidState, ForcingState};
 pub use stats::FlowStats;
+pub use stress::StressKernel;
 
 /// Errors of the fluid solver.
 #[derive(Debug, thiserror::Error)]

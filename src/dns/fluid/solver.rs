@@ -51,6 +51,7 @@ use super::projection::{self, Porous};
 use super::reduce;
 use super::state::FluidState;
 use super::stats::{self, FlowStats};
+use super::stress::StressKernel;
 use super::{Fft3, FluidError};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -889,28 +890,11 @@ impl FluidSolver {
         out: [&mut [f64]; 3],
     ) {
         let n = self.grid.n;
-        let idx = 1.0 / self.grid.dx();
-        let nu = self.params.nu;
-        let lap = nu * idx * idx;
-        let gd = nu * idx / 3.0;
-        let cdiv = 1.0 / self.grid.dx();
-        let cp = (1.0 / self.params.rho) / self.grid.dx();
-        // whether alpha differs from 1 anywhere: where the cells asked for are, typically
-        let var = (0..n.div_ceil(slab_planes.max(1)))
-            .any(|s| cells_of(s).any(|c| state.alpha[c] != 1.0))
-            || !all_one(&state.alpha);
-        let w = &self.wrap;
-        let at = |i: usize, j: usize, k: usize| i + n * (j + n * k);
-        let f = [&state.u, &state.v, &state.w];
-        let p = &state.p;
-        // div u at a cell, as `momentum::divergence` computes it.
-        let divu = |i: usize, j: usize, k: usize| {
-            let (ip, jp, kp) = (w.plus[i], w.plus[j], w.plus[k]);
-            let c = at(i, j, k);
-            cdiv * (f[0][at(ip, j, k)] - f[0][c] + f[1][at(i, jp, k)] - f[1][c]
-                + f[2][at(i, j, kp)]
-                - f[2][c])
-        };
+        let var = Self::alpha_varies(
+            state,
+            (0..n.div_ceil(slab_planes.max(1))).flat_map(&cells_of),
+        );
+        let kernel = self.stress_kernel(state, var);
         let slab = n * n * slab_planes.max(1);
         let [ox, oy, oz] = out;
         ox.par_chunks_mut(slab)
@@ -920,35 +904,35 @@ impl FluidSolver {
             .for_each(|(s, ((ox, oy), oz))| {
                 let first = s * slab;
                 for c in cells_of(s) {
-                    let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
-                    let (ip, im) = (w.plus[i], w.minus[i]);
-                    let (jp, jm) = (w.plus[j], w.minus[j]);
-                    let (kp, km) = (w.plus[k], w.minus[k]);
-                    let lower = [at(im, j, k), at(i, jm, k), at(i, j, km)];
-                    let d0 = if var { divu(i, j, k) } else { 0.0 };
-                    let lower_div = |d: usize| match d {
-                        0 => divu(im, j, k),
-                        1 => divu(i, jm, k),
-                        _ => divu(i, j, km),
-                    };
-                    for (d, o) in [&mut *ox, &mut *oy, &mut *oz].into_iter().enumerate() {
-                        let a = f[d];
-                        let mut v = lap
-                            * (a[at(ip, j, k)]
-                                + a[at(im, j, k)]
-                                + a[at(i, jp, k)]
-                                + a[at(i, jm, k)]
-                                + a[at(i, j, kp)]
-                                + a[at(i, j, km)]
-                                - 6.0 * a[c]);
-                        if var {
-                            v += gd * (d0 - lower_div(d));
-                        }
-                        v -= cp * (p[c] - p[lower[d]]);
-                        o[c - first] = v;
-                    }
+                    let v = kernel.cell(c);
+                    ox[c - first] = v[0];
+                    oy[c - first] = v[1];
+                    oz[c - first] = v[2];
                 }
             });
+    }
+
+    /// The single-face kernel of [`Self::stress_divergence_at`] on `state`; `alpha_varies`:
+    /// whether its alpha differs from 1 anywhere ([`Self::alpha_varies`]).
+    pub fn stress_kernel<'a>(
+        &'a self,
+        state: &'a FluidState,
+        alpha_varies: bool,
+    ) -> StressKernel<'a> {
+        StressKernel::new(
+            state,
+            &self.wrap,
+            self.grid.dx(),
+            self.params.nu,
+            self.params.rho,
+            alpha_varies,
+        )
+    }
+
+    /// Whether the alpha of `state` differs from 1 anywhere, looking first at the cells
+    /// `probe` lists (where the particles are, typically: then the whole grid is not read).
+    pub fn alpha_varies(state: &FluidState, mut probe: impl Iterator<Item = usize>) -> bool {
+        probe.any(|c| state.alpha[c] != 1.0) || !all_one(&state.alpha)
     }
 
     /// Statistics of `state` (see [`super::stats`]), the integral length from the spectrum.

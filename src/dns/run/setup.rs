@@ -49,6 +49,7 @@ pub fn coupling_params(case: &Case) -> CouplingParams {
         mean_mode: c.mean_mode,
         fluid_force_every: c.fluid_force_every,
         hold_exchange: case.protocol.hold_exchange,
+        region_reach_factor: crate::dns::coupling::region::REACH_FACTOR,
     }
 }
 
