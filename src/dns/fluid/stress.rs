@@ -60,13 +60,13 @@ impl<'a> StressKernel<'a> {
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn at(&self, i: usize, j: usize, k: usize) -> usize {
         i + self.n * (j + self.n * k)
     }
 
     /// div u at a cell, as `momentum::divergence` computes it.
-    #[inline]
+    #[inline(always)]
     fn divu(&self, i: usize, j: usize, k: usize) -> f64 {
         let (w, s) = (self.wrap, self.state);
         let (ip, jp, kp) = (w.plus[i], w.plus[j], w.plus[k]);
@@ -77,15 +77,35 @@ impl<'a> StressKernel<'a> {
                 - s.w[c])
     }
 
-    /// Component `d` of div(tau) on the lower `d`-face of cell `c`, given div u of the cell
-    /// (`d0`, unused when alpha is 1 everywhere).
-    #[inline]
-    fn face(&self, c: usize, d: usize, d0: f64) -> f64 {
-        let (n, w, s) = (self.n, self.wrap, self.state);
+    /// The cell's coordinates and periodic neighbours.
+    #[inline(always)]
+    fn neighbours(&self, c: usize) -> Neighbours {
+        let (n, w) = (self.n, self.wrap);
         let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
-        let (ip, im) = (w.plus[i], w.minus[i]);
-        let (jp, jm) = (w.plus[j], w.minus[j]);
-        let (kp, km) = (w.plus[k], w.minus[k]);
+        Neighbours {
+            c,
+            ijk: [i, j, k],
+            plus: [w.plus[i], w.plus[j], w.plus[k]],
+            minus: [w.minus[i], w.minus[j], w.minus[k]],
+        }
+    }
+
+    /// div u of the cell (0 when alpha is 1 everywhere: its term is skipped).
+    #[inline(always)]
+    fn cell_divu(&self, nb: &Neighbours) -> f64 {
+        if self.var {
+            let [i, j, k] = nb.ijk;
+            self.divu(i, j, k)
+        } else {
+            0.0
+        }
+    }
+
+    /// Component `d` of div(tau) on the lower `d`-face of the cell `nb`, given its div u `d0`.
+    #[inline(always)]
+    fn face(&self, nb: &Neighbours, d: usize, d0: f64) -> f64 {
+        let s = self.state;
+        let ([i, j, k], [ip, jp, kp], [im, jm, km], c) = (nb.ijk, nb.plus, nb.minus, nb.c);
         let a = [&s.u, &s.v, &s.w][d];
         let mut v = self.lap
             * (a[self.at(ip, j, k)]
@@ -108,29 +128,30 @@ impl<'a> StressKernel<'a> {
         v
     }
 
-    fn cell_divu(&self, c: usize) -> f64 {
-        if self.var {
-            let n = self.n;
-            self.divu(c % n, (c / n) % n, c / (n * n))
-        } else {
-            0.0
-        }
-    }
-
     /// The three components on the lower faces of cell `c`.
     #[inline]
     pub fn cell(&self, c: usize) -> [f64; 3] {
-        let d0 = self.cell_divu(c);
+        let nb = self.neighbours(c);
+        let d0 = self.cell_divu(&nb);
         [
-            self.face(c, 0, d0),
-            self.face(c, 1, d0),
-            self.face(c, 2, d0),
+            self.face(&nb, 0, d0),
+            self.face(&nb, 1, d0),
+            self.face(&nb, 2, d0),
         ]
     }
 
     /// Component `d` on the lower `d`-face of cell `c` alone (the value [`Self::cell`] gives).
     #[inline]
     pub fn component(&self, c: usize, d: usize) -> f64 {
-        self.face(c, d, self.cell_divu(c))
+        let nb = self.neighbours(c);
+        self.face(&nb, d, self.cell_divu(&nb))
     }
+}
+
+/// A cell's index, coordinates and periodic neighbours' coordinates.
+struct Neighbours {
+    c: usize,
+    ijk: [usize; 3],
+    plus: [usize; 3],
+    minus: [usize; 3],
 }
