@@ -176,6 +176,19 @@ pub struct FluidForce<'a> {
     pub mean_mode: MeanMode,
 }
 
+/// The weighted sums of u, Lambda and div(tau) over a stencil, each face read by `read`.
+#[inline(always)]
+fn stencil_sum(st: &Stencil, read: impl Fn(usize) -> FacePoint) -> [f64; 3] {
+    let mut acc = [0.0; 3];
+    for (&i, &w) in st.idx.iter().zip(&st.w) {
+        let p = read(i);
+        acc[0] += w * p.u;
+        acc[1] += w * p.lambda;
+        acc[2] += w * p.div_tau;
+    }
+    acc
+}
+
 /// What [`FluidForce::particle`] returns for one particle.
 #[derive(Debug, Clone, Copy)]
 pub struct ParticleForcing {
@@ -227,19 +240,9 @@ impl FluidForce<'_> {
             // branch-free over the frozen copy; a face outside the region is NaN, which makes
             // the sum NaN (whatever its weight): then the same sum with the missing faces read
             // from the source
-            let sum = |read: &dyn Fn(usize) -> FacePoint| {
-                let mut acc = [0.0; 3];
-                for (&i, &w) in st.idx.iter().zip(&st.w) {
-                    let p = read(i);
-                    acc[0] += w * p.u;
-                    acc[1] += w * p.lambda;
-                    acc[2] += w * p.div_tau;
-                }
-                acc
-            };
-            let mut acc = sum(&|i| face[i]);
+            let mut acc = stencil_sum(&st, |i| face[i]);
             if acc.iter().any(|a| a.is_nan()) && self.source.is_some() {
-                acc = sum(&|i| self.face_point(face, c, i));
+                acc = stencil_sum(&st, |i| self.face_point(face, c, i));
             }
             u[c] = acc[0];
             lambda[c] = acc[1];
