@@ -28,6 +28,21 @@ fn stepper(case: &Case, forcing: Option<ForcingTarget>) -> CoupledStepper {
     s
 }
 
+/// A random solenoidal field of kinetic energy `tke` (m^2/s^2) peaked at mode 2 on the
+/// stepper's grid.
+fn turbulence(st: &mut CoupledStepper, tke: f64, seed: u64) -> FluidState {
+    let grid = *st.fluid.grid();
+    random_solenoidal(
+        &grid,
+        &InitialSpectrum {
+            tke,
+            peak_mode: 2.0,
+        },
+        seed,
+        &mut st.fluid,
+    )
+}
+
 fn lcg(seed: &mut u64) -> f64 {
     *seed = seed
         .wrapping_mul(6364136223846793005)
@@ -73,15 +88,7 @@ fn momentum_changes_only_by_the_forcing_impulse(mean_mode: &str) {
     ));
     let mut st = stepper(&c, None);
     let grid = *st.fluid.grid();
-    let mut fluid = random_solenoidal(
-        &grid,
-        &InitialSpectrum {
-            tke: 0.02,
-            peak_mode: 2.0,
-        },
-        5,
-        &mut st.fluid,
-    );
+    let mut fluid = turbulence(&mut st, 0.02, 5);
     let l = grid.l;
     let mut seed = 11;
     let pos: Vec<[f64; 3]> = (0..40)
@@ -149,15 +156,7 @@ fn cloud_with_reach(
     params.region_reach_factor = reach_factor;
     let mut st = CoupledStepper::new(params, solver);
     st.set_particle_params(particle_params(&c, 0.0).unwrap());
-    let mut fluid = random_solenoidal(
-        &grid,
-        &InitialSpectrum {
-            tke: 0.5,
-            peak_mode: 2.0,
-        },
-        7,
-        &mut st.fluid,
-    );
+    let mut fluid = turbulence(&mut st, 0.5, 7);
     let l = grid.l;
     let mut seed = 3;
     let pos: Vec<[f64; 3]> = (0..60)
