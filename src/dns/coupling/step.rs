@@ -332,10 +332,12 @@ impl CoupledStepper {
             )
         });
         if stress {
+            // the flag the faces outside the region are computed with too ([`face_source`])
+            self.alpha_varies = FluidSolver::alpha_varies(fluid, region.cells());
+            let kernel = self.fluid.stress_kernel(fluid, self.alpha_varies);
             let [a, b, e] = &mut self.div_tau;
             self.fluid
-                .stress_divergence_at(fluid, 1, |k| region.plane_cells(k), [a, b, e]);
-            self.alpha_varies = FluidSolver::alpha_varies(fluid, region.cells());
+                .stress_divergence_with(&kernel, 1, |k| region.plane_cells(k), [a, b, e]);
         }
         let nan = FacePoint {
             u: f64::NAN,

@@ -894,8 +894,18 @@ impl FluidSolver {
             state,
             (0..n.div_ceil(slab_planes.max(1))).flat_map(&cells_of),
         );
-        let kernel = self.stress_kernel(state, var);
-        let slab = n * n * slab_planes.max(1);
+        self.stress_divergence_with(&self.stress_kernel(state, var), slab_planes, cells_of, out);
+    }
+
+    /// [`Self::stress_divergence_at`] with the kernel given (its state and alpha flag).
+    pub fn stress_divergence_with<I: Iterator<Item = usize>>(
+        &self,
+        kernel: &StressKernel,
+        slab_planes: usize,
+        cells_of: impl Fn(usize) -> I + Sync,
+        out: [&mut [f64]; 3],
+    ) {
+        let slab = self.grid.n * self.grid.n * slab_planes.max(1);
         let [ox, oy, oz] = out;
         ox.par_chunks_mut(slab)
             .zip(oy.par_chunks_mut(slab))
