@@ -189,6 +189,12 @@ fn stencil_sum(st: &Stencil, read: impl Fn(usize) -> FacePoint) -> [f64; 3] {
     acc
 }
 
+/// The weighted sum of the velocities over a stencil, each read by `read`.
+#[inline(always)]
+fn stencil_sum_u(st: &Stencil, read: impl Fn(usize) -> f64) -> f64 {
+    st.idx.iter().zip(&st.w).map(|(&i, &w)| w * read(i)).sum()
+}
+
 /// What [`FluidForce::particle`] returns for one particle.
 #[derive(Debug, Clone, Copy)]
 pub struct ParticleForcing {
@@ -382,11 +388,15 @@ impl FluidForce<'_> {
                 Axis::new(if k == c { s } else { s - 0.5 }, n)
             });
             let st = Stencil::from_axes(n, ax[0], ax[1], ax[2]);
-            st.idx
-                .iter()
-                .zip(&st.w)
-                .map(|(&i, &w)| w * self.face_point(self.faces[c], c, i).u)
-                .sum()
+            let face = self.faces[c];
+            // as in `particle`: branch-free, redone only when a face outside the region made
+            // the sum NaN
+            let v = stencil_sum_u(&st, |i| face[i].u);
+            if v.is_nan() && self.source.is_some() {
+                stencil_sum_u(&st, |i| self.face_point(face, c, i).u)
+            } else {
+                v
+            }
         };
         let grad = |c: usize, j: usize| -> f64 {
             let (mut a, mut b) = (x, x);

@@ -11,8 +11,8 @@
 //! `reach` cells of its own ([`reach_for`]: twice the distance its start speed carries it in
 //! the step; held particles, which do not move, only their stencil). Most particles of a
 //! packed or dispersed set move a few per cent of a cell in a step (the fluid step is bounded
-//! by the fastest), so a free particle marks 3^3 or 3^2 x 4 cells, 5^3 only near the speed
-//! bound; a particle that goes further than its reach reads its missing faces from the fluid.
+//! by the fastest), so a free particle marks 3^3 or 3^2 x 4 cells, up to 7^3 at the speed bound
+//! (one cell per step, reach 2); a particle that goes further than its reach reads its missing faces from the fluid.
 //!
 //! The set is one bit per cell, a row of bits per x-row (j, k), so that marking a particle's
 //! neighbourhood is a few word operations per row and the cells of a plane come out in

@@ -163,10 +163,6 @@ pub struct CoupledStepper {
     volume: Vec<f64>,
     /// The cells whose face data `faces` holds (see [`super::region`]).
     region: Region,
-    /// The particles' material density of the step's frozen Lambda (kg/m^3).
-    face_rho_p: f64,
-    /// Whether the fluid's alpha differs from 1 anywhere (the stress kernel's flag), this step.
-    alpha_varies: bool,
     /// The k-planes outside which alpha (old and new) is 1 and F_inter 0, this step.
     porous_planes: Option<Vec<bool>>,
     /// Velocity maxima the last fluid step measured, with the step count and time of the state
@@ -211,8 +207,6 @@ impl CoupledStepper {
             volume: Vec::new(),
             last_max: None,
             region: Region::empty(n),
-            face_rho_p: 0.0,
-            alpha_varies: false,
             porous_planes: None,
         }
     }
@@ -281,14 +275,15 @@ impl CoupledStepper {
     /// The frozen face data of the step ([`FacePoint`]): u, div(tau) (zero without the
     /// resolved-stress force) and, two-way, Lambda, with the local momentum balance built from
     /// the particles; one-way Lambda = 0 and no balance.
-    /// Over a step of `dt`; `released`: the particles move (else all are held).
+    /// Over a step of `dt`; `released`: the particles move (else all are held). Returns what
+    /// a face outside the region is computed with ([`face_source`]).
     fn frozen_faces(
         &mut self,
         fluid: &FluidState,
         particles: &ParticleSet,
         dt: f64,
         released: bool,
-    ) {
+    ) -> FrozenWith {
         let n = self.n;
         let c = n * n * n;
         let two_way = self.params.two_way;
@@ -306,7 +301,6 @@ impl CoupledStepper {
             0.0
         };
         let uvw = [&fluid.u, &fluid.v, &fluid.w];
-        self.face_rho_p = rho_p;
         let lam = FaceLambda {
             n,
             alpha: &fluid.alpha,
@@ -331,10 +325,11 @@ impl CoupledStepper {
                 self.params.region_reach_factor,
             )
         });
+        let mut alpha_varies = false;
         if stress {
             // the flag the faces outside the region are computed with too ([`face_source`])
-            self.alpha_varies = FluidSolver::alpha_varies(fluid, region.cells());
-            let kernel = self.fluid.stress_kernel(fluid, self.alpha_varies);
+            alpha_varies = FluidSolver::alpha_varies(fluid, region.cells());
+            let kernel = self.fluid.stress_kernel(fluid, alpha_varies);
             let [a, b, e] = &mut self.div_tau;
             self.fluid
                 .stress_divergence_with(&kernel, 1, |k| region.plane_cells(k), [a, b, e]);
@@ -367,6 +362,10 @@ impl CoupledStepper {
                 });
         }
         self.region = region;
+        FrozenWith {
+            rho_p,
+            alpha_varies,
+        }
     }
 
     /// Advances `fluid` and `particles` by one fluid step; `released` selects whether the
@@ -398,7 +397,7 @@ impl CoupledStepper {
         // the bound is taken as it is when it is the smallest (a tie counts as the particles')
         let particle_limited = bound == Some(dt);
         let tf = Instant::now();
-        self.frozen_faces(fluid, particles, dt, released);
+        let frozen = self.frozen_faces(fluid, particles, dt, released);
         times.frozen_faces = tf.elapsed().as_secs_f64();
         let one_way_alpha = !two_way && self.params.one_way_drag_alpha == OneWayDragAlpha::Filtered;
         if one_way_alpha {
@@ -409,13 +408,7 @@ impl CoupledStepper {
         let np = particles.len();
         // the DEM's step hints: the smallest tau_p (it takes a fraction of it), and the coupled
         // drag rate gamma (1 + Lambda) / m resolved at rate dt_p <= coupling.coupled_rate_step
-        let source = face_source(
-            &self.params,
-            &self.fluid,
-            self.face_rho_p,
-            self.alpha_varies,
-            fluid,
-        );
+        let source = face_source(&self.params, &self.fluid, frozen, fluid);
         let mut force = FluidForce {
             n: self.n,
             dx: self.dx,
@@ -593,14 +586,21 @@ impl CoupledStepper {
     }
 }
 
+/// What the frozen faces of a step were computed with, for the faces outside its region.
+#[derive(Debug, Clone, Copy)]
+struct FrozenWith {
+    /// The particles' material density of Lambda (kg/m^3).
+    rho_p: f64,
+    /// Whether the fluid's alpha differs from 1 anywhere (the stress kernel's flag).
+    alpha_varies: bool,
+}
+
 /// What a particle's stencil reads on a face outside the step's frozen region: the values
-/// [`CoupledStepper::frozen_faces`] stores, from the fluid state of the step's start (`rho_p`
-/// and `alpha_varies` as it found them).
+/// [`CoupledStepper::frozen_faces`] stores, from the fluid state of the step's start.
 fn face_source<'a>(
     params: &CouplingParams,
     solver: &'a FluidSolver,
-    rho_p: f64,
-    alpha_varies: bool,
+    frozen: FrozenWith,
     fluid: &'a FluidState,
 ) -> FaceSource<'a> {
     FaceSource {
@@ -608,12 +608,12 @@ fn face_source<'a>(
         lambda: params.two_way.then_some(FaceLambda {
             n: fluid.grid.n,
             alpha: &fluid.alpha,
-            rho_p,
+            rho_p: frozen.rho_p,
             rho: solver.params().rho,
         }),
         stress: params
             .resolved_stress
-            .then(|| solver.stress_kernel(fluid, alpha_varies)),
+            .then(|| solver.stress_kernel(fluid, frozen.alpha_varies)),
     }
 }
 
