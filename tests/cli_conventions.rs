@@ -195,6 +195,63 @@ fn piped(args: &[&str], input: &str) -> (bool, String, String) {
 }
 
 #[test]
+fn calibrate_and_plot_take_several_datasets_as_one() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let grid = std::fs::read_to_string(format!("{root}/calibration/datasets/model_paper_grid.csv"))
+        .unwrap();
+    let lines: Vec<&str> = grid.lines().take(15).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, rows: &[&str]| {
+        let p = dir.path().join(name);
+        let text: String = std::iter::once(lines[0])
+            .chain(rows.iter().copied())
+            .map(|l| format!("{l}\n"))
+            .collect();
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let (whole, a, b) = (
+        write("whole.csv", &lines[1..]),
+        write("a.csv", &lines[1..8]),
+        write("b.csv", &lines[8..]),
+    );
+    let fit = |data: &[&str]| {
+        let mut args = vec!["calibrate"];
+        args.extend_from_slice(data);
+        args.extend_from_slice(&["--out", "-"]);
+        let (ok, out, err) = piped(&args, "");
+        assert!(ok, "{err}");
+        out
+    };
+    // the same rows in the same order give the same fit; the file names both sources
+    let (one, two) = (fit(&[&whole]), fit(&[&a, &b]));
+    let values = |t: &str| -> Vec<String> {
+        t.lines()
+            .filter(|l| !l.starts_with('#') && !l.starts_with("dataset ="))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(values(&one), values(&two));
+    assert!(two.contains("a.csv, ") && two.contains("b.csv"), "{two}");
+    assert_ne!(fit(&[&a]), two, "the second file's rows count");
+    // a missing second file is named
+    let missing = dir.path().join("none.csv");
+    let (ok, _, err) = piped(
+        &["calibrate", &a, missing.to_str().unwrap(), "--out", "-"],
+        "",
+    );
+    assert!(!ok && err.contains("none.csv"), "{err}");
+    // the dataset figures draw both
+    let out = dir.path().join("figs");
+    let (ok, _, err) = piped(
+        &["plot", "dataset", &a, &b, "--out", out.to_str().unwrap()],
+        "",
+    );
+    assert!(ok, "{err}");
+    assert!(out.join("regime_map.png").exists());
+}
+
+#[test]
 fn calibrate_sensitivity_plot_and_simulate_read_dash_as_stdin() {
     let root = env!("CARGO_MANIFEST_DIR");
     let grid = std::fs::read_to_string(format!("{root}/calibration/datasets/model_paper_grid.csv"))

@@ -159,7 +159,7 @@ impl FitReport {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "# G-TAB coefficients fitted by `gtab calibrate {source}`."
+            "# G-TAB coefficients fitted by `gtab calibrate` to {source}."
         );
         let _ = writeln!(
             s,

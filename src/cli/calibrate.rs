@@ -1,5 +1,6 @@
-//! `gtab calibrate DATA.csv [--fix c_b=1] [--start FILE.toml] --out FIT.toml [--json] [--plot DIR]`:
-//! fits the G-TAB coefficients to a dataset (see [`crate::calibrate::fit`]).
+//! `gtab calibrate DATA.csv... [--fix c_b=1] [--start FILE.toml] --out FIT.toml [--json] [--plot DIR]`:
+//! fits the G-TAB coefficients to one dataset or to the rows of several together (see
+//! [`crate::calibrate::fit`]).
 
 use super::stdio::{input_name, is_stdio, read_text};
 use crate::calibrate::dataset::{parse_csv, read_csv};
@@ -12,8 +13,10 @@ use std::path::{Path, PathBuf};
 /// Arguments of `gtab calibrate`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct Args {
-    /// The dataset (CSV, one row per DNS case; see `gtab collect`); `-` reads standard input.
-    pub data: PathBuf,
+    /// The dataset (CSV, one row per DNS case; see `gtab collect`); several are fitted together,
+    /// as one dataset of all their rows; `-` reads standard input.
+    #[arg(required = true, num_args = 1..)]
+    pub data: Vec<PathBuf>,
     /// Hold a coefficient fixed, e.g. `--fix c_b=1` (repeatable; c_f, c_k, c_d or c_b).
     #[arg(long = "fix", value_name = "NAME=VALUE")]
     pub fix: Vec<String>,
@@ -76,11 +79,15 @@ pub struct Outcome {
 
 /// Runs a calibration: reads the data, fits, writes FIT.toml and the figures.
 pub fn calibrate(args: &Args) -> anyhow::Result<Outcome> {
-    super::stdio::one_stdin(&[
-        ("DATA", Some(args.data.as_path())),
-        ("--start", args.start.as_deref()),
-    ])?;
-    let rows = read_rows(&args.data)?;
+    let mut inputs: Vec<(&str, Option<&Path>)> = args
+        .data
+        .iter()
+        .map(|d| ("DATA", Some(d.as_path())))
+        .collect();
+    inputs.push(("--start", args.start.as_deref()));
+    super::stdio::one_stdin(&inputs)?;
+    let rows = read_all_rows(&args.data)?;
+    let sources = data_names(&args.data);
     let start = match &args.start {
         Some(p) if is_stdio(p) => Coefficients::from_toml_str(&read_text(p)?)
             .with_context(|| "--start <stdin>".to_string())?,
@@ -106,9 +113,8 @@ pub fn calibrate(args: &Args) -> anyhow::Result<Outcome> {
         fit_instant: !args.keep_instant,
         ..Default::default()
     };
-    let report =
-        fit(&rows, &opts).with_context(|| format!("calibrating {}", args.data.display()))?;
-    write_fit(&args.out, &report, &args.data)?;
+    let report = fit(&rows, &opts).with_context(|| format!("calibrating {sources}"))?;
+    write_fit(&args.out, &report, &sources)?;
     let (plots, skipped) = match &args.plot {
         Some(dir) => {
             use crate::plot::figures::{DataSource, FigureContext, Sigma, dataset_figures};
@@ -136,9 +142,28 @@ pub fn read_rows(path: &Path) -> anyhow::Result<Vec<crate::calibrate::dataset::D
     }
 }
 
-/// Writes FIT.toml atomically (`-`: to standard output).
-pub fn write_fit(out: &Path, report: &FitReport, data: &Path) -> anyhow::Result<()> {
-    let text = report.to_toml(&input_name(data));
+/// The rows of every dataset in `paths`, in the order given (`-`: standard input).
+pub fn read_all_rows(paths: &[PathBuf]) -> anyhow::Result<Vec<crate::calibrate::dataset::DataRow>> {
+    let mut rows = Vec::new();
+    for p in paths {
+        rows.extend(read_rows(p)?);
+    }
+    Ok(rows)
+}
+
+/// The datasets' names as FIT.toml and the messages give them ("a.csv, b.csv").
+pub fn data_names(paths: &[PathBuf]) -> String {
+    paths
+        .iter()
+        .map(|p| input_name(p))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Writes FIT.toml atomically (`-`: to standard output); `data` names the datasets it was
+/// fitted to.
+pub fn write_fit(out: &Path, report: &FitReport, data: &str) -> anyhow::Result<()> {
+    let text = report.to_toml(data);
     if is_stdio(out) {
         print!("{text}");
         return Ok(());

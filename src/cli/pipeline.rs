@@ -98,7 +98,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     let cal = calibrate(&CalArgs {
-        data: dataset.clone(),
+        data: vec![dataset.clone()],
         fix: Vec::new(),
         start: None,
         out: fit_file.clone(),

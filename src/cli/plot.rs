@@ -4,7 +4,8 @@
 //! * `gtab plot parity DATA.csv [--coefficients FIT.toml] --out STEM`
 //! * `gtab plot regime-map DATA.csv [--coefficients FIT.toml] --out STEM` (figure 8)
 //! * `gtab plot breakup-rate DATA.csv [--coefficients FIT.toml] --out STEM` (figure 9)
-//! * `gtab plot dataset DATA.csv [--coefficients FIT.toml] --out DIR` (the four above)
+//! * `gtab plot dataset DATA.csv... [--coefficients FIT.toml] --out DIR` (the four above; every
+//!   dataset figure takes several DATA files and draws their rows together)
 //! * `gtab plot history RUN/timeseries.csv... --out STEM` (figure 6: STEM_n_c, STEM_r_g)
 //! * `gtab plot spectrum SPECTRUM.csv [--kinematic-viscosity NU] --out STEM` (Kolmogorov units)
 //!
@@ -19,8 +20,9 @@ use std::path::{Path, PathBuf};
 /// A dataset figure's inputs.
 #[derive(clap::Args, Debug, Clone)]
 pub struct DataArgs {
-    /// The dataset CSV (`-`: standard input).
-    pub data: PathBuf,
+    /// The dataset CSV (`-`: standard input); the rows of several are drawn together.
+    #[arg(required = true, num_args = 1..)]
+    pub data: Vec<PathBuf>,
     /// Coefficients for the model curves (default: the paper's).
     #[arg(long, value_name = "FIT.toml")]
     pub coefficients: Option<PathBuf>,
@@ -102,11 +104,11 @@ type Loaded = (
 );
 
 fn load(a: &DataArgs) -> anyhow::Result<Loaded> {
-    super::stdio::one_stdin(&[
-        ("DATA", Some(a.data.as_path())),
-        ("--coefficients", a.coefficients.as_deref()),
-    ])?;
-    let rows = super::calibrate::read_rows(&a.data)?;
+    let mut inputs: Vec<(&str, Option<&Path>)> =
+        a.data.iter().map(|d| ("DATA", Some(d.as_path()))).collect();
+    inputs.push(("--coefficients", a.coefficients.as_deref()));
+    super::stdio::one_stdin(&inputs)?;
+    let rows = super::calibrate::read_all_rows(&a.data)?;
     let (c, sigma) = match &a.coefficients {
         Some(p) if super::stdio::is_stdio(p) => {
             let text = super::stdio::read_text(p)?;

@@ -1,17 +1,20 @@
-//! The G-TAB coefficients (paper section 4) in one serde type, read and written as TOML.
+//! The G-TAB coefficients (paper section 4) in one serde type, read and written as TOML, and the
+//! named sets (presets) a file or a case can start from.
 
 use super::error::ModelError;
 use serde::{Deserialize, Serialize};
 
 /// Model coefficients. Defaults are the paper's: C_F = 0.8, C_k = 2e-4, C_d = 0.3, C_b = 1
 /// (figure 10), C_Theta = 0.2 (4.6), the rate constant 28 (4.15), Ad_eta,crit = 1.8 (figure 8)
-/// and the instantaneous-breakup threshold Ad_eta = 0.5 (section 4).
+/// and the instantaneous-breakup threshold Ad_eta = 0.5 (section 4); that set is also the preset
+/// `"paper"` ([`Coefficients::preset`]).
 ///
 /// A calibrated set written by `gtab calibrate` loads directly: other tables (such as the
 /// uncertainties a fit adds under `[fit]`) are ignored, but an unknown key among the
 /// coefficients (a misspelt `c_kk`) is an error, as a silently ignored coefficient would be.
+/// A `preset = "NAME"` key starts from that named set; the other keys given replace its values.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
+#[serde(try_from = "CoefficientsSpec")]
 pub struct Coefficients {
     /// C_F of (4.2): turbulent forcing.
     pub c_f: f64,
@@ -31,6 +34,43 @@ pub struct Coefficients {
     pub ad_eta_instant: f64,
 }
 
+/// The coefficients as a file or a case writes them: an optional preset and any coefficient,
+/// each replacing the preset's value (the paper's set without a preset).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CoefficientsSpec {
+    preset: Option<String>,
+    c_f: Option<f64>,
+    c_k: Option<f64>,
+    c_d: Option<f64>,
+    c_b: Option<f64>,
+    c_theta: Option<f64>,
+    rate_constant: Option<f64>,
+    ad_eta_crit: Option<f64>,
+    ad_eta_instant: Option<f64>,
+}
+
+impl TryFrom<CoefficientsSpec> for Coefficients {
+    type Error = ModelError;
+
+    fn try_from(s: CoefficientsSpec) -> Result<Self, ModelError> {
+        let base = match &s.preset {
+            Some(name) => Coefficients::preset(name)?,
+            None => Coefficients::default(),
+        };
+        Ok(Coefficients {
+            c_f: s.c_f.unwrap_or(base.c_f),
+            c_k: s.c_k.unwrap_or(base.c_k),
+            c_d: s.c_d.unwrap_or(base.c_d),
+            c_b: s.c_b.unwrap_or(base.c_b),
+            c_theta: s.c_theta.unwrap_or(base.c_theta),
+            rate_constant: s.rate_constant.unwrap_or(base.rate_constant),
+            ad_eta_crit: s.ad_eta_crit.unwrap_or(base.ad_eta_crit),
+            ad_eta_instant: s.ad_eta_instant.unwrap_or(base.ad_eta_instant),
+        })
+    }
+}
+
 impl Default for Coefficients {
     fn default() -> Self {
         Coefficients {
@@ -47,6 +87,20 @@ impl Default for Coefficients {
 }
 
 impl Coefficients {
+    /// The names [`Coefficients::preset`] knows, the default first.
+    pub const PRESETS: [&'static str; 1] = ["paper"];
+
+    /// A named set: `"paper"`, the paper's (the default, see the type's docs).
+    pub fn preset(name: &str) -> Result<Self, ModelError> {
+        match name {
+            "paper" => Ok(Coefficients::default()),
+            _ => Err(ModelError::Parse(format!(
+                "coefficients.preset = \"{name}\" is not a preset (allowed: {})",
+                Coefficients::PRESETS.join(", ")
+            ))),
+        }
+    }
+
     /// Checks every coefficient: all finite and > 0 (C_d >= 0), and
     /// `0 <= ad_eta_instant < ad_eta_crit`.
     pub fn validate(&self) -> Result<(), ModelError> {
@@ -131,6 +185,30 @@ mod tests {
         assert_eq!(Coefficients::from_toml_str(fit).unwrap().c_f, 0.7);
         let top = "c_f = 0.7\n[fit]\nloss = 0.1\n";
         assert_eq!(Coefficients::from_toml_str(top).unwrap().c_f, 0.7);
+    }
+
+    #[test]
+    fn a_preset_is_the_start_and_given_keys_replace_its_values() {
+        for name in Coefficients::PRESETS {
+            let p = Coefficients::preset(name).unwrap();
+            p.validate().unwrap();
+            let text = format!("[coefficients]\npreset = \"{name}\"\n");
+            assert_eq!(Coefficients::from_toml_str(&text).unwrap(), p);
+            let text = format!("preset = \"{name}\"\nc_d = 0.77\n");
+            let c = Coefficients::from_toml_str(&text).unwrap();
+            assert_eq!(c.c_d, 0.77);
+            assert_eq!((c.c_f, c.c_k, c.ad_eta_crit), (p.c_f, p.c_k, p.ad_eta_crit));
+        }
+        assert_eq!(
+            Coefficients::preset("paper").unwrap(),
+            Coefficients::default()
+        );
+        let e = Coefficients::from_toml_str("preset = \"papr\"\n").unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("papr") && msg.contains("allowed: paper"),
+            "{msg}"
+        );
     }
 
     #[test]
