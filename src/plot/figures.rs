@@ -38,21 +38,33 @@ fn points(rows: &[DataRow]) -> Vec<Point<'_>> {
         .collect()
 }
 
-/// The paper's nominal Re_lambda (table 1), to which a measured value within 20 % is assigned:
-/// a campaign at one forcing gives Re_lambda scattered by a few per cent from case to case.
+/// The paper's nominal Re_lambda (table 1), to which the nearest measured value within a factor
+/// [`NOMINAL_RE_LAMBDA_FACTOR`] is assigned: a campaign at one forcing gives Re_lambda scattered
+/// by a few per cent from case to case, and a flow made at table 1's dissipation in this box
+/// settles below table 1's Re_lambda (22-23 for the nominal 30, 37-40 for 43, 54-58 for 64).
 const NOMINAL_RE_LAMBDA: [f64; 3] = [30.0, 43.0, 64.0];
 
-/// Group key: (Re_lambda, the nearest nominal value within 20 % or else rounded; D/d_p rounded).
+/// How far (as a ratio either way) a measured Re_lambda may lie from its nominal value.
+const NOMINAL_RE_LAMBDA_FACTOR: f64 = 1.4;
+
+/// Group key: (Re_lambda, the nearest nominal value within the factor or else rounded; D/d_p
+/// rounded).
 fn group_key(p: &Point<'_>) -> (i64, i64) {
     let re = p.row.re_lambda.unwrap_or(p.g.re_lambda);
-    let nominal = NOMINAL_RE_LAMBDA
-        .into_iter()
-        .find(|n| (re / n - 1.0).abs() < 0.2)
-        .unwrap_or(re);
     (
-        nominal.round() as i64,
+        nominal_re_lambda(re).round() as i64,
         (p.row.aggregate_diameter / p.row.particle_diameter).round() as i64,
     )
+}
+
+/// The nominal Re_lambda a measured one is drawn under (see [`NOMINAL_RE_LAMBDA`]).
+fn nominal_re_lambda(re: f64) -> f64 {
+    let distance = |n: f64| (re / n).ln().abs();
+    NOMINAL_RE_LAMBDA
+        .into_iter()
+        .min_by(|a, b| distance(*a).total_cmp(&distance(*b)))
+        .filter(|n| distance(*n) < NOMINAL_RE_LAMBDA_FACTOR.ln())
+        .unwrap_or(re)
 }
 
 fn marker_for(re: i64, d_over_dp: i64) -> (Marker, usize) {
@@ -807,6 +819,22 @@ mod tests {
                 assert!(s.contains("synthetic"), "{}", f.display());
                 assert!(!s.contains("DNS"), "{}", f.display());
             }
+        }
+    }
+
+    #[test]
+    fn measured_re_lambda_is_drawn_under_the_nearest_nominal_value() {
+        for (measured, nominal) in [
+            (22.0, 30.0),
+            (26.0, 30.0),
+            (36.5, 43.0),
+            (47.0, 43.0),
+            (54.4, 64.0),
+            (66.0, 64.0),
+            (20.0, 20.0),
+            (100.0, 100.0),
+        ] {
+            assert_eq!(nominal_re_lambda(measured), nominal, "{measured}");
         }
     }
 
