@@ -42,8 +42,9 @@ module gtab
      real(c_double) :: breakup_time_in_step, released, breakup_rate
   end type gtab_parcel_step
 
-  public :: gtab_coefficients_default, gtab_predict, gtab_predict_batch, gtab_parcel_init, &
-       gtab_parcel_advance, gtab_last_error, gtab_version_string, gtab_set_threads, gtab_threads
+  public :: gtab_coefficients_default, gtab_coefficients_load, gtab_predict, gtab_predict_batch, &
+       gtab_parcel_init, gtab_parcel_advance, gtab_last_error, gtab_version_string, gtab_set_threads, &
+       gtab_threads
 
   interface
      function gtab_coefficients_default(out) bind(C, name="gtab_coefficients_default") result(s)
@@ -92,6 +93,12 @@ module gtab
        type(gtab_parcel_step), intent(out) :: step
        integer(c_int32_t) :: s
      end function
+     function c_gtab_coefficients_load(path, out) bind(C, name="gtab_coefficients_load") result(s)
+       import :: c_int32_t, c_char, gtab_coefficients
+       character(kind=c_char), intent(in) :: path(*)
+       type(gtab_coefficients), intent(out) :: out
+       integer(c_int32_t) :: s
+     end function
      function c_gtab_last_error(buf, len) bind(C, name="gtab_last_error") result(s)
        import :: c_int32_t, c_char, c_size_t
        character(kind=c_char), intent(out) :: buf(*)
@@ -105,6 +112,15 @@ module gtab
   end interface
 
 contains
+
+  !> Reads a coefficient file (TOML: a `gtab calibrate` FIT.toml, or `preset = "paper"` with any
+  !> coefficients beside it) into `out`; GTAB_ERR_INVALID with the reason in gtab_last_error().
+  function gtab_coefficients_load(path, out) result(s)
+    character(len=*), intent(in) :: path
+    type(gtab_coefficients), intent(out) :: out
+    integer(c_int32_t) :: s
+    s = c_gtab_coefficients_load(trim(path)//c_null_char, out)
+  end function
 
   !> The last error message of this thread as a Fortran string.
   function gtab_last_error() result(msg)

@@ -177,7 +177,17 @@ fn fortran_example_links_and_agrees_with_rust() {
         .arg(static_lib())
         .args(["-lpthread", "-ldl", "-lm", "-o"])
         .arg(&exe));
-    let out = run(&mut Command::new(&exe));
+    let fit = root().join("calibration/fits/dns_regime_map_re30.toml");
+    let out = run(Command::new(&exe).arg(&fit));
     // es25.17 prints 18 significant digits; libm as for C.
     check_output(&out, 1e-14);
+    // the coefficient file through the module's loader: its C_k, and a missing file named
+    let want = gtab::model::Coefficients::load(&fit).unwrap().c_k;
+    let c_k: f64 = value(&out, "loaded_c_k").parse().unwrap();
+    assert!((c_k / want - 1.0).abs() < 1e-15, "{c_k} vs {want}");
+    let missing = value(&out, "load_missing");
+    assert!(
+        missing.starts_with("2 ") && missing.contains(".missing"),
+        "{missing}"
+    );
 }

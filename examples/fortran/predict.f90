@@ -11,6 +11,7 @@ program predict
   type(gtab_parcel_step) :: st
   integer(c_int32_t) :: s, status(3)
   integer :: i
+  character(len=1024) :: fit_file
 
   c%particle_diameter = 20d-6
   c%particle_density = 2650d0
@@ -53,4 +54,17 @@ program predict
   cells(3)%hamaker = 1d-21
   s = gtab_predict_batch(cells, 3_c_size_t, coef, out, status)
   print '(a,3(1x,i0))', 'batch_regimes', out%regime
+
+  ! A fitted coefficient file, if one is named on the command line (as `gtab calibrate` writes it).
+  if (command_argument_count() >= 1) then
+     call get_command_argument(1, fit_file)
+     s = gtab_coefficients_load(fit_file, coef)
+     if (s /= GTAB_OK) then
+        print '(a)', 'gtab_coefficients_load failed: '//gtab_last_error()
+        stop 1
+     end if
+     print '(a,es25.17)', 'loaded_c_k ', coef%c_k
+     s = gtab_coefficients_load(trim(fit_file)//'.missing', coef)
+     print '(a,i0,a,a)', 'load_missing ', s, ' ', gtab_last_error()
+  end if
 end program predict
