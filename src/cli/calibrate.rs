@@ -79,14 +79,7 @@ pub struct Outcome {
 
 /// Runs a calibration: reads the data, fits, writes FIT.toml and the figures.
 pub fn calibrate(args: &Args) -> anyhow::Result<Outcome> {
-    let mut inputs: Vec<(&str, Option<&Path>)> = args
-        .data
-        .iter()
-        .map(|d| ("DATA", Some(d.as_path())))
-        .collect();
-    inputs.push(("--start", args.start.as_deref()));
-    super::stdio::one_stdin(&inputs)?;
-    let rows = read_all_rows(&args.data)?;
+    let rows = read_datasets(&args.data, ("--start", args.start.as_deref()))?;
     let sources = data_names(&args.data);
     let start = match &args.start {
         Some(p) if is_stdio(p) => Coefficients::from_toml_str(&read_text(p)?)
@@ -142,8 +135,16 @@ pub fn read_rows(path: &Path) -> anyhow::Result<Vec<crate::calibrate::dataset::D
     }
 }
 
-/// The rows of every dataset in `paths`, in the order given (`-`: standard input).
-pub fn read_all_rows(paths: &[PathBuf]) -> anyhow::Result<Vec<crate::calibrate::dataset::DataRow>> {
+/// The rows of every dataset in `paths`, in the order given (`-`: standard input, which at most
+/// one of them and the command's `other` input may read).
+pub fn read_datasets(
+    paths: &[PathBuf],
+    other: (&str, Option<&Path>),
+) -> anyhow::Result<Vec<crate::calibrate::dataset::DataRow>> {
+    let mut inputs: Vec<(&str, Option<&Path>)> =
+        paths.iter().map(|d| ("DATA", Some(d.as_path()))).collect();
+    inputs.push(other);
+    super::stdio::one_stdin(&inputs)?;
     let mut rows = Vec::new();
     for p in paths {
         rows.extend(read_rows(p)?);

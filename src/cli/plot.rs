@@ -104,11 +104,8 @@ type Loaded = (
 );
 
 fn load(a: &DataArgs) -> anyhow::Result<Loaded> {
-    let mut inputs: Vec<(&str, Option<&Path>)> =
-        a.data.iter().map(|d| ("DATA", Some(d.as_path()))).collect();
-    inputs.push(("--coefficients", a.coefficients.as_deref()));
-    super::stdio::one_stdin(&inputs)?;
-    let rows = super::calibrate::read_all_rows(&a.data)?;
+    let rows =
+        super::calibrate::read_datasets(&a.data, ("--coefficients", a.coefficients.as_deref()))?;
     let (c, sigma) = match &a.coefficients {
         Some(p) if super::stdio::is_stdio(p) => {
             let text = super::stdio::read_text(p)?;
