@@ -40,6 +40,7 @@ fn bench_coupled_reports_the_phases_it_timed() {
     // the simulate default kernel, and the mean mode the bench takes by default
     assert_eq!(j["filter_kernel"].as_str(), Some("implicit_diffusion"));
     assert_eq!(j["mean_mode"].as_str(), Some("exponential"));
+    assert_eq!(j["fluid_sampling"].as_str(), Some("step_start"));
     // The split adds up to the phases' wall time.
     let phases = &j["phases"];
     let sum = |p: &str, k: &str| phases[p][k].as_f64().unwrap();

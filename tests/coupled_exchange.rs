@@ -74,17 +74,27 @@ fn fluid_momentum(f: &FluidState, rho: f64) -> [f64; 3] {
 
 #[test]
 fn fluid_plus_particles_momentum_changes_only_by_the_forcing_impulse() {
-    momentum_changes_only_by_the_forcing_impulse("explicit");
+    momentum_changes_only_by_the_forcing_impulse("mean_mode = \"explicit\"");
 }
 
 #[test]
 fn with_the_exponential_mean_mode_momentum_changes_only_by_the_forcing_impulse() {
-    momentum_changes_only_by_the_forcing_impulse("exponential");
+    momentum_changes_only_by_the_forcing_impulse("mean_mode = \"exponential\"");
 }
 
-fn momentum_changes_only_by_the_forcing_impulse(mean_mode: &str) {
+#[test]
+fn with_the_fluid_sampled_at_the_step_start_momentum_changes_only_by_the_forcing_impulse() {
+    for mode in ["explicit", "exponential"] {
+        momentum_changes_only_by_the_forcing_impulse(&format!(
+            "mean_mode = \"{mode}\"\nfluid_sampling = \"step_start\""
+        ));
+    }
+}
+
+/// `coupling`: the lines of the case's `[coupling]` table.
+fn momentum_changes_only_by_the_forcing_impulse(coupling: &str) {
     let c = case(&format!(
-        "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n[coupling]\nmean_mode = \"{mean_mode}\"\n",
+        "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n[coupling]\n{coupling}\n",
     ));
     let mut st = stepper(&c, None);
     let grid = *st.fluid.grid();
@@ -147,9 +157,19 @@ fn cloud_with_reach(
     reach_factor: f64,
     steps: usize,
 ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool) {
-    let c = case(
-        "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n",
-    );
+    cloud_with(reach_factor, "every_stage", steps)
+}
+
+/// [`cloud_with_reach`] with the fluid sampled as `sampling` says (`[coupling] fluid_sampling`).
+#[allow(clippy::type_complexity)]
+fn cloud_with(
+    reach_factor: f64,
+    sampling: &str,
+    steps: usize,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool) {
+    let c = case(&format!(
+        "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n[coupling]\nfluid_sampling = \"{sampling}\"\n",
+    ));
     let grid = Grid::new(c.grid(), c.box_length()).unwrap();
     let solver = FluidSolver::new(&grid, &fluid_params(&c)).unwrap();
     let mut params = coupling_params(&c);
@@ -210,10 +230,57 @@ fn the_frozen_region_changes_the_cost_not_the_values() {
 }
 
 #[test]
-fn single_particle_relaxes_with_the_stokes_time_constant() {
-    let c = case(
-        "[flow]\ngrid = 16\nbox_over_dp = 160\n[particle]\ncohesion = \"none\"\n[coupling]\ntwo_way = false\ndrag = \"stokes\"\n",
+fn fluid_sampled_at_the_step_start_stays_close_to_every_stage_and_is_not_the_same() {
+    // a fast cloud (up to 2 m/s, moving up to a cell per step) in a turbulent field: holding
+    // each particle's fluid data over the step moves the velocities by the field's change
+    // along a step's path (6 % of what the drag changes in 40 steps here; a particle reading
+    // another's data would be off by the whole change)
+    let (_, v_every, u_every, cells_every, _) = cloud_with(2.0, "every_stage", 40);
+    let (_, v_start, u_start, cells_start, _) = cloud_with(2.0, "step_start", 40);
+    // the frozen region (a cache) then holds the start stencils only, whatever its reach factor
+    assert!(cells_start < cells_every, "{cells_start} vs {cells_every}");
+    let (_, v_start0, u_start0, ..) = cloud_with(0.0, "step_start", 40);
+    let flat = |a: &[[f64; 3]]| a.concat();
+    assert_eq!(flat(&v_start), flat(&v_start0));
+    assert_eq!(u_start, u_start0);
+    assert_ne!(u_every, u_start, "the fluid felt no difference");
+    let (_, v0, ..) = cloud_with(2.0, "every_stage", 0);
+    let change = v_every
+        .iter()
+        .zip(&v0)
+        .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    let gap = v_every
+        .iter()
+        .zip(&v_start)
+        .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f64::max))
+        .fold(0.0, f64::max);
+    assert!(gap > 0.0, "the sampling changed nothing");
+    assert!(
+        gap < 0.1 * change,
+        "step-start sampling moved a velocity by {gap:e} m/s, the drag's change being {change:e}"
     );
+}
+
+#[test]
+fn single_particle_relaxes_with_the_stokes_time_constant() {
+    // in a uniform stream with Stokes drag the fluid data are the same wherever a particle is,
+    // so sampling them at the step's start gives the same velocities
+    let every = stokes_relaxation("every_stage");
+    let start = stokes_relaxation("step_start");
+    assert_eq!(every.len(), start.len());
+    for (a, b) in every.iter().zip(&start) {
+        // the same to the interpolation weights' round-off
+        assert!((a[0] - b[0]).abs() <= 1e-14 * a[0].abs(), "{a:?} vs {b:?}");
+    }
+}
+
+/// The velocity history of one particle released from rest in a uniform one-way stream with
+/// Stokes drag, checked against u0 (1 - exp(-t / tau_p)) at every step.
+fn stokes_relaxation(sampling: &str) -> Vec<[f64; 3]> {
+    let c = case(&format!(
+        "[flow]\ngrid = 16\nbox_over_dp = 160\n[particle]\ncohesion = \"none\"\n[coupling]\ntwo_way = false\ndrag = \"stokes\"\nfluid_sampling = \"{sampling}\"\n",
+    ));
     let mut st = stepper(&c, Some(ForcingTarget::None));
     let grid = *st.fluid.grid();
     let mut fluid = FluidState::at_rest(grid);
@@ -228,6 +295,7 @@ fn single_particle_relaxes_with_the_stokes_time_constant() {
     .unwrap();
     let tau_p = response_time(2650.0, d_p, c.fluid.density, c.fluid.kinematic_viscosity);
     let mut checked = 0;
+    let mut history = Vec::new();
     while fluid.time < 2.0 * tau_p {
         st.step(&mut fluid, &mut parts, true).unwrap();
         let expect = u0 * (1.0 - (-fluid.time / tau_p).exp());
@@ -238,11 +306,13 @@ fn single_particle_relaxes_with_the_stokes_time_constant() {
             fluid.time
         );
         assert!(parts.vel[0][1].abs() < 1e-15 && parts.vel[0][2].abs() < 1e-15);
+        history.push(parts.vel[0]);
         checked += 1;
     }
     assert!(checked > 10);
     // the one-way fluid is untouched
     assert!(fluid.u.iter().all(|u| (u - u0).abs() < 1e-12));
+    history
 }
 
 /// Slip and (2.20) drag magnitude at the inner (r < R/2) and outer (r > 0.85 R) particles of a held

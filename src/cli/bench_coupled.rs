@@ -16,9 +16,9 @@
 //! tau_f the aggregate took to lose half its particles (capped at 1000): the cost of a
 //! paper-length run that breaks like this one.
 
-use crate::dns::coupling::MeanMode;
 use crate::dns::coupling::filter::FilterKernel;
 use crate::dns::coupling::step::{CoupledStepReport, CoupledStepper};
+use crate::dns::coupling::{FluidSampling, MeanMode};
 use crate::dns::dem::Cohesion;
 use crate::dns::fluid::{FlowStats, FluidSolver, Grid};
 use crate::dns::run::case::{Case, Preset};
@@ -75,6 +75,11 @@ pub struct Args {
     /// (the simulate default) or "gaussian" (the default before 2026-12-24).
     #[arg(long = "filter-kernel", default_value = "implicit_diffusion", value_parser = parse_filter_kernel)]
     pub filter_kernel: FilterKernel,
+    /// Where a particle's force reads the frozen fluid within a fluid step (`[coupling]
+    /// fluid_sampling`): "step_start" (once, at the step's start, held over the sub-steps) or
+    /// "every_stage" (the simulate default, at every RK stage of every sub-step).
+    #[arg(long = "fluid-sampling", default_value = "step_start", value_parser = parse_fluid_sampling)]
+    pub fluid_sampling: FluidSampling,
     /// Seed of the synthetic field.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
@@ -188,6 +193,7 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
     case.coupling.mean_mode = args.mean_mode;
     case.coupling.filter_kernel = args.filter_kernel;
     case.coupling.fluid_force_every = args.fluid_force_every;
+    case.coupling.fluid_sampling = args.fluid_sampling;
     case.aggregate.diameter_over_dp = d_over_dp;
     case.aggregate.builtin = Some(builtin.into());
     if args.ad > 0.0 {
@@ -226,6 +232,10 @@ fn parse_filter_kernel(s: &str) -> Result<FilterKernel, String> {
     parse_named(s, "\"implicit_diffusion\" or \"gaussian\"")
 }
 
+fn parse_fluid_sampling(s: &str) -> Result<FluidSampling, String> {
+    parse_named(s, "\"every_stage\" or \"step_start\"")
+}
+
 /// What the bench measured.
 #[derive(Debug, Clone, Serialize)]
 pub struct CoupledBench {
@@ -245,6 +255,8 @@ pub struct CoupledBench {
     pub filter_kernel: FilterKernel,
     /// DEM sub-steps per fluid-force evaluation.
     pub fluid_force_every: u32,
+    /// Where a particle's force reads the frozen fluid within a fluid step.
+    pub fluid_sampling: FluidSampling,
     /// Held phase.
     pub held: PhaseTiming,
     /// The first tau_f after release.
@@ -345,6 +357,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
             mean_mode: case.coupling.mean_mode,
             filter_kernel: case.coupling.filter_kernel,
             fluid_force_every: case.coupling.fluid_force_every,
+            fluid_sampling: case.coupling.fluid_sampling,
             held,
             before,
             after,
@@ -379,6 +392,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "stiffness": b.stiffness,
             "mean_mode": b.mean_mode,
             "filter_kernel": b.filter_kernel,
+            "fluid_sampling": b.fluid_sampling,
             "seconds_per_tau_f_held": finite(b.held.seconds_per_tau_f()),
             "seconds_per_tau_f_before": finite(b.before.seconds_per_tau_f()),
             "seconds_per_tau_f_after": finite(b.after.seconds_per_tau_f()),

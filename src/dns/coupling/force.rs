@@ -49,7 +49,17 @@
 //! round-off as before; the sub-step bound then takes the particle rate gamma / m, and the
 //! collisions (tau_col / 20) set the sub-step. One-way coupling has no balance and stays as it is.
 //!
-//! ## Cost (one evaluation per particle per RK stage)
+//! ## Where the frozen field is read (`[coupling] fluid_sampling`)
+//! `every_stage` (the default) interpolates the fluid data at the particle's position at every
+//! RK stage of every sub-step; `step_start` interpolates them once, where the particle is at the
+//! step's start (the evaluation that sets the sub-step bound), and holds them over the step's
+//! sub-steps, the force's dependence on the particle's own velocity staying live
+//! ([`FluidSampling`]). Holding the field in space over a step is an error of the same order as
+//! holding it in time, which every mode does: over a step the fluid at a point changes by
+//! dt du/dt ~ dt |u| |grad u|, and the field along a particle's path by dt |v| |grad u|, with
+//! |v| ~ |u| for particles that follow the flow.
+//!
+//! ## Cost (one evaluation per particle per RK stage, or per fluid step with `step_start`)
 //! The frozen face fields are interleaved into one [`FacePoint`] per face (u, Lambda, div(tau)),
 //! built only in the blocks the particles can reach ([`super::region`]; NaN elsewhere), so one
 //! trilinear gather fetches all three; the six one-dimensional stencils
@@ -97,6 +107,31 @@ pub enum OneWayDragAlpha {
     /// The particles' filtered alpha (2.17), projected at the start of each fluid step and
     /// kept from the fluid: a packed aggregate's particles feel the dense-suspension drag.
     Filtered,
+}
+
+/// Where along a particle's path within one fluid step the fluid data its force reads are
+/// sampled (`[coupling] fluid_sampling`): the fluid velocity, Lambda and div(tau) at the
+/// particle, alpha and the drag coefficient gamma = m F(alpha, Re_p) alpha / tau_p of (2.20).
+///
+/// The fluid itself is frozen over the step either way (the step's splitting); what differs is
+/// whether the particle reads that frozen field where it is at each DEM stage or where it was
+/// at the step's start. A particle moves at most `particle_cfl` cells in a step, a free one in
+/// the 128^3 baseline typically 0.07 of a cell and one in a packed aggregate 1e-4, so the two
+/// differ by the field's change over that distance, the same first order in the fluid step as
+/// the frozen field. The force's dependence on the particle's own velocity stays live at every
+/// stage (gamma (u - r - v) with the balance's response r, or gamma (vbar - v) and the mean
+/// mode's relaxation), so the sub-step's stability and the exchange's momentum balance are those
+/// of `every_stage`. The fluid torque (A1), when on, still reads the rotation rate at each stage.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FluidSampling {
+    /// Interpolated at the particle's position at every RK stage of every DEM sub-step: about
+    /// 27 evaluations per particle per fluid step on the baseline (13.6 sub-steps).
+    #[default]
+    EveryStage,
+    /// Interpolated once, at the step's start position and velocity (the evaluation that sets
+    /// the sub-step bound), and held over the step's sub-steps.
+    StepStart,
 }
 
 /// The frozen fluid data at one face storage point, for the velocity component of that face.
@@ -174,6 +209,9 @@ pub struct FluidForce<'a> {
     pub fluid_torque: bool,
     /// How the mean mode of the two-way drag is integrated (with a balance only).
     pub mean_mode: MeanMode,
+    /// Each particle's fluid data sampled at the step's start ([`FluidSampling::StepStart`]),
+    /// read instead of interpolating at every stage; None: interpolated at every stage.
+    pub sampled: Option<&'a [ParticleForcing]>,
 }
 
 /// The weighted sums of u, Lambda and div(tau) over a stencil, each face read by `read`.
@@ -193,6 +231,13 @@ fn stencil_sum(st: &Stencil, read: impl Fn(usize) -> FacePoint) -> [f64; 3] {
 #[inline(always)]
 fn stencil_sum_u(st: &Stencil, read: impl Fn(usize) -> f64) -> f64 {
     st.idx.iter().zip(&st.w).map(|(&i, &w)| w * read(i)).sum()
+}
+
+/// The force on a free particle (N) of velocity `v` from its fluid data `p`, with `response`
+/// the fluid's velocity change at the particle since the step's start (module docs).
+#[inline(always)]
+fn force_from(p: &ParticleForcing, v: [f64; 3], response: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|c| p.gamma * (p.u[c] - response[c] - v[c]) + p.stress_force[c])
 }
 
 /// What [`FluidForce::particle`] returns for one particle.
@@ -279,17 +324,16 @@ impl FluidForce<'_> {
     /// particle since the step's start ([`LocalBalance::with_fluid_response`]; zero one-way).
     #[inline]
     pub fn force(&self, x: [f64; 3], v: [f64; 3], m: f64, d: f64, response: [f64; 3]) -> [f64; 3] {
-        let p = self.particle(x, v, m, d);
-        let mut f = [0.0; 3];
-        for c in 0..3 {
-            f[c] = p.gamma * (p.u[c] - response[c] - v[c]) + p.stress_force[c];
-        }
-        f
+        force_from(&self.particle(x, v, m, d), v, response)
     }
 
-    /// [`Self::particle`] for particle `i` of `particles`.
+    /// The fluid data of particle `i` of `particles`: [`Self::particle`] at its position now,
+    /// or what was sampled at the step's start ([`Self::sampled`]).
     #[inline]
     fn particle_at(&self, particles: &ParticleSet, i: usize) -> ParticleForcing {
+        if let Some(s) = self.sampled {
+            return s[i];
+        }
         let (x, v) = (particles.pos[i], particles.vel[i]);
         self.particle(x, v, particles.mass[i], particles.diameter[i])
     }
@@ -427,11 +471,9 @@ impl FluidForce<'_> {
     ) {
         for (k, o) in out.iter_mut().enumerate() {
             let i = first + k;
-            *o = self.force(
-                particles.pos[i],
+            *o = force_from(
+                &self.particle_at(particles, i),
                 particles.vel[i],
-                particles.mass[i],
-                particles.diameter[i],
                 response.get(i).copied().unwrap_or([0.0; 3]),
             );
         }
@@ -540,11 +582,9 @@ impl ExternalForce for FluidForce<'_> {
                 let o = unsafe { out.part_mut(mine.clone()) };
                 for (k, f) in o.iter_mut().enumerate() {
                     let i = mine.start + k;
-                    *f = self.force(
-                        particles.pos[i],
+                    *f = force_from(
+                        &self.particle_at(particles, i),
                         particles.vel[i],
-                        particles.mass[i],
-                        particles.diameter[i],
                         b.response_of(i, moments),
                     );
                 }
@@ -583,6 +623,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: false,
+            sampled: None,
             mean_mode: MeanMode::Explicit,
         };
         let d: f64 = 20e-6;
@@ -638,6 +679,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: false,
+            sampled: None,
             mean_mode: MeanMode::Explicit,
         };
         let (d, m) = (20e-6, 1.1e-11);
@@ -711,6 +753,7 @@ mod tests {
             substep_bound: None,
             balance: Some(&balance),
             fluid_torque: false,
+            sampled: None,
             mean_mode: MeanMode::Explicit,
         };
         let m = p.mass[0];
@@ -767,6 +810,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: false,
+            sampled: None,
             mean_mode: MeanMode::Exponential,
         };
         let rates: Vec<f64> = (0..2)
@@ -799,6 +843,7 @@ mod tests {
         }
         // explicit mode: no relaxation
         let explicit = FluidForce {
+            sampled: None,
             mean_mode: MeanMode::Explicit,
             ..force
         };
@@ -839,6 +884,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: true,
+            sampled: None,
             mean_mode: MeanMode::Explicit,
         };
         let d = 20e-6;
@@ -890,6 +936,7 @@ mod tests {
             substep_bound: None,
             balance: None,
             fluid_torque: false,
+            sampled: None,
             mean_mode: MeanMode::Explicit,
         };
         let (d, m) = (20e-6, 1e-11);
@@ -942,8 +989,18 @@ mod tests {
             (true, MeanMode::Exponential),
             (false, MeanMode::Explicit),
         ];
-        for (with_balance, mean_mode) in modes {
-            let force = FluidForce {
+        // the data sampled at other positions (as at a step's start), for the step-start runs
+        let mut moved = p.clone();
+        for x in moved.pos.iter_mut() {
+            x.iter_mut()
+                .for_each(|q| *q = (*q + 3.7e-5).rem_euclid(8e-4));
+        }
+        let mut start = Vec::new();
+        for (with_balance, mean_mode, sampled) in modes
+            .into_iter()
+            .flat_map(|(b, m)| [(b, m, false), (b, m, true)])
+        {
+            let mut force = FluidForce {
                 n,
                 dx,
                 faces: [&faces[0], &faces[1], &faces[2]],
@@ -957,10 +1014,31 @@ mod tests {
                 balance: with_balance.then_some(&balance),
                 fluid_torque: false,
                 mean_mode,
+                sampled: None,
             };
+            if sampled {
+                start = (0..p.len())
+                    .map(|i| force.particle(moved.pos[i], moved.vel[i], p.mass[i], p.diameter[i]))
+                    .collect();
+            }
+            let mut live = vec![[0.0; 3]; p.len()];
+            force.forces(&p, &mut live);
+            force.sampled = sampled.then_some(&start[..]);
             let mut serial = vec![[0.0; 3]; p.len()];
             force.forces(&p, &mut serial);
             assert!(serial.iter().flatten().all(|x| x.is_finite() && *x != 0.0));
+            if sampled {
+                // the sampled data replace the interpolation at the particles' own positions:
+                // the same as the live force of the moved set at the current velocities
+                assert_ne!(serial, live, "balance {with_balance}, {mean_mode:?}");
+                let mut expect = vec![[0.0; 3]; p.len()];
+                force.sampled = None;
+                if !with_balance {
+                    force.forces(&moved, &mut expect);
+                    assert_eq!(serial, expect, "without a balance");
+                }
+                force.sampled = Some(&start[..]);
+            }
             for threads in 1..=3 {
                 let pool = rayon::ThreadPoolBuilder::new()
                     .num_threads(threads)
@@ -972,7 +1050,10 @@ mod tests {
                     let (o, s) = (SharedSlice::new(&mut out), SharedSlice::new(&mut scratch));
                     team::run(threads, |t| force.forces_team(&p, &o, &s, t));
                 });
-                assert_eq!(out, serial, "{threads} threads, balance {with_balance}");
+                assert_eq!(
+                    out, serial,
+                    "{threads} threads, balance {with_balance}, sampled {sampled}"
+                );
                 if force.relaxes() {
                     let mut dv = vec![[0.0; 3]; p.len()];
                     assert!(force.relax(&p, 3e-7, &mut dv));

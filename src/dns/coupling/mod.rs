@@ -24,5 +24,5 @@ pub mod region;
 pub mod step;
 pub mod transfer;
 
-pub use force::{MeanMode, OneWayDragAlpha};
+pub use force::{FluidSampling, MeanMode, OneWayDragAlpha};
 pub use step::{CoupledStepper, CouplingError, CouplingParams};

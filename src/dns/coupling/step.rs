@@ -19,7 +19,9 @@ use super::balance::LocalBalance;
 use super::drag::DragLaw;
 use super::faces::{FaceLambda, FaceSource};
 use super::filter::FilterKernel;
-use super::force::{FacePoint, FluidForce, MeanMode, OneWayDragAlpha};
+use super::force::{
+    FacePoint, FluidForce, FluidSampling, MeanMode, OneWayDragAlpha, ParticleForcing,
+};
 use super::projection::{ProjectedField, Projector};
 use super::region::{Region, reach_for};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
@@ -130,6 +132,9 @@ pub struct CouplingParams {
     /// DEM sub-steps per evaluation of the fluid force (a multi-rate step for stiff contacts,
     /// [`DemSolver::set_external_force_every`]; 1 = every RK stage).
     pub fluid_force_every: u32,
+    /// Where along its path in a fluid step a particle's force reads the frozen fluid
+    /// ([`FluidSampling`]).
+    pub fluid_sampling: FluidSampling,
     /// Held particles exchange momentum with the fluid (true) or only displace it (false).
     pub hold_exchange: bool,
     /// How far ahead the frozen face data are built around each free particle, in multiples
@@ -155,6 +160,8 @@ pub struct CoupledStepper {
     balance: LocalBalance,
     /// Each particle's drag rate gamma / m at the step's start (1/s).
     rates: Vec<f64>,
+    /// Each particle's fluid data at the step's start (what [`FluidSampling::StepStart`] holds).
+    sampled: Vec<ParticleForcing>,
     f_inter: [ProjectedField; 3],
     /// alpha^{n+1} for the fluid (two-way), or the particles' alpha of the step's start for a
     /// one-way drag law that reads it ([`OneWayDragAlpha::Filtered`]).
@@ -201,6 +208,7 @@ impl CoupledStepper {
             faces: [Vec::new(), Vec::new(), Vec::new()],
             balance: LocalBalance::default(),
             rates: Vec::new(),
+            sampled: Vec::new(),
             f_inter: std::array::from_fn(|_| ProjectedField::new(c, 0.0)),
             alpha_new: ProjectedField::new(c, 1.0),
             impulse: Vec::new(),
@@ -313,8 +321,17 @@ impl CoupledStepper {
             self.balance
                 .build(n, self.dx, particles, lambda, |d, idx| uvw[d][idx]);
         }
-        // Only where the particles can reach during this step (`region`); elsewhere NaN.
+        // Only where the particles can reach during this step (`region`); elsewhere NaN. Fluid
+        // data sampled at the step's start are read at the start positions only (the torque's
+        // rotation rate, when on, at every stage).
         let dx = self.dx;
+        let reach_factor = if self.params.fluid_sampling == FluidSampling::StepStart
+            && !self.params.fluid_torque
+        {
+            0.0
+        } else {
+            self.params.region_reach_factor
+        };
         let region = Region::around(n, dx, &particles.pos, |i| {
             let v = particles.vel[i];
             reach_for(
@@ -322,7 +339,7 @@ impl CoupledStepper {
                 dt,
                 dx,
                 !released || particles.held[i],
-                self.params.region_reach_factor,
+                reach_factor,
             )
         });
         let mut alpha_varies = false;
@@ -427,8 +444,13 @@ impl CoupledStepper {
             balance: None,
             fluid_torque: self.params.fluid_torque,
             mean_mode: self.params.mean_mode,
+            sampled: None,
         };
-        let (rate_max, tau_min) = substep_hints(&force, particles, &mut self.rates);
+        let (rate_max, tau_min) =
+            substep_hints(&force, particles, &mut self.rates, &mut self.sampled);
+        if self.params.fluid_sampling == FluidSampling::StepStart {
+            force.sampled = Some(&self.sampled);
+        }
         if two_way {
             if self.params.mean_mode == MeanMode::Exponential {
                 // the points' mean drag rates of the step's start, for the mean mode's exponential
@@ -620,11 +642,17 @@ fn face_source<'a>(
 /// The DEM's step hints from the fluid force at the start of the step: the largest coupled
 /// drag rate gamma (1 + Lambda) / m (gamma / m with the exponential mean mode) and the smallest
 /// Stokes response time rho_p d^2/(18 rho nu); each particle's drag rate gamma / m into `rates`.
-fn substep_hints(force: &FluidForce, particles: &ParticleSet, rates: &mut Vec<f64>) -> (f64, f64) {
+fn substep_hints(
+    force: &FluidForce,
+    particles: &ParticleSet,
+    rates: &mut Vec<f64>,
+    sampled: &mut Vec<ParticleForcing>,
+) -> (f64, f64) {
     let np = particles.len();
     let mut rate_max = 0.0f64;
     let mut tau_min = f64::INFINITY;
     rates.clear();
+    sampled.clear();
     for i in 0..np {
         let p = force.particle(
             particles.pos[i],
@@ -633,6 +661,7 @@ fn substep_hints(force: &FluidForce, particles: &ParticleSet, rates: &mut Vec<f6
             particles.diameter[i],
         );
         rates.push(p.gamma / particles.mass[i]);
+        sampled.push(p);
         // the exponential mean mode leaves only the relative motion, at the particle rate
         let lmax = match force.mean_mode {
             MeanMode::Explicit => p.lambda.iter().copied().fold(0.0, f64::max),

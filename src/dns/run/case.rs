@@ -21,7 +21,7 @@
 use super::outcome::OutcomeRules;
 use crate::dns::coupling::drag::DragLaw;
 use crate::dns::coupling::filter::FilterKernel;
-use crate::dns::coupling::{MeanMode, OneWayDragAlpha};
+use crate::dns::coupling::{FluidSampling, MeanMode, OneWayDragAlpha};
 use crate::dns::dem::cohesion::jkr::{DEFAULT_POISSON_RATIO, DEFAULT_YOUNGS_MODULUS};
 use crate::dns::dem::{Cohesion, DemError, DemParams};
 use crate::dns::fluid::{CflMeasure, InterphaseScheme};
@@ -433,6 +433,12 @@ pub struct CouplingSection {
     /// the fluid force's own step where the k = 10 N/m runs have it
     /// ([`crate::dns::dem::DemSolver::set_external_force_every`]).
     pub fluid_force_every: u32,
+    /// Where along its path in a fluid step a particle's force reads the frozen fluid (its
+    /// velocity, Lambda, div(tau), alpha and the drag coefficient): "every_stage" (default, at
+    /// the particle's position at every RK stage of every sub-step) or "step_start" (once, at
+    /// the step's start, held over the sub-steps; the force's dependence on the particle's own
+    /// velocity stays live; [`crate::dns::coupling::FluidSampling`]).
+    pub fluid_sampling: FluidSampling,
 }
 
 impl Default for CouplingSection {
@@ -450,6 +456,7 @@ impl Default for CouplingSection {
             coupled_rate_step: 1.0,
             mean_mode: MeanMode::Explicit,
             fluid_force_every: 1,
+            fluid_sampling: FluidSampling::EveryStage,
         }
     }
 }
@@ -978,6 +985,20 @@ mod tests {
                 .coupling
                 .fluid_force_every,
             8
+        );
+        let e = Case::from_toml(
+            "[particle]\nhamaker = 1e-20\n[coupling]\nfluid_sampling = \"midpoint\"\n",
+            "x.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("x.toml")
+                && e.contains("fluid_sampling")
+                && e.contains("midpoint")
+                && e.contains("every_stage")
+                && e.contains("step_start"),
+            "{e}"
         );
         let e = Case::from_toml(
             "[particle]\nhamaker = 1e-20\n[flow]\ncfl_measure = \"max\"\n",

@@ -48,6 +48,7 @@ pub fn coupling_params(case: &Case) -> CouplingParams {
         coupled_rate_step: c.coupled_rate_step,
         mean_mode: c.mean_mode,
         fluid_force_every: c.fluid_force_every,
+        fluid_sampling: c.fluid_sampling,
         hold_exchange: case.protocol.hold_exchange,
         region_reach_factor: crate::dns::coupling::region::REACH_FACTOR,
     }
