@@ -33,6 +33,7 @@
 
 use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::ParticleSet;
+use rayon::prelude::*;
 use std::sync::Mutex;
 
 /// No compact point yet for this mesh index.
@@ -96,6 +97,92 @@ pub struct LocalBalance {
     scratch: Mutex<(Vec<f64>, Vec<[f64; 3]>)>,
 }
 
+/// q = (1 - exp(-g l dt)) / g, the relaxation over `dt` of a mode of rate g l, per unit rate g
+/// (l dt where g = 0).
+#[inline]
+fn slip_factor(g: f64, l: f64, dt: f64) -> f64 {
+    if g > 0.0 {
+        -(-g * l * dt).exp_m1() / g
+    } else {
+        l * dt
+    }
+}
+
+/// One component's share of [`LocalBalance`], borrowed for its build.
+struct ComponentPoints<'a> {
+    map: &'a mut Vec<u32>,
+    cells: &'a mut Vec<usize>,
+    mass: &'a mut Vec<f64>,
+    vbar0: &'a mut Vec<f64>,
+    umix: &'a mut Vec<f64>,
+    lambda: &'a mut Vec<f64>,
+    idx: &'a mut Vec<[u32; 8]>,
+    w: &'a mut Vec<[f64; 8]>,
+}
+
+impl ComponentPoints<'_> {
+    /// The compact points of component `c` (staggering `stag`) that the particles' stencils
+    /// touch, in the order the particles first touch them, with their mass, step-start mean
+    /// velocity, Lambda and mixture velocity.
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        &mut self,
+        c: usize,
+        stag: Staggering,
+        n: usize,
+        dx: f64,
+        particles: &ParticleSet,
+        lambda: &impl Fn(usize, usize) -> f64,
+        u: &impl Fn(usize, usize) -> f64,
+    ) {
+        let np = particles.len();
+        let map = &mut *self.map;
+        if map.len() != n * n * n {
+            *map = vec![UNSET; n * n * n];
+        }
+        for &k in self.cells.iter() {
+            map[k] = UNSET;
+        }
+        self.cells.clear();
+        self.mass.clear();
+        self.vbar0.clear();
+        self.umix.clear();
+        self.lambda.clear();
+        self.idx.resize(np, [0; 8]);
+        self.w.resize(np, [0.0; 8]);
+        for i in 0..np {
+            let s = Stencil::new(n, dx, stag, particles.pos[i]);
+            let m = particles.mass[i];
+            let v = particles.vel[i][c];
+            for corner in 0..8 {
+                let k = s.idx[corner];
+                if map[k] == UNSET {
+                    map[k] = self.cells.len() as u32;
+                    self.cells.push(k);
+                    self.mass.push(0.0);
+                    self.vbar0.push(0.0);
+                    self.lambda.push(lambda(c, k));
+                }
+                let p = map[k] as usize;
+                self.idx[i][corner] = p as u32;
+                self.w[i][corner] = s.w[corner];
+                self.mass[p] += s.w[corner] * m;
+                self.vbar0[p] += s.w[corner] * m * v;
+            }
+        }
+        for (mom, &m) in self.vbar0.iter_mut().zip(self.mass.iter()) {
+            *mom = if m > 0.0 { *mom / m } else { 0.0 };
+        }
+        let (cells, lam, vb) = (&*self.cells, &*self.lambda, &*self.vbar0);
+        self.umix.extend(
+            cells
+                .iter()
+                .zip(lam.iter().zip(vb))
+                .map(|(&k, (&l, &v))| (u(c, k) + l * v) / (1.0 + l)),
+        );
+    }
+}
+
 impl LocalBalance {
     /// Builds the balance for the particles' current state on an `n`^3 mesh of spacing `dx`;
     /// `lambda(c, k)` gives Lambda on face k of component c, `u(c, k)` the frozen fluid velocity
@@ -105,56 +192,41 @@ impl LocalBalance {
         n: usize,
         dx: f64,
         particles: &ParticleSet,
-        lambda: impl Fn(usize, usize) -> f64,
-        u: impl Fn(usize, usize) -> f64,
+        lambda: impl Fn(usize, usize) -> f64 + Sync,
+        u: impl Fn(usize, usize) -> f64 + Sync,
     ) {
-        let np = particles.len();
-        for (c, stag) in Staggering::FACES.into_iter().enumerate() {
-            let map = &mut self.map[c];
-            if map.len() != n * n * n {
-                *map = vec![UNSET; n * n * n];
-            }
-            for &k in &self.cells[c] {
-                map[k] = UNSET;
-            }
-            self.cells[c].clear();
-            self.mass[c].clear();
-            self.vbar0[c].clear();
-            self.umix[c].clear();
-            self.lambda[c].clear();
-            self.idx[c].resize(np, [0; 8]);
-            self.w[c].resize(np, [0.0; 8]);
-            for i in 0..np {
-                let s = Stencil::new(n, dx, stag, particles.pos[i]);
-                let m = particles.mass[i];
-                let v = particles.vel[i][c];
-                for corner in 0..8 {
-                    let k = s.idx[corner];
-                    if map[k] == UNSET {
-                        map[k] = self.cells[c].len() as u32;
-                        self.cells[c].push(k);
-                        self.mass[c].push(0.0);
-                        self.vbar0[c].push(0.0);
-                        self.lambda[c].push(lambda(c, k));
-                    }
-                    let p = map[k] as usize;
-                    self.idx[c][i][corner] = p as u32;
-                    self.w[c][i][corner] = s.w[corner];
-                    self.mass[c][p] += s.w[corner] * m;
-                    self.vbar0[c][p] += s.w[corner] * m * v;
-                }
-            }
-            for (mom, &m) in self.vbar0[c].iter_mut().zip(&self.mass[c]) {
-                *mom = if m > 0.0 { *mom / m } else { 0.0 };
-            }
-            let (cells, lam, vb) = (&self.cells[c], &self.lambda[c], &self.vbar0[c]);
-            self.umix[c].extend(
-                cells
-                    .iter()
-                    .zip(lam.iter().zip(vb))
-                    .map(|(&k, (&l, &v))| (u(c, k) + l * v) / (1.0 + l)),
-            );
-        }
+        // The three components are independent (own maps and point lists): built in parallel,
+        // each in particle order, so the bits do not depend on the threads.
+        let mut parts: Vec<ComponentPoints> = self
+            .map
+            .iter_mut()
+            .zip(&mut self.cells)
+            .zip(&mut self.mass)
+            .zip(&mut self.vbar0)
+            .zip(&mut self.umix)
+            .zip(&mut self.lambda)
+            .zip(&mut self.idx)
+            .zip(&mut self.w)
+            .map(
+                |(((((((map, cells), mass), vbar0), umix), lambda), idx), w)| ComponentPoints {
+                    map,
+                    cells,
+                    mass,
+                    vbar0,
+                    umix,
+                    lambda,
+                    idx,
+                    w,
+                },
+            )
+            .collect();
+        parts
+            .par_iter_mut()
+            .zip(Staggering::FACES)
+            .enumerate()
+            .for_each(|(c, (part, stag))| {
+                part.build(c, stag, n, dx, particles, &lambda, &u);
+            });
         // The contributions of each point, in particle order (a counting sort).
         for c in 0..3 {
             self.offset[c + 1] = self.offset[c] + self.mass[c].len();
@@ -239,12 +311,7 @@ impl LocalBalance {
             PointValue::MeanSlip { dt } => {
                 let m = self.mass[c][p];
                 if m > 0.0 {
-                    let (g, l) = (self.rate[c][p], 1.0 + self.lambda[c][p]);
-                    let q = if g > 0.0 {
-                        -(-g * l * dt).exp_m1() / g
-                    } else {
-                        l * dt
-                    };
+                    let q = slip_factor(self.rate[c][p], 1.0 + self.lambda[c][p], dt);
                     q * (self.umix[c][p] - mom / m)
                 } else {
                     0.0

@@ -653,15 +653,20 @@ fn substep_hints(
     let mut tau_min = f64::INFINITY;
     rates.clear();
     sampled.clear();
-    for i in 0..np {
-        let p = force.particle(
-            particles.pos[i],
-            particles.vel[i],
-            particles.mass[i],
-            particles.diameter[i],
-        );
+    // one evaluation per particle, independent of the others: in parallel, in particle order
+    (0..np)
+        .into_par_iter()
+        .map(|i| {
+            force.particle(
+                particles.pos[i],
+                particles.vel[i],
+                particles.mass[i],
+                particles.diameter[i],
+            )
+        })
+        .collect_into_vec(sampled);
+    for (i, p) in sampled.iter().enumerate() {
         rates.push(p.gamma / particles.mass[i]);
-        sampled.push(p);
         // the exponential mean mode leaves only the relative motion, at the particle rate
         let lmax = match force.mean_mode {
             MeanMode::Explicit => p.lambda.iter().copied().fold(0.0, f64::max),

@@ -386,7 +386,7 @@ impl FluidSolver {
             // A branch-free pass first (it vectorises); the search only on failure. Outside the
             // porous planes alpha is 1.
             let pl = self.grid.n * self.grid.n;
-            let in_range = a.chunks(pl).enumerate().all(|(k, c)| {
+            let in_range = a.par_chunks(pl).enumerate().all(|(k, c)| {
                 src.porous_planes.is_some_and(|h| !h[k])
                     || c.iter().fold(true, |t, x| t & (*x > 0.0) & (*x <= 1.0))
             });
