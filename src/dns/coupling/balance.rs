@@ -403,10 +403,10 @@ impl LocalBalance {
         f(out)
     }
 
-    /// The serial form: each particle's momentum is scattered to its stencil points in particle
-    /// order, which adds into every point in the order of its contribution list, so the point
-    /// values are those of [`Self::moments_into`] bit for bit (a scatter reads each particle
-    /// once, cheaper on one thread than the per-point gather a team needs).
+    /// The form for a caller outside the team: each particle's momentum is scattered to its
+    /// stencil points in particle order, which adds into every point in the order of its
+    /// contribution list, so the point values are those of [`Self::moments_into`] bit for bit
+    /// (a scatter reads each particle once, cheaper than the per-point gather a team needs).
     fn response_into(
         &self,
         particles: &ParticleSet,
@@ -416,20 +416,30 @@ impl LocalBalance {
     ) {
         mom.clear();
         mom.resize(self.points(), 0.0);
-        for c in 0..3 {
-            let base = &mut mom[self.offset[c]..self.offset[c + 1]];
-            for (i, (idx, w)) in self.idx[c].iter().zip(&self.w[c]).enumerate() {
-                let q = particles.mass[i] * particles.vel[i][c];
-                for corner in 0..8 {
-                    base[idx[corner] as usize] += w[corner] * q;
+        // The components are independent: each scatters in particle order on its own thread,
+        // then each particle gathers on its own, so the bits do not depend on the threads.
+        let (m0, rest) = mom.split_at_mut(self.offset[1]);
+        let (m1, m2) = rest.split_at_mut(self.offset[2] - self.offset[1]);
+        [m0, m1, m2]
+            .into_par_iter()
+            .enumerate()
+            .for_each(|(c, base)| {
+                for (i, (idx, w)) in self.idx[c].iter().zip(&self.w[c]).enumerate() {
+                    let q = particles.mass[i] * particles.vel[i][c];
+                    for corner in 0..8 {
+                        base[idx[corner] as usize] += w[corner] * q;
+                    }
                 }
-            }
-            for (p, x) in base.iter_mut().enumerate() {
-                *x = self.point_value(kind, c, p, *x);
-            }
-        }
-        out.clear();
-        out.extend((0..particles.len()).map(|i| self.response_of(i, mom)));
+                for (p, x) in base.iter_mut().enumerate() {
+                    *x = self.point_value(kind, c, p, *x);
+                }
+            });
+        let mom = &*mom;
+        (0..particles.len())
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|i| self.response_of(i, mom))
+            .collect_into_vec(out);
     }
 }
 

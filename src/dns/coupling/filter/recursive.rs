@@ -85,19 +85,40 @@ impl Recursion {
             .par_chunks_mut(n * n)
             .enumerate()
             .filter(|(k, _)| mz[*k])
-            .for_each_init(Vec::new, |s, (_, plane)| {
-                for &j in &box_rows {
-                    let lane = &mut plane[n * j..n * (j + 1)];
-                    if box_x
+            .for_each_init(XScratch::default, |xs, (_, plane)| {
+                // the lanes that hold data, four at a time: four independent recursions in
+                // one loop overlap their latencies, each with its own lane's arithmetic
+                xs.live.clear();
+                xs.live.extend(box_rows.iter().copied().filter(|&j| {
+                    let lane = &plane[n * j..n * (j + 1)];
+                    !box_x
                         .iter()
                         .all(|&(a, b)| lane[a..b].iter().all(|&v| v == 0.0))
-                    {
-                        continue;
-                    }
-                    for line in &x_lines {
-                        self.run_lane(lane, *line);
+                }));
+                for group in xs.live.chunks(4) {
+                    if let &[j0, j1, j2, j3] = group {
+                        let js = [j0, j1, j2, j3];
+                        xs.lanes.resize(n, [0.0; 4]);
+                        for (i, v) in xs.lanes.iter_mut().enumerate() {
+                            *v = js.map(|j| plane[n * j + i]);
+                        }
+                        for line in &x_lines {
+                            self.run_lanes4(&mut xs.lanes, *line);
+                        }
+                        for (i, v) in xs.lanes.iter().enumerate() {
+                            for (l, &j) in js.iter().enumerate() {
+                                plane[n * j + i] = v[l];
+                            }
+                        }
+                    } else {
+                        for &j in group {
+                            for line in &x_lines {
+                                self.run_lane(&mut plane[n * j..n * (j + 1)], *line);
+                            }
+                        }
                     }
                 }
+                let s = &mut xs.row;
                 for &(a, b) in &x_runs {
                     s.resize(b - a, 0.0);
                     for line in &y_lines {
@@ -166,6 +187,34 @@ impl Recursion {
         }
     }
 
+    /// [`Recursion::run_lane`] on four lanes at once, interleaved (`lanes[p][l]` is value p of
+    /// lane l): each lane's values are the same sequence of multiplies and adds, so the same
+    /// bits as four calls of `run_lane`.
+    fn run_lanes4(&self, lanes: &mut [[f64; 4]], line: Line) {
+        let (rho, c) = (self.rho, self.c);
+        let n = lanes.len();
+        let mut s = [0.0; 4];
+        for (p, write) in self.forward(line, n) {
+            let x = lanes[p];
+            for l in 0..4 {
+                s[l] = x[l] + rho * s[l];
+            }
+            if write {
+                lanes[p] = s;
+            }
+        }
+        s = [0.0; 4];
+        for (p, write) in self.backward(line, n) {
+            let x = lanes[p];
+            for l in 0..4 {
+                s[l] = c * x[l] + rho * s[l];
+            }
+            if write {
+                lanes[p] = s;
+            }
+        }
+    }
+
     /// Both recursions along `line` over `rows` (each `rows.width` wide), `s` the state row.
     fn run(&self, rows: &Rows, line: Line, s: &mut [f64], isa: Isa) {
         let rho = self.rho;
@@ -181,6 +230,17 @@ impl Recursion {
         pass(1.0, &mut self.forward(line, rows.n));
         pass(self.c, &mut self.backward(line, rows.n));
     }
+}
+
+/// One task's scratch of the x and y passes over a plane.
+#[derive(Default)]
+struct XScratch {
+    /// The rows j of the plane whose lane holds data.
+    live: Vec<usize>,
+    /// Four lanes interleaved ([`Recursion::run_lanes4`]).
+    lanes: Vec<[f64; 4]>,
+    /// The y pass's state row.
+    row: Vec<f64>,
 }
 
 /// `p` mod `n` (one compare for the positions of a line, a division only in a long warm-up).
