@@ -484,4 +484,77 @@ mod tests {
         }
         assert_eq!(r[2], [0.0; 3]);
     }
+
+    /// A scattered set of a few thousand particles: the balance built and evaluated on one and
+    /// on two threads gives the same bits, and its point values agree with the team's gather
+    /// ([`LocalBalance::values_into`]) bit for bit.
+    #[test]
+    fn points_and_responses_do_not_depend_on_the_threads() {
+        let (n, dx) = (16, 1e-4);
+        let l = n as f64 * dx;
+        let mut seed = 12345u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let np = 3000;
+        let pos: Vec<[f64; 3]> = (0..np)
+            .map(|_| [next() * l, next() * l, next() * l])
+            .collect();
+        let vel: Vec<[f64; 3]> = (0..np)
+            .map(|_| [next() - 0.5, next() - 0.5, next() - 0.5])
+            .collect();
+        let p = set(&pos, &vel);
+        // the values at velocities other than the build's step-start ones, as in a sub-step
+        let mut q = p.clone();
+        for v in &mut q.vel {
+            v[0] += 0.01 * v[1];
+        }
+        let rate: Vec<f64> = (0..np).map(|_| 100.0 + 50.0 * next()).collect();
+        let build = || {
+            let mut b = LocalBalance::default();
+            b.build(
+                n,
+                dx,
+                &p,
+                |c, k| 10.0 + (c + k % 7) as f64,
+                |c, k| 0.01 * (k % 5) as f64 - 0.002 * c as f64,
+            );
+            b.set_rates(&p, &rate);
+            b
+        };
+        let kinds = [
+            PointValue::Response,
+            PointValue::MeanVelocity,
+            PointValue::MeanSlip { dt: 3e-7 },
+        ];
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let b = build();
+                let per: Vec<Vec<[f64; 3]>> = kinds
+                    .iter()
+                    .map(|&k| b.with_values(&q, k, |r| r.to_vec()))
+                    .collect();
+                let mut gathered = vec![0.0; b.points()];
+                b.values_into(&q, kinds[2], 0, &mut gathered);
+                (per, gathered, b.points())
+            })
+        };
+        let (one, two) = (run(1), run(2));
+        assert!(one.2 > 3 * np, "the points of a scattered set: {}", one.2);
+        assert_eq!(one, two);
+        // the team's per-point gather gives the scatter's point values: interpolated back, the
+        // same relaxation
+        let b = build();
+        let via_gather: Vec<[f64; 3]> = (0..np).map(|i| b.response_of(i, &one.1)).collect();
+        assert_eq!(via_gather, one.0[2]);
+        // and the values do follow the velocities
+        assert_ne!(one.0[1], b.with_values(&p, kinds[1], |r| r.to_vec()));
+    }
 }

@@ -762,7 +762,7 @@ mod tests {
         let mut m = AxisMasks::empty(n);
         let members = [
             vec![n - 2, n - 1, 0, 1, 5, 6],
-            vec![3, 4, 5, n - 1],
+            vec![3, 4, 5, 8, n - 1],
             vec![0, 2, 3, 4, n / 2],
         ];
         for (mask, cells) in m.m.iter_mut().zip(&members) {
