@@ -97,17 +97,6 @@ pub struct LocalBalance {
     scratch: Mutex<(Vec<f64>, Vec<[f64; 3]>)>,
 }
 
-/// q = (1 - exp(-g l dt)) / g, the relaxation over `dt` of a mode of rate g l, per unit rate g
-/// (l dt where g = 0).
-#[inline]
-fn slip_factor(g: f64, l: f64, dt: f64) -> f64 {
-    if g > 0.0 {
-        -(-g * l * dt).exp_m1() / g
-    } else {
-        l * dt
-    }
-}
-
 /// One component's share of [`LocalBalance`], borrowed for its build.
 struct ComponentPoints<'a> {
     map: &'a mut Vec<u32>,
@@ -311,7 +300,12 @@ impl LocalBalance {
             PointValue::MeanSlip { dt } => {
                 let m = self.mass[c][p];
                 if m > 0.0 {
-                    let q = slip_factor(self.rate[c][p], 1.0 + self.lambda[c][p], dt);
+                    let (g, l) = (self.rate[c][p], 1.0 + self.lambda[c][p]);
+                    let q = if g > 0.0 {
+                        -(-g * l * dt).exp_m1() / g
+                    } else {
+                        l * dt
+                    };
                     q * (self.umix[c][p] - mom / m)
                 } else {
                     0.0

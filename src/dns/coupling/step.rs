@@ -652,7 +652,6 @@ fn substep_hints(
     let mut rate_max = 0.0f64;
     let mut tau_min = f64::INFINITY;
     rates.clear();
-    sampled.clear();
     // one evaluation per particle, independent of the others: in parallel, in particle order
     (0..np)
         .into_par_iter()

@@ -96,25 +96,18 @@ impl Recursion {
                         .all(|&(a, b)| lane[a..b].iter().all(|&v| v == 0.0))
                 }));
                 for group in xs.live.chunks(4) {
-                    if let &[j0, j1, j2, j3] = group {
-                        let js = [j0, j1, j2, j3];
-                        xs.lanes.resize(n, [0.0; 4]);
-                        for (i, v) in xs.lanes.iter_mut().enumerate() {
-                            *v = js.map(|j| plane[n * j + i]);
-                        }
-                        for line in &x_lines {
-                            self.run_lanes4(&mut xs.lanes, *line);
-                        }
-                        for (i, v) in xs.lanes.iter().enumerate() {
-                            for (l, &j) in js.iter().enumerate() {
-                                plane[n * j + i] = v[l];
-                            }
-                        }
-                    } else {
-                        for &j in group {
-                            for line in &x_lines {
-                                self.run_lane(&mut plane[n * j..n * (j + 1)], *line);
-                            }
+                    // a short last group rides along with zero lanes, which stay zero
+                    let lane = |l: usize| group.get(l).copied();
+                    xs.lanes.resize(n, [0.0; 4]);
+                    for (i, v) in xs.lanes.iter_mut().enumerate() {
+                        *v = std::array::from_fn(|l| lane(l).map_or(0.0, |j| plane[n * j + i]));
+                    }
+                    for line in &x_lines {
+                        self.run_lanes4(&mut xs.lanes, *line);
+                    }
+                    for (i, v) in xs.lanes.iter().enumerate() {
+                        for (l, &j) in group.iter().enumerate() {
+                            plane[n * j + i] = v[l];
                         }
                     }
                 }
@@ -166,30 +159,9 @@ impl Recursion {
             .chain((0..line.len).rev().map(move |t| (at(t), true)))
     }
 
-    /// Both recursions along `line` of one contiguous lane, value by value (the same
-    /// arithmetic as [`Recursion::run`] with rows one value wide).
-    fn run_lane(&self, lane: &mut [f64], line: Line) {
-        let (rho, c) = (self.rho, self.c);
-        let n = lane.len();
-        let mut s = 0.0;
-        for (p, write) in self.forward(line, n) {
-            s = lane[p] + rho * s;
-            if write {
-                lane[p] = s;
-            }
-        }
-        s = 0.0;
-        for (p, write) in self.backward(line, n) {
-            s = c * lane[p] + rho * s;
-            if write {
-                lane[p] = s;
-            }
-        }
-    }
-
-    /// [`Recursion::run_lane`] on four lanes at once, interleaved (`lanes[p][l]` is value p of
-    /// lane l): each lane's values are the same sequence of multiplies and adds, so the same
-    /// bits as four calls of `run_lane`.
+    /// Both recursions along `line` of four lanes at once, interleaved (`lanes[p][l]` is value
+    /// p of lane l): each lane's values are the arithmetic of [`Recursion::run`] with rows one
+    /// value wide (1 x = x exactly), four independent recursions whose latencies overlap.
     fn run_lanes4(&self, lanes: &mut [[f64; 4]], line: Line) {
         let (rho, c) = (self.rho, self.c);
         let n = lanes.len();
