@@ -22,6 +22,8 @@ fn bench_coupled_reports_the_phases_it_timed() {
             "0.1",
             "--max-tau-f",
             "0.6",
+            "--dispersed-tau-f",
+            "0.2",
             "--threads",
             "1",
             "--json",
@@ -32,6 +34,13 @@ fn bench_coupled_reports_the_phases_it_timed() {
     let j: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let f = |k: &str| j[k].as_f64().unwrap_or_else(|| panic!("{k}: {}", j[k]));
     assert!(f("seconds_per_tau_f_held") > 0.0);
+    assert!(f("seconds_per_tau_f_dispersed") > 0.0);
+    assert!(
+        (f("dispersed_over_before")
+            - f("seconds_per_tau_f_dispersed") / f("seconds_per_tau_f_before"))
+        .abs()
+            < 1e-12
+    );
     assert!(f("seconds_per_tau_f_before") > 0.0);
     assert!(f("substeps_per_fluid_step") >= 1.0);
     assert_eq!(j["particles"].as_u64(), Some(682));
@@ -44,7 +53,7 @@ fn bench_coupled_reports_the_phases_it_timed() {
     // The split adds up to the phases' wall time.
     let phases = &j["phases"];
     let sum = |p: &str, k: &str| phases[p][k].as_f64().unwrap();
-    for p in ["held", "before", "after"] {
+    for p in ["held", "before", "after", "dispersed"] {
         let parts =
             sum(p, "fluid_seconds") + sum(p, "coupling_seconds") + sum(p, "particle_seconds");
         assert!(
@@ -61,6 +70,7 @@ fn bench_coupled_reports_the_phases_it_timed() {
         );
     }
     assert!(sum("before", "tau_f") >= 0.2 && sum("held", "tau_f") >= 0.1);
+    assert!(sum("dispersed", "tau_f") >= 0.2);
     let released = sum("before", "particle_seconds") + sum("after", "particle_seconds");
     assert!((f("particle_seconds") - released).abs() < 1e-9);
     // Per fluid step: the phase's wall time over its steps; the steps the particles' bound set
@@ -106,4 +116,15 @@ fn bench_coupled_refuses_a_grid_without_a_preset() {
         err.contains("--grid 48") && err.contains("32, 64 or 128"),
         "{err}"
     );
+}
+
+#[test]
+fn bench_coupled_refuses_a_negative_dispersed_phase() {
+    let o = gtab()
+        .args(["bench", "coupled", "--dispersed-tau-f=-1", "--json"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("--dispersed-tau-f -1"), "{err}");
 }

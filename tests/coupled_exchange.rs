@@ -167,6 +167,17 @@ fn cloud_with(
     sampling: &str,
     steps: usize,
 ) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool) {
+    cloud_with_region(reach_factor, sampling, steps, None)
+}
+
+/// [`cloud_with`] with `region_max_cells_per_particle` set (None: the default).
+#[allow(clippy::type_complexity)]
+fn cloud_with_region(
+    reach_factor: f64,
+    sampling: &str,
+    steps: usize,
+    max_cells: Option<usize>,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool) {
     let c = case(&format!(
         "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n[coupling]\nfluid_sampling = \"{sampling}\"\n",
     ));
@@ -174,6 +185,9 @@ fn cloud_with(
     let solver = FluidSolver::new(&grid, &fluid_params(&c)).unwrap();
     let mut params = coupling_params(&c);
     params.region_reach_factor = reach_factor;
+    if let Some(m) = max_cells {
+        params.region_max_cells_per_particle = m;
+    }
     let mut st = CoupledStepper::new(params, solver);
     st.set_particle_params(particle_params(&c, 0.0).unwrap());
     let mut fluid = turbulence(&mut st, 0.5, 7);
@@ -230,14 +244,40 @@ fn the_frozen_region_changes_the_cost_not_the_values() {
 }
 
 #[test]
+fn faces_read_from_the_fluid_state_equal_the_frozen_region() {
+    // a dispersed cloud sampled at the step's start: every face read from the fluid state
+    // (no region, the default for 60 particles apart in 16^3 cells), or from a region built
+    // whatever its size; the same bits
+    let (p_read, v_read, u_read, cells_read, _) = cloud_with_region(0.0, "step_start", 30, Some(0));
+    let (p_def, v_def, u_def, cells_def, _) = cloud_with(0.0, "step_start", 30);
+    let (p_reg, v_reg, u_reg, cells_reg, _) =
+        cloud_with_region(0.0, "step_start", 30, Some(usize::MAX));
+    assert_eq!(cells_read, 0);
+    assert_eq!(
+        cells_def, 0,
+        "60 free particles 27 cells each: no region by default"
+    );
+    assert!(cells_reg > 8 * 60, "region of {cells_reg} cells");
+    let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let flat = |a: &[[f64; 3]]| bits(&a.concat());
+    for (p, v, u) in [(&p_read, &v_read, &u_read), (&p_def, &v_def, &u_def)] {
+        assert_eq!(flat(p), flat(&p_reg));
+        assert_eq!(flat(v), flat(&v_reg));
+        assert_eq!(bits(u), bits(&u_reg));
+    }
+}
+
+#[test]
 fn fluid_sampled_at_the_step_start_stays_close_to_every_stage_and_is_not_the_same() {
     // a fast cloud (up to 2 m/s, moving up to a cell per step) in a turbulent field: holding
     // each particle's fluid data over the step moves the velocities by the field's change
     // along a step's path (6 % of what the drag changes in 40 steps here; a particle reading
     // another's data would be off by the whole change)
     let (_, v_every, u_every, cells_every, _) = cloud_with(2.0, "every_stage", 40);
-    let (_, v_start, u_start, cells_start, _) = cloud_with(2.0, "step_start", 40);
-    // the frozen region (a cache) then holds the start stencils only, whatever its reach factor
+    let (_, v_start, u_start, cells_start, _) =
+        cloud_with_region(2.0, "step_start", 40, Some(usize::MAX));
+    // the frozen region (a cache), when built, then holds the start stencils only, whatever
+    // its reach factor
     assert!(cells_start < cells_every, "{cells_start} vs {cells_every}");
     let (_, v_start0, u_start0, ..) = cloud_with(0.0, "step_start", 40);
     let flat = |a: &[[f64; 3]]| a.concat();

@@ -12,6 +12,14 @@
 //! Kolmogorov time (nu/epsilon)^(1/2) of the step's flow, so the phases are counted in the
 //! paper's unit even while the flow adjusts.
 //!
+//! A third phase ("dispersed", `--dispersed-tau-f`, 0 = none) times the state a paper-length
+//! run spends its last few hundred tau_f in, every particle shed and the fragments spread over
+//! the whole mesh: after the "after" phase the particles are moved onto a jittered lattice that
+//! fills the box (spacing L / ceil(N^(1/3)), about 22 d_p for 5484 particles in the 128^3 box,
+//! so no two touch), given the velocity of the fluid face beside them, alpha is rebuilt from
+//! them, a quarter of `--dispersed-tau-f` runs untimed to settle, then `--dispersed-tau-f` is
+//! timed.
+//!
 //! `projected_seconds_1000_tau_f` = t_half s_before + (1000 - t_half) s_after, with t_half the
 //! tau_f the aggregate took to lose half its particles (capped at 1000): the cost of a
 //! paper-length run that breaks like this one.
@@ -80,7 +88,11 @@ pub struct Args {
     /// "every_stage" (the simulate default, at every RK stage of every sub-step).
     #[arg(long = "fluid-sampling", default_value = "step_start", value_parser = parse_fluid_sampling)]
     pub fluid_sampling: FluidSampling,
-    /// Seed of the synthetic field.
+    /// tau_f timed in the dispersed phase (the particles spread over the whole box; module
+    /// docs); 0 = no dispersed phase.
+    #[arg(long = "dispersed-tau-f", default_value_t = 2.0)]
+    pub dispersed_tau_f: f64,
+    /// Seed of the synthetic field (and of the dispersed lattice's jitter).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Print JSON.
@@ -178,11 +190,16 @@ fn bench_case(args: &Args) -> anyhow::Result<Case> {
         ("--hold-tau-f", args.hold_tau_f, args.hold_tau_f >= 0.0),
         ("--max-tau-f", args.max_tau_f, args.max_tau_f > args.tau_f),
         ("--ad", args.ad, args.ad >= 0.0),
+        (
+            "--dispersed-tau-f",
+            args.dispersed_tau_f,
+            args.dispersed_tau_f >= 0.0,
+        ),
     ] {
         anyhow::ensure!(
             v.is_finite() && ok,
             "gtab bench coupled: {name} {v}: must be finite, --tau-f > 0, --hold-tau-f >= 0, \
-             --max-tau-f > --tau-f, --ad >= 0"
+             --max-tau-f > --tau-f, --ad >= 0, --dispersed-tau-f >= 0"
         );
     }
     let mut case = Case {
@@ -263,6 +280,8 @@ pub struct CoupledBench {
     pub before: PhaseTiming,
     /// tau_f after N_c fell below N_c0/2 (empty if it did not within --max-tau-f).
     pub after: PhaseTiming,
+    /// The particles spread over the whole box (empty with `--dispersed-tau-f 0`).
+    pub dispersed: PhaseTiming,
     /// tau_f from release to N_c < N_c0/2 (NaN if not reached).
     pub tau_f_to_half: f64,
     /// N_c at release and at the end.
@@ -348,6 +367,31 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
                 }
             }
         }
+        let mut dispersed = PhaseTiming::default();
+        if args.dispersed_tau_f > 0.0 {
+            disperse(&mut st.particles, &st.fluid, args.seed);
+            stepper.reset_particles();
+            let mut a = vec![1.0; grid.cells()];
+            stepper.volume_fraction(&st.particles, &mut a);
+            st.fluid.alpha = a;
+            stepper.fluid.forget_cached_means();
+            let mut settle = 0.0;
+            while settle < 0.25 * args.dispersed_tau_f {
+                let t0 = st.fluid.time;
+                stepper.step(&mut st.fluid, &mut st.particles, true)?;
+                settle += (st.fluid.time - t0) / tau_f;
+            }
+            while dispersed.tau_f < args.dispersed_tau_f {
+                let t0 = st.fluid.time;
+                let rep = stepper.step(&mut st.fluid, &mut st.particles, true)?;
+                anyhow::ensure!(
+                    stats_of(&rep).tke.is_finite(),
+                    "gtab bench coupled: non-finite flow at step {} (dispersed phase)",
+                    st.fluid.step
+                );
+                dispersed.add(&rep, tau_f, st.fluid.time - t0, 0.0);
+            }
+        }
         Ok(CoupledBench {
             grid: grid.n,
             particles: st.particles.len(),
@@ -361,6 +405,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
             held,
             before,
             after,
+            dispersed,
             tau_f_to_half,
             n_c: (n0, last),
         })
@@ -372,6 +417,46 @@ impl CoupledBench {
     pub fn projected_seconds_1000_tau_f(&self) -> f64 {
         let t = self.tau_f_to_half.min(1000.0);
         t * self.before.seconds_per_tau_f() + (1000.0 - t) * self.after.seconds_per_tau_f()
+    }
+
+    /// The same with the dispersed phase's cost after t_half: the bound for a run whose
+    /// fragments spread over the whole mesh soon after it lost half its particles.
+    pub fn projected_seconds_1000_tau_f_dispersed(&self) -> f64 {
+        let t = self.tau_f_to_half.min(1000.0);
+        t * self.before.seconds_per_tau_f() + (1000.0 - t) * self.dispersed.seconds_per_tau_f()
+    }
+}
+
+/// Moves the particles onto a jittered lattice filling the periodic box (spacing h = L /
+/// ceil(N^(1/3)), each site shifted by up to 0.2 h per axis from a seeded generator, so that
+/// the gap between two particles is at least 0.6 h - d_p), frees them, and gives each the
+/// velocity of the fluid faces of its cell (angular velocity zero).
+fn disperse(
+    set: &mut crate::dns::dem::ParticleSet,
+    fluid: &crate::dns::fluid::FluidState,
+    seed: u64,
+) {
+    use rand::{RngExt, SeedableRng};
+    let np = set.len();
+    let side = (1..).find(|m: &usize| m * m * m >= np).unwrap_or(1);
+    let (l, n) = (fluid.grid.l, fluid.grid.n);
+    let h = l / side as f64;
+    let dx = fluid.grid.dx();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x5eed_d15b);
+    for p in 0..np {
+        let site = [p % side, (p / side) % side, p / (side * side)];
+        let x: [f64; 3] = std::array::from_fn(|d| {
+            let jitter: f64 = rng.random_range(-0.2..0.2);
+            ((site[d] as f64 + 0.5 + jitter) * h).rem_euclid(l)
+        });
+        let c = {
+            let i: [usize; 3] = std::array::from_fn(|d| ((x[d] / dx) as usize).min(n - 1));
+            i[0] + n * (i[1] + n * i[2])
+        };
+        set.pos[p] = x;
+        set.vel[p] = [fluid.u[c], fluid.v[c], fluid.w[c]];
+        set.omega[p] = [0.0; 3];
+        set.held[p] = false;
     }
 }
 
@@ -396,6 +481,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "seconds_per_tau_f_held": finite(b.held.seconds_per_tau_f()),
             "seconds_per_tau_f_before": finite(b.before.seconds_per_tau_f()),
             "seconds_per_tau_f_after": finite(b.after.seconds_per_tau_f()),
+            "seconds_per_tau_f_dispersed": finite(b.dispersed.seconds_per_tau_f()),
+            "dispersed_over_before": finite(
+                b.dispersed.seconds_per_tau_f() / b.before.seconds_per_tau_f()
+            ),
+            "seconds_per_fluid_step_dispersed": finite(b.dispersed.seconds_per_fluid_step()),
+            "projected_seconds_1000_tau_f_dispersed": finite(
+                b.projected_seconds_1000_tau_f_dispersed()
+            ),
             "after_over_before": finite(b.after.seconds_per_tau_f() / b.before.seconds_per_tau_f()),
             "seconds_per_fluid_step_before": finite(b.before.seconds_per_fluid_step()),
             "seconds_per_fluid_step_after": finite(b.after.seconds_per_fluid_step()),
@@ -417,6 +510,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 "held": b.held,
                 "before": b.before,
                 "after": b.after,
+                "dispersed": b.dispersed,
             },
         });
         println!("{}", serde_json::to_string_pretty(&j)?);
@@ -425,9 +519,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "{}^3, {} particles, {} threads, Ad = {}, k = {} N/m",
             b.grid, b.particles, b.threads, b.ad, b.stiffness
         );
-        for (name, p) in [("held", b.held), ("before", b.before), ("after", b.after)] {
+        let phases = [
+            ("held", b.held),
+            ("before", b.before),
+            ("after", b.after),
+            ("dispersed", b.dispersed),
+        ];
+        for (name, p) in phases.into_iter().filter(|(_, p)| p.steps > 0) {
             println!(
-                "  {name:6}: {:.3} s/tau_f over {:.2} tau_f ({} steps, {} set by the particles; fluid {:.1} s, coupling {:.1} s, particles {:.1} s; {:.1} sub-steps/step)",
+                "  {name:9}: {:.3} s/tau_f over {:.2} tau_f ({} steps, {} set by the particles; fluid {:.1} s, coupling {:.1} s, particles {:.1} s; {:.1} sub-steps/step)",
                 p.seconds_per_tau_f(),
                 p.tau_f,
                 p.steps,

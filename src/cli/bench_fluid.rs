@@ -16,6 +16,12 @@ pub struct Args {
     /// Worker threads (0 = all cores; at most 4 x the cores).
     #[arg(long, default_value_t = 0, value_parser = crate::util::threads::parse_threads)]
     pub threads: usize,
+    /// The porous step of the dispersed state: alpha < 1 on every cell (a background solid
+    /// fraction of about 1e-3, varying in space and from step to step) and a non-zero F_inter
+    /// on every face, so every plane takes the two-way path (alpha u, div u, grad div u,
+    /// d alpha/dt, u = q / alpha), as when fragments span the mesh.
+    #[arg(long)]
+    pub porous: bool,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -31,17 +37,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let params = FluidParams::default();
         let mut solver = FluidSolver::new(&grid, &params)?;
         let mut state = spinup::initial_state(&mut solver, 1, 2.0);
-        let src = CouplingSource::none();
+        let porous = args.porous.then(|| PorousSource::new(&grid));
+        if let Some(p) = &porous {
+            state.alpha.copy_from_slice(&p.alpha[1]);
+            solver.forget_cached_means();
+        }
+        let source = |i: usize| match &porous {
+            Some(p) => p.source(i),
+            None => CouplingSource::none(),
+        };
         let mut dt = solver.stable_dt(&state, None);
-        for _ in 0..3 {
-            let r = solver.step(&mut state, &src, dt)?;
+        for i in 0..3 {
+            let r = solver.step(&mut state, &source(i), dt)?;
             dt = solver.stable_dt_from_speeds(r.speeds(), None);
         }
         let mut phases = PhaseTimes::default();
         let cpu0 = process_cpu_seconds();
         let t0 = std::time::Instant::now();
-        for _ in 0..args.steps {
-            let r = solver.step(&mut state, &src, dt)?;
+        for i in 0..args.steps {
+            let r = solver.step(&mut state, &source(i + 3), dt)?;
             // The CFL bound from the maxima the step measured (no extra pass over the field).
             dt = solver.stable_dt_from_speeds(r.speeds(), None);
             let p = r.times;
@@ -74,6 +88,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         if args.json {
             let j = serde_json::json!({
                 "grid": args.grid,
+                "porous": args.porous,
                 "cells": grid.cells(),
                 "steps": args.steps,
                 "threads": threads,
@@ -88,8 +103,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             println!("{}", serde_json::to_string_pretty(&j)?);
         } else {
             println!(
-                "{}^3, {} threads: {:.4e} s/step, {:.3e} cell-steps/s ({:.3e} per thread); FFT {:.0} %, momentum {:.0} %",
+                "{}^3{}, {} threads: {:.4e} s/step, {:.3e} cell-steps/s ({:.3e} per thread); FFT {:.0} %, momentum {:.0} %",
                 args.grid,
+                if args.porous { " porous" } else { "" },
                 threads,
                 per,
                 cps,
@@ -100,6 +116,47 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         Ok(())
     })
+}
+
+/// The coupling source of `--porous`: two alpha fields the steps alternate between (so
+/// alpha^{n+1} != alpha^n everywhere) and a smooth F_inter, both non-trivial on every cell.
+struct PorousSource {
+    alpha: [Vec<f64>; 2],
+    f_inter: [Vec<f64>; 3],
+}
+
+impl PorousSource {
+    /// Solid fraction ~1e-3 (a dispersed state's filtered background), F_inter ~0.1 m/s^2.
+    fn new(grid: &Grid) -> Self {
+        let n = grid.n;
+        let phase = |c: usize, shift: f64| {
+            let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
+            let t = std::f64::consts::TAU / n as f64;
+            (t * i as f64 + shift).sin() * (t * j as f64).cos() + (t * k as f64 + shift).cos()
+        };
+        let field = |shift: f64, amp: f64, base: f64| -> Vec<f64> {
+            (0..grid.cells())
+                .map(|c| base + amp * phase(c, shift))
+                .collect()
+        };
+        Self {
+            alpha: [field(0.0, 4e-4, 0.999), field(0.05, 4e-4, 0.999)],
+            f_inter: [
+                field(0.3, 0.1, 0.0),
+                field(0.7, 0.1, 0.0),
+                field(1.1, 0.1, 0.0),
+            ],
+        }
+    }
+
+    /// The source of step `i`: alpha^{n+1} the other of the two fields.
+    fn source(&self, i: usize) -> CouplingSource<'_> {
+        CouplingSource {
+            alpha_new: Some(&self.alpha[i % 2]),
+            f_inter: Some([&self.f_inter[0], &self.f_inter[1], &self.f_inter[2]]),
+            ..CouplingSource::default()
+        }
+    }
 }
 
 /// CPU time (user + system) of the whole process from /proc/self/stat (Linux; None elsewhere).

@@ -185,7 +185,8 @@ pub struct FluidForce<'a> {
     /// Cell size, m.
     pub dx: f64,
     /// The interleaved frozen data on the u, v, w faces ([`FacePoint::interleave`]); a face
-    /// whose `u` is NaN is not held (outside the step's region).
+    /// whose `u` is NaN is not held (outside the step's region); an empty slice holds none
+    /// (every face is read from `source`, which must then be given).
     pub faces: [&'a [FacePoint]; 3],
     /// Where a face that `faces` does not hold is read from (None: it stays NaN, and so does
     /// the force).
@@ -291,10 +292,17 @@ impl FluidForce<'_> {
             // branch-free over the frozen copy; a face outside the region is NaN, which makes
             // the sum NaN (whatever its weight): then the same sum with the missing faces read
             // from the source
-            let mut acc = stencil_sum(&st, |i| face[i]);
-            if acc.iter().any(|a| a.is_nan()) && self.source.is_some() {
-                acc = stencil_sum(&st, |i| self.face_point(face, c, i));
-            }
+            let acc = match self.source {
+                Some(src) if face.is_empty() => stencil_sum(&st, |i| src.point(c, i)),
+                _ => {
+                    let acc = stencil_sum(&st, |i| face[i]);
+                    if acc.iter().any(|a| a.is_nan()) && self.source.is_some() {
+                        stencil_sum(&st, |i| self.face_point(face, c, i))
+                    } else {
+                        acc
+                    }
+                }
+            };
             u[c] = acc[0];
             lambda[c] = acc[1];
             div_tau[c] = acc[2];
@@ -435,6 +443,9 @@ impl FluidForce<'_> {
             let face = self.faces[c];
             // as in `particle`: branch-free, redone only when a face outside the region made
             // the sum NaN
+            if let Some(src) = self.source.filter(|_| face.is_empty()) {
+                return stencil_sum_u(&st, |i| src.point(c, i).u);
+            }
             let v = stencil_sum_u(&st, |i| face[i].u);
             if v.is_nan() && self.source.is_some() {
                 stencil_sum_u(&st, |i| self.face_point(face, c, i).u)

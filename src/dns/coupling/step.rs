@@ -142,6 +142,11 @@ pub struct CouplingParams {
     /// [`super::region::REACH_FACTOR`]). A cost, not a value: faces outside are computed when
     /// read.
     pub region_reach_factor: f64,
+    /// Cells of the frozen region per particle above which a step that reads each particle's
+    /// faces once (step-start sampling, no fluid torque, or held particles) builds no region
+    /// and reads every face from the fluid state (default [`ON_READ_CELLS_PER_PARTICLE`]; 0:
+    /// never a region, `usize::MAX`: always). A cost, not a value.
+    pub region_max_cells_per_particle: usize,
 }
 
 /// Scratch for coupled steps: the fluid and particle solvers, the projector and buffers.
@@ -332,7 +337,7 @@ impl CoupledStepper {
         } else {
             self.params.region_reach_factor
         };
-        let region = Region::around(n, dx, &particles.pos, |i| {
+        let mut region = Region::around(n, dx, &particles.pos, |i| {
             let v = particles.vel[i];
             reach_for(
                 (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt(),
@@ -342,10 +347,32 @@ impl CoupledStepper {
                 reach_factor,
             )
         });
+        // Read once per particle (step-start sampling, no torque), a face of the region costs
+        // as much as one read from the fluid state: build the region only while it holds
+        // fewer faces (3 per cell) than the particles' stencils read (8 per component each),
+        // as for a packed aggregate; a dispersed set reads its faces from the fluid state.
+        let read_once = reach_factor == 0.0 || !released;
+        let from_state = read_once
+            && region.cell_count()
+                > particles
+                    .len()
+                    .saturating_mul(self.params.region_max_cells_per_particle);
+        if from_state {
+            region = Region::empty(n);
+        }
         let mut alpha_varies = false;
         if stress {
-            // the flag the faces outside the region are computed with too ([`face_source`])
-            alpha_varies = FluidSolver::alpha_varies(fluid, region.cells());
+            // the flag the faces outside the region are computed with too ([`face_source`]);
+            // the particles' own cells first, where alpha differs from 1 if anywhere
+            let cell_of = |x: &[f64; 3]| {
+                let i: [usize; 3] =
+                    std::array::from_fn(|d| ((x[d] / dx).floor().max(0.0) as usize).min(n - 1));
+                i[0] + n * (i[1] + n * i[2])
+            };
+            alpha_varies = FluidSolver::alpha_varies(
+                fluid,
+                particles.pos.iter().map(cell_of).chain(region.cells()),
+            );
             let kernel = self.fluid.stress_kernel(fluid, alpha_varies);
             let [a, b, e] = &mut self.div_tau;
             self.fluid
@@ -382,6 +409,7 @@ impl CoupledStepper {
         FrozenWith {
             rho_p,
             alpha_varies,
+            from_state,
         }
     }
 
@@ -429,7 +457,12 @@ impl CoupledStepper {
         let mut force = FluidForce {
             n: self.n,
             dx: self.dx,
-            faces: [&self.faces[0], &self.faces[1], &self.faces[2]],
+            // no frozen copy: every face from the source
+            faces: if frozen.from_state {
+                [&[], &[], &[]]
+            } else {
+                [&self.faces[0], &self.faces[1], &self.faces[2]]
+            },
             source: Some(&source),
             alpha: if two_way {
                 Some(&fluid.alpha[..])
@@ -615,7 +648,16 @@ struct FrozenWith {
     rho_p: f64,
     /// Whether the fluid's alpha differs from 1 anywhere (the stress kernel's flag).
     alpha_varies: bool,
+    /// No region was built: every face is read from the fluid state.
+    from_state: bool,
 }
+
+/// Cells of the frozen region per particle above which a step that reads each particle's
+/// faces once builds no region and reads them from the fluid state ([`CoupledStepper`]'s
+/// `frozen_faces`): the 8 faces per component of a particle's trilinear stencil against the 3
+/// faces of a region cell, so the region pays only where particles share cells. A cost, not a
+/// value (a face has one value whichever path computes it).
+pub const ON_READ_CELLS_PER_PARTICLE: usize = 8;
 
 /// What a particle's stencil reads on a face outside the step's frozen region: the values
 /// [`CoupledStepper::frozen_faces`] stores, from the fluid state of the step's start.
