@@ -27,7 +27,7 @@ impl FaceLambda<'_> {
     pub fn at(&self, d: usize, idx: usize) -> f64 {
         let n = self.n;
         let stride = [1usize, n, n * n][d];
-        let coord = (idx / stride) % n;
+        let coord = crate::dns::fluid::grid::index_coord(n, idx, d);
         let lower = if coord == 0 {
             idx + (n - 1) * stride
         } else {

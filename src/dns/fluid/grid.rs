@@ -72,6 +72,29 @@ impl Grid {
     }
 }
 
+/// The coordinates (i, j, k) of the flat index `c = i + n (j + n k)`: shifts and masks when `n`
+/// is a power of two (every preset grid), divisions otherwise; the same integers either way,
+/// without a 64-bit division (tens of cycles) in the per-face kernels that call it.
+#[inline(always)]
+pub(crate) fn split_index(n: usize, c: usize) -> [usize; 3] {
+    if n.is_power_of_two() {
+        let (s, m) = (n.trailing_zeros(), n - 1);
+        [c & m, (c >> s) & m, c >> (2 * s)]
+    } else {
+        [c % n, (c / n) % n, c / (n * n)]
+    }
+}
+
+/// Coordinate `d` (0, 1, 2: i, j, k) of the flat index `c` ([`split_index`]).
+#[inline(always)]
+pub(crate) fn index_coord(n: usize, c: usize, d: usize) -> usize {
+    if n.is_power_of_two() {
+        (c >> (d as u32 * n.trailing_zeros())) & (n - 1)
+    } else {
+        (c / [1, n, n * n][d]) % n
+    }
+}
+
 /// Periodic neighbour tables of one direction: `plus[i] = (i+1) mod n`, `minus[i] = (i-1) mod n`.
 #[derive(Debug, Clone)]
 pub(crate) struct Wrap {
@@ -91,6 +114,19 @@ impl Wrap {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn index_split_is_the_division_on_any_grid() {
+        for n in [1usize, 2, 6, 8, 12, 32, 48, 128] {
+            for c in (0..n * n * n).step_by(7).chain([n * n * n - 1]) {
+                let want = [c % n, (c / n) % n, c / (n * n)];
+                assert_eq!(split_index(n, c), want, "n = {n}, c = {c}");
+                for d in 0..3 {
+                    assert_eq!(index_coord(n, c, d), want[d], "n = {n}, c = {c}, d = {d}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn index_is_x_fastest_and_geometry_consistent() {

@@ -81,7 +81,7 @@ impl<'a> StressKernel<'a> {
     #[inline(always)]
     fn neighbours(&self, c: usize) -> Neighbours {
         let (n, w) = (self.n, self.wrap);
-        let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
+        let [i, j, k] = super::grid::split_index(n, c);
         Neighbours {
             c,
             ijk: [i, j, k],
