@@ -588,20 +588,48 @@ pub(crate) fn cell_to_faces(
             if planes.is_some_and(|p| !p[k]) {
                 return;
             }
-            let k0 = k * pl;
-            let km = wrap.minus[k] * pl;
             for j in 0..n {
-                let j0 = j * n;
-                let jm = wrap.minus[j] * n;
-                for i in 0..n {
-                    let c = i + j0 + k0;
-                    let ac = a[c];
-                    px[i + j0] = 0.5 * (a[wrap.minus[i] + j0 + k0] + ac);
-                    py[i + j0] = 0.5 * (a[i + jm + k0] + ac);
-                    pz[i + j0] = 0.5 * (a[i + j0 + km] + ac);
-                }
+                let r = j * n..(j + 1) * n;
+                face_values_row(n, wrap, a, 0, j, k, &mut px[r.clone()]);
+                face_values_row(n, wrap, a, 1, j, k, &mut py[r.clone()]);
+                face_values_row(n, wrap, a, 2, j, k, &mut pz[r]);
             }
         });
+}
+
+/// Row (j, k) of the `d`-face values of the cell-centred `a` ([`cell_to_faces`]), into `out`
+/// (n values): the one formula of every face alpha, so a pass that makes them on the fly gives
+/// the stored values bit for bit.
+#[inline(always)]
+pub(crate) fn face_values_row(
+    n: usize,
+    wrap: &Wrap,
+    a: &[f64],
+    d: usize,
+    j: usize,
+    k: usize,
+    out: &mut [f64],
+) {
+    let c0 = n * (j + n * k);
+    let here = &a[c0..c0 + n];
+    let out = &mut out[..n];
+    match d {
+        0 => {
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = 0.5 * (a[wrap.minus[i] + c0] + here[i]);
+            }
+        }
+        _ => {
+            let lower = if d == 1 {
+                n * (wrap.minus[j] + n * k)
+            } else {
+                n * (j + n * wrap.minus[k])
+            };
+            for ((o, &m), &h) in out.iter_mut().zip(&a[lower..lower + n]).zip(here) {
+                *o = 0.5 * (m + h);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@
 //! does not depend on the number of threads.
 
 use super::grid::Wrap;
-use super::momentum::{divergence_plane, divergence_row, plane_of};
+use super::momentum::{divergence_plane, divergence_row, face_values_row, plane_of};
 use super::predictor::{SLAB, slab_boundary_divergence};
 use super::pressure::subtract_gradient_plane;
 use super::reduce::{lane_sum, lane_sums3};
@@ -36,11 +36,13 @@ pub(crate) struct Checked {
     pub plane_sums: Vec<[f64; 9]>,
 }
 
-/// Where alpha varies: the face alpha at t^{n+1} and the fields that receive the mass flux
-/// q = alpha_face u^{n+1} and div u^{n+1} (what the next step's predictor needs, computed here
-/// while the planes are in cache, with the arithmetic of the separate passes).
+/// Where alpha varies: the cell alpha at t^{n+1} (its face values are made row by row as the
+/// pass needs them, [`face_values_row`], instead of being stored and read back) and the fields
+/// that receive the mass flux q = alpha_face u^{n+1} and div u^{n+1} (what the next step's
+/// predictor needs, computed here while the planes are in cache, with the arithmetic of the
+/// separate passes).
 pub(crate) struct Porous<'a> {
-    pub alpha_face: [&'a [f64]; 3],
+    pub alpha: &'a [f64],
     pub q_out: [&'a mut [f64]; 3],
     /// Cell-centred div u^{n+1} (1/s).
     pub divu_out: &'a mut [f64],
@@ -162,6 +164,7 @@ fn slab(
     let [ux, uy, uz] = u;
     let planes = ux.len() / pl;
     let mut row = vec![0.0; n];
+    let mut alpha_row = vec![0.0; n];
     let mut acc = (0.0f64, 0.0f64);
     let (mut mq, mut mu) = ([0.0f64; 3], [0.0f64; 3]);
     let mut speed = 0.0f64;
@@ -180,21 +183,21 @@ fn slab(
         let up: [&mut [f64]; 3] = [&mut ux[r.clone()], &mut uy[r.clone()], &mut uz[r.clone()]];
         match &mut porous {
             Some(Porous {
-                alpha_face: af,
-                q_out: q,
-                ..
+                alpha, q_out: q, ..
             }) => {
                 for (d, u) in up.into_iter().enumerate() {
                     let qd = &mut q[d][r.clone()];
-                    let a = plane_of(af[d], pl, k);
-                    for (u, a) in u.iter_mut().zip(a) {
-                        *u /= a;
+                    for j in 0..n {
+                        face_values_row(n, wrap, alpha, d, j, k, &mut alpha_row);
+                        let rj = j * n..(j + 1) * n;
+                        // u = q* / alpha_face, then q of the next step: alpha_face u of the new u
+                        for ((u, q), a) in u[rj.clone()].iter_mut().zip(&mut qd[rj]).zip(&alpha_row)
+                        {
+                            *u /= a;
+                            *q = a * *u;
+                        }
                     }
                     mu[d] = abs_max(u, mu[d]);
-                    // q of the next step: alpha_face u of the new u.
-                    for ((q, u), a) in qd.iter_mut().zip(u.iter()).zip(a) {
-                        *q = a * u;
-                    }
                     mq[d] = abs_max(qd, mq[d]);
                     let [su, sq, suq] = lane_sums3(u, qd);
                     plane_sums[3 * d..3 * d + 3].copy_from_slice(&[su, sq, suq]);
@@ -280,7 +283,7 @@ pub(crate) fn project_and_check(
     let [ux, uy, uz] = u;
     let per: Vec<SlabOut> = match porous {
         Some(Porous {
-            alpha_face,
+            alpha,
             q_out,
             divu_out,
         }) => {
@@ -304,7 +307,7 @@ pub(crate) fn project_and_check(
                         b * SLAB,
                         [ux, uy, uz],
                         Some(Porous {
-                            alpha_face,
+                            alpha,
                             q_out: [qx, qy, qz],
                             divu_out: dv,
                         }),
@@ -437,14 +440,21 @@ mod tests {
             let wrap = Wrap::new(n);
             let p = noise(c, 5);
             let u0 = [noise(c, 1), noise(c, 2), noise(c, 3)];
-            let af: Vec<Vec<f64>> = (0..3)
-                .map(|d| {
-                    noise(c, 20 + d as u64)
-                        .iter()
-                        .map(|x| 0.7 + 0.2 * x)
-                        .collect()
-                })
-                .collect();
+            let alpha: Vec<f64> = noise(c, 20).iter().map(|x| 0.7 + 0.2 * x).collect();
+            let mut af = [vec![0.0; c], vec![0.0; c], vec![0.0; c]];
+            {
+                let [x, y, z] = &mut af;
+                crate::dns::fluid::momentum::cell_to_faces(n, &wrap, &alpha, [x, y, z], None);
+            }
+            // the face values against the formula
+            let id = |i: usize, j: usize, k: usize| i % n + n * (j % n + n * (k % n));
+            for (i, j, k) in [(0, 0, 0), (n - 1, 2, 3), (4, n - 1, 0), (1, 0, n - 1)] {
+                let a = |i, j, k| alpha[id(i, j, k)];
+                let s = id(i, j, k);
+                assert_eq!(af[0][s], 0.5 * (a(i + n - 1, j, k) + a(i, j, k)));
+                assert_eq!(af[1][s], 0.5 * (a(i, j + n - 1, k) + a(i, j, k)));
+                assert_eq!(af[2][s], 0.5 * (a(i, j, k + n - 1) + a(i, j, k)));
+            }
             let da = noise(c, 30);
             // Separate.
             let mut r = u0.clone();
@@ -477,7 +487,7 @@ mod tests {
                 let [a, b, e] = &mut u;
                 let [x, y, z] = &mut q;
                 let porous = var.then_some(Porous {
-                    alpha_face: [&af[0], &af[1], &af[2]],
+                    alpha: &alpha,
                     q_out: [x, y, z],
                     divu_out: &mut divu,
                 });

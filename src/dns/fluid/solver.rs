@@ -711,22 +711,11 @@ impl FluidSolver {
         let dx = self.grid.dx();
         let pl = n * n;
         let rho = self.params.rho;
-        // Without a new alpha, `af` holds the face alpha of the state's alpha already.
         if let Some(an) = src.alpha_new {
             match src.porous_planes {
-                None => {
-                    state.alpha.copy_from_slice(an);
-                    momentum::cell_to_faces(
-                        n,
-                        &self.wrap,
-                        &state.alpha,
-                        split3(&mut self.af),
-                        None,
-                    );
-                }
+                None => state.alpha.copy_from_slice(an),
                 Some(h) => {
-                    // Elsewhere both are 1, and so is the face alpha, which on plane k also
-                    // depends on cell plane k - 1.
+                    // Elsewhere both are 1.
                     state
                         .alpha
                         .par_chunks_mut(pl)
@@ -737,23 +726,15 @@ impl FluidSolver {
                                 a.copy_from_slice(b);
                             }
                         });
-                    let faces: Vec<bool> = (0..n).map(|k| h[k] || h[self.wrap.minus[k]]).collect();
-                    momentum::cell_to_faces(
-                        n,
-                        &self.wrap,
-                        &state.alpha,
-                        split3(&mut self.af),
-                        Some(&faces),
-                    );
                 }
             }
         }
         {
+            // The face alpha of alpha^{n+1} is made as the pass needs it.
             let porous = if var {
-                let [a0, a1, a2] = &self.af;
                 let [q0, q1, q2] = &mut self.q;
                 Some(Porous {
-                    alpha_face: [a0, a1, a2],
+                    alpha: &state.alpha,
                     q_out: [q0, q1, q2],
                     divu_out: &mut self.cell,
                 })
