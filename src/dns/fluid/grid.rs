@@ -121,8 +121,8 @@ mod tests {
             for c in (0..n * n * n).step_by(7).chain([n * n * n - 1]) {
                 let want = [c % n, (c / n) % n, c / (n * n)];
                 assert_eq!(split_index(n, c), want, "n = {n}, c = {c}");
-                for d in 0..3 {
-                    assert_eq!(index_coord(n, c, d), want[d], "n = {n}, c = {c}, d = {d}");
+                for (d, w) in want.iter().enumerate() {
+                    assert_eq!(index_coord(n, c, d), *w, "n = {n}, c = {c}, d = {d}");
                 }
             }
         }
