@@ -148,36 +148,39 @@ fn momentum_changes_only_by_the_forcing_impulse(coupling: &str) {
     }
 }
 
+/// What a cloud run leaves: the particles' positions and velocities, the fluid's u, the
+/// largest frozen region (cells) and whether some particle changed cell within a step.
+type Cloud = (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool);
+
+/// Two cloud runs end in the same particles and fluid, bit for bit.
+fn assert_same_bits(a: &Cloud, b: &Cloud) {
+    let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let flat = |a: &[[f64; 3]]| bits(&a.concat());
+    assert_eq!(flat(&a.0), flat(&b.0), "positions");
+    assert_eq!(flat(&a.1), flat(&b.1), "velocities");
+    assert_eq!(bits(&a.2), bits(&b.2), "fluid u");
+}
+
 /// A free, fast cloud in a turbulent field stepped with the frozen region built `reach_factor`
 /// times its start motion ahead: the particles' state and the fluid after `steps` steps, the
 /// largest region, and whether some particle changed cell within a step (so that, with no
 /// reach, its stencil read faces outside the region).
-#[allow(clippy::type_complexity)]
-fn cloud_with_reach(
-    reach_factor: f64,
-    steps: usize,
-) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool) {
+fn cloud_with_reach(reach_factor: f64, steps: usize) -> Cloud {
     cloud_with(reach_factor, "every_stage", steps)
 }
 
 /// [`cloud_with_reach`] with the fluid sampled as `sampling` says (`[coupling] fluid_sampling`).
-#[allow(clippy::type_complexity)]
-fn cloud_with(
-    reach_factor: f64,
-    sampling: &str,
-    steps: usize,
-) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool) {
+fn cloud_with(reach_factor: f64, sampling: &str, steps: usize) -> Cloud {
     cloud_with_region(reach_factor, sampling, steps, None)
 }
 
 /// [`cloud_with`] with `region_max_cells_per_particle` set (None: the default).
-#[allow(clippy::type_complexity)]
 fn cloud_with_region(
     reach_factor: f64,
     sampling: &str,
     steps: usize,
     max_cells: Option<usize>,
-) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>, usize, bool) {
+) -> Cloud {
     let c = case(&format!(
         "[flow]\ngrid = 16\nbox_over_dp = 160\n[turbulence]\nre_lambda = 20\n[particle]\ncohesion = \"none\"\n[coupling]\nfluid_sampling = \"{sampling}\"\n",
     ));
@@ -223,24 +226,20 @@ fn cloud_with_region(
 #[test]
 fn the_frozen_region_changes_the_cost_not_the_values() {
     // faces outside the region are computed when a stencil reads them, by the same functions
-    let (p0, v0, u0, cells0, crossed) = cloud_with_reach(0.0, 40);
-    let (p2, v2, u2, cells2, _) = cloud_with_reach(2.0, 40);
-    let (p9, v9, u9, cells9, _) = cloud_with_reach(50.0, 40);
+    let r0 = cloud_with_reach(0.0, 40);
+    let r2 = cloud_with_reach(2.0, 40);
+    let r9 = cloud_with_reach(50.0, 40);
     assert!(
-        crossed,
+        r0.4,
         "no particle left its cell: the test reads no face outside the region"
     );
+    let (cells0, cells2, cells9) = (r0.3, r2.3, r9.3);
     assert!(
         cells0 < cells2 && cells2 < cells9,
         "regions {cells0} < {cells2} < {cells9}"
     );
-    let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    let flat = |a: &[[f64; 3]]| bits(&a.concat());
-    for (p, v, u) in [(&p0, &v0, &u0), (&p2, &v2, &u2)] {
-        assert_eq!(flat(p), flat(&p9));
-        assert_eq!(flat(v), flat(&v9));
-        assert_eq!(bits(u), bits(&u9));
-    }
+    assert_same_bits(&r0, &r9);
+    assert_same_bits(&r2, &r9);
 }
 
 #[test]
@@ -248,23 +247,17 @@ fn faces_read_from_the_fluid_state_equal_the_frozen_region() {
     // a dispersed cloud sampled at the step's start: every face read from the fluid state
     // (no region, the default for 60 particles apart in 16^3 cells), or from a region built
     // whatever its size; the same bits
-    let (p_read, v_read, u_read, cells_read, _) = cloud_with_region(0.0, "step_start", 30, Some(0));
-    let (p_def, v_def, u_def, cells_def, _) = cloud_with(0.0, "step_start", 30);
-    let (p_reg, v_reg, u_reg, cells_reg, _) =
-        cloud_with_region(0.0, "step_start", 30, Some(usize::MAX));
-    assert_eq!(cells_read, 0);
+    let read = cloud_with_region(0.0, "step_start", 30, Some(0));
+    let default = cloud_with(0.0, "step_start", 30);
+    let region = cloud_with_region(0.0, "step_start", 30, Some(usize::MAX));
+    assert_eq!(read.3, 0);
     assert_eq!(
-        cells_def, 0,
+        default.3, 0,
         "60 free particles 27 cells each: no region by default"
     );
-    assert!(cells_reg > 8 * 60, "region of {cells_reg} cells");
-    let bits = |a: &[f64]| a.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-    let flat = |a: &[[f64; 3]]| bits(&a.concat());
-    for (p, v, u) in [(&p_read, &v_read, &u_read), (&p_def, &v_def, &u_def)] {
-        assert_eq!(flat(p), flat(&p_reg));
-        assert_eq!(flat(v), flat(&v_reg));
-        assert_eq!(bits(u), bits(&u_reg));
-    }
+    assert!(region.3 > 8 * 60, "region of {} cells", region.3);
+    assert_same_bits(&read, &region);
+    assert_same_bits(&default, &region);
 }
 
 #[test]

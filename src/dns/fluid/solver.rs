@@ -490,12 +490,13 @@ impl FluidSolver {
                     .zip(uu.par_chunks(pl))
                     .enumerate()
                     .map(|(k, (fp, up))| {
-                        if src.porous_planes.is_some_and(|h| !h[k])
-                            || fp.iter().fold(true, |t, x| t & (*x == 0.0))
-                        {
-                            ([0.0; 3], true)
-                        } else {
-                            (reduce::lane_sums3(fp, up), false)
+                        if src.porous_planes.is_some_and(|h| !h[k]) {
+                            return ([0.0; 3], true);
+                        }
+                        // the sums and the zero test in one pass over the plane
+                        match reduce::lane_sums3_and_zero(fp, up) {
+                            (_, true) => ([0.0; 3], true),
+                            (sums, false) => (sums, false),
                         }
                     })
                     .collect();
