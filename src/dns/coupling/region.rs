@@ -14,6 +14,11 @@
 //! by the fastest), so a free particle marks 3^3 or 3^2 x 4 cells, up to 7^3 at the speed bound
 //! (one cell per step, reach 2); a particle that goes further than its reach reads its missing faces from the fluid.
 //!
+//! A step that reads each particle's faces once (the fluid sampled at the step's start, or
+//! held particles) builds the region only while it holds few cells per particle, as around a
+//! packed aggregate; for a dispersed set every face is read from the fluid state instead
+//! (`CouplingParams::region_max_cells_per_particle`).
+//!
 //! The set is one bit per cell, a row of bits per x-row (j, k), so that marking a particle's
 //! neighbourhood is a few word operations per row and the cells of a plane come out in
 //! increasing index order.

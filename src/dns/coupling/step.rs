@@ -330,9 +330,9 @@ impl CoupledStepper {
         // data sampled at the step's start are read at the start positions only (the torque's
         // rotation rate, when on, at every stage).
         let dx = self.dx;
-        let reach_factor = if self.params.fluid_sampling == FluidSampling::StepStart
-            && !self.params.fluid_torque
-        {
+        let start_only =
+            self.params.fluid_sampling == FluidSampling::StepStart && !self.params.fluid_torque;
+        let reach_factor = if start_only {
             0.0
         } else {
             self.params.region_reach_factor
@@ -351,7 +351,7 @@ impl CoupledStepper {
         // as much as one read from the fluid state: build the region only while it holds
         // fewer faces (3 per cell) than the particles' stencils read (8 per component each),
         // as for a packed aggregate; a dispersed set reads its faces from the fluid state.
-        let read_once = reach_factor == 0.0 || !released;
+        let read_once = start_only || !released;
         let from_state = read_once
             && region.cell_count()
                 > particles
