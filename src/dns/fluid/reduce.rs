@@ -21,28 +21,18 @@ pub(crate) fn lane_sum(x: &[f64]) -> f64 {
 /// Sums of x, of y and of x*y over one plane, in lanes as [`lane_sum`].
 #[inline(always)]
 pub(crate) fn lane_sums3(x: &[f64], y: &[f64]) -> [f64; 3] {
-    let mut l = [[0.0; 4]; 3];
-    let mut ix = x.chunks_exact(4);
-    let mut iy = y.chunks_exact(4);
-    for (c, e) in (&mut ix).zip(&mut iy) {
-        for t in 0..4 {
-            l[0][t] += c[t];
-            l[1][t] += e[t];
-            l[2][t] += c[t] * e[t];
-        }
-    }
-    let mut s = l.map(|l| (l[0] + l[1]) + (l[2] + l[3]));
-    for (p, q) in ix.remainder().iter().zip(iy.remainder()) {
-        s[0] += p;
-        s[1] += q;
-        s[2] += p * q;
-    }
-    s
+    sums3::<false>(x, y).0
 }
 
 /// [`lane_sums3`] of `x` and `y` (the same bits), and whether every `x` is 0, in one pass.
 #[inline(always)]
 pub(crate) fn lane_sums3_and_zero(x: &[f64], y: &[f64]) -> ([f64; 3], bool) {
+    sums3::<true>(x, y)
+}
+
+/// The lanes of [`lane_sums3`], with the zero test of `x` when `ZERO` (else it stays true).
+#[inline(always)]
+fn sums3<const ZERO: bool>(x: &[f64], y: &[f64]) -> ([f64; 3], bool) {
     let mut l = [[0.0; 4]; 3];
     let mut zero = true;
     let mut ix = x.chunks_exact(4);
@@ -52,7 +42,9 @@ pub(crate) fn lane_sums3_and_zero(x: &[f64], y: &[f64]) -> ([f64; 3], bool) {
             l[0][t] += c[t];
             l[1][t] += e[t];
             l[2][t] += c[t] * e[t];
-            zero &= c[t] == 0.0;
+            if ZERO {
+                zero &= c[t] == 0.0;
+            }
         }
     }
     let mut s = l.map(|l| (l[0] + l[1]) + (l[2] + l[3]));
@@ -60,7 +52,9 @@ pub(crate) fn lane_sums3_and_zero(x: &[f64], y: &[f64]) -> ([f64; 3], bool) {
         s[0] += p;
         s[1] += q;
         s[2] += p * q;
-        zero &= *p == 0.0;
+        if ZERO {
+            zero &= *p == 0.0;
+        }
     }
     (s, zero)
 }
