@@ -449,10 +449,7 @@ fn disperse(
             let jitter: f64 = rng.random_range(-0.2..0.2);
             ((site[d] as f64 + 0.5 + jitter) * h).rem_euclid(l)
         });
-        let c = {
-            let i: [usize; 3] = std::array::from_fn(|d| ((x[d] / dx) as usize).min(n - 1));
-            i[0] + n * (i[1] + n * i[2])
-        };
+        let c = crate::dns::fluid::grid::cell_of(x, n, dx);
         set.pos[p] = x;
         set.vel[p] = [fluid.u[c], fluid.v[c], fluid.w[c]];
         set.omega[p] = [0.0; 3];

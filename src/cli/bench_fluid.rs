@@ -130,7 +130,7 @@ impl PorousSource {
     fn new(grid: &Grid) -> Self {
         let n = grid.n;
         let phase = |c: usize, shift: f64| {
-            let (i, j, k) = (c % n, (c / n) % n, c / (n * n));
+            let [i, j, k] = crate::dns::fluid::grid::split_index(n, c);
             let t = std::f64::consts::TAU / n as f64;
             (t * i as f64 + shift).sin() * (t * j as f64).cos() + (t * k as f64 + shift).cos()
         };

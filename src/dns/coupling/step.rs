@@ -25,6 +25,7 @@ use super::force::{
 use super::projection::{ProjectedField, Projector};
 use super::region::{Region, reach_for};
 use crate::dns::dem::{DemParams, DemSolver, ParticleSet};
+use crate::dns::fluid::grid::cell_of;
 use crate::dns::fluid::{
     CouplingSource, FlowSpeeds, FluidSolver, FluidState, InterphaseScheme, StepReport,
 };
@@ -364,15 +365,8 @@ impl CoupledStepper {
         if stress {
             // the flag the faces outside the region are computed with too ([`face_source`]);
             // the particles' own cells first, where alpha differs from 1 if anywhere
-            let cell_of = |x: &[f64; 3]| {
-                let i: [usize; 3] =
-                    std::array::from_fn(|d| ((x[d] / dx).floor().max(0.0) as usize).min(n - 1));
-                i[0] + n * (i[1] + n * i[2])
-            };
-            alpha_varies = FluidSolver::alpha_varies(
-                fluid,
-                particles.pos.iter().map(cell_of).chain(region.cells()),
-            );
+            let cells = particles.pos.iter().map(|x| cell_of(*x, n, dx));
+            alpha_varies = FluidSolver::alpha_varies(fluid, cells.chain(region.cells()));
             let kernel = self.fluid.stress_kernel(fluid, alpha_varies);
             let [a, b, e] = &mut self.div_tau;
             self.fluid

@@ -72,6 +72,12 @@ impl Grid {
     }
 }
 
+/// The cell index containing position `x` on a periodic `n`^3 grid of spacing `dx`.
+pub fn cell_of(x: [f64; 3], n: usize, dx: f64) -> usize {
+    let c = |v: f64| ((v / dx).floor() as i64).rem_euclid(n as i64) as usize;
+    c(x[0]) + n * (c(x[1]) + n * c(x[2]))
+}
+
 /// The coordinates (i, j, k) of the flat index `c = i + n (j + n k)`: shifts and masks when `n`
 /// is a power of two (every preset grid), divisions otherwise; the same integers either way,
 /// without a 64-bit division (tens of cycles) in the per-face kernels that call it.

@@ -570,7 +570,9 @@ pub(crate) fn divergence_check(
 }
 
 /// Face values of a cell-centred field, averaged from the two cells beside each face:
-/// out[0] on x-faces = (a[i-1] + a[i])/2, and so on.
+/// out[0] on x-faces = (a[i-1] + a[i])/2, and so on: the stored form of [`face_values_row`],
+/// for the tests (the solver makes them row by row where it needs them).
+#[cfg(test)]
 pub(crate) fn cell_to_faces(
     n: usize,
     wrap: &Wrap,
@@ -597,9 +599,30 @@ pub(crate) fn cell_to_faces(
         });
 }
 
-/// Row (j, k) of the `d`-face values of the cell-centred `a` ([`cell_to_faces`]), into `out`
-/// (n values): the one formula of every face alpha, so a pass that makes them on the fly gives
-/// the stored values bit for bit.
+/// The mass flux q_d = alpha_face,d u_d on every face ([`face_values_row`] row by row, no
+/// stored face alpha).
+pub(crate) fn mass_flux(n: usize, wrap: &Wrap, alpha: &[f64], u: [&[f64]; 3], q: [&mut [f64]; 3]) {
+    let pl = n * n;
+    for (d, (q, u)) in q.into_iter().zip(u).enumerate() {
+        q.par_chunks_mut(pl)
+            .zip(u.par_chunks(pl))
+            .enumerate()
+            .for_each(|(k, (qp, up))| {
+                let mut a = vec![0.0; n];
+                for j in 0..n {
+                    face_values_row(n, wrap, alpha, d, j, k, &mut a);
+                    let r = j * n..(j + 1) * n;
+                    for ((q, u), a) in qp[r.clone()].iter_mut().zip(&up[r]).zip(&a) {
+                        *q = a * u;
+                    }
+                }
+            });
+    }
+}
+
+/// Row (j, k) of the `d`-face values of the cell-centred `a` into `out` (n values), each the
+/// mean of the two cells beside the face, (a[lower] + a[here]) / 2: the one formula of every
+/// face alpha of the solver, so the passes that make them on the fly agree bit for bit.
 #[inline(always)]
 pub(crate) fn face_values_row(
     n: usize,

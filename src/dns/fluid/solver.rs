@@ -205,7 +205,6 @@ pub struct FluidSolver {
     /// Planes where the last hinted step wrote d alpha/dt into `rhs[1]` (elsewhere it is zero);
     /// None: unknown (after a step without `porous_planes`).
     da_planes: Option<Vec<bool>>,
-    af: [Vec<f64>; 3],
     cell: Vec<f64>,
     sums: Vec<[f64; NSUM]>,
     stats_fft: Mutex<Option<Fft3>>,
@@ -246,7 +245,6 @@ impl FluidSolver {
             carries: Vec::new(),
             means: None,
             da_planes: None,
-            af: zeros3(c),
             cell: vec![0.0; c],
             sums: vec![[0.0; NSUM]; grid.n],
             stats_fft: Mutex::new(None),
@@ -438,15 +436,13 @@ impl FluidSolver {
             _ => None,
         };
         if var && !cached.as_ref().is_some_and(|m| m.porous_fields) {
-            momentum::cell_to_faces(n, &self.wrap, &state.alpha, split3(&mut self.af), None);
-            for d in 0..3 {
-                let uu = state.velocity(d);
-                self.q[d]
-                    .par_iter_mut()
-                    .zip(self.af[d].par_iter())
-                    .zip(uu.par_iter())
-                    .for_each(|((q, a), u)| *q = a * u);
-            }
+            momentum::mass_flux(
+                n,
+                &self.wrap,
+                &state.alpha,
+                [&state.u, &state.v, &state.w],
+                split3(&mut self.q),
+            );
             momentum::divergence(
                 n,
                 dx,
@@ -933,18 +929,9 @@ impl FluidSolver {
         let uvw: [&[f64]; 3] = [&state.u, &state.v, &state.w];
         let qstore;
         let q: [&[f64]; 3] = if var {
-            let c = self.grid.cells();
-            let mut af = zeros3(c);
-            momentum::cell_to_faces(self.grid.n, &self.wrap, &state.alpha, split3(&mut af), None);
-            qstore = (0..3)
-                .map(|d| {
-                    uvw[d]
-                        .iter()
-                        .zip(&af[d])
-                        .map(|(u, a)| u * a)
-                        .collect::<Vec<f64>>()
-                })
-                .collect::<Vec<_>>();
+            let mut qs = zeros3(self.grid.cells());
+            momentum::mass_flux(self.grid.n, &self.wrap, &state.alpha, uvw, split3(&mut qs));
+            qstore = qs;
             [&qstore[0], &qstore[1], &qstore[2]]
         } else {
             uvw
@@ -1043,7 +1030,7 @@ struct Means {
     uq: Option<f64>,
     /// sum alpha over the cells, if it was computed.
     alpha_sum: Option<f64>,
-    /// The solver's face alpha, q = alpha_face u and div u hold those of the state.
+    /// The solver's q = alpha_face u and div u hold those of the state.
     porous_fields: bool,
 }
 

@@ -121,11 +121,7 @@ pub fn label_regions(alpha: &[f64], n: usize, threshold: f64) -> RegionLabels {
     }
 }
 
-/// The cell index containing position `x` on a periodic `n`^3 grid of spacing `dx`.
-pub fn cell_of(x: [f64; 3], n: usize, dx: f64) -> usize {
-    let c = |v: f64| ((v / dx).floor() as i64).rem_euclid(n as i64) as usize;
-    c(x[0]) + n * (c(x[1]) + n * c(x[2]))
-}
+pub use crate::dns::fluid::grid::cell_of;
 
 /// Indices of the particles in the clump V_c (see the module docs); empty when no cell has
 /// alpha below the threshold. `at` says where alpha is read for a particle: its cell's value,
