@@ -216,36 +216,48 @@ impl LocalBalance {
             .for_each(|(c, (part, stag))| {
                 part.build(c, stag, n, dx, particles, &lambda, &u);
             });
-        // The contributions of each point, in particle order (a counting sort).
+        // The contributions of each point, in particle order (a counting sort). Every particle
+        // puts eight entries into each component, so component c's entries start at 8 c N_p
+        // and the three sorts run on their own threads with the bits of one serial sort.
         for c in 0..3 {
             self.offset[c + 1] = self.offset[c] + self.mass[c].len();
         }
         let total = self.offset[3];
+        let per = 8 * self.idx[0].len();
         self.contrib_start.clear();
         self.contrib_start.resize(total + 1, 0);
-        for c in 0..3 {
-            for stencil in &self.idx[c] {
-                for &p in stencil {
-                    self.contrib_start[self.offset[c] + p as usize + 1] += 1;
-                }
-            }
-        }
-        for g in 0..total {
-            self.contrib_start[g + 1] += self.contrib_start[g];
-        }
         self.contrib.clear();
-        self.contrib
-            .resize(self.contrib_start[total] as usize, (0, 0.0));
-        let mut fill: Vec<u32> = self.contrib_start[..total].to_vec();
-        for c in 0..3 {
-            for (i, (stencil, w)) in self.idx[c].iter().zip(&self.w[c]).enumerate() {
-                for (&p, &wk) in stencil.iter().zip(w) {
-                    let g = self.offset[c] + p as usize;
-                    self.contrib[fill[g] as usize] = (i as u32, wk);
-                    fill[g] += 1;
+        self.contrib.resize(3 * per, (0, 0.0));
+        self.contrib_start[total] = (3 * per) as u32;
+        let (s0, rest) = self.contrib_start[..total].split_at_mut(self.offset[1]);
+        let (s1, s2) = rest.split_at_mut(self.offset[2] - self.offset[1]);
+        let (idx, w) = (&self.idx, &self.w);
+        [s0, s1, s2]
+            .into_par_iter()
+            .zip(self.contrib.par_chunks_mut(per.max(1)))
+            .enumerate()
+            .for_each(|(c, (starts, entries))| {
+                let base = c * per;
+                for stencil in &idx[c] {
+                    for &p in stencil {
+                        starts[p as usize] += 1;
+                    }
                 }
-            }
-        }
+                let mut run = base as u32;
+                for s in starts.iter_mut() {
+                    let count = *s;
+                    *s = run;
+                    run += count;
+                }
+                let mut fill: Vec<u32> = starts.to_vec();
+                for (i, (stencil, wi)) in idx[c].iter().zip(&w[c]).enumerate() {
+                    for (&p, &wk) in stencil.iter().zip(wi) {
+                        let f = &mut fill[p as usize];
+                        entries[*f as usize - base] = (i as u32, wk);
+                        *f += 1;
+                    }
+                }
+            });
     }
 
     /// Number of compact points of all three components (the length of the momentum buffer of
@@ -345,20 +357,21 @@ impl LocalBalance {
     /// particles' rates `rate` = gamma / m (1/s) of the step's start (for
     /// [`PointValue::MeanSlip`]; summed in particle order).
     pub fn set_rates(&mut self, particles: &ParticleSet, rate: &[f64]) {
-        for c in 0..3 {
-            let g = &mut self.rate[c];
+        // Each component on its own thread, in particle order within it.
+        let (idx, w, mass) = (&self.idx, &self.w, &self.mass);
+        self.rate.par_iter_mut().enumerate().for_each(|(c, g)| {
             g.clear();
-            g.resize(self.mass[c].len(), 0.0);
-            for (i, (idx, w)) in self.idx[c].iter().zip(&self.w[c]).enumerate() {
+            g.resize(mass[c].len(), 0.0);
+            for (i, (idx, w)) in idx[c].iter().zip(&w[c]).enumerate() {
                 let q = particles.mass[i] * rate[i];
                 for corner in 0..8 {
                     g[idx[corner] as usize] += w[corner] * q;
                 }
             }
-            for (g, &m) in g.iter_mut().zip(&self.mass[c]) {
+            for (g, &m) in g.iter_mut().zip(&mass[c]) {
                 *g = if m > 0.0 { *g / m } else { 0.0 };
             }
-        }
+        });
     }
 
     /// Number of particles the balance was built for.
