@@ -35,9 +35,13 @@ use super::transfer::{Staggering, Stencil};
 use crate::dns::dem::ParticleSet;
 use rayon::prelude::*;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
 /// No compact point yet for this mesh index.
 const UNSET: u32 = u32::MAX;
+
+/// No cached slip factor at this point (a NaN pattern, never the bits of a sub-step).
+const NO_STEP: u64 = u64::MAX;
 
 /// Which value of each balance point a force evaluation needs (from the particles' current
 /// velocities; vbar_k = sum w m v / sum w m over the point's stencil entries).
@@ -78,6 +82,14 @@ pub struct LocalBalance {
     /// Per component and compact point: the mass-weighted drag rate gamma / m of the step's
     /// start (1/s; [`LocalBalance::set_rates`]).
     rate: [Vec<f64>; 3],
+    /// Per component and compact point: the sub-step (its bits) whose mean-mode factor q_k
+    /// ([`PointValue::MeanSlip`]) `slip_factor` holds, [`NO_STEP`] for none. Consecutive
+    /// sub-steps of a fluid step often have the same bits, and the factor's exp_m1 is most of
+    /// a point's cost; atomics so that the team's members, each on its own points between two
+    /// barriers, update it through a shared reference.
+    slip_step: [Vec<AtomicU64>; 3],
+    /// See `slip_step`: the factor's bits.
+    slip_factor: [Vec<AtomicU64>; 3],
     /// Per component: mesh index -> compact index (UNSET elsewhere); reset after each build.
     map: [Vec<u32>; 3],
     /// Per component: the mesh index of each compact point (to reset `map`).
@@ -184,6 +196,10 @@ impl LocalBalance {
         lambda: impl Fn(usize, usize) -> f64 + Sync,
         u: impl Fn(usize, usize) -> f64 + Sync,
     ) {
+        // New points: no cached slip factor until the rates are set.
+        for step in &mut self.slip_step {
+            step.clear();
+        }
         // The three components are independent (own maps and point lists): built in parallel,
         // each in particle order, so the bits do not depend on the threads.
         let mut parts: Vec<ComponentPoints> = self
@@ -287,7 +303,6 @@ impl LocalBalance {
             while g >= self.offset[c + 1] {
                 c += 1;
             }
-            let p = g - self.offset[c];
             let mut mom = 0.0;
             let entries =
                 &self.contrib[self.contrib_start[g] as usize..self.contrib_start[g + 1] as usize];
@@ -295,47 +310,70 @@ impl LocalBalance {
                 let i = i as usize;
                 mom += w * (particles.mass[i] * particles.vel[i][c]);
             }
-            *o = self.point_value(kind, c, p, mom);
+            *o = mom;
+        }
+        // the momenta into values, component by component
+        let end = first + out.len();
+        for c in 0..3 {
+            let (a, b) = (first.max(self.offset[c]), end.min(self.offset[c + 1]));
+            if a < b {
+                self.values_of(kind, c, a - self.offset[c], &mut out[a - first..b - first]);
+            }
         }
     }
 
-    /// The [`PointValue`] `kind` at compact point `p` of component `c` from its summed momentum
-    /// `mom` = sum w m v.
-    #[inline]
-    fn point_value(&self, kind: PointValue, c: usize, p: usize, mom: f64) -> f64 {
+    /// The [`PointValue`] `kind` at the compact points `p0..` of component `c` from their summed
+    /// momenta sum w m v in `values`, in place: one loop per kind (the divisions of the
+    /// velocity kinds vectorise), each value the arithmetic of one point alone.
+    fn values_of(&self, kind: PointValue, c: usize, p0: usize, values: &mut [f64]) {
+        let r = p0..p0 + values.len();
+        let mass = &self.mass[c][r.clone()];
         match kind {
-            PointValue::Response => self.point_response(c, p, mom),
+            PointValue::Response => {
+                let (lam, vb) = (&self.lambda[c][r.clone()], &self.vbar0[c][r]);
+                for (((x, &m), &l), &v0) in values.iter_mut().zip(mass).zip(lam).zip(vb) {
+                    *x = if m > 0.0 { l * (*x / m - v0) } else { 0.0 };
+                }
+            }
             PointValue::MeanVelocity => {
-                let m = self.mass[c][p];
-                if m > 0.0 { mom / m } else { 0.0 }
+                for (x, &m) in values.iter_mut().zip(mass) {
+                    *x = if m > 0.0 { *x / m } else { 0.0 };
+                }
             }
             PointValue::MeanSlip { dt } => {
-                let m = self.mass[c][p];
-                if m > 0.0 {
-                    let (g, l) = (self.rate[c][p], 1.0 + self.lambda[c][p]);
-                    let q = if g > 0.0 {
-                        -(-g * l * dt).exp_m1() / g
+                for (k, (x, &m)) in values.iter_mut().zip(mass).enumerate() {
+                    *x = if m > 0.0 {
+                        self.slip_factor_at(c, p0 + k, dt) * (self.umix[c][p0 + k] - *x / m)
                     } else {
-                        l * dt
+                        0.0
                     };
-                    q * (self.umix[c][p] - mom / m)
-                } else {
-                    0.0
                 }
             }
         }
     }
 
-    /// Lambda_k (vbar_k - vbar_k(t^n)) at compact point `p` of component `c` from its summed
-    /// momentum `mom` = sum w m v.
+    /// q_k of [`PointValue::MeanSlip`] at compact point `p` of component `c` for the sub-step
+    /// `dt`, from the point's cache when it holds this sub-step's.
     #[inline]
-    fn point_response(&self, c: usize, p: usize, mom: f64) -> f64 {
-        let m = self.mass[c][p];
-        if m > 0.0 {
-            self.lambda[c][p] * (mom / m - self.vbar0[c][p])
-        } else {
-            0.0
+    fn slip_factor_at(&self, c: usize, p: usize, dt: f64) -> f64 {
+        let key = dt.to_bits();
+        let cache = self.slip_step[c].get(p).zip(self.slip_factor[c].get(p));
+        if let Some((step, factor)) = cache
+            && step.load(Relaxed) == key
+        {
+            return f64::from_bits(factor.load(Relaxed));
         }
+        let (g, l) = (self.rate[c][p], 1.0 + self.lambda[c][p]);
+        let q = if g > 0.0 {
+            -(-g * l * dt).exp_m1() / g
+        } else {
+            l * dt
+        };
+        if let Some((step, factor)) = cache {
+            factor.store(q.to_bits(), Relaxed);
+            step.store(key, Relaxed);
+        }
+        q
     }
 
     /// The fluid's velocity change at particle `i` from the point values `moments` of
@@ -357,21 +395,31 @@ impl LocalBalance {
     /// particles' rates `rate` = gamma / m (1/s) of the step's start (for
     /// [`PointValue::MeanSlip`]; summed in particle order).
     pub fn set_rates(&mut self, particles: &ParticleSet, rate: &[f64]) {
-        // Each component on its own thread, in particle order within it.
+        // Each component on its own thread, in particle order within it; the cached slip
+        // factors belong to the old rates.
         let (idx, w, mass) = (&self.idx, &self.w, &self.mass);
-        self.rate.par_iter_mut().enumerate().for_each(|(c, g)| {
-            g.clear();
-            g.resize(mass[c].len(), 0.0);
-            for (i, (idx, w)) in idx[c].iter().zip(&w[c]).enumerate() {
-                let q = particles.mass[i] * rate[i];
-                for corner in 0..8 {
-                    g[idx[corner] as usize] += w[corner] * q;
+        self.rate
+            .par_iter_mut()
+            .zip(self.slip_step.par_iter_mut())
+            .zip(self.slip_factor.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, ((g, step), factor))| {
+                let points = mass[c].len();
+                step.clear();
+                step.resize_with(points, || AtomicU64::new(NO_STEP));
+                factor.resize_with(points, || AtomicU64::new(0));
+                g.clear();
+                g.resize(mass[c].len(), 0.0);
+                for (i, (idx, w)) in idx[c].iter().zip(&w[c]).enumerate() {
+                    let q = particles.mass[i] * rate[i];
+                    for corner in 0..8 {
+                        g[idx[corner] as usize] += w[corner] * q;
+                    }
                 }
-            }
-            for (g, &m) in g.iter_mut().zip(&mass[c]) {
-                *g = if m > 0.0 { *g / m } else { 0.0 };
-            }
-        });
+                for (g, &m) in g.iter_mut().zip(&mass[c]) {
+                    *g = if m > 0.0 { *g / m } else { 0.0 };
+                }
+            });
     }
 
     /// Number of particles the balance was built for.
@@ -437,9 +485,7 @@ impl LocalBalance {
                         base[idx[corner] as usize] += w[corner] * q;
                     }
                 }
-                for (p, x) in base.iter_mut().enumerate() {
-                    *x = self.point_value(kind, c, p, *x);
-                }
+                self.values_of(kind, c, 0, base);
             });
         let mom = &*mom;
         (0..particles.len())
@@ -490,6 +536,50 @@ mod tests {
             assert_eq!(ri[1], 0.0);
         }
         assert_eq!(r[2], [0.0; 3]);
+    }
+
+    /// The mean mode's factor is cached per point for the last sub-step: a repeated sub-step
+    /// reads it, another sub-step or new rates recompute it, each with the bits a balance
+    /// evaluating it afresh gives.
+    #[test]
+    fn cached_slip_factors_equal_fresh_ones_and_follow_the_sub_step_and_the_rates() {
+        let (n, dx) = (8, 1e-4);
+        let pos = [
+            [3.3e-4, 3.6e-4, 4.1e-4],
+            [3.4e-4, 3.5e-4, 4.0e-4],
+            [6.1e-4, 1.2e-4, 0.4e-4],
+        ];
+        let vel = [[0.1, 0.02, 0.0], [0.3, -0.01, 0.05], [0.0, 0.2, -0.1]];
+        let p = set(&pos, &vel);
+        let mut q = p.clone();
+        q.vel[1][0] += 0.05;
+        let lam = |c: usize, k: usize| 40.0 + (c + k % 5) as f64;
+        let u = |c: usize, k: usize| 0.01 * (k % 3) as f64 - 0.02 * c as f64;
+        let fresh = |rates: &[f64], dt: f64| {
+            let mut b = LocalBalance::default();
+            b.build(n, dx, &p, lam, u);
+            b.set_rates(&p, rates);
+            b.with_values(&q, PointValue::MeanSlip { dt }, |r| r.to_vec())
+        };
+        let slip = |b: &LocalBalance, dt: f64| {
+            b.with_values(&q, PointValue::MeanSlip { dt }, |r| r.to_vec())
+        };
+        let (r1, r2) = ([150.0, 90.0, 300.0], [20.0, 45.0, 70.0]);
+        let (dt1, dt2) = (3e-7, 2.9e-7);
+        let mut b = LocalBalance::default();
+        b.build(n, dx, &p, lam, u);
+        b.set_rates(&p, &r1);
+        let first = slip(&b, dt1);
+        assert_eq!(first, fresh(&r1, dt1));
+        assert_eq!(slip(&b, dt1), first, "read from the cache");
+        assert_eq!(slip(&b, dt2), fresh(&r1, dt2), "another sub-step");
+        assert_ne!(slip(&b, dt2), first);
+        b.set_rates(&p, &r2);
+        assert_eq!(slip(&b, dt2), fresh(&r2, dt2), "new rates");
+        // rebuilt without rates: nothing cached is read
+        b.build(n, dx, &p, lam, u);
+        b.set_rates(&p, &r1);
+        assert_eq!(slip(&b, dt2), fresh(&r1, dt2));
     }
 
     /// A scattered set of a few thousand particles: the balance built and evaluated on one and

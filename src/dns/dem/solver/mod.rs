@@ -426,8 +426,9 @@ impl DemSolver {
     }
 
     /// Advances `particles` by exactly `dt_outer` seconds in sub-steps no longer than
-    /// [`Self::step_bound`] (re-evaluated every sub-step), with the external force `ext`
-    /// evaluated at every RK stage.
+    /// [`Self::step_bound`] (re-evaluated every sub-step; to round-off where a sub-step repeats
+    /// the previous one's length, [`substep_length`]), with the external force `ext` evaluated
+    /// at every RK stage.
     pub fn advance(
         &mut self,
         particles: &mut ParticleSet,
@@ -473,15 +474,12 @@ impl DemSolver {
         }
         let mut t = 0.0;
         let mut group = Group::default();
+        let mut prev = None;
         while !teamed && dt_outer > 0.0 && t < dt_outer {
             let remaining = dt_outer - t;
             let bound = self.step_bound(particles, ext);
-            let n_left = (remaining / bound).ceil().max(1.0);
-            let dt = if n_left <= 1.0 {
-                remaining
-            } else {
-                remaining / n_left
-            };
+            let (dt, n_left) = substep_length(remaining, bound, prev);
+            prev = Some((n_left, dt));
             let held = group.holds(self.external_force_every);
             self.substep(particles, dt, ext, held, report.substeps, t)?;
             report.substeps += 1;
@@ -665,6 +663,23 @@ fn gather_particle(
 
 /// The sub-step bound min(`fixed`, `advection` / |v|max) from the largest |v|^2 (see
 /// [`DemSolver::step_bound`]).
+/// The next sub-step of an advance with `remaining` seconds left under the step bound `bound`,
+/// and the sub-steps left counting it, (dt, n): the remaining time in n = ceil(remaining /
+/// bound) equal parts, the last one ending the advance exactly. When the count fell by one
+/// since the previous sub-step `prev` = (n, dt) (an unchanged bound), the new part equals the
+/// previous one in exact arithmetic, and it is taken with the previous one's bits: a run of
+/// equal sub-steps then has one length, so what depends on dt alone (the mean mode's factor,
+/// [`crate::dns::coupling::balance`]) is computed once for it.
+pub(super) fn substep_length(remaining: f64, bound: f64, prev: Option<(f64, f64)>) -> (f64, f64) {
+    let n_left = (remaining / bound).ceil().max(1.0);
+    let dt = match prev {
+        _ if n_left <= 1.0 => remaining,
+        Some((n, dt)) if n == n_left + 1.0 => dt,
+        _ => remaining / n_left,
+    };
+    (dt, n_left)
+}
+
 fn bound_from(fixed: f64, advection: f64, v2: f64) -> f64 {
     if v2 > 0.0 {
         fixed.min(advection / v2.sqrt())

@@ -26,6 +26,7 @@ impl DemSolver {
             resume: Resume::Start,
             v2: None,
             group: Group::default(),
+            prev: None,
         };
         let bound_fixed = self.fixed_bound(ext);
         let advection = self.params.advection_fraction * self.d_min;
@@ -165,6 +166,8 @@ struct Progress {
     v2: Option<f64>,
     /// The multi-rate group the sub-step is in.
     group: Group,
+    /// The last sub-step's (sub-steps left, length), for [`substep_length`].
+    prev: Option<(f64, f64)>,
 }
 
 /// Why a team stopped.
@@ -265,7 +268,9 @@ impl TeamCtx<'_> {
             let (dt, last) = match at.resume {
                 Resume::Stage2 { dt, last } => (dt, last),
                 Resume::Start => {
-                    let (dt, last, moved) = self.stage1(team, &mine, &mut blk, &at)?;
+                    let (dt, n_left, moved) = self.stage1(team, &mine, &mut blk, &at)?;
+                    let last = n_left <= 1.0;
+                    at.prev = Some((n_left, dt));
                     if moved {
                         return Ok(TeamExit::Rebuild(Progress {
                             resume: Resume::Stage2 { dt, last },
@@ -300,15 +305,15 @@ impl TeamCtx<'_> {
 
     /// Stage 1 of a new sub-step: its length from the step bound (the team's largest |v|^2),
     /// S0 saved, forces at S0 into f0, t0, ext0 and the predictor S1 ([`heun::predict`]) of the
-    /// member's particles. Returns dt, whether it ends the advance, and whether a particle
-    /// moved too far for the neighbour list.
+    /// member's particles. Returns dt, the sub-steps left counting this one ([`substep_length`];
+    /// 1: it ends the advance), and whether a particle moved too far for the neighbour list.
     fn stage1(
         &self,
         team: &Team,
         mine: &std::ops::Range<usize>,
         blk: &mut PairBlock,
         at: &Progress,
-    ) -> Result<(f64, bool, bool), DemError> {
+    ) -> Result<(f64, f64, bool), DemError> {
         // The bound from the team's largest |v|^2 (a max: the same bits whatever
         // the split), carried from the last sub-step's end when there was one.
         let v2 = match at.v2 {
@@ -316,13 +321,7 @@ impl TeamCtx<'_> {
             None => self.team_v2(team, mine),
         };
         let bound = bound_from(self.bound_fixed, self.advection, v2);
-        let remaining = self.dt_outer - at.t;
-        let n_left = (remaining / bound).ceil().max(1.0);
-        let dt = if n_left <= 1.0 {
-            remaining
-        } else {
-            remaining / n_left
-        };
+        let (dt, n_left) = substep_length(self.dt_outer - at.t, bound, at.prev);
         // Stage 1 at S0; its outputs go to f0, t0, ext0.
         // SAFETY: own range.
         unsafe {
@@ -377,7 +376,7 @@ impl TeamCtx<'_> {
                 time: at.t,
             });
         }
-        Ok((dt, n_left <= 1.0, s.moved))
+        Ok((dt, n_left, s.moved))
     }
 
     /// Stage 2: forces at S1 into force, torque, ext_f, the impulse and the corrector
