@@ -261,10 +261,7 @@ impl GaussianFilter {
                 |buf, (_, (plane, lanes))| {
                     for &j in &box_rows {
                         let lane = &mut plane[n * j..n * (j + 1)];
-                        if input_runs
-                            .iter()
-                            .all(|&(a, b)| lane[a..b].iter().all(|&x| x == 0.0))
-                        {
+                        if runs_are_zero(lane, &input_runs) {
                             continue;
                         }
                         lanes[j] = true;
@@ -373,6 +370,21 @@ fn wrap(mut x: usize, n: usize) -> usize {
     }
     debug_assert!(x < n);
     x
+}
+
+/// Whether the runs `runs` of `lane` hold only zeros (either sign): eight values at a time
+/// without an early exit inside a block, so the test vectorises (most lanes of a dilute
+/// deposit are zero, and a value-by-value scan of each showed in the dispersed state's
+/// profile).
+fn runs_are_zero(lane: &[f64], runs: &[(usize, usize)]) -> bool {
+    runs.iter().all(|&(a, b)| {
+        let x = &lane[a..b];
+        let mut blocks = x.chunks_exact(8);
+        let clear = blocks
+            .by_ref()
+            .all(|c| c.iter().fold(true, |z, &v| z & (v == 0.0)));
+        clear && blocks.remainder().iter().all(|&v| v == 0.0)
+    })
 }
 
 /// The maximal runs [a, b) of members of `mask`.
@@ -575,6 +587,23 @@ mod tests {
             }
         }
         (f, var, sum)
+    }
+
+    #[test]
+    fn zero_runs_are_found_whatever_the_block_and_the_sign() {
+        let mut lane = vec![0.0; 29];
+        lane[3] = -0.0;
+        let runs = [(0, 5), (7, 29)];
+        assert!(runs_are_zero(&lane, &runs));
+        for (i, v) in [(4, 1e-300), (12, -2.0), (28, 3.0), (20, f64::NAN)] {
+            let mut l = lane.clone();
+            l[i] = v;
+            assert!(!runs_are_zero(&l, &runs), "{i} {v}");
+        }
+        // outside the runs nothing is read
+        lane[6] = 1.0;
+        assert!(runs_are_zero(&lane, &runs));
+        assert!(runs_are_zero(&lane, &[]));
     }
 
     #[test]

@@ -31,7 +31,7 @@
 //! thread count and the vector width; the y and z passes run the recursion on whole x-rows at
 //! once.
 
-use super::{AxisMasks, Isa, runs_of};
+use super::{AxisMasks, Isa, runs_are_zero, runs_of};
 use rayon::prelude::*;
 
 /// The recursion coefficients of one axis (see the module docs).
@@ -89,12 +89,12 @@ impl Recursion {
                 // the lanes that hold data, four at a time: four independent recursions in
                 // one loop overlap their latencies, each with its own lane's arithmetic
                 xs.live.clear();
-                xs.live.extend(box_rows.iter().copied().filter(|&j| {
-                    let lane = &plane[n * j..n * (j + 1)];
-                    !box_x
+                xs.live.extend(
+                    box_rows
                         .iter()
-                        .all(|&(a, b)| lane[a..b].iter().all(|&v| v == 0.0))
-                }));
+                        .copied()
+                        .filter(|&j| !runs_are_zero(&plane[n * j..n * (j + 1)], &box_x)),
+                );
                 for group in xs.live.chunks(4) {
                     // a short last group rides along with zero lanes, which stay zero
                     let lane = |l: usize| group.get(l).copied();
