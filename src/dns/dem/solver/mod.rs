@@ -661,8 +661,6 @@ fn gather_particle(
     (fs, ts)
 }
 
-/// The sub-step bound min(`fixed`, `advection` / |v|max) from the largest |v|^2 (see
-/// [`DemSolver::step_bound`]).
 /// The next sub-step of an advance with `remaining` seconds left under the step bound `bound`,
 /// and the sub-steps left counting it, (dt, n): the remaining time in n = ceil(remaining /
 /// bound) equal parts, the last one ending the advance exactly. When the count fell by one
@@ -680,6 +678,8 @@ pub(super) fn substep_length(remaining: f64, bound: f64, prev: Option<(f64, f64)
     (dt, n_left)
 }
 
+/// The sub-step bound min(`fixed`, `advection` / |v|max) from the largest |v|^2 (see
+/// [`DemSolver::step_bound`]).
 fn bound_from(fixed: f64, advection: f64, v2: f64) -> f64 {
     if v2 > 0.0 {
         fixed.min(advection / v2.sqrt())
@@ -707,5 +707,48 @@ impl Group {
         if self.0 >= every || last {
             self.0 = 0;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::substep_length;
+
+    /// Under an unchanged bound an advance is cut into equal sub-steps of one length (the same
+    /// bits, which remaining / n alone does not give), ends exactly, and a changed bound cuts
+    /// the rest afresh.
+    #[test]
+    fn equal_sub_steps_keep_one_length_and_end_the_advance_exactly() {
+        for (dt_outer, parts) in [(1.7e-6, 14.0), (3.1e-6, 5.0), (2.3e-6, 9.0), (1e-6, 1.0)] {
+            let bound = dt_outer / parts * (1.0 + 1e-9);
+            let (mut t, mut prev, mut steps) = (0.0, None, Vec::new());
+            loop {
+                let (dt, n) = substep_length(dt_outer - t, bound, prev);
+                prev = Some((n, dt));
+                steps.push(dt);
+                if n <= 1.0 {
+                    break;
+                }
+                t += dt;
+            }
+            assert_eq!(steps.len() as f64, parts);
+            let first = steps[0];
+            assert_eq!(first, dt_outer / parts);
+            // all but the last have the first one's bits; the last closes the advance
+            assert!(
+                steps[..steps.len() - 1].iter().all(|&d| d == first),
+                "{steps:?}"
+            );
+            assert!((t + steps[steps.len() - 1] - dt_outer).abs() <= 1e-15 * dt_outer);
+            assert!(((steps[steps.len() - 1] - first) / first).abs() < 1e-12);
+        }
+        // a tighter bound: the remaining time cut afresh into more parts
+        let (dt, n) = substep_length(1e-6, 1.5e-7, Some((4.0, 2.5e-7)));
+        assert_eq!((dt, n), (1e-6 / 7.0, 7.0));
+        // the count fell by one: the previous length, not remaining / n
+        let prev = 1.7e-6 / 14.0;
+        let remaining = 1.7e-6 - prev;
+        let (dt, n) = substep_length(remaining, prev * (1.0 + 1e-9), Some((14.0, prev)));
+        assert_eq!((dt, n), (prev, 13.0));
     }
 }
