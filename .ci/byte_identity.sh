@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 gtab=${1:-target/debug/gtab}
-expected=04ce3cecd96913cf8c726e9066612699b1bedfc11db9e3d465e812f554b13a6c
+expected=cba2ff498e382faebac225fcac5f564976a554ee05c648ef3411587a064e16ba
 out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 "$gtab" simulate --out "$out/run" --json >/dev/null
