@@ -427,8 +427,7 @@ impl DemSolver {
 
     /// Advances `particles` by exactly `dt_outer` seconds in sub-steps no longer than
     /// [`Self::step_bound`] (re-evaluated every sub-step; to round-off where a sub-step repeats
-    /// the previous one's length, [`substep_length`]), with the external force `ext` evaluated
-    /// at every RK stage.
+    /// the previous one's length), with the external force `ext` evaluated at every RK stage.
     pub fn advance(
         &mut self,
         particles: &mut ParticleSet,
