@@ -133,11 +133,12 @@ pub struct PhaseTiming {
     pub particle_limited_steps: u64,
     /// Neighbour-list builds of the DEM (each sub-step after a particle moved half the skin).
     pub neighbour_builds: u64,
-    /// CPU seconds the process got from the phase's first step to its last (None: unknown).
-    pub cpu_seconds: Option<f64>,
-    /// The host's steal share of the machine's CPU time over the same span
-    /// ([`crate::util::host`]): a phase's wall time measures the code only where it is small.
-    pub host_steal_fraction: Option<f64>,
+    /// CPU seconds the process got from the phase's first step to its last and the host's
+    /// steal share of the machine's CPU time over the same span ([`crate::util::host`]; keys
+    /// `cpu_seconds`, `host_steal_fraction`): a phase's wall time measures the code only where
+    /// the steal is small.
+    #[serde(flatten)]
+    pub host: HostInterval,
     /// The counters before the phase's first step.
     #[serde(skip)]
     host_start: Option<HostSample>,
@@ -145,15 +146,19 @@ pub struct PhaseTiming {
 
 impl PhaseTiming {
     /// Adds one fluid step (`rep`, of length `dt`, `diag` s of diagnostics after it), `before`
-    /// the host's counters read before the step.
-    fn add(&mut self, rep: &CoupledStepReport, tau_f: f64, dt: f64, diag: f64, before: HostSample) {
+    /// the host's counters read before the step; returns them read after it (the next step's
+    /// `before`, so that the counters are read once per step).
+    fn add(
+        &mut self,
+        rep: &CoupledStepReport,
+        tau_f: f64,
+        dt: f64,
+        diag: f64,
+        before: HostSample,
+    ) -> HostSample {
         let t = rep.times;
-        let host = self
-            .host_start
-            .get_or_insert(before)
-            .until(&HostSample::now());
-        self.cpu_seconds = host.cpu_seconds;
-        self.host_steal_fraction = host.steal_fraction;
+        let end = HostSample::now();
+        self.host = self.host_start.get_or_insert(before).until(&end);
         self.tau_f += dt / tau_f;
         self.steps += 1;
         self.fluid_seconds += t.fluid;
@@ -165,6 +170,7 @@ impl PhaseTiming {
         self.substeps += rep.substeps;
         self.particle_limited_steps += u64::from(rep.particle_limited);
         self.neighbour_builds += rep.neighbour_builds;
+        end
     }
 
     /// Wall seconds per tau_f (NaN for an empty phase).
@@ -189,7 +195,7 @@ impl PhaseTiming {
     /// CPU seconds per tau_f (NaN for an empty phase or unknown CPU time): the cost the host's
     /// steal does not inflate (the threads' spinning while they wait is in it).
     pub fn cpu_seconds_per_tau_f(&self) -> f64 {
-        match self.cpu_seconds {
+        match self.host.cpu_seconds {
             Some(c) if self.tau_f > 0.0 => c / self.tau_f,
             _ => f64::NAN,
         }
@@ -346,12 +352,15 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
         };
         let mut held = PhaseTiming::default();
         let mut u_rms = f64::NAN;
+        // the counters read after the last timed step, the next one's start
+        let mut clock: Option<HostSample> = None;
         while held.tau_f < args.hold_tau_f {
-            let (t0, h0) = (st.fluid.time, HostSample::now());
+            let (t0, h0) = (st.fluid.time, clock.take().unwrap_or_else(HostSample::now));
             let rep = stepper.step(&mut st.fluid, &mut st.particles, false)?;
             u_rms = stats_of(&rep).u_rms;
-            held.add(&rep, tau_f, st.fluid.time - t0, 0.0, h0);
+            clock = Some(held.add(&rep, tau_f, st.fluid.time - t0, 0.0, h0));
         }
+        clock = None;
         if !u_rms.is_finite() {
             // no held step: one to measure the flow
             let rep = stepper.step(&mut st.fluid, &mut st.particles, false)?;
@@ -370,7 +379,7 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
         let mut tau_f_to_half = f64::NAN;
         let mut last = n0;
         while since_release < args.max_tau_f {
-            let (t0, h0) = (st.fluid.time, HostSample::now());
+            let (t0, h0) = (st.fluid.time, clock.take().unwrap_or_else(HostSample::now));
             let rep = stepper.step(&mut st.fluid, &mut st.particles, true)?;
             let s = stats_of(&rep);
             anyhow::ensure!(
@@ -393,9 +402,9 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
                 }
             }
             if before.tau_f < args.tau_f {
-                before.add(&rep, tau_f, st.fluid.time - t0, diag, h0);
+                clock = Some(before.add(&rep, tau_f, st.fluid.time - t0, diag, h0));
             } else if tau_f_to_half.is_finite() {
-                after.add(&rep, tau_f, st.fluid.time - t0, diag, h0);
+                clock = Some(after.add(&rep, tau_f, st.fluid.time - t0, diag, h0));
                 if after.tau_f >= args.tau_f {
                     break;
                 }
@@ -415,15 +424,16 @@ pub fn measure_coupled(args: &Args) -> anyhow::Result<CoupledBench> {
                 stepper.step(&mut st.fluid, &mut st.particles, true)?;
                 settle += (st.fluid.time - t0) / tau_f;
             }
+            clock = None;
             while dispersed.tau_f < args.dispersed_tau_f {
-                let (t0, h0) = (st.fluid.time, HostSample::now());
+                let (t0, h0) = (st.fluid.time, clock.take().unwrap_or_else(HostSample::now));
                 let rep = stepper.step(&mut st.fluid, &mut st.particles, true)?;
                 anyhow::ensure!(
                     stats_of(&rep).tke.is_finite(),
                     "gtab bench coupled: non-finite flow at step {} (dispersed phase)",
                     st.fluid.step
                 );
-                dispersed.add(&rep, tau_f, st.fluid.time - t0, 0.0, h0);
+                clock = Some(dispersed.add(&rep, tau_f, st.fluid.time - t0, 0.0, h0));
             }
         }
         Ok(CoupledBench {
@@ -573,11 +583,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 p.coupling_seconds,
                 p.particle_seconds,
                 p.substeps_per_fluid_step(),
-                HostInterval {
-                    cpu_seconds: p.cpu_seconds,
-                    steal_fraction: p.host_steal_fraction
-                }
-                .describe()
+                p.host.describe()
             );
         }
         println!(

@@ -45,7 +45,23 @@ pub struct Bar {
     done: f64,
     message: String,
     phase_start: Instant,
+    /// The progress and time of the phase's first update: a run resumed from a checkpoint
+    /// starts its phase part-way, and its ETA is the rate since then, not since zero.
+    origin: Option<(f64, Instant)>,
     steps: Option<u64>,
+}
+
+/// Seconds left at the rate since the origin: `elapsed` seconds took the phase from `done0` to
+/// `done` of `total`; NaN (shown as "?") until some progress was made since the origin.
+fn remaining_seconds(done0: f64, done: f64, total: f64, elapsed: f64) -> f64 {
+    let made = done - done0;
+    if made > 0.0 && total > done {
+        elapsed * (total - done) / made
+    } else if total > 0.0 && done >= total {
+        0.0
+    } else {
+        f64::NAN
+    }
 }
 
 fn hms(s: f64) -> String {
@@ -104,6 +120,7 @@ impl Bar {
             done: 0.0,
             message: String::new(),
             phase_start: now,
+            origin: None,
             steps: None,
         };
         b.set_prefix();
@@ -131,13 +148,14 @@ impl Bar {
     /// One log line now: phase, progress in the phase's units, step rate, ETA, message.
     fn log_line(&mut self, event: &str) {
         let fraction = self.fraction();
-        let elapsed_phase = self.phase_start.elapsed().as_secs_f64();
-        let eta = if fraction > 0.0 {
-            elapsed_phase * (1.0 - fraction) / fraction
-        } else {
-            f64::NAN
-        };
         let now = Instant::now();
+        let (done0, t0) = self.origin.unwrap_or((0.0, self.phase_start));
+        let eta = remaining_seconds(
+            done0,
+            self.done,
+            self.total,
+            now.duration_since(t0).as_secs_f64(),
+        );
         let Some(log) = self.log.as_mut() else {
             return;
         };
@@ -207,6 +225,7 @@ impl Progress for Bar {
         self.done = 0.0;
         self.message.clear();
         self.phase_start = Instant::now();
+        self.origin = None;
         self.bar.set_position(0);
         self.bar.reset_eta();
         self.set_prefix();
@@ -218,6 +237,11 @@ impl Progress for Bar {
         self.message = message.to_string();
         self.bar
             .set_position((done * self.scale).clamp(0.0, 1000.0) as u64);
+        if self.origin.is_none() {
+            // the bar's own ETA estimate, too, starts from where a resumed run stands
+            self.origin = Some((done, Instant::now()));
+            self.bar.reset_eta();
+        }
         self.bar.set_message(message.to_string());
         let due = match &self.log {
             Some(log) => log.last.is_none_or(|t| t.elapsed() >= log.interval),
@@ -295,6 +319,20 @@ mod tests {
             lines[4].contains("released done") && !lines[4].contains("ETA"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn a_resumed_phase_estimates_its_eta_from_its_own_progress() {
+        // resumed at 52 of 150 tau_f, one tau_f in 30 s: 97 tau_f left at that rate
+        let eta = remaining_seconds(52.0, 53.0, 150.0, 30.0);
+        assert!((eta - 2910.0).abs() < 1e-9, "{eta}");
+        // from zero it is the plain rate
+        assert!((remaining_seconds(0.0, 25.0, 100.0, 10.0) - 30.0).abs() < 1e-12);
+        // no progress yet since the origin: unknown, shown as "?"
+        assert!(remaining_seconds(52.0, 52.0, 150.0, 30.0).is_nan());
+        assert_eq!(hms(remaining_seconds(52.0, 52.0, 150.0, 30.0)), "?");
+        // done: nothing left
+        assert_eq!(remaining_seconds(10.0, 150.0, 150.0, 5.0), 0.0);
     }
 
     #[test]

@@ -57,7 +57,8 @@ pub struct HostInterval {
     /// User + system CPU seconds the process got.
     pub cpu_seconds: Option<f64>,
     /// Stolen ticks over all ticks of the machine's CPUs (0: the host took nothing; None: no
-    /// counters, or no tick passed).
+    /// counters, or no tick passed). Serialised as `host_steal_fraction`.
+    #[serde(rename = "host_steal_fraction")]
     pub steal_fraction: Option<f64>,
 }
 
