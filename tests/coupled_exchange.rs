@@ -91,6 +91,13 @@ fn with_the_fluid_sampled_at_the_step_start_momentum_changes_only_by_the_forcing
     }
 }
 
+#[test]
+fn with_the_balance_lambda_of_the_stencil_mass_momentum_changes_only_by_the_forcing_impulse() {
+    momentum_changes_only_by_the_forcing_impulse(
+        "mean_mode = \"exponential\"\nbalance_lambda = \"stencil_mass\"",
+    );
+}
+
 /// `coupling`: the lines of the case's `[coupling]` table.
 fn momentum_changes_only_by_the_forcing_impulse(coupling: &str) {
     let c = case(&format!(

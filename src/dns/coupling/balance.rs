@@ -37,6 +37,45 @@ use rayon::prelude::*;
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
+/// Which mass ratio Lambda a balance point's fluid responds with inside a fluid step
+/// (`[coupling] balance_lambda`): the within-step response r_k = Lambda_k (vbar_k(t) -
+/// vbar_k(t^n)) of the module docs, the mixture velocity and the mean mode's rate (1 + Lambda_k)
+/// gbar_k. Where the mean mode relaxes within a step (a packed aggregate's outer layer on the
+/// 128^3 grid: (1 + Lambda) gamma dt / m ~ 5), a particle takes about m (u - v) / (1 + Lambda) of
+/// impulse per fluid step, so Lambda sets the load the step can carry. The fluid itself always
+/// receives minus the particles' impulse through the filter, whatever this reads, so the coupled
+/// momentum is conserved either way; the paper's scheme has no such balance (its code's
+/// successor, NGA2, holds the fluid frozen over a step).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BalanceLambda {
+    /// rho_p (1 - alpha) / (rho alpha) from the filtered alpha on the face (default): the
+    /// particle mass the filtered fields give the point, the ratio the fluid's own update sees.
+    #[default]
+    Filtered,
+    /// (sum_i w_ik m_i) / (rho alpha_k dx^3): the particle mass of the point's trilinear
+    /// stencil entries over the fluid mass of a cell at the face's filtered alpha, the mass
+    /// whose momentum the point's response moves (momentum conserved point by point within
+    /// the step). At a packed aggregate's surface about four times the filtered ratio.
+    StencilMass,
+}
+
+impl BalanceLambda {
+    /// Lambda of a point whose filtered ratio is `filtered` and whose stencil entries carry
+    /// `mass` (kg), for fluid density `rho`, particle density `rho_p` and cell volume `cell`.
+    #[inline]
+    pub fn of(self, filtered: f64, mass: f64, rho: f64, rho_p: f64, cell: f64) -> f64 {
+        match self {
+            BalanceLambda::Filtered => filtered,
+            BalanceLambda::StencilMass => {
+                // the face's filtered alpha from its ratio: alpha = rho_p / (rho_p + rho Lambda)
+                let alpha = rho_p / (rho_p + rho * filtered);
+                mass / (rho * alpha * cell)
+            }
+        }
+    }
+}
+
 /// No compact point yet for this mesh index.
 const UNSET: u32 = u32::MAX;
 
@@ -133,7 +172,7 @@ impl ComponentPoints<'_> {
         n: usize,
         dx: f64,
         particles: &ParticleSet,
-        lambda: &impl Fn(usize, usize) -> f64,
+        lambda: &impl Fn(usize, usize, f64) -> f64,
         u: &impl Fn(usize, usize) -> f64,
     ) {
         let np = particles.len();
@@ -162,7 +201,7 @@ impl ComponentPoints<'_> {
                     self.cells.push(k);
                     self.mass.push(0.0);
                     self.vbar0.push(0.0);
-                    self.lambda.push(lambda(c, k));
+                    self.lambda.push(0.0);
                 }
                 let p = map[k] as usize;
                 self.idx[i][corner] = p as u32;
@@ -173,6 +212,15 @@ impl ComponentPoints<'_> {
         }
         for (mom, &m) in self.vbar0.iter_mut().zip(self.mass.iter()) {
             *mom = if m > 0.0 { *mom / m } else { 0.0 };
+        }
+        // Lambda once the point's stencil mass is known
+        for ((l, &k), &m) in self
+            .lambda
+            .iter_mut()
+            .zip(self.cells.iter())
+            .zip(self.mass.iter())
+        {
+            *l = lambda(c, k, m);
         }
         let (cells, lam, vb) = (&*self.cells, &*self.lambda, &*self.vbar0);
         self.umix.extend(
@@ -186,14 +234,15 @@ impl ComponentPoints<'_> {
 
 impl LocalBalance {
     /// Builds the balance for the particles' current state on an `n`^3 mesh of spacing `dx`;
-    /// `lambda(c, k)` gives Lambda on face k of component c, `u(c, k)` the frozen fluid velocity
-    /// there (for the mixture velocity of the mean mode).
+    /// `lambda(c, k, m)` gives Lambda on face k of component c whose stencil entries carry the
+    /// particle mass m ([`BalanceLambda::of`]), `u(c, k)` the frozen fluid velocity there (for
+    /// the mixture velocity of the mean mode).
     pub fn build(
         &mut self,
         n: usize,
         dx: f64,
         particles: &ParticleSet,
-        lambda: impl Fn(usize, usize) -> f64 + Sync,
+        lambda: impl Fn(usize, usize, f64) -> f64 + Sync,
         u: impl Fn(usize, usize) -> f64 + Sync,
     ) {
         // New points: no cached slip factor until the rates are set.
@@ -499,6 +548,43 @@ impl LocalBalance {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use approx::assert_relative_eq;
+
+    /// The stencil-mass ratio is the point's particle mass over the fluid mass of a cell at the
+    /// face's filtered alpha (recovered from the filtered ratio), and the build gives every
+    /// point that ratio of its own stencil mass; the filtered mode keeps the closure's value.
+    #[test]
+    fn the_stencil_mass_ratio_is_the_points_particle_mass_over_its_fluid_mass() {
+        let (rho, rho_p, cell) = (1.2, 2650.0, 1e-12);
+        let alpha = 0.8;
+        let filtered = rho_p * (1.0 - alpha) / (rho * alpha);
+        let m = 3e-12;
+        let l = BalanceLambda::StencilMass.of(filtered, m, rho, rho_p, cell);
+        assert_relative_eq!(l, m / (rho * alpha * cell), max_relative = 1e-14);
+        assert_eq!(
+            BalanceLambda::Filtered.of(filtered, m, rho, rho_p, cell),
+            filtered
+        );
+        // built: each point's Lambda from the mass its stencil entries carry
+        let (n, dx) = (8usize, 1e-4);
+        let pos = vec![[2.3e-4, 3.6e-4, 4.1e-4], [2.4e-4, 3.5e-4, 4.4e-4]];
+        let p = ParticleSet::equal_spheres(pos, 20e-6, rho_p).unwrap();
+        let mut b = LocalBalance::default();
+        let mode = BalanceLambda::StencilMass;
+        b.build(
+            n,
+            dx,
+            &p,
+            |_, _, mass| mode.of(filtered, mass, rho, rho_p, dx.powi(3)),
+            |_, _| 0.0,
+        );
+        for c in 0..3 {
+            assert!(!b.mass[c].is_empty());
+            for (&l, &m) in b.lambda[c].iter().zip(&b.mass[c]) {
+                assert_relative_eq!(l, m / (rho * alpha * dx.powi(3)), max_relative = 1e-14);
+            }
+        }
+    }
 
     fn set(pos: &[[f64; 3]], vel: &[[f64; 3]]) -> ParticleSet {
         let mut s = ParticleSet::default();
@@ -516,7 +602,7 @@ mod tests {
         let far = [6.1e-4, 1.2e-4, 0.4e-4];
         let mut p = set(&[x, x, far], &[[0.1, 0.0, 0.0], [0.3, 0.0, 0.0], [0.0; 3]]);
         let mut b = LocalBalance::default();
-        b.build(n, dx, &p, |_, _| 50.0, |_, _| 0.0);
+        b.build(n, dx, &p, |_, _, _| 50.0, |_, _| 0.0);
         let response = |p: &ParticleSet| b.with_fluid_response(p, |r| r.to_vec());
         let r = response(&p);
         assert!(r.iter().flatten().all(|x| x.abs() < 1e-13), "{r:?}");
@@ -553,7 +639,7 @@ mod tests {
         let p = set(&pos, &vel);
         let mut q = p.clone();
         q.vel[1][0] += 0.05;
-        let lam = |c: usize, k: usize| 40.0 + (c + k % 5) as f64;
+        let lam = |c: usize, k: usize, _: f64| 40.0 + (c + k % 5) as f64;
         let u = |c: usize, k: usize| 0.01 * (k % 3) as f64 - 0.02 * c as f64;
         let fresh = |rates: &[f64], dt: f64| {
             let mut b = LocalBalance::default();
@@ -616,7 +702,7 @@ mod tests {
                 n,
                 dx,
                 &p,
-                |c, k| 10.0 + (c + k % 7) as f64,
+                |c, k, _| 10.0 + (c + k % 7) as f64,
                 |c, k| 0.01 * (k % 5) as f64 - 0.002 * c as f64,
             );
             b.set_rates(&p, &rate);

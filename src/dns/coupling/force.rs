@@ -16,7 +16,9 @@
 //! gamma_i  = m_i F(alpha, Re_p) alpha / tau_p        (2.20)
 //! ```
 //!
-//! with Lambda = rho_p (1 - alpha) / (rho alpha) from the filtered alpha (on the faces) and vbar
+//! with Lambda = rho_p (1 - alpha) / (rho alpha) from the filtered alpha (on the faces; or the
+//! particle mass of the point's stencil over a cell's fluid mass, `[coupling] balance_lambda`,
+//! [`super::balance::BalanceLambda`]) and vbar
 //! the local mass-weighted particle velocity (trilinear, unfiltered) of the current RK stage. The
 //! mean motion of a dense region then relaxes to the mixture velocity (u + Lambda vbar)/(1 +
 //! Lambda) at the coupled rate, so the fluid, receiving minus the same impulse, does not
@@ -739,7 +741,7 @@ mod tests {
         p.vel[1][0] = 0.3;
         let mut balance = LocalBalance::default();
         let u = |c: usize, _| if c == 0 { u0 } else { 0.0 };
-        balance.build(n, 1e-4, &p, |_, _| lam, u);
+        balance.build(n, 1e-4, &p, |_, _, _| lam, u);
         (x, p, balance)
     }
 
@@ -992,7 +994,7 @@ mod tests {
             p.vel[k as usize] = [r(4) - 0.5, r(5) - 0.5, r(6) - 0.5];
         }
         let mut balance = LocalBalance::default();
-        balance.build(n, dx, &p, |_, k| lam[k], |c, k| [&ux, &uy, &uz][c][k]);
+        balance.build(n, dx, &p, |_, k, _| lam[k], |c, k| [&ux, &uy, &uz][c][k]);
         let rates: Vec<f64> = (0..p.len()).map(|i| 1e3 * (1.0 + (i % 7) as f64)).collect();
         balance.set_rates(&p, &rates);
         let modes = [

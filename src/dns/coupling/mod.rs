@@ -24,5 +24,6 @@ pub mod region;
 pub mod step;
 pub mod transfer;
 
+pub use balance::BalanceLambda;
 pub use force::{FluidSampling, MeanMode, OneWayDragAlpha};
 pub use step::{CoupledStepper, CouplingError, CouplingParams};

@@ -138,6 +138,9 @@ pub struct CouplingParams {
     pub fluid_sampling: FluidSampling,
     /// Held particles exchange momentum with the fluid (true) or only displace it (false).
     pub hold_exchange: bool,
+    /// The mass ratio of the within-step balance (`[coupling] balance_lambda`,
+    /// [`super::balance::BalanceLambda`]).
+    pub balance_lambda: super::balance::BalanceLambda,
     /// How far ahead the frozen face data are built around each free particle, in multiples
     /// of the distance its start speed carries it in the step ([`super::region`]; default
     /// [`super::region::REACH_FACTOR`]). A cost, not a value: faces outside are computed when
@@ -321,7 +324,9 @@ impl CoupledStepper {
             rho_p,
             rho,
         };
-        let lambda = |d: usize, idx: usize| lam.at(d, idx);
+        let (mode, cell) = (self.params.balance_lambda, self.dx.powi(3));
+        let lambda =
+            |d: usize, idx: usize, mass: f64| mode.of(lam.at(d, idx), mass, rho, rho_p, cell);
         // one-way coupling never reads the balance
         if two_way {
             self.balance
@@ -393,7 +398,7 @@ impl CoupledStepper {
                     for idx in region.plane_cells(k) {
                         face[idx - first] = FacePoint {
                             u: uvw[d][idx],
-                            lambda: if two_way { lambda(d, idx) } else { 0.0 },
+                            lambda: if two_way { lam.at(d, idx) } else { 0.0 },
                             div_tau: if stress { div_tau[d][idx] } else { 0.0 },
                         };
                     }

@@ -21,7 +21,7 @@
 use super::outcome::OutcomeRules;
 use crate::dns::coupling::drag::DragLaw;
 use crate::dns::coupling::filter::FilterKernel;
-use crate::dns::coupling::{FluidSampling, MeanMode, OneWayDragAlpha};
+use crate::dns::coupling::{BalanceLambda, FluidSampling, MeanMode, OneWayDragAlpha};
 use crate::dns::dem::cohesion::jkr::{DEFAULT_POISSON_RATIO, DEFAULT_YOUNGS_MODULUS};
 use crate::dns::dem::{Cohesion, DemError, DemParams};
 use crate::dns::fluid::{CflMeasure, InterphaseScheme};
@@ -439,6 +439,13 @@ pub struct CouplingSection {
     /// the step's start, held over the sub-steps; the force's dependence on the particle's own
     /// velocity stays live; [`crate::dns::coupling::FluidSampling`]).
     pub fluid_sampling: FluidSampling,
+    /// The mass ratio Lambda the two-way drag's within-step balance gives each face point:
+    /// "filtered" (default: rho_p (1 - alpha) / (rho alpha) of the filtered alpha) or
+    /// "stencil_mass" (the particle mass of the point's trilinear stencil over the fluid mass of
+    /// a cell; [`crate::dns::coupling::BalanceLambda`]). The paper has no such balance; where a
+    /// dense region's mean mode relaxes within a step this ratio sets the impulse a step can
+    /// give the particles.
+    pub balance_lambda: BalanceLambda,
 }
 
 impl Default for CouplingSection {
@@ -457,6 +464,7 @@ impl Default for CouplingSection {
             mean_mode: MeanMode::Explicit,
             fluid_force_every: 1,
             fluid_sampling: FluidSampling::EveryStage,
+            balance_lambda: BalanceLambda::Filtered,
         }
     }
 }
@@ -970,6 +978,21 @@ mod tests {
         assert!(
             e.contains("coupling.coupled_rate_step") && e.contains("2.5") && e.contains("(0, 2)"),
             "{e}"
+        );
+        // the stencil-mass balance needs the exponential mean mode
+        let sm = "[particle]\nhamaker = 1e-20\n[coupling]\nbalance_lambda = \"stencil_mass\"\n";
+        let e = Case::from_toml(sm, "x.toml").unwrap_err().to_string();
+        assert!(
+            e.contains("coupling.balance_lambda") && e.contains("stencil_mass"),
+            "{e}"
+        );
+        let ok = format!("{sm}mean_mode = \"exponential\"\n");
+        assert_eq!(
+            Case::from_toml(&ok, "x.toml")
+                .unwrap()
+                .coupling
+                .balance_lambda,
+            crate::dns::coupling::BalanceLambda::StencilMass
         );
         // a held fluid force needs the exponential mean mode
         let held = "[particle]\nhamaker = 1e-20\n[coupling]\nfluid_force_every = 8\n";

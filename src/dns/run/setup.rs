@@ -50,6 +50,7 @@ pub fn coupling_params(case: &Case) -> CouplingParams {
         fluid_force_every: c.fluid_force_every,
         fluid_sampling: c.fluid_sampling,
         hold_exchange: case.protocol.hold_exchange,
+        balance_lambda: c.balance_lambda,
         region_reach_factor: crate::dns::coupling::region::REACH_FACTOR,
         region_max_cells_per_particle: crate::dns::coupling::step::ON_READ_CELLS_PER_PARTICLE,
     }

@@ -4,7 +4,7 @@
 //! cohesion law's own file, `dem::cohesion`); d_p, rho_p and A by the model's ranges.
 
 use super::case::{BUILTIN_AGGREGATES, Case, CaseError, FlowForcing, particle_key};
-use crate::dns::coupling::MeanMode;
+use crate::dns::coupling::{BalanceLambda, MeanMode};
 use crate::dns::dem::{Cohesion, DemError};
 
 impl Case {
@@ -239,6 +239,21 @@ fn coupling(case: &Case) -> Result<(), CaseError> {
             value: c.fluid_force_every.to_string(),
             allowed: "1 with coupling.mean_mode = \"explicit\" in two-way coupling (a held \
                       coupled drag is unstable); more needs mean_mode = \"exponential\""
+                .into(),
+        });
+    }
+    // the explicit mean mode's sub-step bound reads the filtered Lambda at the particle; the
+    // stencil mass's ratio is up to ~4x larger, so its coupled rate would go unresolved
+    if c.balance_lambda == BalanceLambda::StencilMass
+        && c.two_way
+        && c.mean_mode == MeanMode::Explicit
+    {
+        return Err(CaseError::Invalid {
+            key: "coupling.balance_lambda",
+            value: "stencil_mass".into(),
+            allowed: "\"filtered\" with coupling.mean_mode = \"explicit\" in two-way coupling \
+                      (its sub-step bound reads the filtered ratio); \"stencil_mass\" needs \
+                      mean_mode = \"exponential\""
                 .into(),
         });
     }
