@@ -979,36 +979,24 @@ mod tests {
             e.contains("coupling.coupled_rate_step") && e.contains("2.5") && e.contains("(0, 2)"),
             "{e}"
         );
-        // the stencil-mass balance needs the exponential mean mode
-        let sm = "[particle]\nhamaker = 1e-20\n[coupling]\nbalance_lambda = \"stencil_mass\"\n";
-        let e = Case::from_toml(sm, "x.toml").unwrap_err().to_string();
-        assert!(
-            e.contains("coupling.balance_lambda") && e.contains("stencil_mass"),
-            "{e}"
+        // each of these needs the exponential mean mode: refused without it, the error naming
+        // the key and the mode, accepted with it
+        let needs_exponential = |line: &str, key: &str| -> Case {
+            let text = format!("[particle]\nhamaker = 1e-20\n[coupling]\n{line}\n");
+            let e = Case::from_toml(&text, "x.toml").unwrap_err().to_string();
+            assert!(e.contains(key) && e.contains("exponential"), "{e}");
+            Case::from_toml(&format!("{text}mean_mode = \"exponential\"\n"), "x.toml").unwrap()
+        };
+        let c = needs_exponential(
+            "balance_lambda = \"stencil_mass\"",
+            "coupling.balance_lambda",
         );
-        let ok = format!("{sm}mean_mode = \"exponential\"\n");
         assert_eq!(
-            Case::from_toml(&ok, "x.toml")
-                .unwrap()
-                .coupling
-                .balance_lambda,
+            c.coupling.balance_lambda,
             crate::dns::coupling::BalanceLambda::StencilMass
         );
-        // a held fluid force needs the exponential mean mode
-        let held = "[particle]\nhamaker = 1e-20\n[coupling]\nfluid_force_every = 8\n";
-        let e = Case::from_toml(held, "x.toml").unwrap_err().to_string();
-        assert!(
-            e.contains("coupling.fluid_force_every") && e.contains("exponential"),
-            "{e}"
-        );
-        let ok = format!("{held}mean_mode = \"exponential\"\n");
-        assert_eq!(
-            Case::from_toml(&ok, "x.toml")
-                .unwrap()
-                .coupling
-                .fluid_force_every,
-            8
-        );
+        let c = needs_exponential("fluid_force_every = 8", "coupling.fluid_force_every");
+        assert_eq!(c.coupling.fluid_force_every, 8);
         let e = Case::from_toml(
             "[particle]\nhamaker = 1e-20\n[coupling]\nfluid_sampling = \"midpoint\"\n",
             "x.toml",
