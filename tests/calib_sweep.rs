@@ -95,6 +95,11 @@ fn sweep_resumes_skipping_finished_cases_and_collect_gathers_them() {
     let r = gtab(&["collect", o, "--json"]);
     assert!(r.status.success());
     assert_eq!(dataset(&out), first);
+    // --merge is for the appendix-A file, which this campaign does not write.
+    let r = gtab(&["collect", o, "--merge", "earlier.csv"]);
+    assert_eq!(r.status.code(), Some(2), "bad usage exits with 2");
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(err.contains("is not an appendix-A campaign"), "{err}");
 }
 
 #[test]

@@ -45,6 +45,16 @@ pub enum SweepError {
     /// The dataset could not be written.
     #[error(transparent)]
     Dataset(#[from] dataset::DatasetError),
+    /// An earlier `appendix_a.csv` to merge is not one this campaign wrote.
+    #[error("{path}: line {line}: {message}")]
+    BadMerge {
+        /// The file.
+        path: PathBuf,
+        /// Its line (1: the header).
+        line: u64,
+        /// What is wrong and what is allowed.
+        message: String,
+    },
 }
 
 fn io(path: &Path) -> impl FnOnce(std::io::Error) -> SweepError + '_ {
@@ -582,44 +592,156 @@ pub fn appendix_row(text: &str, path: &Path, case: &str) -> Result<Vec<String>, 
     ])
 }
 
-/// Writes `appendix_a.csv` into `out` from every finished case (none written when no case has
-/// finished); returns the rows written and the cases whose result lacks what the file needs.
+/// One CSV line of `cells`, a cell quoted where it holds a comma or a quote.
+fn csv_line(cells: &[String]) -> String {
+    let quoted: Vec<String> = cells
+        .iter()
+        .map(|c| {
+            if c.contains([',', '"']) {
+                format!("\"{}\"", c.replace('"', "\"\""))
+            } else {
+                c.clone()
+            }
+        })
+        .collect();
+    quoted.join(",")
+}
+
+/// The rows of an earlier `appendix_a.csv` of this campaign (the committed dataset, or a
+/// folder whose case outputs are gone), keyed by their `case` cell, to keep for cases that
+/// have no result now. The file must have [`APPENDIX_A_COLUMNS`] as its header, and each row
+/// must name a case of `cases`, once.
+pub fn read_appendix_rows(
+    path: &Path,
+    cases: &[CasePaths],
+) -> Result<Vec<(String, Vec<String>)>, SweepError> {
+    let text = std::fs::read_to_string(path).map_err(io(path))?;
+    let bad = |line: u64, message: String| SweepError::BadMerge {
+        path: path.to_path_buf(),
+        line,
+        message,
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .from_reader(text.as_bytes());
+    let headers = reader
+        .headers()
+        .map_err(|e| bad(1, format!("not CSV: {e}")))?
+        .clone();
+    let header: Vec<&str> = headers.iter().collect();
+    if header != APPENDIX_A_COLUMNS {
+        let at = header
+            .iter()
+            .zip(APPENDIX_A_COLUMNS)
+            .position(|(a, b)| *a != b)
+            .unwrap_or(header.len().min(APPENDIX_A_COLUMNS.len()));
+        return Err(bad(
+            1,
+            format!(
+                "the header is not that of appendix_a.csv: column {} is `{}`, allowed `{}` \
+                 (the {} columns `gtab collect` writes: {})",
+                at + 1,
+                header.get(at).copied().unwrap_or("(none)"),
+                APPENDIX_A_COLUMNS.get(at).copied().unwrap_or("(none)"),
+                APPENDIX_A_COLUMNS.len(),
+                APPENDIX_A_COLUMNS.join(",")
+            ),
+        ));
+    }
+    let case_col = APPENDIX_A_COLUMNS
+        .iter()
+        .position(|c| *c == "case")
+        .expect("appendix_a.csv has a case column");
+    let mut rows: Vec<(String, Vec<String>)> = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| {
+            let line = e.position().map_or(0, |p| p.line());
+            bad(line, format!("not CSV: {e}"))
+        })?;
+        let line = record.position().map_or(0, |p| p.line());
+        if record.len() != APPENDIX_A_COLUMNS.len() {
+            return Err(bad(
+                line,
+                format!(
+                    "{} cells, allowed {} (the header's)",
+                    record.len(),
+                    APPENDIX_A_COLUMNS.len()
+                ),
+            ));
+        }
+        let case = record[case_col].to_string();
+        if !cases.iter().any(|c| c.spec.name == case) {
+            return Err(bad(
+                line,
+                format!(
+                    "column `case`: value `{case}` is not a case of this campaign (its cases \
+                     are named as in DIR/cases, e.g. `{}`)",
+                    cases.first().map_or("", |c| c.spec.name.as_str())
+                ),
+            ));
+        }
+        if rows.iter().any(|(c, _)| *c == case) {
+            return Err(bad(
+                line,
+                format!("column `case`: value `{case}` is on an earlier line too"),
+            ));
+        }
+        rows.push((case, record.iter().map(str::to_string).collect()));
+    }
+    Ok(rows)
+}
+
+/// What [`collect_appendix_a`] wrote.
+#[derive(Debug, Clone, Default)]
+pub struct AppendixRows {
+    /// Rows written (results and kept rows).
+    pub rows: usize,
+    /// Of them, rows kept from the earlier file (cases with no result now).
+    pub kept: usize,
+    /// Cases whose result lacks what the file needs, with the reason.
+    pub broken: Vec<(String, String)>,
+}
+
+/// Writes `appendix_a.csv` into `out` from every finished case, in campaign order, and for a
+/// case with no result the row of `keep` ([`read_appendix_rows`]) if it has one: a result
+/// replaces a kept row. Nothing is written when no row results.
 pub fn collect_appendix_a(
     out: &Path,
     cases: &[CasePaths],
-) -> Result<(usize, Vec<(String, String)>), SweepError> {
+    keep: &[(String, Vec<String>)],
+) -> Result<AppendixRows, SweepError> {
     let mut text = APPENDIX_A_COLUMNS.join(",");
     text.push('\n');
-    let (mut n, mut broken) = (0, Vec::new());
+    let mut done = AppendixRows::default();
     for case in cases {
         let rf = case.result_file();
-        let Ok(json) = std::fs::read_to_string(&rf) else {
-            continue;
+        let kept = keep.iter().find(|(c, _)| *c == case.spec.name);
+        let cells = match std::fs::read_to_string(&rf) {
+            Ok(json) => match appendix_row(&json, &rf, &case.spec.name) {
+                Ok(cells) => cells,
+                Err(e) => {
+                    done.broken.push((case.spec.name.clone(), e.to_string()));
+                    continue;
+                }
+            },
+            Err(_) => match kept {
+                Some((_, cells)) => {
+                    done.kept += 1;
+                    cells.clone()
+                }
+                None => continue,
+            },
         };
-        match appendix_row(&json, &rf, &case.spec.name) {
-            Ok(cells) => {
-                let quoted: Vec<String> = cells
-                    .iter()
-                    .map(|c| {
-                        if c.contains([',', '"']) {
-                            format!("\"{}\"", c.replace('"', "\"\""))
-                        } else {
-                            c.clone()
-                        }
-                    })
-                    .collect();
-                text.push_str(&quoted.join(","));
-                text.push('\n');
-                n += 1;
-            }
-            Err(e) => broken.push((case.spec.name.clone(), e.to_string())),
-        }
+        text.push_str(&csv_line(&cells));
+        text.push('\n');
+        done.rows += 1;
     }
-    if n > 0 {
+    if done.rows > 0 {
         let path = out.join("appendix_a.csv");
         crate::util::atomic::write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
     }
-    Ok((n, broken))
+    Ok(done)
 }
 
 /// What [`collect`] gathered.
@@ -752,6 +874,87 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("key `cohesion` is missing"), "{e}");
+    }
+
+    #[test]
+    fn collect_keeps_the_merged_rows_of_cases_without_a_result() {
+        let dir = tempfile::tempdir().unwrap();
+        let case = |index: usize| {
+            let name = format!("{index:04}_case");
+            let d = dir.path().join("cases").join(&name);
+            std::fs::create_dir_all(&d).unwrap();
+            CasePaths {
+                spec: CaseSpec {
+                    index,
+                    name,
+                    table: toml::Table::new(),
+                },
+                case_file: d.join("case.toml"),
+                dir: d,
+            }
+        };
+        let cases = [case(0), case(1), case(2)];
+        let full = r#"{"outcome":"delayed","t_br_over_tau_f":4.1,"breakup_rate_tau_p":-1.2,
+            "particle_diameter":2e-5,"hamaker":1e-20,"u_rms":2.4,"eta":2.5e-5,"tau_f":4e-5,
+            "re_lambda":61.0,"restitution":0.3,"two_way":true,"end_time":4e-3,
+            "wall_seconds":12.0,"ad":0.29,"ad_eta":0.12,"n_c0":4707,"conclusive":true,
+            "particle_substeps":100,"cohesion":"gu","stiffness":100.0,"fluid_torque":false,
+            "ad_nominal":0.3,"realisation":"r"}"#;
+        std::fs::write(cases[0].result_file(), full).unwrap();
+        let new0 = appendix_row(full, Path::new("r.json"), "0000_case").unwrap();
+        // an earlier file with rows of cases 0 and 2 (case 0's is replaced by its result)
+        let mut old0 = new0.clone();
+        old0[9] = "999".into();
+        let mut old2 = new0.clone();
+        old2[17] = "0002_case".into();
+        old2[6] = "a, quoted \"label\"".into();
+        let head = APPENDIX_A_COLUMNS.join(",");
+        let earlier = dir.path().join("earlier.csv");
+        let file = |rows: &[&[String]]| {
+            let body: Vec<String> = rows.iter().map(|r| csv_line(r)).collect();
+            format!("{head}\n{}\n", body.join("\n"))
+        };
+        std::fs::write(&earlier, file(&[&old0, &old2])).unwrap();
+        let keep = read_appendix_rows(&earlier, &cases).unwrap();
+        assert_eq!(keep.len(), 2);
+        let done = collect_appendix_a(dir.path(), &cases, &keep).unwrap();
+        assert_eq!((done.rows, done.kept), (2, 1));
+        let text = std::fs::read_to_string(dir.path().join("appendix_a.csv")).unwrap();
+        assert_eq!(text, file(&[&new0, &old2]));
+        let rows = crate::calibrate::sensitivity::data::parse_sensitivity_csv(
+            &text,
+            Path::new("appendix_a.csv"),
+        )
+        .unwrap();
+        assert_eq!(rows[1].realisation, "a, quoted \"label\"");
+
+        // what a merge refuses, each naming the file, the line and what is allowed
+        let refused = |text: String| {
+            std::fs::write(&earlier, text).unwrap();
+            read_appendix_rows(&earlier, &cases)
+                .unwrap_err()
+                .to_string()
+        };
+        let e = refused(file(&[&old2]).replacen("ad,", "adhesion,", 1));
+        assert!(
+            e.contains("earlier.csv: line 1: ")
+                && e.contains("column 6 is `adhesion`, allowed `ad`"),
+            "{e}"
+        );
+        let mut stranger = old2.clone();
+        stranger[17] = "0009_other".into();
+        let e = refused(file(&[&old2, &stranger]));
+        assert!(
+            e.contains("line 3: column `case`: value `0009_other` is not a case of this campaign"),
+            "{e}"
+        );
+        let e = refused(file(&[&old2, &old2]));
+        assert!(
+            e.contains("line 3: column `case`: value `0002_case` is on an earlier line"),
+            "{e}"
+        );
+        let e = refused(format!("{head}\ngu,10\n"));
+        assert!(e.contains("line 2: 2 cells, allowed 25"), "{e}");
     }
 
     #[test]
