@@ -47,6 +47,10 @@ struct Args {
     /// 1e-6): smaller holds a sticking contact more nearly static.
     #[arg(long, default_value_t = DemParams::default().slip_regularization)]
     slip_regularization: f64,
+    /// Particle sub-steps per collision time tau_col (the DEM's default 20): more resolves the
+    /// range of the attraction in finer steps.
+    #[arg(long, default_value_t = DemParams::default().collision_steps)]
+    collision_steps: f64,
     /// Duration in units of the run's tau_f.
     #[arg(long, default_value_t = 20.0)]
     duration_tau_f: f64,
@@ -213,6 +217,7 @@ fn run(args: Args) -> Result<(), String> {
         stiffness: result["stiffness"].as_f64(),
         friction: args.friction,
         slip_regularization: args.slip_regularization,
+        collision_steps: args.collision_steps,
         skin_over_dp: 0.3,
         ..DemParams::default()
     };
