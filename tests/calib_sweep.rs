@@ -95,11 +95,14 @@ fn sweep_resumes_skipping_finished_cases_and_collect_gathers_them() {
     let r = gtab(&["collect", o, "--json"]);
     assert!(r.status.success());
     assert_eq!(dataset(&out), first);
-    // --merge is for the appendix-A file, which this campaign does not write.
+    // --merge is for the appendix-A file, which this campaign does not write: refused before
+    // anything is written.
+    std::fs::remove_file(out.join("dataset.csv")).unwrap();
     let r = gtab(&["collect", o, "--merge", "earlier.csv"]);
     assert_eq!(r.status.code(), Some(2), "bad usage exits with 2");
     let err = String::from_utf8_lossy(&r.stderr);
     assert!(err.contains("is not an appendix-A campaign"), "{err}");
+    assert!(!out.join("dataset.csv").exists());
 }
 
 #[test]

@@ -24,23 +24,22 @@ pub struct Args {
 /// Runs `gtab collect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let (campaign, cases) = open(&args.dir)?;
+    // the file to merge is checked before anything is written
+    let keep = match &args.merge {
+        Some(path) if !campaign.appendix_a => anyhow::bail!(
+            "--merge {}: the campaign in {} is not an appendix-A campaign (`appendix_a = \
+             true`), so it writes no appendix_a.csv to merge into",
+            path.display(),
+            args.dir.display()
+        ),
+        Some(path) => read_appendix_rows(path, &cases)?,
+        None => Vec::new(),
+    };
     let c = collect(&args.dir, &cases)?;
     let dataset = args.dir.join("dataset.csv");
     let appendix = if campaign.appendix_a {
-        let keep = match &args.merge {
-            Some(path) => read_appendix_rows(path, &cases)?,
-            None => Vec::new(),
-        };
         Some(collect_appendix_a(&args.dir, &cases, &keep)?)
     } else {
-        if let Some(path) = &args.merge {
-            anyhow::bail!(
-                "--merge {}: the campaign in {} is not an appendix-A campaign (`appendix_a = \
-                 true`), so it writes no appendix_a.csv to merge into",
-                path.display(),
-                args.dir.display()
-            );
-        }
         None
     };
     if args.json {
