@@ -592,21 +592,6 @@ pub fn appendix_row(text: &str, path: &Path, case: &str) -> Result<Vec<String>, 
     ])
 }
 
-/// One CSV line of `cells`, a cell quoted where it holds a comma or a quote.
-fn csv_line(cells: &[String]) -> String {
-    let quoted: Vec<String> = cells
-        .iter()
-        .map(|c| {
-            if c.contains([',', '"']) {
-                format!("\"{}\"", c.replace('"', "\"\""))
-            } else {
-                c.clone()
-            }
-        })
-        .collect();
-    quoted.join(",")
-}
-
 /// The rows of an earlier `appendix_a.csv` of this campaign (the committed dataset, or a
 /// folder whose case outputs are gone), keyed by their `case` cell, to keep for cases that
 /// have no result now. The file must have [`APPENDIX_A_COLUMNS`] as its header, and each row
@@ -711,8 +696,10 @@ pub fn collect_appendix_a(
     cases: &[CasePaths],
     keep: &[(String, Vec<String>)],
 ) -> Result<AppendixRows, SweepError> {
-    let mut text = APPENDIX_A_COLUMNS.join(",");
-    text.push('\n');
+    let path = out.join("appendix_a.csv");
+    let csv_err = |e: csv::Error| io(&path)(std::io::Error::other(e));
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(APPENDIX_A_COLUMNS).map_err(csv_err)?;
     let mut done = AppendixRows::default();
     for case in cases {
         let rf = case.result_file();
@@ -733,13 +720,12 @@ pub fn collect_appendix_a(
                 None => continue,
             },
         };
-        text.push_str(&csv_line(&cells));
-        text.push('\n');
+        w.write_record(&cells).map_err(csv_err)?;
         done.rows += 1;
     }
     if done.rows > 0 {
-        let path = out.join("appendix_a.csv");
-        crate::util::atomic::write_atomic(&path, text.as_bytes()).map_err(io(&path))?;
+        let text = w.into_inner().map_err(|e| io(&path)(e.into_error()))?;
+        crate::util::atomic::write_atomic(&path, &text).map_err(io(&path))?;
     }
     Ok(done)
 }
@@ -911,8 +897,12 @@ mod tests {
         let head = APPENDIX_A_COLUMNS.join(",");
         let earlier = dir.path().join("earlier.csv");
         let file = |rows: &[&[String]]| {
-            let body: Vec<String> = rows.iter().map(|r| csv_line(r)).collect();
-            format!("{head}\n{}\n", body.join("\n"))
+            let mut w = csv::Writer::from_writer(Vec::new());
+            w.write_record(APPENDIX_A_COLUMNS).unwrap();
+            for r in rows {
+                w.write_record(*r).unwrap();
+            }
+            String::from_utf8(w.into_inner().unwrap()).unwrap()
         };
         std::fs::write(&earlier, file(&[&old0, &old2])).unwrap();
         let keep = read_appendix_rows(&earlier, &cases).unwrap();
